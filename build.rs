@@ -1,0 +1,114 @@
+//! Compiles every `shaders/*.comp` to SPIR-V with glslang (through the
+//! `shaderc` crate) into `OUT_DIR`, where `src/gpu/shaders.rs` embeds it.
+//!
+//! Each shader is compiled twice: optimised for performance (what ships),
+//! and unoptimised with debug names (`*.debug.spv`), which the layout tests
+//! read to check that every Rust GPU struct matches its GLSL block. The
+//! target is Vulkan 1.2 / SPIR-V 1.5, so glslang never emits `LocalSizeId`
+//! (a SPIR-V 1.6 / maintenance4 feature).
+
+use std::path::{Path, PathBuf};
+
+fn main() {
+    let manifest = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").unwrap());
+    let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").unwrap());
+    let shader_dir = manifest.join("shaders");
+    let include_dir = shader_dir.join("inc");
+    println!("cargo:rerun-if-changed={}", shader_dir.display());
+    println!("cargo:rerun-if-changed={}", include_dir.display());
+
+    for entry in sorted_files(&include_dir) {
+        println!("cargo:rerun-if-changed={}", entry.display());
+    }
+
+    let compiler = shaderc::Compiler::new().expect("shaderc: could not create a compiler");
+    let mut failed = Vec::new();
+    for source_path in sorted_files(&shader_dir) {
+        if source_path.extension().and_then(|e| e.to_str()) != Some("comp") {
+            continue;
+        }
+        println!("cargo:rerun-if-changed={}", source_path.display());
+        let source = std::fs::read_to_string(&source_path)
+            .unwrap_or_else(|e| panic!("{}: {e}", source_path.display()));
+        let stem = source_path
+            .file_stem()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .to_string();
+        for (suffix, optimise) in [("spv", true), ("debug.spv", false)] {
+            let options = options(&include_dir, optimise);
+            match compiler.compile_into_spirv(
+                &source,
+                shaderc::ShaderKind::Compute,
+                &source_path.display().to_string(),
+                "main",
+                Some(&options),
+            ) {
+                Ok(artifact) => {
+                    if artifact.get_num_warnings() > 0 && optimise {
+                        println!(
+                            "cargo:warning={}",
+                            artifact.get_warning_messages().replace('\n', " | ")
+                        );
+                    }
+                    let out = out_dir.join(format!("{stem}.{suffix}"));
+                    std::fs::write(&out, artifact.as_binary_u8())
+                        .unwrap_or_else(|e| panic!("{}: {e}", out.display()));
+                }
+                Err(e) => {
+                    // glslang's messages are `file:line: error: ...`.
+                    failed.push(e.to_string());
+                    break;
+                }
+            }
+        }
+    }
+    if !failed.is_empty() {
+        for message in &failed {
+            eprintln!("{message}");
+        }
+        panic!("GLSL compilation failed:\n{}", failed.join("\n"));
+    }
+}
+
+fn options(include_dir: &Path, optimise: bool) -> shaderc::CompileOptions<'static> {
+    let mut o = shaderc::CompileOptions::new().expect("shaderc: could not create options");
+    o.set_target_env(
+        shaderc::TargetEnv::Vulkan,
+        shaderc::EnvVersion::Vulkan1_2 as u32,
+    );
+    o.set_target_spirv(shaderc::SpirvVersion::V1_5);
+    o.set_source_language(shaderc::SourceLanguage::GLSL);
+    o.set_warnings_as_errors();
+    if optimise {
+        o.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    } else {
+        o.set_optimization_level(shaderc::OptimizationLevel::Zero);
+        o.set_generate_debug_info();
+    }
+    let include_dir = include_dir.to_path_buf();
+    o.set_include_callback(move |name, _kind, from, _depth| {
+        let path = include_dir.join(name);
+        std::fs::read_to_string(&path)
+            .map(|content| shaderc::ResolvedInclude {
+                resolved_name: path.display().to_string(),
+                content,
+            })
+            .map_err(|e| format!("{from}: cannot include {name:?} from shaders/inc/: {e}"))
+    });
+    o
+}
+
+fn sorted_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = match std::fs::read_dir(dir) {
+        Ok(rd) => rd
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| p.is_file())
+            .collect(),
+        Err(_) => Vec::new(),
+    };
+    files.sort();
+    files
+}

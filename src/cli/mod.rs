@@ -1,0 +1,169 @@
+//! Command-line parsing and the mapping from failures to exit codes.
+//!
+//! Each command lives in its own module and returns `anyhow::Result<Exit>`;
+//! a library error inside the chain picks the exit code (CLI.md): bad
+//! input 1, no usable Vulkan 4, usage 64.
+
+mod compare;
+mod devices;
+mod render;
+mod scene_tools;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use vkshade::Error;
+use vkshade::image::Tonemap;
+
+pub const EXIT_OK: u8 = 0;
+pub const EXIT_FAILED: u8 = 1;
+pub const EXIT_DIFFERENT: u8 = 2;
+pub const EXIT_MISMATCH: u8 = 3;
+pub const EXIT_NO_VULKAN: u8 = 4;
+pub const EXIT_USAGE: u8 = 64;
+
+#[derive(Parser)]
+#[command(
+    name = "vkshade",
+    version,
+    about = "Many-light G-buffer shading on Vulkan compute, checked against a CPU oracle."
+)]
+#[command(
+    long_about = "Many-light G-buffer shading on Vulkan compute, checked against a CPU oracle.\n\n\
+    With no command, renders the built-in demo scene to vkshade-demo.exr and vkshade-demo.png."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Shade a scene and write an HDR EXR image.
+    Render(render::RenderArgs),
+    /// Compare two EXR images under SHADING.md's precision rule.
+    Compare(compare::CompareArgs),
+    /// List the Vulkan devices and the limits that matter.
+    Devices(devices::DevicesArgs),
+    /// Write a scene's G-buffer in the canonical channels.
+    Gbuffer(scene_tools::GbufferArgs),
+    /// Scene file tools.
+    #[command(subcommand)]
+    Scene(scene_tools::SceneCommand),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Backend {
+    /// Vulkan compute.
+    Gpu,
+    /// The f64 CPU oracle.
+    Cpu,
+}
+
+/// Options shared by every command that opens a Vulkan device.
+#[derive(Args, Debug, Clone, Default)]
+pub struct DeviceArgs {
+    /// The device: an index from `vkshade devices` or part of its name
+    /// (case-insensitive); also VKSHADE_DEVICE.
+    #[arg(long, value_name = "SEL")]
+    pub device: Option<String>,
+    /// Enable VK_LAYER_KHRONOS_validation with synchronization validation;
+    /// any message fails the command (also VKSHADE_VALIDATION=1).
+    #[arg(long)]
+    pub validation: bool,
+}
+
+impl DeviceArgs {
+    pub fn options(&self) -> vkshade::gpu::ContextOptions {
+        let env = vkshade::gpu::ContextOptions::from_env();
+        vkshade::gpu::ContextOptions {
+            device: self.device.clone().or(env.device),
+            validation: self.validation || env.validation,
+        }
+    }
+}
+
+/// Preview options shared by `render` and the demo.
+#[derive(Args, Debug, Clone)]
+pub struct PreviewArgs {
+    /// Also write a tone-mapped sRGB PNG.
+    #[arg(long, value_name = "OUT.png")]
+    pub preview: Option<PathBuf>,
+    /// Exposure in stops applied before tone mapping.
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "EV",
+        allow_negative_numbers = true
+    )]
+    pub exposure: f32,
+    /// The tone map of the preview.
+    #[arg(long, value_enum, default_value_t = Tonemap::Aces)]
+    pub tonemap: Tonemap,
+}
+
+/// How a command ended without an error.
+pub struct Exit(pub u8);
+
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = match e.kind() {
+                clap::error::ErrorKind::DisplayHelp
+                | clap::error::ErrorKind::DisplayVersion
+                | clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => EXIT_OK,
+                _ => EXIT_USAGE,
+            };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        None => render::demo(),
+        Some(Command::Render(args)) => render::run(args),
+        Some(Command::Compare(args)) => compare::run(args),
+        Some(Command::Devices(args)) => devices::run(args),
+        Some(Command::Gbuffer(args)) => scene_tools::gbuffer(args),
+        Some(Command::Scene(cmd)) => scene_tools::run(cmd),
+    };
+    match result {
+        Ok(Exit(code)) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("vkshade: error: {e:#}");
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}
+
+fn exit_code(e: &anyhow::Error) -> u8 {
+    match e.chain().find_map(|c| c.downcast_ref::<Error>()) {
+        Some(Error::NoVulkan(_)) => EXIT_NO_VULKAN,
+        _ => EXIT_FAILED,
+    }
+}
+
+/// Files a command has written, removed again if the command fails, so a
+/// failure leaves no output behind (CLI.md's exit code 1).
+#[derive(Default)]
+pub struct Outputs(Vec<PathBuf>);
+
+impl Outputs {
+    pub fn wrote(&mut self, path: &std::path::Path) {
+        self.0.push(path.to_path_buf());
+    }
+
+    /// The command succeeded: keep them.
+    pub fn keep(mut self) {
+        self.0.clear();
+    }
+}
+
+impl Drop for Outputs {
+    fn drop(&mut self) {
+        for p in &self.0 {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}

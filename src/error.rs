@@ -1,0 +1,98 @@
+//! The library's error type.
+//!
+//! Failures a caller cannot anticipate get their own variant, so that the
+//! command line can map them to its exit codes (CLI.md): bad input is 1, no
+//! usable Vulkan is 4. Every variant's message says what went wrong and where.
+
+use std::path::PathBuf;
+
+use ash::vk;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A scene, G-buffer or option that is not acceptable, with its location:
+    /// the file, then a JSON path, a pixel or a channel.
+    #[error("{file}: {place}: {message}")]
+    Input {
+        file: String,
+        place: String,
+        message: String,
+    },
+
+    /// No Vulkan loader, no device, or no device that matches `--device`.
+    #[error("{0}")]
+    NoVulkan(String),
+
+    /// A Vulkan call failed.
+    #[error("Vulkan {call} failed: {result}")]
+    Vulkan {
+        call: &'static str,
+        result: vk::Result,
+    },
+
+    /// The device was lost while working; its results are gone.
+    #[error("the Vulkan device was lost during {0}")]
+    DeviceLost(&'static str),
+
+    /// A fence wait ran past its timeout.
+    #[error("the device did not finish {what} within {timeout_ms} ms")]
+    Timeout { what: &'static str, timeout_ms: u64 },
+
+    /// Device memory could not be had.
+    #[error("device memory: {0}")]
+    Memory(String),
+
+    /// The validation layer reported problems; its messages went to stderr.
+    #[error("{0} Vulkan validation message(s) were reported (see stderr)")]
+    Validation(u32),
+
+    /// A bug in vkshade rather than in its input.
+    #[error("internal error: {0}")]
+    Internal(String),
+
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// An EXR file that could not be read or written.
+    #[error("{path}: {message}")]
+    Exr { path: PathBuf, message: String },
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    pub(crate) fn input(
+        file: impl Into<String>,
+        place: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Error::Input {
+            file: file.into(),
+            place: place.into(),
+            message: message.into(),
+        }
+    }
+
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// Maps a failed Vulkan call, keeping device loss distinct.
+    pub(crate) fn vk(call: &'static str) -> impl FnOnce(vk::Result) -> Error {
+        move |result| match result {
+            vk::Result::ERROR_DEVICE_LOST => Error::DeviceLost(call),
+            vk::Result::ERROR_OUT_OF_DEVICE_MEMORY | vk::Result::ERROR_OUT_OF_HOST_MEMORY => {
+                Error::Memory(format!("{call} failed: {result}"))
+            }
+            _ => Error::Vulkan { call, result },
+        }
+    }
+}

@@ -1,0 +1,131 @@
+//! G-buffers: per-pixel world position, normal and material ID.
+//!
+//! A G-buffer comes from an EXR file (`exr.rs`: vkshade's canonical channels
+//! or Blender's view-layer passes) or from a built-in analytic scene
+//! ray-cast on the host (`procedural.rs`). Either way it is checked here
+//! before any shading: finite values, and a material for every covered
+//! pixel.
+
+mod exr;
+mod procedural;
+
+use std::path::Path;
+
+pub use self::exr::{read_exr, write_exr};
+pub use procedural::{PRESETS, render as render_procedural};
+
+use crate::error::{Error, Result};
+use crate::scene::{GBufferSource, Scene};
+
+/// Normals shorter than this mark an empty pixel (SHADING.md).
+pub const EMPTY_NORMAL_LENGTH: f32 = 1e-6;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct GBuffer {
+    pub width: u32,
+    pub height: u32,
+    /// World-space positions, row-major from the top-left pixel.
+    pub position: Vec<[f32; 3]>,
+    /// World-space normals, not necessarily unit length; (near) zero marks
+    /// an empty pixel.
+    pub normal: Vec<[f32; 3]>,
+    pub material: Vec<u32>,
+}
+
+impl GBuffer {
+    /// An all-empty G-buffer.
+    pub fn empty(width: u32, height: u32) -> GBuffer {
+        let n = width as usize * height as usize;
+        GBuffer {
+            width,
+            height,
+            position: vec![[0.0; 3]; n],
+            normal: vec![[0.0; 3]; n],
+            material: vec![0; n],
+        }
+    }
+
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// Whether pixel `i` holds no geometry.
+    pub fn is_empty_pixel(&self, i: usize) -> bool {
+        let [x, y, z] = self.normal[i];
+        (x * x + y * y + z * z).sqrt() < EMPTY_NORMAL_LENGTH
+    }
+
+    /// The G-buffer a scene names, loaded and checked against its materials.
+    pub fn for_scene(scene: &Scene) -> Result<GBuffer> {
+        let (gbuffer, label) = match &scene.gbuffer {
+            GBufferSource::Exr { path, layer } => (
+                read_exr(path, layer.as_deref())?,
+                path.display().to_string(),
+            ),
+            GBufferSource::Procedural(p) => (
+                render_procedural(p, &scene.camera, scene.materials.len()),
+                scene.label.clone(),
+            ),
+        };
+        gbuffer.check(&label, scene.materials.len())?;
+        Ok(gbuffer)
+    }
+
+    /// Checks sizes, finiteness, and that every covered pixel's material
+    /// exists; the error names the first bad pixel.
+    pub fn check(&self, label: &str, material_count: usize) -> Result<()> {
+        let n = self.pixel_count();
+        if self.position.len() != n || self.normal.len() != n || self.material.len() != n {
+            return Err(Error::input(
+                label,
+                "G-buffer",
+                format!(
+                    "channel lengths do not match {}x{}",
+                    self.width, self.height
+                ),
+            ));
+        }
+        let at = |i: usize| {
+            format!(
+                "pixel ({}, {})",
+                i % self.width as usize,
+                i / self.width as usize
+            )
+        };
+        for i in 0..n {
+            if self.normal[i].iter().any(|v| !v.is_finite()) {
+                return Err(Error::input(
+                    label,
+                    at(i),
+                    format!("normal {:?} is not finite", self.normal[i]),
+                ));
+            }
+            if self.is_empty_pixel(i) {
+                continue;
+            }
+            if self.position[i].iter().any(|v| !v.is_finite()) {
+                return Err(Error::input(
+                    label,
+                    at(i),
+                    format!("position {:?} is not finite", self.position[i]),
+                ));
+            }
+            if self.material[i] as usize >= material_count {
+                return Err(Error::input(
+                    label,
+                    at(i),
+                    format!(
+                        "material ID {} has no material (the scene has {material_count})",
+                        self.material[i]
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the G-buffer in the canonical channels.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        write_exr(self, path)
+    }
+}

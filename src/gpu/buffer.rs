@@ -1,0 +1,206 @@
+//! Buffers and their memory.
+//!
+//! A [`Buffer`] owns one `VkBuffer` and its gpu-allocator allocation and
+//! destroys both on drop. [`DeviceBuffer`] is what the shading code uses: a
+//! device-local buffer that is written or read directly when its memory is
+//! host-visible and coherent (lavapipe, integrated GPUs, resizable BAR),
+//! and through a staging buffer and a recorded copy otherwise (discrete
+//! GPUs), so one code path is right on both.
+
+use std::sync::Arc;
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+
+use super::context::Context;
+use crate::error::{Error, Result};
+
+pub struct Buffer {
+    ctx: Arc<Context>,
+    pub(crate) raw: vk::Buffer,
+    allocation: Option<Allocation>,
+    pub(crate) size: u64,
+}
+
+impl Buffer {
+    pub fn new(
+        ctx: &Arc<Context>,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Buffer> {
+        let info = vk::BufferCreateInfo::default()
+            .size(size.max(16))
+            .usage(usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: a plain create on a live device.
+        let raw = unsafe { ctx.device.create_buffer(&info, None) }
+            .map_err(Error::vk("vkCreateBuffer"))?;
+        ctx.created(1);
+        // From here the buffer is destroyed by Drop, even on failure below.
+        let mut buffer = Buffer {
+            ctx: ctx.clone(),
+            raw,
+            allocation: None,
+            size,
+        };
+        // SAFETY: `raw` is a live buffer of this device.
+        let requirements = unsafe { ctx.device.get_buffer_memory_requirements(raw) };
+        let allocation = ctx
+            .allocator()
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear: true,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .map_err(|e| {
+                Error::Memory(format!(
+                    "could not allocate {} for {name}: {e} (the device has a {} heap)",
+                    human_bytes(requirements.size),
+                    human_bytes(ctx.info.device_local_heap)
+                ))
+            })?;
+        ctx.created(1);
+        // SAFETY: the allocation was made for this buffer's requirements.
+        let bound = unsafe {
+            ctx.device
+                .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
+        };
+        buffer.allocation = Some(allocation);
+        bound.map_err(Error::vk("vkBindBufferMemory"))?;
+        Ok(buffer)
+    }
+
+    /// The mapped bytes, where the memory is host-visible and coherent (so
+    /// no flush or invalidate is needed).
+    pub fn host_bytes(&mut self) -> Option<&mut [u8]> {
+        let a = self.allocation.as_mut()?;
+        let coherent =
+            vk::MemoryPropertyFlags::HOST_VISIBLE | vk::MemoryPropertyFlags::HOST_COHERENT;
+        if !a.memory_properties().contains(coherent) {
+            return None;
+        }
+        let size = self.size as usize;
+        a.mapped_slice_mut().map(|s| &mut s[..size])
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        // SAFETY: the owner waited for every submission using the buffer
+        // (each submission is fenced and waited for before return).
+        unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
+        self.ctx.destroyed(1);
+        if let Some(a) = self.allocation.take() {
+            let _ = self.ctx.allocator().free(a);
+            self.ctx.destroyed(1);
+        }
+    }
+}
+
+/// Which way data goes between the host and a [`DeviceBuffer`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    Upload,
+    Download,
+}
+
+/// A device-local buffer with a staging twin when its memory is not
+/// host-visible.
+pub struct DeviceBuffer {
+    pub(crate) device: Buffer,
+    staging: Option<Buffer>,
+    direction: Direction,
+}
+
+impl DeviceBuffer {
+    pub fn new(
+        ctx: &Arc<Context>,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        direction: Direction,
+    ) -> Result<DeviceBuffer> {
+        let transfer = match direction {
+            Direction::Upload => vk::BufferUsageFlags::TRANSFER_DST,
+            Direction::Download => vk::BufferUsageFlags::TRANSFER_SRC,
+        };
+        let mut device = Buffer::new(ctx, name, size, usage | transfer, MemoryLocation::GpuOnly)?;
+        let staging = if device.host_bytes().is_some() {
+            None
+        } else {
+            let (usage, location) = match direction {
+                Direction::Upload => (vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::CpuToGpu),
+                Direction::Download => {
+                    (vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)
+                }
+            };
+            let mut staging =
+                Buffer::new(ctx, &format!("{name} (staging)"), size, usage, location)?;
+            if staging.host_bytes().is_none() {
+                return Err(Error::Memory(format!(
+                    "no host-visible coherent memory for staging {name}"
+                )));
+            }
+            Some(staging)
+        };
+        Ok(DeviceBuffer {
+            device,
+            staging,
+            direction,
+        })
+    }
+
+    pub fn size(&self) -> u64 {
+        self.device.size
+    }
+
+    /// Where the host writes (upload) or reads (download).
+    pub fn host_bytes(&mut self) -> &mut [u8] {
+        let b = self.staging.as_mut().unwrap_or(&mut self.device);
+        b.host_bytes().expect("checked host-visible at creation")
+    }
+
+    /// Records the staging copy, if any, for `bytes` bytes, with the barrier
+    /// that orders it against the shader: upload copies go before, download
+    /// copies after the dispatch that the caller records around them.
+    pub(crate) fn record_copy(&self, device: &ash::Device, cmd: vk::CommandBuffer, bytes: u64) {
+        let Some(staging) = &self.staging else { return };
+        let region = [vk::BufferCopy::default().size(bytes.max(4))];
+        // SAFETY: both buffers are live and at least `bytes` long; the
+        // command buffer is recording.
+        unsafe {
+            match self.direction {
+                Direction::Upload => {
+                    device.cmd_copy_buffer(cmd, staging.raw, self.device.raw, &region)
+                }
+                Direction::Download => {
+                    device.cmd_copy_buffer(cmd, self.device.raw, staging.raw, &region)
+                }
+            }
+        }
+    }
+
+    pub(crate) fn is_staged(&self) -> bool {
+        self.staging.is_some()
+    }
+}
+
+pub fn human_bytes(n: u64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut v = n as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u < UNITS.len() - 1 {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{n} B")
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}

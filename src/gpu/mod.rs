@@ -1,0 +1,20 @@
+//! The Vulkan compute path, on raw `ash`.
+//!
+//! `context` opens the instance, device and allocator; `buffer`, `pipeline`
+//! and `submit` each own one kind of Vulkan object; `types` defines the
+//! data that crosses to the GPU; `shade` puts them together to shade a
+//! frame. No `ash` type appears in the public API.
+
+mod buffer;
+mod context;
+mod pipeline;
+mod shade;
+mod shaders;
+mod submit;
+pub mod types;
+
+pub use buffer::human_bytes;
+pub use context::{
+    Context, ContextOptions, DeviceInfo, choose_device, list_devices, validation_from_env,
+};
+pub use shade::{BAND_BYTES_CAP, FrameStats, GpuShader, RenderOptions};

@@ -1,0 +1,187 @@
+//! A compute pipeline whose bindings are all storage buffers, with its
+//! descriptor set and push-constant range.
+
+use std::io::Cursor;
+use std::sync::Arc;
+
+use ash::vk;
+
+use super::context::Context;
+use crate::error::{Error, Result};
+
+pub struct ComputePipeline {
+    ctx: Arc<Context>,
+    set_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
+    pipeline: vk::Pipeline,
+    pool: vk::DescriptorPool,
+    pub(crate) set: vk::DescriptorSet,
+    bindings: u32,
+}
+
+impl ComputePipeline {
+    /// Builds the pipeline for `spirv` with `bindings` storage buffers at
+    /// bindings `0..bindings` of set 0 and `push_bytes` of push constants.
+    pub fn new(
+        ctx: &Arc<Context>,
+        spirv: &[u8],
+        bindings: u32,
+        push_bytes: u32,
+    ) -> Result<ComputePipeline> {
+        let code = ash::util::read_spv(&mut Cursor::new(spirv))
+            .map_err(|e| Error::Internal(format!("the embedded SPIR-V is malformed: {e}")))?;
+        let device = &ctx.device;
+        let mut p = ComputePipeline {
+            ctx: ctx.clone(),
+            set_layout: vk::DescriptorSetLayout::null(),
+            layout: vk::PipelineLayout::null(),
+            pipeline: vk::Pipeline::null(),
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
+            bindings,
+        };
+
+        let binding_infos: Vec<_> = (0..bindings)
+            .map(|b| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(b)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            })
+            .collect();
+        let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&binding_infos);
+        // SAFETY: creates on a live device; each handle is stored in `p` at
+        // once, so its Drop destroys whatever was made if a later step fails.
+        unsafe {
+            p.set_layout = device
+                .create_descriptor_set_layout(&info, None)
+                .map_err(Error::vk("vkCreateDescriptorSetLayout"))?;
+            ctx.created(1);
+
+            let set_layouts = [p.set_layout];
+            let ranges = [vk::PushConstantRange::default()
+                .stage_flags(vk::ShaderStageFlags::COMPUTE)
+                .offset(0)
+                .size(push_bytes)];
+            let info = vk::PipelineLayoutCreateInfo::default()
+                .set_layouts(&set_layouts)
+                .push_constant_ranges(&ranges);
+            p.layout = device
+                .create_pipeline_layout(&info, None)
+                .map_err(Error::vk("vkCreatePipelineLayout"))?;
+            ctx.created(1);
+
+            let info = vk::ShaderModuleCreateInfo::default().code(&code);
+            let module = device
+                .create_shader_module(&info, None)
+                .map_err(Error::vk("vkCreateShaderModule"))?;
+            let stage = vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::COMPUTE)
+                .module(module)
+                .name(c"main");
+            let info = [vk::ComputePipelineCreateInfo::default()
+                .stage(stage)
+                .layout(p.layout)];
+            let created = device.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
+            // The module is only needed while the pipeline is created.
+            device.destroy_shader_module(module, None);
+            p.pipeline = created.map_err(|(_, e)| Error::vk("vkCreateComputePipelines")(e))?[0];
+            ctx.created(1);
+
+            let sizes = [vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::STORAGE_BUFFER)
+                .descriptor_count(bindings)];
+            let info = vk::DescriptorPoolCreateInfo::default()
+                .max_sets(1)
+                .pool_sizes(&sizes);
+            p.pool = device
+                .create_descriptor_pool(&info, None)
+                .map_err(Error::vk("vkCreateDescriptorPool"))?;
+            ctx.created(1);
+
+            let info = vk::DescriptorSetAllocateInfo::default()
+                .descriptor_pool(p.pool)
+                .set_layouts(&set_layouts);
+            p.set = device
+                .allocate_descriptor_sets(&info)
+                .map_err(Error::vk("vkAllocateDescriptorSets"))?[0];
+        }
+        Ok(p)
+    }
+
+    /// Points binding `i` at `buffers[i]` (whole buffers). The set must not
+    /// be in use by a pending submission.
+    pub fn bind(&self, buffers: &[(vk::Buffer, u64)]) {
+        assert_eq!(
+            buffers.len(),
+            self.bindings as usize,
+            "one buffer per binding"
+        );
+        let infos: Vec<[vk::DescriptorBufferInfo; 1]> = buffers
+            .iter()
+            .map(|&(b, size)| {
+                [vk::DescriptorBufferInfo::default()
+                    .buffer(b)
+                    .offset(0)
+                    .range(size)]
+            })
+            .collect();
+        let writes: Vec<_> = infos
+            .iter()
+            .enumerate()
+            .map(|(i, info)| {
+                vk::WriteDescriptorSet::default()
+                    .dst_set(self.set)
+                    .dst_binding(i as u32)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .buffer_info(info)
+            })
+            .collect();
+        // SAFETY: the set and buffers are live, and the caller guarantees the
+        // set is not in use.
+        unsafe { self.ctx.device.update_descriptor_sets(&writes, &[]) };
+    }
+
+    /// Records bind, push constants and dispatch.
+    pub fn record_dispatch(&self, cmd: vk::CommandBuffer, push: &[u8], groups: [u32; 3]) {
+        let d = &self.ctx.device;
+        // SAFETY: `cmd` is recording; the set was bound to live buffers.
+        unsafe {
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                self.layout,
+                0,
+                &[self.set],
+                &[],
+            );
+            d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+            d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+        }
+    }
+}
+
+impl Drop for ComputePipeline {
+    fn drop(&mut self) {
+        let d = &self.ctx.device;
+        // SAFETY: no submission using the pipeline is pending (every
+        // submission is waited for); reverse order of creation. Destroying
+        // a null handle is a no-op.
+        unsafe {
+            let live = [
+                self.pool != vk::DescriptorPool::null(),
+                self.pipeline != vk::Pipeline::null(),
+                self.layout != vk::PipelineLayout::null(),
+                self.set_layout != vk::DescriptorSetLayout::null(),
+            ];
+            d.destroy_descriptor_pool(self.pool, None);
+            d.destroy_pipeline(self.pipeline, None);
+            d.destroy_pipeline_layout(self.layout, None);
+            d.destroy_descriptor_set_layout(self.set_layout, None);
+            self.ctx
+                .destroyed(live.iter().filter(|&&l| l).count() as i64);
+        }
+    }
+}

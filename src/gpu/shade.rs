@@ -1,0 +1,306 @@
+//! Shading a frame on the GPU.
+//!
+//! The frame is shaded in horizontal bands: each band's G-buffer, colour
+//! and AOV buffers fit in one storage-buffer binding (lavapipe allows
+//! 128 MiB, less than a 4K frame's G-buffer) and under a fixed cap, so
+//! device memory stays bounded whatever the frame size. Lights and
+//! materials are uploaded once per frame; buffers are kept between frames
+//! and grow when a frame needs more.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use ash::vk;
+use bytemuck::Zeroable;
+
+use super::buffer::{DeviceBuffer, Direction, human_bytes};
+use super::context::Context;
+use super::pipeline::ComputePipeline;
+use super::shaders;
+use super::submit::Submitter;
+use super::types::{GpuAov, GpuLight, GpuMaterial, GpuPixel, ShadeConstants};
+use crate::error::{Error, Result};
+use crate::gbuffer::GBuffer;
+use crate::image::{Aovs, Rendered};
+use crate::scene::Scene;
+
+/// The most bytes one band's largest buffer may take.
+pub const BAND_BYTES_CAP: u64 = 64 << 20;
+
+/// The workgroup size of `shade.comp`.
+const GROUP: [u32; 2] = [8, 8];
+
+#[derive(Debug, Clone)]
+pub struct RenderOptions {
+    /// Also produce the separated components.
+    pub aovs: bool,
+    /// Rows per band, at most; `None` lets the device's limits decide.
+    pub band_rows: Option<u32>,
+    /// How long one dispatch may take before the render fails.
+    pub timeout: Duration,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            aovs: false,
+            band_rows: None,
+            timeout: Duration::from_secs(600),
+        }
+    }
+}
+
+/// Timings of one frame.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct FrameStats {
+    /// Device time of the shading dispatches, from timestamp queries.
+    pub device_time_ns: u64,
+    pub bands: u32,
+    /// Lights × covered pixels: the light evaluations the shader did.
+    pub light_evaluations: u64,
+}
+
+/// A shading pipeline and its buffers, reusable across frames.
+pub struct GpuShader {
+    // Fields drop in order: buffers and pipeline before the context.
+    pixels: Option<DeviceBuffer>,
+    lights: Option<DeviceBuffer>,
+    materials: Option<DeviceBuffer>,
+    color: Option<DeviceBuffer>,
+    aovs: Option<DeviceBuffer>,
+    submit: Submitter,
+    pipeline: ComputePipeline,
+    ctx: Arc<Context>,
+    staging_pixels: Vec<GpuPixel>,
+}
+
+/// Makes `slot` hold a buffer of at least `bytes`, growing it if needed.
+fn ensure(
+    ctx: &Arc<Context>,
+    slot: &mut Option<DeviceBuffer>,
+    name: &str,
+    bytes: u64,
+    direction: Direction,
+) -> Result<()> {
+    let limit = ctx.info.max_storage_buffer_range;
+    if bytes > limit {
+        return Err(Error::Memory(format!(
+            "{name} needs {} in one storage buffer, more than the device's maxStorageBufferRange of {}",
+            human_bytes(bytes),
+            human_bytes(limit)
+        )));
+    }
+    if slot.as_ref().is_some_and(|b| b.size() >= bytes) {
+        return Ok(());
+    }
+    *slot = None; // free the old one first
+    *slot = Some(DeviceBuffer::new(
+        ctx,
+        name,
+        bytes.max(64),
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        direction,
+    )?);
+    Ok(())
+}
+
+fn write_pod<T: bytemuck::Pod>(buffer: &mut DeviceBuffer, items: &[T]) {
+    let bytes: &[u8] = bytemuck::cast_slice(items);
+    buffer.host_bytes()[..bytes.len()].copy_from_slice(bytes);
+}
+
+impl GpuShader {
+    pub fn new(ctx: &Arc<Context>) -> Result<GpuShader> {
+        let pipeline = ComputePipeline::new(
+            ctx,
+            shaders::SHADE,
+            5,
+            std::mem::size_of::<ShadeConstants>() as u32,
+        )?;
+        Ok(GpuShader {
+            pixels: None,
+            lights: None,
+            materials: None,
+            color: None,
+            aovs: None,
+            submit: Submitter::new(ctx)?,
+            pipeline,
+            ctx: ctx.clone(),
+            staging_pixels: Vec::new(),
+        })
+    }
+
+    pub fn context(&self) -> &Arc<Context> {
+        &self.ctx
+    }
+
+    /// Rows per band for a frame `width` wide.
+    pub fn band_rows(&self, width: u32, height: u32, options: &RenderOptions) -> u32 {
+        let per_pixel = std::mem::size_of::<GpuAov>().max(std::mem::size_of::<GpuPixel>()) as u64;
+        let cap = self.ctx.info.max_storage_buffer_range.min(BAND_BYTES_CAP);
+        let rows = (cap / (per_pixel * width as u64)).max(1) as u32;
+        let rows = options.band_rows.map_or(rows, |r| r.clamp(1, rows));
+        rows.min(height)
+    }
+
+    /// Shades `g` lit by `scene`.
+    pub fn render(
+        &mut self,
+        scene: &Scene,
+        g: &GBuffer,
+        options: &RenderOptions,
+    ) -> Result<(Rendered, FrameStats)> {
+        let ctx = self.ctx.clone();
+        let (w, h) = (g.width, g.height);
+        let band = self.band_rows(w, h, options);
+        let band_pixels = band as u64 * w as u64;
+
+        let lights: Vec<GpuLight> = scene.lights.iter().map(GpuLight::pack).collect();
+        let materials: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::pack).collect();
+        ensure(
+            &ctx,
+            &mut self.lights,
+            "the light buffer",
+            (lights.len() * 64) as u64,
+            Direction::Upload,
+        )?;
+        ensure(
+            &ctx,
+            &mut self.materials,
+            "the material buffer",
+            (materials.len() * 64) as u64,
+            Direction::Upload,
+        )?;
+        ensure(
+            &ctx,
+            &mut self.pixels,
+            "the G-buffer band",
+            band_pixels * 32,
+            Direction::Upload,
+        )?;
+        ensure(
+            &ctx,
+            &mut self.color,
+            "the colour band",
+            band_pixels * 16,
+            Direction::Download,
+        )?;
+        let aov_bytes = if options.aovs { band_pixels * 48 } else { 48 };
+        ensure(
+            &ctx,
+            &mut self.aovs,
+            "the AOV band",
+            aov_bytes,
+            Direction::Download,
+        )?;
+
+        let (lb, mb, pb, cb, ab) = (
+            self.lights.as_mut().unwrap(),
+            self.materials.as_mut().unwrap(),
+            self.pixels.as_mut().unwrap(),
+            self.color.as_mut().unwrap(),
+            self.aovs.as_mut().unwrap(),
+        );
+        write_pod(lb, &lights);
+        write_pod(mb, &materials);
+        self.pipeline.bind(&[
+            (pb.device.raw, pb.size()),
+            (lb.device.raw, lb.size()),
+            (mb.device.raw, mb.size()),
+            (cb.device.raw, cb.size()),
+            (ab.device.raw, ab.size()),
+        ]);
+
+        let n = g.pixel_count();
+        let mut rgba = vec![[0.0f32; 4]; n];
+        let mut aov_out = options.aovs.then(|| vec![GpuAov::zeroed(); n]);
+        let mut push = ShadeConstants::for_scene(scene, w, options.aovs);
+        let mut stats = FrameStats::default();
+
+        let mut y0 = 0u32;
+        while y0 < h {
+            let rows = band.min(h - y0);
+            let start = y0 as usize * w as usize;
+            let count = rows as usize * w as usize;
+            GpuPixel::pack_range(g, start, count, &mut self.staging_pixels);
+            write_pod(pb, &self.staging_pixels);
+            push.rows = rows;
+
+            let s = &self.submit;
+            s.begin()?;
+            let d = &ctx.device;
+            if y0 == 0 {
+                lb.record_copy(d, s.cmd, (lights.len() * 64) as u64);
+                mb.record_copy(d, s.cmd, (materials.len() * 64) as u64);
+            }
+            pb.record_copy(d, s.cmd, count as u64 * 32);
+            if pb.is_staged() || lb.is_staged() {
+                s.barrier(
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_READ,
+                );
+            }
+            s.timestamp(0);
+            let groups = [w.div_ceil(GROUP[0]), rows.div_ceil(GROUP[1]), 1];
+            self.pipeline
+                .record_dispatch(s.cmd, bytemuck::bytes_of(&push), groups);
+            s.timestamp(1);
+            if cb.is_staged() {
+                s.barrier(
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_WRITE,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_READ,
+                );
+                cb.record_copy(d, s.cmd, count as u64 * 16);
+                if options.aovs {
+                    ab.record_copy(d, s.cmd, count as u64 * 48);
+                }
+                s.barrier(
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                    vk::PipelineStageFlags::HOST,
+                    vk::AccessFlags::HOST_READ,
+                );
+            } else {
+                s.barrier(
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_WRITE,
+                    vk::PipelineStageFlags::HOST,
+                    vk::AccessFlags::HOST_READ,
+                );
+            }
+            stats.device_time_ns += s.submit_and_wait("the shading dispatch", options.timeout)?;
+            stats.bands += 1;
+
+            let colors: &[[f32; 4]] = bytemuck::cast_slice(&cb.host_bytes()[..count * 16]);
+            rgba[start..start + count].copy_from_slice(colors);
+            if let Some(out) = aov_out.as_mut() {
+                let a: &[GpuAov] = bytemuck::cast_slice(&ab.host_bytes()[..count * 48]);
+                out[start..start + count].copy_from_slice(a);
+            }
+            y0 += rows;
+        }
+        ctx.check_validation()?;
+
+        let covered = (0..n).filter(|&i| !g.is_empty_pixel(i)).count() as u64;
+        stats.light_evaluations = covered * scene.lights.len() as u64;
+        let aovs = aov_out.map(|a| Aovs {
+            ambient: a.iter().map(|p| p.ambient).collect(),
+            diffuse: a.iter().map(|p| p.diffuse).collect(),
+            specular: a.iter().map(|p| p.specular).collect(),
+            lightcount: a.iter().map(|p| p.lightcount).collect(),
+        });
+        Ok((
+            Rendered {
+                width: w,
+                height: h,
+                rgba,
+                aovs,
+            },
+            stats,
+        ))
+    }
+}

@@ -1,0 +1,4 @@
+//! SPIR-V compiled from `shaders/` by `build.rs`.
+
+/// `shaders/shade.comp`: every light applied to every pixel of one band.
+pub const SHADE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/shade.spv"));

@@ -1,0 +1,203 @@
+//! One command buffer, its fence and a timestamp query pool: record, submit,
+//! wait with a timeout, read the device time.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use ash::vk;
+
+use super::context::Context;
+use crate::error::{Error, Result};
+
+pub struct Submitter {
+    ctx: Arc<Context>,
+    pool: vk::CommandPool,
+    pub(crate) cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+    queries: vk::QueryPool,
+}
+
+impl Submitter {
+    pub fn new(ctx: &Arc<Context>) -> Result<Submitter> {
+        let d = &ctx.device;
+        let mut s = Submitter {
+            ctx: ctx.clone(),
+            pool: vk::CommandPool::null(),
+            cmd: vk::CommandBuffer::null(),
+            fence: vk::Fence::null(),
+            queries: vk::QueryPool::null(),
+        };
+        // SAFETY: creates on a live device; each handle goes into `s` at
+        // once so that Drop cleans up after a failure.
+        unsafe {
+            let info = vk::CommandPoolCreateInfo::default()
+                .queue_family_index(ctx.queue_family)
+                .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+            s.pool = d
+                .create_command_pool(&info, None)
+                .map_err(Error::vk("vkCreateCommandPool"))?;
+            ctx.created(1);
+            let info = vk::CommandBufferAllocateInfo::default()
+                .command_pool(s.pool)
+                .level(vk::CommandBufferLevel::PRIMARY)
+                .command_buffer_count(1);
+            s.cmd = d
+                .allocate_command_buffers(&info)
+                .map_err(Error::vk("vkAllocateCommandBuffers"))?[0];
+            s.fence = d
+                .create_fence(&vk::FenceCreateInfo::default(), None)
+                .map_err(Error::vk("vkCreateFence"))?;
+            ctx.created(1);
+            if ctx.has_timestamps() {
+                let info = vk::QueryPoolCreateInfo::default()
+                    .query_type(vk::QueryType::TIMESTAMP)
+                    .query_count(2);
+                s.queries = d
+                    .create_query_pool(&info, None)
+                    .map_err(Error::vk("vkCreateQueryPool"))?;
+                ctx.created(1);
+            }
+        }
+        Ok(s)
+    }
+
+    /// Starts recording, with a barrier that orders everything this
+    /// submission does after everything earlier submissions did.
+    pub fn begin(&self) -> Result<()> {
+        let d = &self.ctx.device;
+        // SAFETY: the command buffer is not pending (every submit is waited
+        // for before the next begin).
+        unsafe {
+            d.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty())
+                .map_err(Error::vk("vkResetCommandBuffer"))?;
+            let info = vk::CommandBufferBeginInfo::default()
+                .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            d.begin_command_buffer(self.cmd, &info)
+                .map_err(Error::vk("vkBeginCommandBuffer"))?;
+            if self.queries != vk::QueryPool::null() {
+                d.cmd_reset_query_pool(self.cmd, self.queries, 0, 2);
+            }
+        }
+        self.barrier(
+            vk::PipelineStageFlags::ALL_COMMANDS,
+            vk::AccessFlags::MEMORY_WRITE,
+            vk::PipelineStageFlags::ALL_COMMANDS,
+            vk::AccessFlags::MEMORY_READ | vk::AccessFlags::MEMORY_WRITE,
+        );
+        Ok(())
+    }
+
+    /// A global memory barrier.
+    pub fn barrier(
+        &self,
+        src_stage: vk::PipelineStageFlags,
+        src: vk::AccessFlags,
+        dst_stage: vk::PipelineStageFlags,
+        dst: vk::AccessFlags,
+    ) {
+        let b = [vk::MemoryBarrier::default()
+            .src_access_mask(src)
+            .dst_access_mask(dst)];
+        // SAFETY: the command buffer is recording.
+        unsafe {
+            self.ctx.device.cmd_pipeline_barrier(
+                self.cmd,
+                src_stage,
+                dst_stage,
+                vk::DependencyFlags::empty(),
+                &b,
+                &[],
+                &[],
+            )
+        };
+    }
+
+    /// Writes timestamp `index` (0 before the work, 1 after it).
+    pub fn timestamp(&self, index: u32) {
+        if self.queries == vk::QueryPool::null() {
+            return;
+        }
+        let stage = if index == 0 {
+            vk::PipelineStageFlags::TOP_OF_PIPE
+        } else {
+            vk::PipelineStageFlags::BOTTOM_OF_PIPE
+        };
+        // SAFETY: recording; the query was reset at begin.
+        unsafe {
+            self.ctx
+                .device
+                .cmd_write_timestamp(self.cmd, stage, self.queries, index)
+        };
+    }
+
+    /// Ends, submits and waits; returns the device time between the two
+    /// timestamps in nanoseconds (0 without timestamp support).
+    pub fn submit_and_wait(&self, what: &'static str, timeout: Duration) -> Result<u64> {
+        let d = &self.ctx.device;
+        // SAFETY: recording ends here; the queue is used under its lock, and
+        // the fence is unsignalled (reset after every wait).
+        unsafe {
+            d.end_command_buffer(self.cmd)
+                .map_err(Error::vk("vkEndCommandBuffer"))?;
+            let cmds = [self.cmd];
+            let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+            {
+                let queue = self.ctx.queue.lock().unwrap_or_else(|p| p.into_inner());
+                d.queue_submit(*queue, &submit, self.fence)
+                    .map_err(Error::vk("vkQueueSubmit"))?;
+            }
+            let timeout_ns = u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
+            match d.wait_for_fences(&[self.fence], true, timeout_ns) {
+                Ok(()) => {}
+                Err(vk::Result::TIMEOUT) => {
+                    return Err(Error::Timeout {
+                        what,
+                        timeout_ms: timeout.as_millis() as u64,
+                    });
+                }
+                Err(e) => return Err(Error::vk("vkWaitForFences")(e)),
+            }
+            d.reset_fences(&[self.fence])
+                .map_err(Error::vk("vkResetFences"))?;
+            if self.queries == vk::QueryPool::null() {
+                return Ok(0);
+            }
+            let mut stamps = [0u64; 2];
+            d.get_query_pool_results(
+                self.queries,
+                0,
+                &mut stamps,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
+            .map_err(Error::vk("vkGetQueryPoolResults"))?;
+            let ticks = stamps[1].saturating_sub(stamps[0]);
+            Ok((ticks as f64 * self.ctx.info.timestamp_period_ns as f64) as u64)
+        }
+    }
+}
+
+impl Drop for Submitter {
+    fn drop(&mut self) {
+        let d = &self.ctx.device;
+        // SAFETY: after a timeout the submission may still run, so wait for
+        // the device before destroying what it uses; reverse order.
+        unsafe {
+            let _ = d.device_wait_idle();
+            let mut n = 0;
+            if self.queries != vk::QueryPool::null() {
+                d.destroy_query_pool(self.queries, None);
+                n += 1;
+            }
+            if self.fence != vk::Fence::null() {
+                d.destroy_fence(self.fence, None);
+                n += 1;
+            }
+            if self.pool != vk::CommandPool::null() {
+                // Frees the command buffer with it.
+                d.destroy_command_pool(self.pool, None);
+                n += 1;
+            }
+            self.ctx.destroyed(n);
+        }
+    }
+}

@@ -1,0 +1,205 @@
+//! Comparing a test image against a reference under SHADING.md's precision
+//! rule.
+//!
+//! A pixel passes when every colour channel obeys
+//! `|t - r| <= atol + rtol·|r|`. The image matches when both images are
+//! finite everywhere, agree exactly on which pixels are empty (alpha 0), and
+//! at most `max(1, 0.0001 · covered pixels)` pixels fail (`fail_percent`
+//! overrides the fraction).
+
+use serde::Serialize;
+
+/// Overrides of the rule's defaults; `None` takes SHADING.md's value.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Tolerance {
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    /// The percentage of covered pixels allowed to fail.
+    pub fail_percent: Option<f64>,
+    /// `n_max`: the largest specular or spot exponent of the scene.
+    pub max_exponent: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareReport {
+    pub width: u32,
+    pub height: u32,
+    pub rtol: f64,
+    pub atol: f64,
+    pub mean_abs_error: f64,
+    pub rms_error: f64,
+    /// Against the reference's largest colour value; infinite if equal.
+    pub psnr_db: f64,
+    pub max_abs_error: f64,
+    /// `(x, y, channel)` of the largest error.
+    pub max_error_at: (u32, u32, char),
+    pub covered_pixels: usize,
+    pub failing_pixels: usize,
+    pub allowed_failing_pixels: usize,
+    pub nonfinite_test: usize,
+    pub nonfinite_reference: usize,
+    /// Pixels empty in one image and covered in the other.
+    pub emptiness_mismatches: usize,
+    pub matches: bool,
+}
+
+impl CompareReport {
+    pub fn failing_percent(&self) -> f64 {
+        100.0 * self.failing_pixels as f64 / self.covered_pixels.max(1) as f64
+    }
+}
+
+/// Compares `test` against `reference`, both `width × height` RGBA.
+pub fn compare(
+    test: &[[f32; 4]],
+    reference: &[[f32; 4]],
+    width: u32,
+    height: u32,
+    tol: Tolerance,
+) -> CompareReport {
+    assert_eq!(
+        test.len(),
+        reference.len(),
+        "compare needs images of one size"
+    );
+    let finite = |p: &[f32; 4]| p.iter().all(|v| v.is_finite());
+    let peak = reference
+        .iter()
+        .filter(|p| finite(p))
+        .flat_map(|p| p[..3].iter().copied())
+        .fold(0.0f64, |m, v| m.max(v.abs() as f64));
+    let rtol = tol.rtol.unwrap_or(1e-4 + 2e-6 * tol.max_exponent);
+    let atol = tol.atol.unwrap_or(1e-5 * (1.0 + peak));
+
+    let (mut sum, mut sum_sq, mut max_err, mut max_at) =
+        (0.0f64, 0.0f64, 0.0f64, (0u32, 0u32, 'R'));
+    let (mut failing, mut covered, mut nonfinite_t, mut nonfinite_r, mut empty_mismatch) =
+        (0, 0, 0, 0, 0);
+    for (i, (t, r)) in test.iter().zip(reference).enumerate() {
+        let (ft, fr) = (finite(t), finite(r));
+        nonfinite_t += usize::from(!ft);
+        nonfinite_r += usize::from(!fr);
+        let (empty_t, empty_r) = (t[3] == 0.0, r[3] == 0.0);
+        covered += usize::from(!empty_r);
+        empty_mismatch += usize::from(empty_t != empty_r);
+        if !(ft && fr) {
+            // NaN against NaN is a failure, not a match.
+            failing += 1;
+            continue;
+        }
+        let mut fails = false;
+        for c in 0..3 {
+            let (tv, rv) = (t[c] as f64, r[c] as f64);
+            let e = (tv - rv).abs();
+            sum += e;
+            sum_sq += e * e;
+            if e > max_err {
+                max_err = e;
+                let (x, y) = ((i % width as usize) as u32, (i / width as usize) as u32);
+                max_at = (x, y, ['R', 'G', 'B'][c]);
+            }
+            fails |= e > atol + rtol * rv.abs();
+        }
+        failing += usize::from(fails);
+    }
+    let samples = (test.len() * 3).max(1) as f64;
+    let mse = sum_sq / samples;
+    let allowed = match tol.fail_percent {
+        Some(p) => (p / 100.0 * covered as f64).floor() as usize,
+        None => ((1e-4 * covered as f64).floor() as usize).max(1),
+    };
+    let psnr_db = if mse == 0.0 {
+        f64::INFINITY
+    } else {
+        10.0 * (peak.max(f64::MIN_POSITIVE).powi(2) / mse).log10()
+    };
+    CompareReport {
+        width,
+        height,
+        rtol,
+        atol,
+        mean_abs_error: sum / samples,
+        rms_error: mse.sqrt(),
+        psnr_db,
+        max_abs_error: max_err,
+        max_error_at: max_at,
+        covered_pixels: covered,
+        failing_pixels: failing,
+        allowed_failing_pixels: allowed,
+        nonfinite_test: nonfinite_t,
+        nonfinite_reference: nonfinite_r,
+        emptiness_mismatches: empty_mismatch,
+        matches: nonfinite_t == 0 && nonfinite_r == 0 && empty_mismatch == 0 && failing <= allowed,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const COVERED: [f32; 4] = [0.5, 0.25, 1.0, 1.0];
+
+    #[test]
+    fn equal_images_match_with_zero_error() {
+        let img = vec![COVERED; 16];
+        let r = compare(&img, &img, 4, 4, Tolerance::default());
+        assert!(r.matches);
+        assert_eq!(r.failing_pixels, 0);
+        assert_eq!(r.max_abs_error, 0.0);
+        assert!(r.psnr_db.is_infinite());
+    }
+
+    #[test]
+    fn one_bad_pixel_is_allowed_two_are_not() {
+        let reference = vec![COVERED; 100];
+        let mut test = reference.clone();
+        test[7][1] += 0.1;
+        let r = compare(&test, &reference, 10, 10, Tolerance::default());
+        assert!(
+            r.matches,
+            "SHADING.md allows max(1, 0.0001 * covered) failing pixels"
+        );
+        assert_eq!(r.failing_pixels, 1);
+        assert_eq!(r.max_error_at, (7, 0, 'G'));
+        test[55][2] -= 0.1;
+        let r = compare(&test, &reference, 10, 10, Tolerance::default());
+        assert!(!r.matches);
+        assert_eq!(r.failing_pixels, 2);
+    }
+
+    #[test]
+    fn tolerance_follows_the_rule() {
+        let reference = vec![[1000.0, 0.0, 0.0, 1.0]; 4];
+        // atol = 1e-5 * (1 + 1000); rtol = 1e-4 + 2e-6 * 500 = 1.1e-3.
+        let tol = Tolerance {
+            max_exponent: 500.0,
+            ..Tolerance::default()
+        };
+        let limit = 1e-5 * 1001.0 + 1.1e-3 * 1000.0;
+        let mut test = reference.clone();
+        for p in &mut test {
+            p[0] += (limit * 0.99) as f32;
+        }
+        assert_eq!(compare(&test, &reference, 2, 2, tol).failing_pixels, 0);
+        for p in &mut test {
+            p[0] = 1000.0 + (limit * 1.02) as f32;
+        }
+        assert_eq!(compare(&test, &reference, 2, 2, tol).failing_pixels, 4);
+    }
+
+    #[test]
+    fn nan_in_both_is_a_failure_and_emptiness_must_agree() {
+        let mut a = vec![COVERED; 4];
+        a[0][0] = f32::NAN;
+        let r = compare(&a, &a, 2, 2, Tolerance::default());
+        assert!(!r.matches);
+        assert_eq!((r.nonfinite_test, r.nonfinite_reference), (1, 1));
+
+        let b = vec![COVERED; 4];
+        let mut c = b.clone();
+        c[3] = [0.5, 0.25, 1.0, 0.0];
+        let r = compare(&c, &b, 2, 2, Tolerance::default());
+        assert_eq!(r.emptiness_mismatches, 1);
+        assert!(!r.matches);
+    }
+}

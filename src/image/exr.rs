@@ -1,0 +1,173 @@
+//! Rendered EXR files: `R,G,B,A` as FLOAT (or HALF), AOV channels as FLOAT,
+//! ZIP compression, and header attributes that record where the image came
+//! from. Reading accepts any EXR with `R,G,B` (and optionally `A`) channels.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use ::exr::prelude::*;
+use smallvec::SmallVec;
+
+use super::{Aovs, Rendered};
+use crate::error::{Error, Result};
+use crate::output::write_atomic;
+
+/// Header attribute names.
+pub const ATTR_VERSION: &str = "vkshadeVersion";
+pub const ATTR_DEVICE: &str = "vkshadeDevice";
+pub const ATTR_SCENE: &str = "vkshadeScene";
+/// `n_max` of the scene, so that `compare` can apply SHADING.md's rule.
+pub const ATTR_MAX_EXPONENT: &str = "vkshadeMaxExponent";
+
+/// What the header records about a render.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HeaderInfo {
+    pub device: String,
+    pub scene: String,
+    pub max_exponent: f64,
+}
+
+/// Writes a rendered frame.
+pub fn write_exr(img: &Rendered, info: &HeaderInfo, half: bool, path: &Path) -> Result<()> {
+    let color = |c: usize| -> FlatSamples {
+        if half {
+            FlatSamples::F16(img.rgba.iter().map(|p| f16::from_f32(p[c])).collect())
+        } else {
+            FlatSamples::F32(img.rgba.iter().map(|p| p[c]).collect())
+        }
+    };
+    let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
+    for (c, name) in ["R", "G", "B", "A"].iter().enumerate() {
+        list.push(AnyChannel::new(*name, color(c)));
+    }
+    if let Some(aovs) = &img.aovs {
+        push_aovs(&mut list, aovs);
+    }
+
+    let mut attributes = LayerAttributes::default();
+    let mut text = |k: &str, v: &str| {
+        attributes
+            .other
+            .insert(Text::from(k), AttributeValue::Text(Text::from(v)));
+    };
+    text(ATTR_VERSION, concat!("vkshade ", env!("CARGO_PKG_VERSION")));
+    text(ATTR_DEVICE, &info.device);
+    text(ATTR_SCENE, &info.scene);
+    attributes.other.insert(
+        Text::from(ATTR_MAX_EXPONENT),
+        AttributeValue::F64(info.max_exponent),
+    );
+    attributes.software_name = Some(Text::from(concat!("vkshade ", env!("CARGO_PKG_VERSION"))));
+
+    let layer = Layer::new(
+        (img.width as usize, img.height as usize),
+        attributes,
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(list),
+    );
+    let image = Image::from_layer(layer);
+    write_atomic(path, |w| {
+        image.write().to_buffered(w).map_err(|e| Error::Exr {
+            path: path.to_path_buf(),
+            message: format!("could not write: {e}"),
+        })
+    })
+}
+
+fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs) {
+    for (prefix, data) in [
+        ("ambient", &aovs.ambient),
+        ("diffuse", &aovs.diffuse),
+        ("specular", &aovs.specular),
+    ] {
+        for (c, ch) in ["R", "G", "B"].iter().enumerate() {
+            let samples = FlatSamples::F32(data.iter().map(|p| p[c]).collect());
+            list.push(AnyChannel::new(format!("{prefix}.{ch}").as_str(), samples));
+        }
+    }
+    let count = FlatSamples::F32(aovs.lightcount.iter().map(|&n| n as f32).collect());
+    list.push(AnyChannel::new("lightcount.Y", count));
+}
+
+/// An EXR read back: its size, every channel of its first part as f32, the
+/// sample type of each, and its text and number attributes.
+#[derive(Debug, Clone)]
+pub struct ExrImage {
+    pub width: u32,
+    pub height: u32,
+    pub channels: BTreeMap<String, Vec<f32>>,
+    pub sample_types: BTreeMap<String, SampleType>,
+    pub attributes: BTreeMap<String, String>,
+}
+
+impl ExrImage {
+    /// RGBA pixels from `R,G,B` and `A` (1 where the file has no alpha),
+    /// or `None` if a colour channel is missing.
+    pub fn rgba(&self) -> Option<Vec<[f32; 4]>> {
+        let (r, g, b) = (
+            self.channels.get("R")?,
+            self.channels.get("G")?,
+            self.channels.get("B")?,
+        );
+        let a = self.channels.get("A");
+        Some(
+            (0..r.len())
+                .map(|i| [r[i], g[i], b[i], a.map_or(1.0, |a| a[i])])
+                .collect(),
+        )
+    }
+
+    /// The header's `n_max`, if vkshade wrote it.
+    pub fn max_exponent(&self) -> Option<f64> {
+        self.attributes.get(ATTR_MAX_EXPONENT)?.parse().ok()
+    }
+}
+
+/// Reads the first part of any flat EXR file.
+pub fn read_exr(path: &Path) -> Result<ExrImage> {
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| match e {
+            ::exr::error::Error::Io(io) => Error::io(path, io),
+            other => Error::Exr {
+                path: path.to_path_buf(),
+                message: format!("not a readable OpenEXR file: {other}"),
+            },
+        })?;
+    let layer = image.layer_data;
+    let mut channels = BTreeMap::new();
+    let mut sample_types = BTreeMap::new();
+    for c in &layer.channel_data.list {
+        let name = c.name.to_string();
+        let ty = match &c.sample_data {
+            FlatSamples::F16(_) => SampleType::F16,
+            FlatSamples::F32(_) => SampleType::F32,
+            FlatSamples::U32(_) => SampleType::U32,
+        };
+        sample_types.insert(name.clone(), ty);
+        channels.insert(name, c.sample_data.values_as_f32().collect());
+    }
+    let mut attributes = BTreeMap::new();
+    for (k, v) in &layer.attributes.other {
+        let value = match v {
+            AttributeValue::Text(t) => t.to_string(),
+            AttributeValue::F64(x) => x.to_string(),
+            AttributeValue::F32(x) => x.to_string(),
+            AttributeValue::I32(x) => x.to_string(),
+            _ => continue,
+        };
+        attributes.insert(k.to_string(), value);
+    }
+    Ok(ExrImage {
+        width: layer.size.0 as u32,
+        height: layer.size.1 as u32,
+        channels,
+        sample_types,
+        attributes,
+    })
+}

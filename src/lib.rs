@@ -1,0 +1,20 @@
+//! vkshade: many-light shading of G-buffers on Vulkan compute, checked
+//! against a CPU oracle.
+//!
+//! The pieces, in the order data flows: [`scene`] reads and validates a
+//! scene file; [`gbuffer`] loads or ray-casts its G-buffer; [`gpu`] shades
+//! it on a Vulkan device and [`oracle`] shades it on the CPU in f64;
+//! [`image`] writes EXR and PNG files and compares two images under the
+//! precision rule of SHADING.md.
+
+#![warn(unsafe_op_in_unsafe_fn)]
+
+pub mod error;
+pub mod gbuffer;
+pub mod gpu;
+pub mod image;
+pub mod oracle;
+pub mod output;
+pub mod scene;
+
+pub use error::{Error, Result};

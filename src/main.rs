@@ -1,0 +1,9 @@
+//! The `vkshade` command line (CLI.md).
+
+mod cli;
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    cli::main()
+}

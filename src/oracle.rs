@@ -1,0 +1,196 @@
+//! The CPU oracle: SHADING.md written out plainly in f64.
+//!
+//! It shares nothing with the GPU path but the validated scene types, so a
+//! mistake in the shader or in the GPU data layout cannot hide in both. It
+//! is written for reading, not speed; rows are shaded in parallel.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::gbuffer::GBuffer;
+use crate::image::{Aovs, Rendered};
+use crate::scene::{Camera, Falloff, Light, LightKind, Material, Scene, SpecularModel};
+
+/// One pixel's result, split as SHADING.md's AOVs.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PixelShade {
+    pub ambient: DVec3,
+    pub diffuse: DVec3,
+    pub specular: DVec3,
+    pub lightcount: u32,
+}
+
+impl PixelShade {
+    pub fn total(&self) -> DVec3 {
+        self.ambient + self.diffuse + self.specular
+    }
+}
+
+/// `x^n` with `x^0 = 1` (also for `x = 0`).
+fn pow0(x: f64, n: f64) -> f64 {
+    if n == 0.0 { 1.0 } else { x.powf(n) }
+}
+
+fn saturate(x: f64) -> f64 {
+    x.clamp(0.0, 1.0)
+}
+
+/// The view vector `v` at `p`.
+pub fn view_vector(camera: &Camera, p: DVec3) -> DVec3 {
+    match *camera {
+        Camera::Perspective { position } => (position - p).normalize(),
+        Camera::Orthographic { direction } => -direction.normalize(),
+    }
+}
+
+/// One light's `(k_d·I_d, k_s·I_s)` at a surface point, or `None` where it
+/// adds nothing (`s·a = 0` or `ndotl ≤ 0`).
+pub fn light_contribution(
+    light: &Light,
+    material: &Material,
+    model: SpecularModel,
+    p: DVec3,
+    n: DVec3,
+    v: DVec3,
+) -> Option<(DVec3, DVec3)> {
+    let (u, dist) = match light.kind {
+        LightKind::Directional { direction } => (direction, f64::INFINITY),
+        LightKind::Point { position } | LightKind::Spot { position, .. } => {
+            let d = p - position;
+            let dist = d.length();
+            if dist == 0.0 {
+                // The direction is undefined at the light itself.
+                return None;
+            }
+            (d / dist, dist)
+        }
+    };
+
+    let s = match light.kind {
+        LightKind::Spot {
+            direction,
+            cone_angle_deg,
+            exponent,
+            ..
+        } => {
+            let cos_phi = u.dot(direction);
+            if cos_phi < (cone_angle_deg.to_radians() / 2.0).cos() {
+                0.0
+            } else {
+                pow0(cos_phi.max(0.0), exponent)
+            }
+        }
+        _ => 1.0,
+    };
+
+    let a = match light.kind {
+        LightKind::Directional { .. } => 1.0,
+        _ => {
+            let f = match light.falloff {
+                Falloff::None => 1.0,
+                Falloff::InverseSquare => 1.0 / (dist * dist).max(1e-4),
+            };
+            let w = match light.range {
+                None => 1.0,
+                Some(r) => saturate(1.0 - (dist / r).powi(4)).powi(2),
+            };
+            f * w
+        }
+    };
+
+    if s * a <= 0.0 {
+        return None;
+    }
+    let c_in = light.color * s * a;
+
+    let ndotl = -u.dot(n);
+    if ndotl <= 0.0 {
+        return None;
+    }
+    let i_d = ndotl * (c_in * material.diffuse);
+    let spec = match model {
+        SpecularModel::Phong => {
+            let r = u - 2.0 * u.dot(n) * n;
+            pow0(r.dot(v).max(0.0), material.exponent)
+        }
+        SpecularModel::Blinn => {
+            let h = (v - u).normalize();
+            pow0(n.dot(h).max(0.0), material.exponent)
+        }
+    };
+    let i_s = spec * (c_in * material.specular);
+    Some((material.kd * i_d, material.ks * i_s))
+}
+
+/// Shades one covered pixel.
+pub fn shade_pixel(scene: &Scene, p: DVec3, n_raw: DVec3, material_id: u32) -> PixelShade {
+    let n = n_raw.normalize();
+    let m = &scene.materials[material_id as usize];
+    let v = view_vector(&scene.camera, p);
+    let mut out = PixelShade {
+        ambient: m.ka * (scene.ambient * m.ambient),
+        ..PixelShade::default()
+    };
+    for light in &scene.lights {
+        if let Some((d, s)) = light_contribution(light, m, scene.specular_model, p, n, v) {
+            out.diffuse += d;
+            out.specular += s;
+            out.lightcount += 1;
+        }
+    }
+    out
+}
+
+/// Shades a whole G-buffer; `aovs` keeps the separated components.
+pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Rendered {
+    let w = g.width as usize;
+    let shades: Vec<Option<PixelShade>> = (0..g.height as usize)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            (0..w).map(move |x| {
+                let i = y * w + x;
+                if g.is_empty_pixel(i) {
+                    return None;
+                }
+                let p = DVec3::from(g.position[i].map(f64::from));
+                let n = DVec3::from(g.normal[i].map(f64::from));
+                Some(shade_pixel(scene, p, n, g.material[i]))
+            })
+        })
+        .collect();
+
+    let bg = scene.background.as_vec3();
+    let rgba = shades
+        .iter()
+        .map(|s| match s {
+            None => [bg.x, bg.y, bg.z, 0.0],
+            Some(s) => {
+                let c = s.total().as_vec3();
+                [c.x, c.y, c.z, 1.0]
+            }
+        })
+        .collect();
+    let aovs = aovs.then(|| {
+        let part = |f: fn(&PixelShade) -> DVec3| {
+            shades
+                .iter()
+                .map(|s| s.as_ref().map_or([0.0; 3], |s| f(s).as_vec3().to_array()))
+                .collect()
+        };
+        Aovs {
+            ambient: part(|s| s.ambient),
+            diffuse: part(|s| s.diffuse),
+            specular: part(|s| s.specular),
+            lightcount: shades
+                .iter()
+                .map(|s| s.map_or(0, |s| s.lightcount))
+                .collect(),
+        }
+    });
+    Rendered {
+        width: g.width,
+        height: g.height,
+        rgba,
+        aovs,
+    }
+}

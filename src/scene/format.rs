@@ -1,0 +1,173 @@
+//! The scene file as it is written (SCENE.md), before validation.
+//!
+//! Every struct rejects unknown fields so that a typo never passes silently.
+//! Lights are one flat struct rather than a tagged enum: serde buffers
+//! tagged enums, which would lose the JSON path of an error inside a light,
+//! and a flat struct lets validation say "`cone_angle` is not a field of a
+//! point light" instead of "unknown field".
+
+use serde::{Deserialize, Serialize};
+
+pub type Rgb = [f64; 3];
+pub type Vec3 = [f64; 3];
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    pub camera: CameraFile,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ambient: Option<Rgb>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub background: Option<Rgb>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub specular_model: Option<SpecularModel>,
+    pub materials: Vec<MaterialFile>,
+    #[serde(default)]
+    pub lights: Vec<LightFile>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub light_sets: Vec<LightSetFile>,
+    pub gbuffer: GBufferFile,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<Vec3>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction: Option<Vec3>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpecularModel {
+    Phong,
+    Blinn,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diffuse: Option<Rgb>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub specular: Option<Rgb>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exponent: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ka: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kd: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ks: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ambient: Option<Rgb>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LightType {
+    Point,
+    #[serde(alias = "parallel")]
+    Directional,
+    Spot,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Falloff {
+    None,
+    InverseSquare,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightFile {
+    #[serde(rename = "type")]
+    pub kind: LightType,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<Vec3>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction: Option<Vec3>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cone_angle: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exponent: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub color: Option<Rgb>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub luminance: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chroma: Option<Rgb>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intensity: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub falloff: Option<Falloff>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LightSetKind {
+    Point,
+    Spot,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundsFile {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightSetFile {
+    pub kind: LightSetKind,
+    pub count: u64,
+    pub seed: u64,
+    pub bounds: BoundsFile,
+    pub luminance: [f64; 2],
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub falloff: Option<Falloff>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cone_angle: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exponent: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GBufferFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exr: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layer: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub procedural: Option<ProceduralFile>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProceduralFile {
+    pub preset: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub width: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height: Option<u32>,
+    /// Perspective: the point the camera looks at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub look_at: Option<Vec3>,
+    /// Perspective: vertical field of view in degrees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fov_deg: Option<f64>,
+    /// Orthographic: the height of the view in world units.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub view_height: Option<f64>,
+    /// Orthographic: the point at the centre of the view.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<Vec3>,
+}

@@ -1,0 +1,448 @@
+//! From the file model to the validated [`Scene`]: defaults, rules, and
+//! errors that name the JSON path of the bad value.
+
+use std::path::Path;
+
+use glam::DVec3;
+
+use super::format::{
+    self, Falloff, GBufferFile, LightFile, LightType, MaterialFile, ProceduralFile, SceneFile,
+    SpecularModel,
+};
+use super::{Camera, GBufferSource, Light, LightKind, Material, Procedural, Scene, light_sets};
+use crate::error::{Error, Result};
+
+/// The largest procedural G-buffer side, as for any frame (CLI.md).
+pub const MAX_SIDE: u32 = 16384;
+
+struct Checker<'a> {
+    label: &'a str,
+}
+
+impl Checker<'_> {
+    fn err(&self, place: impl Into<String>, message: impl Into<String>) -> Error {
+        Error::input(self.label, place, message)
+    }
+
+    fn finite(&self, place: &str, x: f64) -> Result<f64> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(self.err(place, format!("expected a finite number, got {x}")))
+        }
+    }
+
+    fn vec3(&self, place: &str, v: [f64; 3]) -> Result<DVec3> {
+        for (i, x) in v.iter().enumerate() {
+            self.finite(&format!("{place}[{i}]"), *x)?;
+        }
+        Ok(DVec3::from_array(v))
+    }
+
+    fn non_negative(&self, place: &str, x: f64) -> Result<f64> {
+        let x = self.finite(place, x)?;
+        if x < 0.0 {
+            return Err(self.err(place, format!("expected a number ≥ 0, got {x}")));
+        }
+        Ok(x)
+    }
+
+    fn color(&self, place: &str, v: [f64; 3]) -> Result<DVec3> {
+        for (i, x) in v.iter().enumerate() {
+            let at = format!("{place}[{i}]");
+            self.finite(&at, *x)?;
+            if *x < 0.0 {
+                return Err(self.err(at, format!("colours must not be negative, got {x}")));
+            }
+        }
+        Ok(DVec3::from_array(v))
+    }
+
+    fn direction(&self, place: &str, v: [f64; 3]) -> Result<DVec3> {
+        let d = self.vec3(place, v)?;
+        let len = d.length();
+        if !(len > 1e-12) || !len.is_finite() {
+            return Err(self.err(place, "a direction must not be zero-length"));
+        }
+        Ok(d / len)
+    }
+
+    fn cone_angle(&self, place: &str, x: f64) -> Result<f64> {
+        let x = self.finite(place, x)?;
+        if !(x > 0.0 && x <= 180.0) {
+            return Err(self.err(
+                place,
+                format!("a cone angle must be in (0, 180] degrees, got {x}"),
+            ));
+        }
+        Ok(x)
+    }
+
+    fn range(&self, place: &str, x: f64) -> Result<f64> {
+        let x = self.finite(place, x)?;
+        if x <= 0.0 {
+            return Err(self.err(place, format!("a range must be > 0, got {x}")));
+        }
+        Ok(x)
+    }
+
+    fn absent<T>(&self, place: &str, v: &Option<T>, kind: &str) -> Result<()> {
+        match v {
+            Some(_) => Err(self.err(place, format!("not a field of a {kind} light"))),
+            None => Ok(()),
+        }
+    }
+
+    fn required<T: Copy>(&self, place: &str, v: Option<T>, kind: &str) -> Result<T> {
+        v.ok_or_else(|| self.err(place, format!("a {kind} light needs this field")))
+    }
+}
+
+pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result<Scene> {
+    let c = Checker { label };
+
+    let camera = match (file.camera.position, file.camera.direction) {
+        (Some(p), None) => Camera::Perspective {
+            position: c.vec3("camera.position", p)?,
+        },
+        (None, Some(d)) => Camera::Orthographic {
+            direction: c.direction("camera.direction", d)?,
+        },
+        (Some(_), Some(_)) => {
+            return Err(c.err(
+                "camera",
+                "give exactly one of `position` (perspective) or `direction` (orthographic), not both",
+            ));
+        }
+        (None, None) => {
+            return Err(c.err(
+                "camera",
+                "give exactly one of `position` (perspective) or `direction` (orthographic)",
+            ));
+        }
+    };
+
+    let ambient = c.color("ambient", file.ambient.unwrap_or([0.0; 3]))?;
+    let background = c.color("background", file.background.unwrap_or([0.0; 3]))?;
+
+    if file.materials.is_empty() {
+        return Err(c.err("materials", "at least one material is needed"));
+    }
+    let materials = file
+        .materials
+        .iter()
+        .enumerate()
+        .map(|(i, m)| material(&c, &format!("materials[{i}]"), m))
+        .collect::<Result<Vec<_>>>()?;
+
+    let mut lights = file
+        .lights
+        .iter()
+        .enumerate()
+        .map(|(i, l)| light(&c, &format!("lights[{i}]"), l))
+        .collect::<Result<Vec<_>>>()?;
+    for (i, set) in file.light_sets.iter().enumerate() {
+        let place = format!("light_sets[{i}]");
+        light_sets::check(&|p, m| c.err(p, m), &place, set)?;
+        lights.extend(light_sets::generate(set));
+    }
+
+    let gbuffer = gbuffer(&c, &file.gbuffer, base_dir, &camera)?;
+
+    Ok(Scene {
+        camera,
+        ambient,
+        background,
+        specular_model: file.specular_model.unwrap_or(SpecularModel::Phong),
+        materials,
+        lights,
+        gbuffer,
+        label: label.to_string(),
+    })
+}
+
+fn material(c: &Checker, at: &str, m: &MaterialFile) -> Result<Material> {
+    let d = Material::default();
+    let get = |name: &str, v: Option<f64>, default: f64| -> Result<f64> {
+        v.map_or(Ok(default), |x| c.non_negative(&format!("{at}.{name}"), x))
+    };
+    let rgb = |name: &str, v: Option<[f64; 3]>, default: DVec3| -> Result<DVec3> {
+        v.map_or(Ok(default), |x| c.color(&format!("{at}.{name}"), x))
+    };
+    Ok(Material {
+        diffuse: rgb("diffuse", m.diffuse, d.diffuse)?,
+        specular: rgb("specular", m.specular, d.specular)?,
+        exponent: get("exponent", m.exponent, d.exponent)?,
+        ka: get("ka", m.ka, d.ka)?,
+        kd: get("kd", m.kd, d.kd)?,
+        ks: get("ks", m.ks, d.ks)?,
+        ambient: rgb("ambient", m.ambient, d.ambient)?,
+    })
+}
+
+fn light(c: &Checker, at: &str, l: &LightFile) -> Result<Light> {
+    let f = |name: &str| format!("{at}.{name}");
+    let kind_name = match l.kind {
+        LightType::Point => "point",
+        LightType::Directional => "directional",
+        LightType::Spot => "spot",
+    };
+    let kind = match l.kind {
+        LightType::Point => {
+            c.absent(&f("direction"), &l.direction, kind_name)?;
+            c.absent(&f("cone_angle"), &l.cone_angle, kind_name)?;
+            c.absent(&f("exponent"), &l.exponent, kind_name)?;
+            let p = c.required(&f("position"), l.position, kind_name)?;
+            LightKind::Point {
+                position: c.vec3(&f("position"), p)?,
+            }
+        }
+        LightType::Directional => {
+            c.absent(&f("position"), &l.position, kind_name)?;
+            c.absent(&f("cone_angle"), &l.cone_angle, kind_name)?;
+            c.absent(&f("exponent"), &l.exponent, kind_name)?;
+            c.absent(&f("range"), &l.range, kind_name)?;
+            c.absent(&f("falloff"), &l.falloff, kind_name)?;
+            let d = c.required(&f("direction"), l.direction, kind_name)?;
+            LightKind::Directional {
+                direction: c.direction(&f("direction"), d)?,
+            }
+        }
+        LightType::Spot => {
+            let p = c.required(&f("position"), l.position, kind_name)?;
+            let d = c.required(&f("direction"), l.direction, kind_name)?;
+            let cone = c.required(&f("cone_angle"), l.cone_angle, kind_name)?;
+            LightKind::Spot {
+                position: c.vec3(&f("position"), p)?,
+                direction: c.direction(&f("direction"), d)?,
+                cone_angle_deg: c.cone_angle(&f("cone_angle"), cone)?,
+                exponent: c.non_negative(&f("exponent"), l.exponent.unwrap_or(1.0))?,
+            }
+        }
+    };
+
+    let base = match (l.color, l.luminance, l.chroma) {
+        (Some(rgb), None, None) => c.color(&f("color"), rgb)?,
+        (None, Some(y), chroma) => {
+            let y = c.non_negative(&f("luminance"), y)?;
+            let chroma = c.color(&f("chroma"), chroma.unwrap_or([1.0; 3]))?;
+            let sum = chroma.x + chroma.y + chroma.z;
+            if !(sum > 0.0) {
+                return Err(c.err(f("chroma"), "a chroma must have a positive sum"));
+            }
+            y * chroma / sum
+        }
+        (Some(_), Some(_), _) => {
+            return Err(c.err(
+                f("luminance"),
+                "give either `color` or `luminance` (with `chroma`), not both",
+            ));
+        }
+        (Some(_), None, Some(_)) => {
+            return Err(c.err(f("chroma"), "`chroma` goes with `luminance`, not `color`"));
+        }
+        (None, None, Some(_)) => {
+            return Err(c.err(f("luminance"), "`chroma` needs a `luminance`"));
+        }
+        (None, None, None) => {
+            return Err(c.err(at, "a light needs `color` or `luminance` (with `chroma`)"));
+        }
+    };
+    let intensity = c.non_negative(&f("intensity"), l.intensity.unwrap_or(1.0))?;
+    let range = l.range.map(|r| c.range(&f("range"), r)).transpose()?;
+
+    Ok(Light {
+        kind,
+        color: base * intensity,
+        range,
+        falloff: l.falloff.unwrap_or(Falloff::None),
+    })
+}
+
+fn gbuffer(
+    c: &Checker,
+    g: &GBufferFile,
+    base_dir: &Path,
+    camera: &Camera,
+) -> Result<GBufferSource> {
+    match (&g.exr, &g.procedural) {
+        (Some(path), None) => Ok(GBufferSource::Exr {
+            path: base_dir.join(path),
+            layer: g.layer.clone(),
+        }),
+        (None, Some(p)) => {
+            if g.layer.is_some() {
+                return Err(c.err("gbuffer.layer", "`layer` goes with `exr`"));
+            }
+            procedural(c, p, camera).map(GBufferSource::Procedural)
+        }
+        (Some(_), Some(_)) => Err(c.err(
+            "gbuffer",
+            "give exactly one of `exr` or `procedural`, not both",
+        )),
+        (None, None) => Err(c.err("gbuffer", "give one of `exr` or `procedural`")),
+    }
+}
+
+fn procedural(c: &Checker, p: &ProceduralFile, camera: &Camera) -> Result<Procedural> {
+    if !crate::gbuffer::PRESETS.contains(&p.preset.as_str()) {
+        return Err(c.err(
+            "gbuffer.procedural.preset",
+            format!(
+                "unknown preset {:?}; the presets are {}",
+                p.preset,
+                crate::gbuffer::PRESETS.join(", ")
+            ),
+        ));
+    }
+    let side = |name: &str, v: Option<u32>, default: u32| -> Result<u32> {
+        let v = v.unwrap_or(default);
+        if v == 0 || v > MAX_SIDE {
+            return Err(c.err(
+                format!("gbuffer.procedural.{name}"),
+                format!("expected 1 to {MAX_SIDE} pixels, got {v}"),
+            ));
+        }
+        Ok(v)
+    };
+    let fov_deg = c.finite("gbuffer.procedural.fov_deg", p.fov_deg.unwrap_or(45.0))?;
+    if !(fov_deg > 0.0 && fov_deg < 180.0) {
+        return Err(c.err(
+            "gbuffer.procedural.fov_deg",
+            format!("a field of view must be in (0, 180) degrees, got {fov_deg}"),
+        ));
+    }
+    let view_height = c.finite(
+        "gbuffer.procedural.view_height",
+        p.view_height.unwrap_or(7.0),
+    )?;
+    if view_height <= 0.0 {
+        return Err(c.err("gbuffer.procedural.view_height", "expected a number > 0"));
+    }
+    let look_at = c.vec3(
+        "gbuffer.procedural.look_at",
+        p.look_at.unwrap_or([0.0, 0.6, 0.0]),
+    )?;
+    if let Camera::Perspective { position } = camera {
+        if (*position - look_at).length() < 1e-9 {
+            return Err(c.err(
+                "gbuffer.procedural.look_at",
+                "the camera must not be at the point it looks at",
+            ));
+        }
+    }
+    Ok(Procedural {
+        preset: p.preset.clone(),
+        width: side("width", p.width, 640)?,
+        height: side("height", p.height, 360)?,
+        look_at,
+        fov_deg,
+        view_height,
+        center: c.vec3(
+            "gbuffer.procedural.center",
+            p.center.unwrap_or([0.0, 0.6, 0.0]),
+        )?,
+    })
+}
+
+/// The inverse of [`validate`], with every light explicit and every default
+/// written out.
+pub(super) fn to_file(s: &Scene) -> SceneFile {
+    let arr = |v: DVec3| v.to_array();
+    let camera = match s.camera {
+        Camera::Perspective { position } => format::CameraFile {
+            position: Some(arr(position)),
+            direction: None,
+        },
+        Camera::Orthographic { direction } => format::CameraFile {
+            position: None,
+            direction: Some(arr(direction)),
+        },
+    };
+    let materials = s
+        .materials
+        .iter()
+        .map(|m| MaterialFile {
+            diffuse: Some(arr(m.diffuse)),
+            specular: Some(arr(m.specular)),
+            exponent: Some(m.exponent),
+            ka: Some(m.ka),
+            kd: Some(m.kd),
+            ks: Some(m.ks),
+            ambient: Some(arr(m.ambient)),
+        })
+        .collect();
+    let lights = s
+        .lights
+        .iter()
+        .map(|l| {
+            let mut out = LightFile {
+                kind: LightType::Point,
+                position: None,
+                direction: None,
+                cone_angle: None,
+                exponent: None,
+                color: Some(arr(l.color)),
+                luminance: None,
+                chroma: None,
+                intensity: Some(1.0),
+                range: l.range,
+                falloff: None,
+            };
+            match l.kind {
+                LightKind::Point { position } => {
+                    out.position = Some(arr(position));
+                    out.falloff = Some(l.falloff);
+                }
+                LightKind::Directional { direction } => {
+                    out.kind = LightType::Directional;
+                    out.direction = Some(arr(direction));
+                }
+                LightKind::Spot {
+                    position,
+                    direction,
+                    cone_angle_deg,
+                    exponent,
+                } => {
+                    out.kind = LightType::Spot;
+                    out.position = Some(arr(position));
+                    out.direction = Some(arr(direction));
+                    out.cone_angle = Some(cone_angle_deg);
+                    out.exponent = Some(exponent);
+                    out.falloff = Some(l.falloff);
+                }
+            }
+            out
+        })
+        .collect();
+    let gbuffer = match &s.gbuffer {
+        GBufferSource::Exr { path, layer } => GBufferFile {
+            exr: Some(path.display().to_string()),
+            layer: layer.clone(),
+            procedural: None,
+        },
+        GBufferSource::Procedural(p) => GBufferFile {
+            exr: None,
+            layer: None,
+            procedural: Some(ProceduralFile {
+                preset: p.preset.clone(),
+                width: Some(p.width),
+                height: Some(p.height),
+                look_at: Some(arr(p.look_at)),
+                fov_deg: Some(p.fov_deg),
+                view_height: Some(p.view_height),
+                center: Some(arr(p.center)),
+            }),
+        },
+    };
+    SceneFile {
+        camera,
+        ambient: Some(arr(s.ambient)),
+        background: Some(arr(s.background)),
+        specular_model: Some(s.specular_model),
+        materials,
+        lights,
+        light_sets: Vec::new(),
+        gbuffer,
+    }
+}
