@@ -182,3 +182,70 @@ pub fn generate(set: &LightSetFile) -> Vec<Light> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn set(kind: &str, seed: u64) -> LightSetFile {
+        serde_json::from_str(&format!(
+            r#"{{"kind": "{kind}", "count": 3, "seed": {seed}, "bounds": {{"min": [-1, 0, -1], "max": [1, 2, 1]}},
+                "luminance": [1, 2], "range": [0.5, 1.5]}}"#
+        ))
+        .unwrap()
+    }
+
+    /// The first lights of a pinned set: a change to the generator or to
+    /// the order of draws changes every scene that uses `light_sets`.
+    #[test]
+    fn a_seed_gives_the_pinned_lights() {
+        let want = [
+            ([0.23416808573529124, 0.012570179533213377, 0.8785910606384277],
+             [-0.9386812945313934, -0.14203129126690328, -0.31417278621472555], 37.85927520133555,
+             [0.5715529874396007, 0.27524481740271844, 0.4953213561972719], 0.7516718397382647),
+            ([0.15067329723387957, 0.7781916530802846, 0.28303446155041456],
+             [-0.6637710938439314, -0.22518613934516907, -0.7132314754860787], 49.11681984551251,
+             [0.7762422419598327, 0.5465822824792149, 0.660297905837078], 0.8338060881942511),
+            ([-0.9246797426603734, 0.21583291562274098, -0.6542417905293405],
+             [-0.868966409163146, -0.15979975531809032, 0.46836035052765335], 44.67973931692541,
+             [0.6245342968962054, 0.3231239661827317, 0.5482101753102152], 0.5093676133546978),
+        ];
+        let got = generate(&set("spot", 42));
+        assert_eq!(got.len(), 3);
+        let close = |a: DVec3, b: [f64; 3]| (a - DVec3::from(b)).abs().max_element() < 1e-12;
+        for (l, (p, d, cone, c, r)) in got.iter().zip(want) {
+            let LightKind::Spot { position, direction, cone_angle_deg, exponent } = l.kind else { panic!("a spot") };
+            assert!(close(position, p) && close(direction, d) && close(l.color, c), "{l:?}");
+            assert!((cone_angle_deg - cone).abs() < 1e-12 && exponent == 1.0);
+            assert!((l.range.unwrap() - r).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn same_seed_same_lights_other_seed_other_lights() {
+        assert_eq!(generate(&set("point", 5)), generate(&set("point", 5)));
+        assert_ne!(generate(&set("point", 5)), generate(&set("point", 6)));
+    }
+
+    #[test]
+    fn lights_stay_inside_their_bounds_and_intervals() {
+        let mut s = set("spot", 1);
+        s.count = 5000;
+        for l in generate(&s) {
+            let LightKind::Spot { position, direction, cone_angle_deg, .. } = l.kind else { panic!() };
+            assert!(position.cmpge(DVec3::new(-1.0, 0.0, -1.0)).all() && position.cmple(DVec3::new(1.0, 2.0, 1.0)).all());
+            assert!((direction.length() - 1.0).abs() < 1e-12 && direction.y <= 0.0);
+            assert!((20.0..=60.0).contains(&cone_angle_deg));
+            let lum = l.color.x + l.color.y + l.color.z;
+            assert!((1.0..=2.0).contains(&(lum + 1e-12)) && l.color.min_element() > 0.0);
+            assert!((0.5..=1.5).contains(&l.range.unwrap()));
+        }
+    }
+
+    #[test]
+    fn a_million_lights_generate_quickly_enough_to_be_usable() {
+        let mut s = set("point", 9);
+        s.count = 1 << 20;
+        assert_eq!(generate(&s).len(), 1 << 20);
+    }
+}

@@ -170,11 +170,8 @@ pub fn parse_file(text: &str, label: &str) -> Result<format::SceneFile> {
     let file: format::SceneFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        let place = if path == "." || path.is_empty() || inner.is_syntax() || inner.is_eof() {
-            format!("line {} column {}", inner.line(), inner.column())
-        } else {
-            path
-        };
+        let at = format!("line {} column {}", inner.line(), inner.column());
+        let place = if path == "." || path.is_empty() { at } else { format!("{path} ({at})") };
         Error::input(label, place, strip_position(&inner.to_string()))
     })?;
     de.end().map_err(|e| {

@@ -1,0 +1,170 @@
+//! Helpers shared by the integration tests: scenes built in code, one GPU
+//! context per test binary (validation on), and the oracle check.
+#![allow(dead_code)] // each test binary uses a different subset
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use glam::DVec3;
+use vkshade::gbuffer::{self, GBuffer};
+use vkshade::gpu::{Context, ContextOptions, GpuShader, RenderOptions};
+use vkshade::image::{self, CompareReport, HeaderInfo, Rendered, Tolerance};
+use vkshade::oracle;
+use vkshade::scene::{Camera, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpecularModel};
+
+/// The test binary's one shader, on the default device with validation.
+pub fn gpu() -> &'static Mutex<GpuShader> {
+    static SHADER: OnceLock<Mutex<GpuShader>> = OnceLock::new();
+    SHADER.get_or_init(|| {
+        let options = ContextOptions { device: std::env::var("VKSHADE_DEVICE").ok(), validation: true };
+        let ctx: Arc<Context> = Context::new(&options).expect("a Vulkan device with the validation layer");
+        Mutex::new(GpuShader::new(&ctx).expect("the shading pipeline"))
+    })
+}
+
+pub fn render_gpu_with(scene: &Scene, g: &GBuffer, options: &RenderOptions) -> Rendered {
+    let mut shader = gpu().lock().unwrap_or_else(|p| p.into_inner());
+    let (img, _) = shader.render(scene, g, options).expect("GPU render");
+    assert_eq!(shader.context().validation_messages(), 0, "validation messages were reported");
+    img
+}
+
+pub fn render_gpu(scene: &Scene, g: &GBuffer) -> Rendered {
+    render_gpu_with(scene, g, &RenderOptions { aovs: true, ..RenderOptions::default() })
+}
+
+pub fn default_material() -> Material {
+    Material::default()
+}
+
+pub fn perspective() -> Camera {
+    Camera::Perspective { position: DVec3::new(0.0, 2.6, 7.8) }
+}
+
+/// A scene over the `demo` preset at `w`×`h`, with the given lights.
+pub fn scene_with(lights: Vec<Light>, camera: Camera, w: u32, h: u32) -> Scene {
+    Scene {
+        camera,
+        ambient: DVec3::splat(0.02),
+        background: DVec3::new(0.1, 0.2, 0.3),
+        specular_model: SpecularModel::Phong,
+        materials: vec![
+            Material { diffuse: DVec3::new(0.6, 0.6, 0.6), exponent: 16.0, ks: 0.5, ..Material::default() },
+            Material { diffuse: DVec3::new(0.9, 0.2, 0.1), exponent: 64.0, ..Material::default() },
+            Material { diffuse: DVec3::new(0.1, 0.5, 0.9), exponent: 500.0, ..Material::default() },
+            Material { diffuse: DVec3::new(0.8, 0.7, 0.2), specular: DVec3::new(1.0, 0.8, 0.5), exponent: 1.0, ..Material::default() },
+            Material { exponent: 0.0, ks: 0.1, ..Material::default() },
+            Material { ka: 3.0, kd: 0.5, ks: 2.0, ambient: DVec3::new(0.5, 1.0, 2.0), ..Material::default() },
+        ],
+        lights,
+        gbuffer: GBufferSource::Procedural(Procedural {
+            preset: "demo".into(),
+            width: w,
+            height: h,
+            look_at: DVec3::new(0.0, 0.6, 0.0),
+            fov_deg: 45.0,
+            view_height: 7.0,
+            center: DVec3::new(0.0, 0.6, 0.0),
+        }),
+        label: "<test>".into(),
+    }
+}
+
+pub fn small_scene(lights: Vec<Light>) -> Scene {
+    scene_with(lights, perspective(), 96, 64)
+}
+
+pub fn gbuffer_of(scene: &Scene) -> GBuffer {
+    GBuffer::for_scene(scene).expect("G-buffer")
+}
+
+pub fn point(position: [f64; 3], color: [f64; 3]) -> Light {
+    Light {
+        kind: LightKind::Point { position: DVec3::from(position) },
+        color: DVec3::from(color),
+        range: None,
+        falloff: Falloff::None,
+    }
+}
+
+pub fn directional(direction: [f64; 3], color: [f64; 3]) -> Light {
+    Light {
+        kind: LightKind::Directional { direction: DVec3::from(direction).normalize() },
+        color: DVec3::from(color),
+        range: None,
+        falloff: Falloff::None,
+    }
+}
+
+pub fn spot(position: [f64; 3], direction: [f64; 3], cone_angle_deg: f64, exponent: f64, color: [f64; 3]) -> Light {
+    Light {
+        kind: LightKind::Spot {
+            position: DVec3::from(position),
+            direction: DVec3::from(direction).normalize(),
+            cone_angle_deg,
+            exponent,
+        },
+        color: DVec3::from(color),
+        range: None,
+        falloff: Falloff::None,
+    }
+}
+
+pub fn out_dir() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("vkshade-tests");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Renders on the GPU and the oracle and asserts SHADING.md's precision
+/// rule, and that the image is not trivially empty or black. On failure
+/// the actual, expected and diff images are written for inspection.
+pub fn assert_gpu_matches_oracle(name: &str, scene: &Scene) -> (Rendered, Rendered) {
+    let g = gbuffer_of(scene);
+    assert_gpu_matches_oracle_on(name, scene, &g)
+}
+
+pub fn assert_gpu_matches_oracle_on(name: &str, scene: &Scene, g: &GBuffer) -> (Rendered, Rendered) {
+    let gpu = render_gpu(scene, g);
+    let cpu = oracle::render(scene, g, true);
+    let report = check(&gpu, &cpu, scene);
+    if !report.matches {
+        let dir = out_dir();
+        let info = HeaderInfo { device: "test".into(), scene: name.into(), max_exponent: scene.max_exponent() };
+        image::write_exr(&gpu, &info, false, &dir.join(format!("{name}-actual.exr"))).unwrap();
+        image::write_exr(&cpu, &info, false, &dir.join(format!("{name}-expected.exr"))).unwrap();
+        let diff = Rendered {
+            rgba: gpu.rgba.iter().zip(&cpu.rgba).map(|(a, b)| [(a[0] - b[0]).abs(), (a[1] - b[1]).abs(), (a[2] - b[2]).abs(), 1.0]).collect(),
+            aovs: None,
+            ..gpu.clone()
+        };
+        image::write_exr(&diff, &info, false, &dir.join(format!("{name}-diff.exr"))).unwrap();
+        panic!("{name}: GPU differs from the oracle: {report:#?}\nimages in {}", dir.display());
+    }
+    let covered = cpu.covered_pixels();
+    assert!(covered > 0, "{name}: no covered pixels, the test would prove nothing");
+    (gpu, cpu)
+}
+
+pub fn check(gpu: &Rendered, cpu: &Rendered, scene: &Scene) -> CompareReport {
+    assert_eq!((gpu.width, gpu.height), (cpu.width, cpu.height));
+    let tol = Tolerance { max_exponent: scene.max_exponent(), ..Tolerance::default() };
+    image::compare(&gpu.rgba, &cpu.rgba, gpu.width, gpu.height, tol)
+}
+
+/// The largest colour channel of the covered pixels.
+pub fn peak(img: &Rendered) -> f32 {
+    img.rgba.iter().filter(|p| p[3] > 0.0).flat_map(|p| p[..3].iter().copied()).fold(0.0, f32::max)
+}
+
+/// Light sum (diffuse + specular) of pixel `i`, from the AOVs.
+pub fn lit(img: &Rendered, i: usize) -> [f32; 3] {
+    let a = img.aovs.as_ref().expect("AOVs");
+    [0, 1, 2].map(|c| a.diffuse[i][c] + a.specular[i][c])
+}
+
+pub fn exr_gbuffer(g: &GBuffer, name: &str) -> PathBuf {
+    let path = out_dir().join(name);
+    gbuffer::write_exr(g, &path).unwrap();
+    path
+}

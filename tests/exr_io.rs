@@ -1,0 +1,101 @@
+//! EXR files: what is written reads back unchanged, with its header
+//! attributes, in FLOAT and HALF; G-buffers round-trip too.
+
+mod common;
+
+use common::*;
+use exr::prelude::SampleType;
+use vkshade::gbuffer::{self, GBuffer};
+use vkshade::image::{self, HeaderInfo};
+use vkshade::oracle;
+
+fn rendered() -> (vkshade::scene::Scene, vkshade::image::Rendered) {
+    let s = small_scene(vec![point([0.5, 3.0, 2.0], [2.0, 1.5, 1.0]), directional([-0.3, -1.0, -0.2], [0.5, 0.5, 0.5])]);
+    let g = gbuffer_of(&s);
+    let img = oracle::render(&s, &g, true);
+    (s, img)
+}
+
+fn info() -> HeaderInfo {
+    HeaderInfo { device: "llvmpipe (test)".into(), scene: "scenes/test.json".into(), max_exponent: 500.0 }
+}
+
+#[test]
+fn a_float_exr_reads_back_bit_for_bit_with_its_aovs() {
+    let (_, img) = rendered();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("out.exr");
+    image::write_exr(&img, &info(), false, &path).unwrap();
+    let back = image::read_exr(&path).unwrap();
+    assert_eq!((back.width, back.height), (img.width, img.height));
+    assert_eq!(back.rgba().unwrap(), img.rgba);
+    let aovs = img.aovs.as_ref().unwrap();
+    for (prefix, data) in [("ambient", &aovs.ambient), ("diffuse", &aovs.diffuse), ("specular", &aovs.specular)] {
+        for (c, ch) in ["R", "G", "B"].iter().enumerate() {
+            let name = format!("{prefix}.{ch}");
+            let want: Vec<f32> = data.iter().map(|p| p[c]).collect();
+            assert_eq!(back.channels[&name], want, "{name}");
+            assert_eq!(back.sample_types[&name], SampleType::F32);
+        }
+    }
+    let counts: Vec<f32> = aovs.lightcount.iter().map(|&n| n as f32).collect();
+    assert_eq!(back.channels["lightcount.Y"], counts);
+    for c in ["R", "G", "B", "A"] {
+        assert_eq!(back.sample_types[c], SampleType::F32);
+    }
+}
+
+#[test]
+fn the_header_records_version_device_scene_and_exponent() {
+    let (_, img) = rendered();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("out.exr");
+    image::write_exr(&img, &info(), false, &path).unwrap();
+    let back = image::read_exr(&path).unwrap();
+    assert_eq!(back.attributes["vkshadeVersion"], concat!("vkshade ", env!("CARGO_PKG_VERSION")));
+    assert_eq!(back.attributes["vkshadeDevice"], "llvmpipe (test)");
+    assert_eq!(back.attributes["vkshadeScene"], "scenes/test.json");
+    assert_eq!(back.max_exponent(), Some(500.0));
+}
+
+#[test]
+fn half_output_stores_half_samples() {
+    let (_, img) = rendered();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("half.exr");
+    image::write_exr(&img, &info(), true, &path).unwrap();
+    let back = image::read_exr(&path).unwrap();
+    for c in ["R", "G", "B", "A"] {
+        assert_eq!(back.sample_types[c], SampleType::F16, "{c}");
+    }
+    let want: Vec<[f32; 4]> = img.rgba.iter().map(|p| p.map(|v| half::f16::from_f32(v).to_f32())).collect();
+    assert_eq!(back.rgba().unwrap(), want);
+    let float = dir.path().join("float.exr");
+    image::write_exr(&img, &info(), false, &float).unwrap();
+    assert!(std::fs::metadata(&path).unwrap().len() < std::fs::metadata(&float).unwrap().len());
+}
+
+#[test]
+fn a_gbuffer_written_and_read_back_is_identical_and_shades_identically() {
+    let (s, img) = rendered();
+    let g = gbuffer_of(&s);
+    let path = exr_gbuffer(&g, "roundtrip-gbuffer.exr");
+    let back: GBuffer = gbuffer::read_exr(&path, None).unwrap();
+    assert_eq!(back, g);
+    let raw = image::read_exr(&path).unwrap();
+    assert_eq!(raw.sample_types["materialID"], SampleType::U32);
+    assert_eq!(raw.sample_types["P.X"], SampleType::F32);
+    assert_eq!(oracle::render(&s, &back, true), img);
+    assert_eq!(render_gpu(&s, &back), render_gpu(&s, &g));
+}
+
+#[test]
+fn a_gbuffer_without_the_channels_names_the_ones_it_has() {
+    let (_, img) = rendered();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("color.exr");
+    image::write_exr(&img, &info(), false, &path).unwrap();
+    let err = gbuffer::read_exr(&path, None).unwrap_err().to_string();
+    assert!(err.contains("missing G-buffer channels"), "{err}");
+    assert!(err.contains("R, ") && err.contains("lightcount.Y"), "{err}");
+}

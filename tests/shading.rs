@@ -1,0 +1,231 @@
+//! The GPU path against the f64 oracle, under SHADING.md's precision rule,
+//! for each part of the model on its own and for a mixed scene of many
+//! lights. Every render runs with the validation layer on.
+
+mod common;
+
+use common::*;
+use glam::DVec3;
+use vkshade::scene::{Camera, Falloff, LightKind, SpecularModel};
+
+const ABOVE: [f64; 3] = [0.5, 3.0, 2.0];
+
+#[test]
+fn a_point_light_alone() {
+    let (_, cpu) = assert_gpu_matches_oracle("point", &small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0])]));
+    assert!(peak(&cpu) > 0.5, "the point light lights the scene");
+}
+
+#[test]
+fn a_directional_light_alone() {
+    let s = small_scene(vec![directional([-0.3, -1.0, -0.2], [0.9, 0.8, 0.7])]);
+    let (_, cpu) = assert_gpu_matches_oracle("directional", &s);
+    assert!(peak(&cpu) > 0.5);
+}
+
+#[test]
+fn a_spot_light_alone() {
+    let s = small_scene(vec![spot([0.0, 4.0, 0.5], [0.0, -1.0, -0.1], 40.0, 8.0, [3.0, 2.5, 2.0])]);
+    let (_, cpu) = assert_gpu_matches_oracle("spot", &s);
+    assert!(peak(&cpu) > 0.5);
+}
+
+#[test]
+fn spot_lights_at_many_cone_angles_and_exponents() {
+    for cone in [1.0, 20.0, 45.0, 90.0, 135.0, 179.0, 180.0] {
+        for exponent in [0.0, 1.0, 50.0] {
+            let s = small_scene(vec![spot([0.3, 3.5, 1.0], [-0.1, -1.0, -0.3], cone, exponent, [4.0, 3.0, 2.0])]);
+            assert_gpu_matches_oracle(&format!("spot-{cone}-{exponent}"), &s);
+        }
+    }
+}
+
+#[test]
+fn a_cone_of_180_degrees_lights_the_whole_half_space() {
+    // Aimed straight down from above the floor: every floor point is inside.
+    let s = small_scene(vec![spot([0.0, 6.0, 0.0], [0.0, -1.0, 0.0], 180.0, 0.0, [1.0, 1.0, 1.0])]);
+    let (gpu, cpu) = assert_gpu_matches_oracle("spot-180-floor", &s);
+    let g = gbuffer_of(&s);
+    let floor: Vec<usize> = (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i) && g.material[i] == 0).collect();
+    assert!(floor.len() > 100);
+    for i in floor {
+        assert!(lit(&cpu, i)[0] > 0.0, "oracle: floor pixel {i} is unlit");
+        assert!(lit(&gpu, i)[0] > 0.0, "GPU: floor pixel {i} is unlit");
+    }
+}
+
+#[test]
+fn grazing_light() {
+    // Almost parallel to the floor: ndotl is tiny but positive there.
+    let s = small_scene(vec![directional([1.0, -0.002, 0.3], [5.0, 5.0, 5.0])]);
+    let (gpu, cpu) = assert_gpu_matches_oracle("grazing", &s);
+    let g = gbuffer_of(&s);
+    let floor = (0..g.pixel_count()).find(|&i| !g.is_empty_pixel(i) && g.material[i] == 0).unwrap();
+    let (d_cpu, d_gpu) = (cpu.aovs.as_ref().unwrap().diffuse[floor][0], gpu.aovs.as_ref().unwrap().diffuse[floor][0]);
+    assert!(d_cpu > 0.0 && d_cpu < 0.01, "grazing diffuse on the floor is small but not zero: {d_cpu}");
+    assert!((d_gpu - d_cpu).abs() <= 1e-4 * d_cpu + 1e-6);
+}
+
+#[test]
+fn back_facing_light_adds_nothing() {
+    // From below: the floor faces away, so it gets ambient only.
+    let s = small_scene(vec![directional([0.0, 1.0, 0.0], [5.0, 5.0, 5.0]), point([0.0, -1.0, 0.0], [9.0, 9.0, 9.0])]);
+    let (gpu, cpu) = assert_gpu_matches_oracle("back-facing", &s);
+    let g = gbuffer_of(&s);
+    let mut floor = 0;
+    for i in (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i) && g.material[i] == 0) {
+        floor += 1;
+        assert_eq!(lit(&cpu, i), [0.0; 3], "oracle pixel {i}");
+        assert_eq!(lit(&gpu, i), [0.0; 3], "GPU pixel {i}");
+        assert_eq!(gpu.aovs.as_ref().unwrap().lightcount[i], 0);
+    }
+    assert!(floor > 100);
+    // The spheres' undersides do face the lights.
+    assert!(peak(&cpu) > 0.5);
+}
+
+#[test]
+fn specular_exponents_0_1_32_and_500() {
+    for exponent in [0.0, 1.0, 32.0, 500.0] {
+        let mut s = small_scene(vec![point(ABOVE, [1.0, 1.0, 1.0]), directional([0.2, -1.0, -0.6], [0.5, 0.5, 0.5])]);
+        for m in &mut s.materials {
+            m.exponent = exponent;
+            m.ks = 1.0;
+        }
+        assert_gpu_matches_oracle(&format!("exponent-{exponent}"), &s);
+    }
+}
+
+#[test]
+fn unnormalised_normals() {
+    let s = small_scene(vec![point(ABOVE, [2.0, 2.0, 2.0]), spot([0.0, 4.0, 1.0], [0.0, -1.0, 0.0], 60.0, 2.0, [2.0, 2.0, 2.0])]);
+    let mut g = gbuffer_of(&s);
+    let reference = gbuffer_of(&s);
+    for (i, n) in g.normal.iter_mut().enumerate() {
+        // Lengths from 0.01 to 100, all well above the empty threshold.
+        let scale = 10f32.powf(((i * 7919) % 401) as f32 / 100.0 - 2.0);
+        *n = n.map(|c| c * scale);
+    }
+    let (gpu, cpu) = assert_gpu_matches_oracle_on("unnormalised", &s, &g);
+    // Normalising in the shader means the scale changes nothing.
+    let (_, cpu_unit) = assert_gpu_matches_oracle_on("unnormalised-reference", &s, &reference);
+    assert!(check(&gpu, &cpu_unit, &s).matches);
+    assert!(check(&cpu, &cpu_unit, &s).matches);
+}
+
+#[test]
+fn empty_pixels_get_the_background_and_alpha_0() {
+    let s = small_scene(vec![point(ABOVE, [1.0, 1.0, 1.0])]);
+    let g = gbuffer_of(&s);
+    let (gpu, cpu) = assert_gpu_matches_oracle("empty", &s);
+    let empty: Vec<usize> = (0..g.pixel_count()).filter(|&i| g.is_empty_pixel(i)).collect();
+    assert!(empty.len() > 100, "the demo view has sky");
+    let bg = s.background.as_vec3();
+    for i in empty {
+        for img in [&gpu, &cpu] {
+            assert_eq!(img.rgba[i], [bg.x, bg.y, bg.z, 0.0]);
+        }
+    }
+}
+
+#[test]
+fn orthographic_camera() {
+    let camera = Camera::Orthographic { direction: DVec3::new(-0.3, -0.6, -1.0).normalize() };
+    let s = scene_with(vec![point(ABOVE, [2.0, 2.0, 2.0]), directional([0.3, -1.0, 0.1], [0.6, 0.6, 0.6])], camera, 96, 64);
+    let (_, cpu) = assert_gpu_matches_oracle("orthographic", &s);
+    assert!(cpu.covered_pixels() > 1000);
+}
+
+#[test]
+fn perspective_camera_from_another_side() {
+    let camera = Camera::Perspective { position: DVec3::new(-5.0, 1.2, -4.0) };
+    let s = scene_with(vec![point([-2.0, 2.0, -2.0], [3.0, 3.0, 3.0])], camera, 80, 60);
+    assert_gpu_matches_oracle("perspective-side", &s);
+}
+
+#[test]
+fn blinn_phong() {
+    let mut s = small_scene(vec![point(ABOVE, [2.0, 2.0, 2.0]), spot([-1.0, 3.0, 1.0], [0.3, -1.0, -0.2], 50.0, 3.0, [2.0, 1.0, 0.5])]);
+    s.specular_model = SpecularModel::Blinn;
+    let (blinn, _) = assert_gpu_matches_oracle("blinn", &s);
+    s.specular_model = SpecularModel::Phong;
+    let (phong, _) = assert_gpu_matches_oracle("phong", &s);
+    assert!(!check(&blinn, &phong, &s).matches, "Blinn-Phong and Phong must differ");
+}
+
+#[test]
+fn ranged_and_inverse_square_lights() {
+    let mut lights = Vec::new();
+    for (i, (range, falloff)) in [
+        (None, Falloff::InverseSquare),
+        (Some(2.0), Falloff::None),
+        (Some(3.5), Falloff::InverseSquare),
+        (Some(0.05), Falloff::InverseSquare),
+        (Some(100.0), Falloff::None),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut l = point([-2.0 + i as f64, 0.8 + 0.2 * i as f64, 0.5], [1.0, 0.8, 0.6]);
+        l.range = range;
+        l.falloff = falloff;
+        lights.push(l);
+    }
+    let mut s = spot([1.0, 2.5, 1.0], [0.0, -1.0, 0.0], 70.0, 2.0, [3.0, 3.0, 3.0]);
+    s.range = Some(3.0);
+    s.falloff = Falloff::InverseSquare;
+    lights.push(s);
+    assert_gpu_matches_oracle("ranged", &small_scene(lights));
+}
+
+#[test]
+fn a_mixed_scene_of_many_lights() {
+    let set = |kind: &str, count: u64, seed: u64, extra: &str| {
+        serde_json::from_str::<vkshade::scene::format::LightSetFile>(&format!(
+            r#"{{"kind": "{kind}", "count": {count}, "seed": {seed},
+                "bounds": {{"min": [-5, 0.1, -5], "max": [5, 3, 5]}}, "luminance": [0.01, 0.05] {extra}}}"#
+        ))
+        .unwrap()
+    };
+    let mut lights = vkshade::scene::generate_light_set(&set("point", 700, 1, r#", "range": [0.5, 3.0], "falloff": "inverse_square""#));
+    lights.extend(vkshade::scene::generate_light_set(&set("spot", 300, 2, r#", "cone_angle": [10, 120], "exponent": [0, 30]"#)));
+    lights.extend(vkshade::scene::generate_light_set(&set("point", 40, 3, "")));
+    lights.push(directional([-0.3, -1.0, -0.2], [0.2, 0.2, 0.2]));
+    lights.push(directional([0.5, -0.4, 0.6], [0.1, 0.05, 0.02]));
+    let kinds = |f: fn(&LightKind) -> bool| lights.iter().filter(|l| f(&l.kind)).count();
+    assert!(kinds(|k| matches!(k, LightKind::Spot { .. })) >= 300);
+    assert!(kinds(|k| matches!(k, LightKind::Directional { .. })) >= 2);
+    let s = scene_with(lights, perspective(), 128, 80);
+    assert!(s.lights.len() >= 1000);
+    let (gpu, cpu) = assert_gpu_matches_oracle("mixed-1000", &s);
+    assert!(peak(&cpu) > 0.3);
+    // Light counts may differ only where f32 and f64 fall on different
+    // sides of a cutoff (cone edge, back face, range end).
+    let (gc, cc) = (&gpu.aovs.as_ref().unwrap().lightcount, &cpu.aovs.as_ref().unwrap().lightcount);
+    let differing: Vec<usize> = (0..gc.len()).filter(|&i| gc[i] != cc[i]).collect();
+    assert!(differing.len() * 100 <= cpu.covered_pixels(), "{} pixels with other light counts", differing.len());
+    assert!(differing.iter().all(|&i| gc[i].abs_diff(cc[i]) <= 2));
+    assert!(cc.iter().copied().max().unwrap() > 20, "pixels see many lights");
+}
+
+#[test]
+fn the_demo_scene_matches_at_small_size() {
+    let mut s = vkshade::scene::Scene::demo().unwrap();
+    if let vkshade::scene::GBufferSource::Procedural(p) = &mut s.gbuffer {
+        p.width = 160;
+        p.height = 90;
+    }
+    assert!(s.lights.len() >= 300);
+    assert_gpu_matches_oracle("demo-small", &s);
+}
+
+#[test]
+fn banded_rendering_equals_one_band() {
+    let s = small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0]), spot([0.0, 4.0, 0.5], [0.0, -1.0, -0.1], 40.0, 8.0, [3.0, 2.5, 2.0])]);
+    let g = gbuffer_of(&s);
+    let whole = render_gpu(&s, &g);
+    for rows in [1, 7, 13, 64] {
+        let options = vkshade::gpu::RenderOptions { aovs: true, band_rows: Some(rows), ..Default::default() };
+        assert_eq!(render_gpu_with(&s, &g, &options), whole, "{rows} rows per band");
+    }
+}
