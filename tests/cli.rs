@@ -22,7 +22,10 @@ fn code(o: &Output) -> i32 {
 }
 
 fn text(o: &Output) -> (String, String) {
-    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 const SCENE: &str = r#"{
@@ -52,12 +55,40 @@ fn render_on_gpu_and_cpu_and_compare_them() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write_scene(d, "scene.json", SCENE);
-    let o = vkshade(d, &["render", "scene.json", "-o", "gpu.exr", "--preview", "gpu.png", "--exposure", "-1", "--tonemap", "reinhard"]);
+    let o = vkshade(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "gpu.exr",
+            "--preview",
+            "gpu.png",
+            "--exposure",
+            "-1",
+            "--tonemap",
+            "reinhard",
+        ],
+    );
     assert_eq!(code(&o), 0, "{:?}", text(&o));
     let (out, _) = text(&o);
     assert!(out.contains("lights: 203"), "{out}");
-    assert!(out.contains("device: llvmpipe") || std::env::var("VKSHADE_DEVICE").is_ok(), "{out}");
-    let o = vkshade(d, &["render", "scene.json", "-o", "cpu.exr", "--backend", "cpu", "--json"]);
+    assert!(
+        out.contains("device: llvmpipe") || std::env::var("VKSHADE_DEVICE").is_ok(),
+        "{out}"
+    );
+    let o = vkshade(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "cpu.exr",
+            "--backend",
+            "cpu",
+            "--json",
+        ],
+    );
     assert_eq!(code(&o), 0, "{:?}", text(&o));
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("--json prints JSON");
     assert_eq!(summary["lights"], 203);
@@ -68,35 +99,70 @@ fn render_on_gpu_and_cpu_and_compare_them() {
     let o = vkshade(d, &["compare", "gpu.exr", "cpu.exr"]);
     assert_eq!(code(&o), 0, "GPU and oracle must match: {:?}", text(&o));
     let (out, _) = text(&o);
-    for word in ["mean abs error", "rms error", "max abs error", "failing pixels", "psnr"] {
+    for word in [
+        "mean abs error",
+        "rms error",
+        "max abs error",
+        "failing pixels",
+        "psnr",
+    ] {
         assert!(out.contains(word), "{word} missing from {out}");
     }
     let header = image::read_exr(&d.join("gpu.exr")).unwrap();
     assert!(header.attributes["vkshadeDevice"].len() > 3);
     assert!(header.attributes["vkshadeScene"].ends_with("scene.json"));
-    assert_eq!(header.max_exponent(), Some(500.0), "n_max of the scene: material exponent 500");
-    let png = ::image::open(d.join("gpu.png")).expect("a readable PNG").to_rgb8();
+    assert_eq!(
+        header.max_exponent(),
+        Some(500.0),
+        "n_max of the scene: material exponent 500"
+    );
+    let png = ::image::open(d.join("gpu.png"))
+        .expect("a readable PNG")
+        .to_rgb8();
     assert_eq!(png.dimensions(), (120, 80));
-    assert!(png.pixels().any(|p| p.0.iter().any(|&c| c > 30)), "the preview is not black");
+    assert!(
+        png.pixels().any(|p| p.0.iter().any(|&c| c > 30)),
+        "the preview is not black"
+    );
 }
 
 #[test]
 fn half_output_from_the_command_line() {
     let dir = tempfile::tempdir().unwrap();
     write_scene(dir.path(), "scene.json", SCENE);
-    let o = vkshade(dir.path(), &["render", "scene.json", "-o", "half.exr", "--half", "--backend", "cpu"]);
+    let o = vkshade(
+        dir.path(),
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "half.exr",
+            "--half",
+            "--backend",
+            "cpu",
+        ],
+    );
     assert_eq!(code(&o), 0, "{:?}", text(&o));
     let back = image::read_exr(&dir.path().join("half.exr")).unwrap();
     assert_eq!(back.sample_types["R"], exr::prelude::SampleType::F16);
 }
 
 fn save(dir: &Path, name: &str, img: &Rendered) {
-    let info = HeaderInfo { device: "test".into(), scene: "test".into(), max_exponent: 0.0 };
+    let info = HeaderInfo {
+        device: "test".into(),
+        scene: "test".into(),
+        max_exponent: 0.0,
+    };
     image::write_exr(img, &info, false, &dir.join(name)).unwrap();
 }
 
 fn flat(w: u32, h: u32, v: f32) -> Rendered {
-    Rendered { width: w, height: h, rgba: vec![[v, v * 0.5, v * 0.25, 1.0]; (w * h) as usize], aovs: None }
+    Rendered {
+        width: w,
+        height: h,
+        rgba: vec![[v, v * 0.5, v * 0.25, 1.0]; (w * h) as usize],
+        aovs: None,
+    }
 }
 
 #[test]
@@ -111,19 +177,46 @@ fn compare_exit_codes() {
     std::fs::write(d.join("text.exr"), "this is not an EXR file").unwrap();
 
     assert_eq!(code(&vkshade(d, &["compare", "a.exr", "same.exr"])), 0);
-    assert_eq!(code(&vkshade(d, &["compare", "close.exr", "a.exr"])), 0, "within rtol 1e-4");
+    assert_eq!(
+        code(&vkshade(d, &["compare", "close.exr", "a.exr"])),
+        0,
+        "within rtol 1e-4"
+    );
     let o = vkshade(d, &["compare", "far.exr", "a.exr"]);
     assert_eq!(code(&o), 2, "{:?}", text(&o));
     assert!(text(&o).0.contains("failing pixels: 200"), "{:?}", text(&o));
-    assert_eq!(code(&vkshade(d, &["compare", "far.exr", "a.exr", "--rtol", "0.02"])), 0, "--rtol overrides");
-    assert_eq!(code(&vkshade(d, &["compare", "far.exr", "a.exr", "--fail-percent", "100"])), 0, "--fail-percent overrides");
-    assert_eq!(code(&vkshade(d, &["compare", "small.exr", "a.exr"])), 3, "different sizes");
+    assert_eq!(
+        code(&vkshade(
+            d,
+            &["compare", "far.exr", "a.exr", "--rtol", "0.02"]
+        )),
+        0,
+        "--rtol overrides"
+    );
+    assert_eq!(
+        code(&vkshade(
+            d,
+            &["compare", "far.exr", "a.exr", "--fail-percent", "100"]
+        )),
+        0,
+        "--fail-percent overrides"
+    );
+    assert_eq!(
+        code(&vkshade(d, &["compare", "small.exr", "a.exr"])),
+        3,
+        "different sizes"
+    );
     let o = vkshade(d, &["compare", "text.exr", "a.exr"]);
     assert_eq!(code(&o), 1, "not an EXR");
     assert!(text(&o).1.contains("text.exr"), "{:?}", text(&o));
     assert_eq!(code(&vkshade(d, &["compare", "missing.exr", "a.exr"])), 1);
 
-    let o = vkshade(d, &["compare", "far.exr", "a.exr", "--json", "--diff", "diff.exr"]);
+    let o = vkshade(
+        d,
+        &[
+            "compare", "far.exr", "a.exr", "--json", "--diff", "diff.exr",
+        ],
+    );
     assert_eq!(code(&o), 2);
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(report["failing_pixels"], 200);
@@ -138,23 +231,91 @@ fn compare_exit_codes() {
 fn bad_scenes_name_the_json_path_and_leave_no_output() {
     let base: serde_json::Value = serde_json::from_str(SCENE).unwrap();
     let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
-        ("negative colour", Box::new(|s| s["lights"][0]["color"][1] = (-1.0).into()), "lights[0].color[1]"),
-        ("negative ambient", Box::new(|s| s["ambient"][2] = (-0.5).into()), "ambient[2]"),
-        ("zero direction", Box::new(|s| s["lights"][1]["direction"] = serde_json::json!([0, 0, 0])), "lights[1].direction"),
-        ("cone angle 0", Box::new(|s| s["lights"][2]["cone_angle"] = 0.into()), "lights[2].cone_angle"),
-        ("cone angle 181", Box::new(|s| s["lights"][2]["cone_angle"] = 181.into()), "lights[2].cone_angle"),
-        ("range 0", Box::new(|s| s["lights"][2]["range"] = 0.into()), "lights[2].range"),
-        ("range -1", Box::new(|s| s["lights"][0]["range"] = (-1.0).into()), "lights[0].range"),
-        ("camera with both", Box::new(|s| s["camera"]["direction"] = serde_json::json!([0, 0, -1])), "camera"),
-        ("camera with neither", Box::new(|s| s["camera"] = serde_json::json!({})), "camera"),
-        ("unknown field", Box::new(|s| s["lights"][0]["colour"] = serde_json::json!([1, 1, 1])), "lights[0]"),
-        ("unknown top-level field", Box::new(|s| s["lightz"] = serde_json::json!([])), "lightz"),
-        ("no materials", Box::new(|s| s["materials"] = serde_json::json!([])), "materials"),
-        ("negative exponent", Box::new(|s| s["materials"][1]["exponent"] = (-2).into()), "materials[1].exponent"),
-        ("wrong type", Box::new(|s| s["lights"][0]["position"] = "up".into()), "lights[0].position"),
-        ("bad light type", Box::new(|s| s["lights"][0]["type"] = "area".into()), "lights[0].type"),
-        ("light set bad range", Box::new(|s| s["light_sets"][0]["range"] = serde_json::json!([0, 1])), "light_sets[0].range"),
-        ("cone on a point light", Box::new(|s| s["lights"][0]["cone_angle"] = 30.into()), "lights[0].cone_angle"),
+        (
+            "negative colour",
+            Box::new(|s| s["lights"][0]["color"][1] = (-1.0).into()),
+            "lights[0].color[1]",
+        ),
+        (
+            "negative ambient",
+            Box::new(|s| s["ambient"][2] = (-0.5).into()),
+            "ambient[2]",
+        ),
+        (
+            "zero direction",
+            Box::new(|s| s["lights"][1]["direction"] = serde_json::json!([0, 0, 0])),
+            "lights[1].direction",
+        ),
+        (
+            "cone angle 0",
+            Box::new(|s| s["lights"][2]["cone_angle"] = 0.into()),
+            "lights[2].cone_angle",
+        ),
+        (
+            "cone angle 181",
+            Box::new(|s| s["lights"][2]["cone_angle"] = 181.into()),
+            "lights[2].cone_angle",
+        ),
+        (
+            "range 0",
+            Box::new(|s| s["lights"][2]["range"] = 0.into()),
+            "lights[2].range",
+        ),
+        (
+            "range -1",
+            Box::new(|s| s["lights"][0]["range"] = (-1.0).into()),
+            "lights[0].range",
+        ),
+        (
+            "camera with both",
+            Box::new(|s| s["camera"]["direction"] = serde_json::json!([0, 0, -1])),
+            "camera",
+        ),
+        (
+            "camera with neither",
+            Box::new(|s| s["camera"] = serde_json::json!({})),
+            "camera",
+        ),
+        (
+            "unknown field",
+            Box::new(|s| s["lights"][0]["colour"] = serde_json::json!([1, 1, 1])),
+            "lights[0]",
+        ),
+        (
+            "unknown top-level field",
+            Box::new(|s| s["lightz"] = serde_json::json!([])),
+            "lightz",
+        ),
+        (
+            "no materials",
+            Box::new(|s| s["materials"] = serde_json::json!([])),
+            "materials",
+        ),
+        (
+            "negative exponent",
+            Box::new(|s| s["materials"][1]["exponent"] = (-2).into()),
+            "materials[1].exponent",
+        ),
+        (
+            "wrong type",
+            Box::new(|s| s["lights"][0]["position"] = "up".into()),
+            "lights[0].position",
+        ),
+        (
+            "bad light type",
+            Box::new(|s| s["lights"][0]["type"] = "area".into()),
+            "lights[0].type",
+        ),
+        (
+            "light set bad range",
+            Box::new(|s| s["light_sets"][0]["range"] = serde_json::json!([0, 1])),
+            "light_sets[0].range",
+        ),
+        (
+            "cone on a point light",
+            Box::new(|s| s["lights"][0]["cone_angle"] = 30.into()),
+            "lights[0].cone_angle",
+        ),
     ];
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -162,13 +323,32 @@ fn bad_scenes_name_the_json_path_and_leave_no_output() {
         let mut s = base.clone();
         edit(&mut s);
         write_scene(d, "bad.json", &serde_json::to_string_pretty(&s).unwrap());
-        let o = vkshade(d, &["render", "bad.json", "-o", "out.exr", "--preview", "out.png"]);
+        let o = vkshade(
+            d,
+            &[
+                "render",
+                "bad.json",
+                "-o",
+                "out.exr",
+                "--preview",
+                "out.png",
+            ],
+        );
         let (_, err) = text(&o);
         assert_eq!(code(&o), 1, "{what}: {err}");
-        assert!(err.contains("bad.json"), "{what}: the message names the file: {err}");
-        assert!(err.contains(place), "{what}: the message names {place}: {err}");
+        assert!(
+            err.contains("bad.json"),
+            "{what}: the message names the file: {err}"
+        );
+        assert!(
+            err.contains(place),
+            "{what}: the message names {place}: {err}"
+        );
         assert!(!err.contains("panicked"), "{what}: {err}");
-        assert!(!d.join("out.exr").exists() && !d.join("out.png").exists(), "{what}: an output was left");
+        assert!(
+            !d.join("out.exr").exists() && !d.join("out.png").exists(),
+            "{what}: an output was left"
+        );
     }
 }
 
@@ -176,11 +356,19 @@ fn bad_scenes_name_the_json_path_and_leave_no_output() {
 fn non_finite_numbers_and_syntax_errors_give_line_and_column() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    write_scene(d, "huge.json", &SCENE.replace("\"color\": [4, 4, 4]", "\"color\": [4, 1e999, 4]"));
+    write_scene(
+        d,
+        "huge.json",
+        &SCENE.replace("\"color\": [4, 4, 4]", "\"color\": [4, 1e999, 4]"),
+    );
     let o = vkshade(d, &["render", "huge.json", "-o", "out.exr"]);
     assert_eq!(code(&o), 1);
     assert!(text(&o).1.contains("lights[0].color"), "{:?}", text(&o));
-    write_scene(d, "broken.json", "{\n  \"camera\": { \"position\": [0, 1, 2] \n");
+    write_scene(
+        d,
+        "broken.json",
+        "{\n  \"camera\": { \"position\": [0, 1, 2] \n",
+    );
     let o = vkshade(d, &["render", "broken.json", "-o", "out.exr"]);
     assert_eq!(code(&o), 1);
     assert!(text(&o).1.contains("line 3 column"), "{:?}", text(&o));
@@ -197,12 +385,18 @@ fn a_material_id_without_a_material_names_the_pixel() {
         g.material[i] = if i == 13 { 7 } else { 0 };
     }
     vkshade::gbuffer::write_exr(&g, &d.join("gbuffer.exr")).unwrap();
-    let scene = SCENE.replace(r#""procedural": { "preset": "demo", "width": 120, "height": 80 }"#, r#""exr": "gbuffer.exr""#);
+    let scene = SCENE.replace(
+        r#""procedural": { "preset": "demo", "width": 120, "height": 80 }"#,
+        r#""exr": "gbuffer.exr""#,
+    );
     write_scene(d, "scene.json", &scene);
     let o = vkshade(d, &["render", "scene.json", "-o", "out.exr"]);
     let (_, err) = text(&o);
     assert_eq!(code(&o), 1, "{err}");
-    assert!(err.contains("pixel (5, 1)") && err.contains("material ID 7"), "{err}");
+    assert!(
+        err.contains("pixel (5, 1)") && err.contains("material ID 7"),
+        "{err}"
+    );
     assert!(!d.join("out.exr").exists());
 }
 
@@ -210,11 +404,33 @@ fn a_material_id_without_a_material_names_the_pixel() {
 fn an_unwritable_output_fails_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     write_scene(dir.path(), "scene.json", SCENE);
-    let o = vkshade(dir.path(), &["render", "scene.json", "-o", "no/such/folder/out.exr", "--backend", "cpu"]);
+    let o = vkshade(
+        dir.path(),
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "no/such/folder/out.exr",
+            "--backend",
+            "cpu",
+        ],
+    );
     assert_eq!(code(&o), 1, "{:?}", text(&o));
     assert!(text(&o).1.contains("no/such/folder/out.exr"));
     // The EXR is written, then the preview fails: the EXR is removed again.
-    let o = vkshade(dir.path(), &["render", "scene.json", "-o", "out.exr", "--preview", "missing/p.png", "--backend", "cpu"]);
+    let o = vkshade(
+        dir.path(),
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "out.exr",
+            "--preview",
+            "missing/p.png",
+            "--backend",
+            "cpu",
+        ],
+    );
     assert_eq!(code(&o), 1);
     assert!(!dir.path().join("out.exr").exists());
 }
@@ -223,7 +439,13 @@ fn an_unwritable_output_fails_cleanly() {
 fn usage_errors_exit_64() {
     let dir = tempfile::tempdir().unwrap();
     assert_eq!(code(&vkshade(dir.path(), &["render"])), 64);
-    assert_eq!(code(&vkshade(dir.path(), &["render", "x.json", "-o", "y.exr", "--no-such-flag"])), 64);
+    assert_eq!(
+        code(&vkshade(
+            dir.path(),
+            &["render", "x.json", "-o", "y.exr", "--no-such-flag"]
+        )),
+        64
+    );
     assert_eq!(code(&vkshade(dir.path(), &["frobnicate"])), 64);
     assert_eq!(code(&vkshade(dir.path(), &["--help"])), 0);
 }
@@ -234,8 +456,14 @@ fn no_arguments_renders_the_demo() {
     let o = vkshade(dir.path(), &[]);
     let (out, err) = text(&o);
     assert_eq!(code(&o), 0, "{out}\n{err}");
-    assert!(out.contains("vkshade-demo.exr") && out.contains("vkshade-demo.png"), "{out}");
-    assert!(out.contains("device: ") && out.contains("lights: 372") && out.contains("time: "), "{out}");
+    assert!(
+        out.contains("vkshade-demo.exr") && out.contains("vkshade-demo.png"),
+        "{out}"
+    );
+    assert!(
+        out.contains("device: ") && out.contains("lights: 372") && out.contains("time: "),
+        "{out}"
+    );
     let img = image::read_exr(&dir.path().join("vkshade-demo.exr")).unwrap();
     assert_eq!((img.width, img.height), (1280, 720));
     assert!(dir.path().join("vkshade-demo.png").exists());
@@ -247,20 +475,40 @@ fn devices_lists_the_default_device() {
     let o = vkshade(dir.path(), &["devices"]);
     assert_eq!(code(&o), 0);
     let (out, _) = text(&o);
-    assert!(out.contains("(default)") && out.contains("max storage buffer range"), "{out}");
+    assert!(
+        out.contains("(default)") && out.contains("max storage buffer range"),
+        "{out}"
+    );
     let o = vkshade(dir.path(), &["devices", "--json"]);
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(!doc["devices"].as_array().unwrap().is_empty());
     assert!(doc["devices"][0]["subgroup_size"].as_u64().unwrap() > 0);
-    let o = vkshade(dir.path(), &["render", "x.json", "-o", "y.exr", "--device", "no-such-gpu"]);
-    assert_eq!(code(&o), 1, "a missing scene is reported before the device is opened");
+    let o = vkshade(
+        dir.path(),
+        &["render", "x.json", "-o", "y.exr", "--device", "no-such-gpu"],
+    );
+    assert_eq!(
+        code(&o),
+        1,
+        "a missing scene is reported before the device is opened"
+    );
 }
 
 #[test]
 fn a_device_that_does_not_exist_exits_4() {
     let dir = tempfile::tempdir().unwrap();
     write_scene(dir.path(), "scene.json", SCENE);
-    let o = vkshade(dir.path(), &["render", "scene.json", "-o", "out.exr", "--device", "no-such-gpu"]);
+    let o = vkshade(
+        dir.path(),
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "out.exr",
+            "--device",
+            "no-such-gpu",
+        ],
+    );
     assert_eq!(code(&o), 4, "{:?}", text(&o));
     assert!(text(&o).1.contains("no-such-gpu"));
     assert!(!dir.path().join("out.exr").exists());
@@ -271,18 +519,50 @@ fn expand_and_gbuffer_reproduce_the_render_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write_scene(d, "scene.json", SCENE);
-    assert_eq!(code(&vkshade(d, &["scene", "expand", "scene.json", "-o", "expanded.json"])), 0);
-    assert_eq!(code(&vkshade(d, &["gbuffer", "scene.json", "-o", "g.exr"])), 0);
-    let expanded: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("expanded.json")).unwrap()).unwrap();
+    assert_eq!(
+        code(&vkshade(
+            d,
+            &["scene", "expand", "scene.json", "-o", "expanded.json"]
+        )),
+        0
+    );
+    assert_eq!(
+        code(&vkshade(d, &["gbuffer", "scene.json", "-o", "g.exr"])),
+        0
+    );
+    let expanded: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("expanded.json")).unwrap()).unwrap();
     assert_eq!(expanded["lights"].as_array().unwrap().len(), 203);
     assert!(expanded.get("light_sets").is_none());
     let mut e = expanded.clone();
     e["gbuffer"] = serde_json::json!({"exr": "g.exr"});
     write_scene(d, "explicit.json", &serde_json::to_string(&e).unwrap());
     for backend in ["gpu", "cpu"] {
-        assert_eq!(code(&vkshade(d, &["render", "scene.json", "-o", "a.exr", "--backend", backend])), 0);
-        assert_eq!(code(&vkshade(d, &["render", "explicit.json", "-o", "b.exr", "--backend", backend])), 0);
-        let (a, b) = (image::read_exr(&d.join("a.exr")).unwrap(), image::read_exr(&d.join("b.exr")).unwrap());
+        assert_eq!(
+            code(&vkshade(
+                d,
+                &["render", "scene.json", "-o", "a.exr", "--backend", backend]
+            )),
+            0
+        );
+        assert_eq!(
+            code(&vkshade(
+                d,
+                &[
+                    "render",
+                    "explicit.json",
+                    "-o",
+                    "b.exr",
+                    "--backend",
+                    backend
+                ]
+            )),
+            0
+        );
+        let (a, b) = (
+            image::read_exr(&d.join("a.exr")).unwrap(),
+            image::read_exr(&d.join("b.exr")).unwrap(),
+        );
         assert_eq!(a.rgba().unwrap(), b.rgba().unwrap(), "{backend}");
     }
 }

@@ -10,14 +10,21 @@ use vkshade::image::{self, HeaderInfo};
 use vkshade::oracle;
 
 fn rendered() -> (vkshade::scene::Scene, vkshade::image::Rendered) {
-    let s = small_scene(vec![point([0.5, 3.0, 2.0], [2.0, 1.5, 1.0]), directional([-0.3, -1.0, -0.2], [0.5, 0.5, 0.5])]);
+    let s = small_scene(vec![
+        point([0.5, 3.0, 2.0], [2.0, 1.5, 1.0]),
+        directional([-0.3, -1.0, -0.2], [0.5, 0.5, 0.5]),
+    ]);
     let g = gbuffer_of(&s);
     let img = oracle::render(&s, &g, true);
     (s, img)
 }
 
 fn info() -> HeaderInfo {
-    HeaderInfo { device: "llvmpipe (test)".into(), scene: "scenes/test.json".into(), max_exponent: 500.0 }
+    HeaderInfo {
+        device: "llvmpipe (test)".into(),
+        scene: "scenes/test.json".into(),
+        max_exponent: 500.0,
+    }
 }
 
 #[test]
@@ -30,7 +37,11 @@ fn a_float_exr_reads_back_bit_for_bit_with_its_aovs() {
     assert_eq!((back.width, back.height), (img.width, img.height));
     assert_eq!(back.rgba().unwrap(), img.rgba);
     let aovs = img.aovs.as_ref().unwrap();
-    for (prefix, data) in [("ambient", &aovs.ambient), ("diffuse", &aovs.diffuse), ("specular", &aovs.specular)] {
+    for (prefix, data) in [
+        ("ambient", &aovs.ambient),
+        ("diffuse", &aovs.diffuse),
+        ("specular", &aovs.specular),
+    ] {
         for (c, ch) in ["R", "G", "B"].iter().enumerate() {
             let name = format!("{prefix}.{ch}");
             let want: Vec<f32> = data.iter().map(|p| p[c]).collect();
@@ -52,7 +63,10 @@ fn the_header_records_version_device_scene_and_exponent() {
     let path = dir.path().join("out.exr");
     image::write_exr(&img, &info(), false, &path).unwrap();
     let back = image::read_exr(&path).unwrap();
-    assert_eq!(back.attributes["vkshadeVersion"], concat!("vkshade ", env!("CARGO_PKG_VERSION")));
+    assert_eq!(
+        back.attributes["vkshadeVersion"],
+        concat!("vkshade ", env!("CARGO_PKG_VERSION"))
+    );
     assert_eq!(back.attributes["vkshadeDevice"], "llvmpipe (test)");
     assert_eq!(back.attributes["vkshadeScene"], "scenes/test.json");
     assert_eq!(back.max_exponent(), Some(500.0));
@@ -68,7 +82,11 @@ fn half_output_stores_half_samples() {
     for c in ["R", "G", "B", "A"] {
         assert_eq!(back.sample_types[c], SampleType::F16, "{c}");
     }
-    let want: Vec<[f32; 4]> = img.rgba.iter().map(|p| p.map(|v| half::f16::from_f32(v).to_f32())).collect();
+    let want: Vec<[f32; 4]> = img
+        .rgba
+        .iter()
+        .map(|p| p.map(|v| half::f16::from_f32(v).to_f32()))
+        .collect();
     assert_eq!(back.rgba().unwrap(), want);
     let float = dir.path().join("float.exr");
     image::write_exr(&img, &info(), false, &float).unwrap();

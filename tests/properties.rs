@@ -47,14 +47,27 @@ fn a_light_with_range_r_adds_nothing_at_distance_r_or_more() {
                 assert!(lit(&gpu, i)[0] > 0.0);
             }
         }
-        assert!(inside > 50 && outside > 50, "the range must cut through the view: {inside} in, {outside} out");
+        assert!(
+            inside > 50 && outside > 50,
+            "the range must cut through the view: {inside} in, {outside} out"
+        );
     }
 }
 
 #[test]
 fn a_spot_adds_nothing_outside_its_cone() {
-    let (apex, aim, cone) = (DVec3::new(-0.5, 4.0, 0.5), DVec3::new(0.2, -1.0, 0.1).normalize(), 35.0f64);
-    let s = small_scene(vec![spot(apex.to_array(), aim.to_array(), cone, 2.0, [4.0, 4.0, 4.0])]);
+    let (apex, aim, cone) = (
+        DVec3::new(-0.5, 4.0, 0.5),
+        DVec3::new(0.2, -1.0, 0.1).normalize(),
+        35.0f64,
+    );
+    let s = small_scene(vec![spot(
+        apex.to_array(),
+        aim.to_array(),
+        cone,
+        2.0,
+        [4.0, 4.0, 4.0],
+    )]);
     let g = gbuffer_of(&s);
     let [cpu, gpu] = both(&s);
     let cos_half = (cone.to_radians() / 2.0).cos();
@@ -80,7 +93,13 @@ fn doubling_a_lights_colour_doubles_its_contribution() {
     let lights = |k: f64| {
         vec![
             point([0.5, 3.0, 2.0], [1.0 * k, 0.7 * k, 0.3 * k]),
-            spot([0.0, 4.0, 0.5], [0.0, -1.0, -0.1], 60.0, 3.0, [2.0 * k, 2.0 * k, 1.0 * k]),
+            spot(
+                [0.0, 4.0, 0.5],
+                [0.0, -1.0, -0.1],
+                60.0,
+                3.0,
+                [2.0 * k, 2.0 * k, 1.0 * k],
+            ),
             directional([-0.3, -1.0, -0.2], [0.4 * k, 0.4 * k, 0.4 * k]),
         ]
     };
@@ -101,14 +120,23 @@ fn doubling_a_lights_colour_doubles_its_contribution() {
 #[test]
 fn contributions_add_up_light_by_light() {
     let a = point([0.5, 3.0, 2.0], [1.0, 0.7, 0.3]);
-    let b = spot([0.0, 4.0, 0.5], [0.0, -1.0, -0.1], 60.0, 3.0, [2.0, 2.0, 1.0]);
+    let b = spot(
+        [0.0, 4.0, 0.5],
+        [0.0, -1.0, -0.1],
+        60.0,
+        3.0,
+        [2.0, 2.0, 1.0],
+    );
     let [both_cpu, _] = both(&small_scene(vec![a, b]));
     let [a_cpu, _] = both(&small_scene(vec![a]));
     let [b_cpu, _] = both(&small_scene(vec![b]));
     for i in 0..both_cpu.rgba.len() {
         let (x, y, z) = (lit(&both_cpu, i), lit(&a_cpu, i), lit(&b_cpu, i));
         for c in 0..3 {
-            assert!((x[c] - (y[c] + z[c])).abs() <= 1e-6 * (1.0 + x[c].abs()), "pixel {i}");
+            assert!(
+                (x[c] - (y[c] + z[c])).abs() <= 1e-6 * (1.0 + x[c].abs()),
+                "pixel {i}"
+            );
         }
     }
 }
@@ -116,10 +144,21 @@ fn contributions_add_up_light_by_light() {
 #[test]
 fn a_light_behind_the_surface_adds_nothing() {
     // Below the floor, pointing up into it.
-    let s = small_scene(vec![point([0.0, -0.5, 0.0], [5.0, 5.0, 5.0]), spot([1.0, -2.0, 1.0], [0.0, 1.0, 0.0], 120.0, 1.0, [5.0, 5.0, 5.0])]);
+    let s = small_scene(vec![
+        point([0.0, -0.5, 0.0], [5.0, 5.0, 5.0]),
+        spot(
+            [1.0, -2.0, 1.0],
+            [0.0, 1.0, 0.0],
+            120.0,
+            1.0,
+            [5.0, 5.0, 5.0],
+        ),
+    ]);
     let g = gbuffer_of(&s);
     let [cpu, gpu] = both(&s);
-    let floor: Vec<usize> = (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i) && g.material[i] == 0).collect();
+    let floor: Vec<usize> = (0..g.pixel_count())
+        .filter(|&i| !g.is_empty_pixel(i) && g.material[i] == 0)
+        .collect();
     assert!(floor.len() > 500);
     for &i in &floor {
         for img in [&cpu, &gpu] {
@@ -134,7 +173,13 @@ fn a_light_behind_the_surface_adds_nothing() {
 fn aovs_add_up_to_the_colour_on_both_paths() {
     let s = small_scene(vec![
         point([0.5, 3.0, 2.0], [1.0, 0.7, 0.3]),
-        spot([0.0, 4.0, 0.5], [0.0, -1.0, -0.1], 60.0, 3.0, [2.0, 2.0, 1.0]),
+        spot(
+            [0.0, 4.0, 0.5],
+            [0.0, -1.0, -0.1],
+            60.0,
+            3.0,
+            [2.0, 2.0, 1.0],
+        ),
         directional([-0.3, -1.0, -0.2], [0.4, 0.4, 0.4]),
     ]);
     for img in both(&s) {
@@ -145,7 +190,10 @@ fn aovs_add_up_to_the_colour_on_both_paths() {
             }
             for c in 0..3 {
                 let sum = a.ambient[i][c] + a.diffuse[i][c] + a.specular[i][c];
-                assert!((sum - img.rgba[i][c]).abs() <= 2.0 * f32::EPSILON * img.rgba[i][c].abs().max(1e-30));
+                assert!(
+                    (sum - img.rgba[i][c]).abs()
+                        <= 2.0 * f32::EPSILON * img.rgba[i][c].abs().max(1e-30)
+                );
             }
         }
     }
@@ -175,10 +223,31 @@ fn luminance_and_chroma_mean_the_same_as_rgb() {
                 "lights": [{light}], "gbuffer": {{"procedural": {{"preset": "demo", "width": 48, "height": 32}}}}}}"#
         )
     };
-    let rgb = Scene::parse(&scene_json(r#"{"type": "point", "position": [0, 3, 2], "color": [0.6, 0.3, 0.1], "intensity": 2}"#), "rgb", std::path::Path::new(".")).unwrap();
-    let lum = Scene::parse(&scene_json(r#"{"type": "point", "position": [0, 3, 2], "luminance": 2.0, "chroma": [6, 3, 1]}"#), "lum", std::path::Path::new(".")).unwrap();
-    assert!((rgb.lights[0].color - lum.lights[0].color).abs().max_element() < 1e-12);
-    let LightKind::Point { .. } = rgb.lights[0].kind else { panic!() };
+    let rgb = Scene::parse(
+        &scene_json(
+            r#"{"type": "point", "position": [0, 3, 2], "color": [0.6, 0.3, 0.1], "intensity": 2}"#,
+        ),
+        "rgb",
+        std::path::Path::new("."),
+    )
+    .unwrap();
+    let lum = Scene::parse(
+        &scene_json(
+            r#"{"type": "point", "position": [0, 3, 2], "luminance": 2.0, "chroma": [6, 3, 1]}"#,
+        ),
+        "lum",
+        std::path::Path::new("."),
+    )
+    .unwrap();
+    assert!(
+        (rgb.lights[0].color - lum.lights[0].color)
+            .abs()
+            .max_element()
+            < 1e-12
+    );
+    let LightKind::Point { .. } = rgb.lights[0].kind else {
+        panic!()
+    };
     let [a, _] = both(&rgb);
     let [b, _] = both(&lum);
     assert!(check(&a, &b, &rgb).matches);

@@ -12,7 +12,8 @@ const ABOVE: [f64; 3] = [0.5, 3.0, 2.0];
 
 #[test]
 fn a_point_light_alone() {
-    let (_, cpu) = assert_gpu_matches_oracle("point", &small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0])]));
+    let (_, cpu) =
+        assert_gpu_matches_oracle("point", &small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0])]));
     assert!(peak(&cpu) > 0.5, "the point light lights the scene");
 }
 
@@ -25,7 +26,13 @@ fn a_directional_light_alone() {
 
 #[test]
 fn a_spot_light_alone() {
-    let s = small_scene(vec![spot([0.0, 4.0, 0.5], [0.0, -1.0, -0.1], 40.0, 8.0, [3.0, 2.5, 2.0])]);
+    let s = small_scene(vec![spot(
+        [0.0, 4.0, 0.5],
+        [0.0, -1.0, -0.1],
+        40.0,
+        8.0,
+        [3.0, 2.5, 2.0],
+    )]);
     let (_, cpu) = assert_gpu_matches_oracle("spot", &s);
     assert!(peak(&cpu) > 0.5);
 }
@@ -34,7 +41,13 @@ fn a_spot_light_alone() {
 fn spot_lights_at_many_cone_angles_and_exponents() {
     for cone in [1.0, 20.0, 45.0, 90.0, 135.0, 179.0, 180.0] {
         for exponent in [0.0, 1.0, 50.0] {
-            let s = small_scene(vec![spot([0.3, 3.5, 1.0], [-0.1, -1.0, -0.3], cone, exponent, [4.0, 3.0, 2.0])]);
+            let s = small_scene(vec![spot(
+                [0.3, 3.5, 1.0],
+                [-0.1, -1.0, -0.3],
+                cone,
+                exponent,
+                [4.0, 3.0, 2.0],
+            )]);
             assert_gpu_matches_oracle(&format!("spot-{cone}-{exponent}"), &s);
         }
     }
@@ -43,10 +56,18 @@ fn spot_lights_at_many_cone_angles_and_exponents() {
 #[test]
 fn a_cone_of_180_degrees_lights_the_whole_half_space() {
     // Aimed straight down from above the floor: every floor point is inside.
-    let s = small_scene(vec![spot([0.0, 6.0, 0.0], [0.0, -1.0, 0.0], 180.0, 0.0, [1.0, 1.0, 1.0])]);
+    let s = small_scene(vec![spot(
+        [0.0, 6.0, 0.0],
+        [0.0, -1.0, 0.0],
+        180.0,
+        0.0,
+        [1.0, 1.0, 1.0],
+    )]);
     let (gpu, cpu) = assert_gpu_matches_oracle("spot-180-floor", &s);
     let g = gbuffer_of(&s);
-    let floor: Vec<usize> = (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i) && g.material[i] == 0).collect();
+    let floor: Vec<usize> = (0..g.pixel_count())
+        .filter(|&i| !g.is_empty_pixel(i) && g.material[i] == 0)
+        .collect();
     assert!(floor.len() > 100);
     for i in floor {
         assert!(lit(&cpu, i)[0] > 0.0, "oracle: floor pixel {i} is unlit");
@@ -60,16 +81,27 @@ fn grazing_light() {
     let s = small_scene(vec![directional([1.0, -0.002, 0.3], [5.0, 5.0, 5.0])]);
     let (gpu, cpu) = assert_gpu_matches_oracle("grazing", &s);
     let g = gbuffer_of(&s);
-    let floor = (0..g.pixel_count()).find(|&i| !g.is_empty_pixel(i) && g.material[i] == 0).unwrap();
-    let (d_cpu, d_gpu) = (cpu.aovs.as_ref().unwrap().diffuse[floor][0], gpu.aovs.as_ref().unwrap().diffuse[floor][0]);
-    assert!(d_cpu > 0.0 && d_cpu < 0.01, "grazing diffuse on the floor is small but not zero: {d_cpu}");
+    let floor = (0..g.pixel_count())
+        .find(|&i| !g.is_empty_pixel(i) && g.material[i] == 0)
+        .unwrap();
+    let (d_cpu, d_gpu) = (
+        cpu.aovs.as_ref().unwrap().diffuse[floor][0],
+        gpu.aovs.as_ref().unwrap().diffuse[floor][0],
+    );
+    assert!(
+        d_cpu > 0.0 && d_cpu < 0.01,
+        "grazing diffuse on the floor is small but not zero: {d_cpu}"
+    );
     assert!((d_gpu - d_cpu).abs() <= 1e-4 * d_cpu + 1e-6);
 }
 
 #[test]
 fn back_facing_light_adds_nothing() {
     // From below: the floor faces away, so it gets ambient only.
-    let s = small_scene(vec![directional([0.0, 1.0, 0.0], [5.0, 5.0, 5.0]), point([0.0, -1.0, 0.0], [9.0, 9.0, 9.0])]);
+    let s = small_scene(vec![
+        directional([0.0, 1.0, 0.0], [5.0, 5.0, 5.0]),
+        point([0.0, -1.0, 0.0], [9.0, 9.0, 9.0]),
+    ]);
     let (gpu, cpu) = assert_gpu_matches_oracle("back-facing", &s);
     let g = gbuffer_of(&s);
     let mut floor = 0;
@@ -87,7 +119,10 @@ fn back_facing_light_adds_nothing() {
 #[test]
 fn specular_exponents_0_1_32_and_500() {
     for exponent in [0.0, 1.0, 32.0, 500.0] {
-        let mut s = small_scene(vec![point(ABOVE, [1.0, 1.0, 1.0]), directional([0.2, -1.0, -0.6], [0.5, 0.5, 0.5])]);
+        let mut s = small_scene(vec![
+            point(ABOVE, [1.0, 1.0, 1.0]),
+            directional([0.2, -1.0, -0.6], [0.5, 0.5, 0.5]),
+        ]);
         for m in &mut s.materials {
             m.exponent = exponent;
             m.ks = 1.0;
@@ -98,7 +133,16 @@ fn specular_exponents_0_1_32_and_500() {
 
 #[test]
 fn unnormalised_normals() {
-    let s = small_scene(vec![point(ABOVE, [2.0, 2.0, 2.0]), spot([0.0, 4.0, 1.0], [0.0, -1.0, 0.0], 60.0, 2.0, [2.0, 2.0, 2.0])]);
+    let s = small_scene(vec![
+        point(ABOVE, [2.0, 2.0, 2.0]),
+        spot(
+            [0.0, 4.0, 1.0],
+            [0.0, -1.0, 0.0],
+            60.0,
+            2.0,
+            [2.0, 2.0, 2.0],
+        ),
+    ]);
     let mut g = gbuffer_of(&s);
     let reference = gbuffer_of(&s);
     for (i, n) in g.normal.iter_mut().enumerate() {
@@ -118,7 +162,9 @@ fn empty_pixels_get_the_background_and_alpha_0() {
     let s = small_scene(vec![point(ABOVE, [1.0, 1.0, 1.0])]);
     let g = gbuffer_of(&s);
     let (gpu, cpu) = assert_gpu_matches_oracle("empty", &s);
-    let empty: Vec<usize> = (0..g.pixel_count()).filter(|&i| g.is_empty_pixel(i)).collect();
+    let empty: Vec<usize> = (0..g.pixel_count())
+        .filter(|&i| g.is_empty_pixel(i))
+        .collect();
     assert!(empty.len() > 100, "the demo view has sky");
     let bg = s.background.as_vec3();
     for i in empty {
@@ -130,27 +176,56 @@ fn empty_pixels_get_the_background_and_alpha_0() {
 
 #[test]
 fn orthographic_camera() {
-    let camera = Camera::Orthographic { direction: DVec3::new(-0.3, -0.6, -1.0).normalize() };
-    let s = scene_with(vec![point(ABOVE, [2.0, 2.0, 2.0]), directional([0.3, -1.0, 0.1], [0.6, 0.6, 0.6])], camera, 96, 64);
+    let camera = Camera::Orthographic {
+        direction: DVec3::new(-0.3, -0.6, -1.0).normalize(),
+    };
+    let s = scene_with(
+        vec![
+            point(ABOVE, [2.0, 2.0, 2.0]),
+            directional([0.3, -1.0, 0.1], [0.6, 0.6, 0.6]),
+        ],
+        camera,
+        96,
+        64,
+    );
     let (_, cpu) = assert_gpu_matches_oracle("orthographic", &s);
     assert!(cpu.covered_pixels() > 1000);
 }
 
 #[test]
 fn perspective_camera_from_another_side() {
-    let camera = Camera::Perspective { position: DVec3::new(-5.0, 1.2, -4.0) };
-    let s = scene_with(vec![point([-2.0, 2.0, -2.0], [3.0, 3.0, 3.0])], camera, 80, 60);
+    let camera = Camera::Perspective {
+        position: DVec3::new(-5.0, 1.2, -4.0),
+    };
+    let s = scene_with(
+        vec![point([-2.0, 2.0, -2.0], [3.0, 3.0, 3.0])],
+        camera,
+        80,
+        60,
+    );
     assert_gpu_matches_oracle("perspective-side", &s);
 }
 
 #[test]
 fn blinn_phong() {
-    let mut s = small_scene(vec![point(ABOVE, [2.0, 2.0, 2.0]), spot([-1.0, 3.0, 1.0], [0.3, -1.0, -0.2], 50.0, 3.0, [2.0, 1.0, 0.5])]);
+    let mut s = small_scene(vec![
+        point(ABOVE, [2.0, 2.0, 2.0]),
+        spot(
+            [-1.0, 3.0, 1.0],
+            [0.3, -1.0, -0.2],
+            50.0,
+            3.0,
+            [2.0, 1.0, 0.5],
+        ),
+    ]);
     s.specular_model = SpecularModel::Blinn;
     let (blinn, _) = assert_gpu_matches_oracle("blinn", &s);
     s.specular_model = SpecularModel::Phong;
     let (phong, _) = assert_gpu_matches_oracle("phong", &s);
-    assert!(!check(&blinn, &phong, &s).matches, "Blinn-Phong and Phong must differ");
+    assert!(
+        !check(&blinn, &phong, &s).matches,
+        "Blinn-Phong and Phong must differ"
+    );
 }
 
 #[test]
@@ -166,12 +241,21 @@ fn ranged_and_inverse_square_lights() {
     .into_iter()
     .enumerate()
     {
-        let mut l = point([-2.0 + i as f64, 0.8 + 0.2 * i as f64, 0.5], [1.0, 0.8, 0.6]);
+        let mut l = point(
+            [-2.0 + i as f64, 0.8 + 0.2 * i as f64, 0.5],
+            [1.0, 0.8, 0.6],
+        );
         l.range = range;
         l.falloff = falloff;
         lights.push(l);
     }
-    let mut s = spot([1.0, 2.5, 1.0], [0.0, -1.0, 0.0], 70.0, 2.0, [3.0, 3.0, 3.0]);
+    let mut s = spot(
+        [1.0, 2.5, 1.0],
+        [0.0, -1.0, 0.0],
+        70.0,
+        2.0,
+        [3.0, 3.0, 3.0],
+    );
     s.range = Some(3.0);
     s.falloff = Falloff::InverseSquare;
     lights.push(s);
@@ -187,8 +271,18 @@ fn a_mixed_scene_of_many_lights() {
         ))
         .unwrap()
     };
-    let mut lights = vkshade::scene::generate_light_set(&set("point", 700, 1, r#", "range": [0.5, 3.0], "falloff": "inverse_square""#));
-    lights.extend(vkshade::scene::generate_light_set(&set("spot", 300, 2, r#", "cone_angle": [10, 120], "exponent": [0, 30]"#)));
+    let mut lights = vkshade::scene::generate_light_set(&set(
+        "point",
+        700,
+        1,
+        r#", "range": [0.5, 3.0], "falloff": "inverse_square""#,
+    ));
+    lights.extend(vkshade::scene::generate_light_set(&set(
+        "spot",
+        300,
+        2,
+        r#", "cone_angle": [10, 120], "exponent": [0, 30]"#,
+    )));
     lights.extend(vkshade::scene::generate_light_set(&set("point", 40, 3, "")));
     lights.push(directional([-0.3, -1.0, -0.2], [0.2, 0.2, 0.2]));
     lights.push(directional([0.5, -0.4, 0.6], [0.1, 0.05, 0.02]));
@@ -201,11 +295,21 @@ fn a_mixed_scene_of_many_lights() {
     assert!(peak(&cpu) > 0.3);
     // Light counts may differ only where f32 and f64 fall on different
     // sides of a cutoff (cone edge, back face, range end).
-    let (gc, cc) = (&gpu.aovs.as_ref().unwrap().lightcount, &cpu.aovs.as_ref().unwrap().lightcount);
+    let (gc, cc) = (
+        &gpu.aovs.as_ref().unwrap().lightcount,
+        &cpu.aovs.as_ref().unwrap().lightcount,
+    );
     let differing: Vec<usize> = (0..gc.len()).filter(|&i| gc[i] != cc[i]).collect();
-    assert!(differing.len() * 100 <= cpu.covered_pixels(), "{} pixels with other light counts", differing.len());
+    assert!(
+        differing.len() * 100 <= cpu.covered_pixels(),
+        "{} pixels with other light counts",
+        differing.len()
+    );
     assert!(differing.iter().all(|&i| gc[i].abs_diff(cc[i]) <= 2));
-    assert!(cc.iter().copied().max().unwrap() > 20, "pixels see many lights");
+    assert!(
+        cc.iter().copied().max().unwrap() > 20,
+        "pixels see many lights"
+    );
 }
 
 #[test]
@@ -221,11 +325,93 @@ fn the_demo_scene_matches_at_small_size() {
 
 #[test]
 fn banded_rendering_equals_one_band() {
-    let s = small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0]), spot([0.0, 4.0, 0.5], [0.0, -1.0, -0.1], 40.0, 8.0, [3.0, 2.5, 2.0])]);
+    let s = small_scene(vec![
+        point(ABOVE, [2.0, 1.5, 1.0]),
+        spot(
+            [0.0, 4.0, 0.5],
+            [0.0, -1.0, -0.1],
+            40.0,
+            8.0,
+            [3.0, 2.5, 2.0],
+        ),
+    ]);
     let g = gbuffer_of(&s);
     let whole = render_gpu(&s, &g);
     for rows in [1, 7, 13, 64] {
-        let options = vkshade::gpu::RenderOptions { aovs: true, band_rows: Some(rows), ..Default::default() };
-        assert_eq!(render_gpu_with(&s, &g, &options), whole, "{rows} rows per band");
+        let options = vkshade::gpu::RenderOptions {
+            aovs: true,
+            band_rows: Some(rows),
+            ..Default::default()
+        };
+        assert_eq!(
+            render_gpu_with(&s, &g, &options),
+            whole,
+            "{rows} rows per band"
+        );
     }
+}
+
+#[test]
+fn the_staging_path_of_discrete_gpus_gives_the_same_image() {
+    use vkshade::gpu::{Context, ContextOptions, GpuShader, RenderOptions};
+    let options = ContextOptions {
+        device: std::env::var("VKSHADE_DEVICE").ok(),
+        validation: true,
+        force_staging: true,
+    };
+    let ctx = Context::new(&options).unwrap();
+    let mut staged = GpuShader::new(&ctx).unwrap();
+    let s = small_scene(vec![
+        point(ABOVE, [2.0, 1.5, 1.0]),
+        spot(
+            [0.0, 4.0, 0.5],
+            [0.0, -1.0, -0.1],
+            40.0,
+            8.0,
+            [3.0, 2.5, 2.0],
+        ),
+    ]);
+    let g = gbuffer_of(&s);
+    let opts = RenderOptions {
+        aovs: true,
+        band_rows: Some(9),
+        ..Default::default()
+    };
+    let (img, stats) = staged.render(&s, &g, &opts).unwrap();
+    assert_eq!(stats.bands, 8);
+    assert_eq!(img, render_gpu(&s, &g));
+    assert_eq!(ctx.validation_messages(), 0);
+}
+
+#[test]
+fn every_vulkan_object_is_destroyed() {
+    use vkshade::gpu::{Context, ContextOptions, GpuShader, RenderOptions};
+    let options = ContextOptions {
+        device: std::env::var("VKSHADE_DEVICE").ok(),
+        validation: true,
+        force_staging: true,
+    };
+    let ctx = Context::new(&options).unwrap();
+    assert_eq!(ctx.live_objects(), 0);
+    {
+        let mut shader = GpuShader::new(&ctx).unwrap();
+        let s = small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0])]);
+        let g = gbuffer_of(&s);
+        shader.render(&s, &g, &RenderOptions::default()).unwrap();
+        // Buffers grow for a larger frame: the old ones must go.
+        let big = scene_with(vec![point(ABOVE, [1.0; 3]); 50], perspective(), 200, 120);
+        shader
+            .render(
+                &big,
+                &gbuffer_of(&big),
+                &RenderOptions {
+                    aovs: true,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+        assert!(ctx.live_objects() > 10);
+    }
+    assert_eq!(ctx.live_objects(), 0, "objects left alive");
+    assert_eq!(ctx.validation_messages(), 0);
 }

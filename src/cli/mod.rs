@@ -80,6 +80,7 @@ impl DeviceArgs {
         vkshade::gpu::ContextOptions {
             device: self.device.clone().or(env.device),
             validation: self.validation || env.validation,
+            force_staging: false,
         }
     }
 }

@@ -130,7 +130,7 @@ impl DeviceBuffer {
             Direction::Download => vk::BufferUsageFlags::TRANSFER_SRC,
         };
         let mut device = Buffer::new(ctx, name, size, usage | transfer, MemoryLocation::GpuOnly)?;
-        let staging = if device.host_bytes().is_some() {
+        let staging = if device.host_bytes().is_some() && !ctx.force_staging {
             None
         } else {
             let (usage, location) = match direction {

@@ -27,6 +27,9 @@ pub struct ContextOptions {
     pub device: Option<String>,
     /// Enable `VK_LAYER_KHRONOS_validation` with synchronization validation.
     pub validation: bool,
+    /// Go through staging buffers even where device memory is host-visible,
+    /// as on a discrete GPU; lets tests run that path on lavapipe.
+    pub force_staging: bool,
 }
 
 impl ContextOptions {
@@ -37,6 +40,7 @@ impl ContextOptions {
                 .ok()
                 .filter(|s| !s.is_empty()),
             validation: validation_from_env(),
+            force_staging: false,
         }
     }
 }
@@ -85,6 +89,7 @@ pub struct Context {
     pub(crate) queue_family: u32,
     pub(crate) info: DeviceInfo,
     timestamp_valid_bits: u32,
+    pub(crate) force_staging: bool,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     instance: ash::Instance,
     _entry: ash::Entry,
@@ -395,6 +400,7 @@ impl Context {
             queue_family,
             info,
             timestamp_valid_bits: family.timestamp_valid_bits,
+            force_staging: options.force_staging,
             debug,
             instance,
             _entry: entry,

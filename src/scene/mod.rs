@@ -171,7 +171,11 @@ pub fn parse_file(text: &str, label: &str) -> Result<format::SceneFile> {
         let path = e.path().to_string();
         let inner = e.into_inner();
         let at = format!("line {} column {}", inner.line(), inner.column());
-        let place = if path == "." || path.is_empty() { at } else { format!("{path} ({at})") };
+        let place = if path == "." || path.is_empty() {
+            at
+        } else {
+            format!("{path} ({at})")
+        };
         Error::input(label, place, strip_position(&inner.to_string()))
     })?;
     de.end().map_err(|e| {

@@ -456,20 +456,35 @@ mod tests {
         Scene::parse(json, "t.json", Path::new("/scenes"))
     }
 
-    const MINIMAL: &str = r#"{"camera": {"direction": [0, 0, -2]}, "materials": [{}], "gbuffer": {"exr": "g.exr"}}"#;
+    const MINIMAL: &str =
+        r#"{"camera": {"direction": [0, 0, -2]}, "materials": [{}], "gbuffer": {"exr": "g.exr"}}"#;
 
     #[test]
     fn defaults_are_shading_md_s() {
         let s = parse(MINIMAL).unwrap();
-        assert_eq!(s.camera, Camera::Orthographic { direction: glam::DVec3::new(0.0, 0.0, -1.0) });
+        assert_eq!(
+            s.camera,
+            Camera::Orthographic {
+                direction: glam::DVec3::new(0.0, 0.0, -1.0)
+            }
+        );
         assert_eq!(s.ambient, glam::DVec3::ZERO);
         assert_eq!(s.background, glam::DVec3::ZERO);
         assert_eq!(s.specular_model, SpecularModel::Phong);
         let m = s.materials[0];
         assert_eq!((m.exponent, m.ka, m.kd, m.ks), (32.0, 1.0, 1.0, 1.0));
-        assert_eq!((m.diffuse, m.specular, m.ambient), (glam::DVec3::splat(0.8), glam::DVec3::ONE, glam::DVec3::ONE));
+        assert_eq!(
+            (m.diffuse, m.specular, m.ambient),
+            (glam::DVec3::splat(0.8), glam::DVec3::ONE, glam::DVec3::ONE)
+        );
         assert!(s.lights.is_empty());
-        assert_eq!(s.gbuffer, crate::scene::GBufferSource::Exr { path: "/scenes/g.exr".into(), layer: None });
+        assert_eq!(
+            s.gbuffer,
+            crate::scene::GBufferSource::Exr {
+                path: "/scenes/g.exr".into(),
+                layer: None
+            }
+        );
     }
 
     #[test]
@@ -481,20 +496,35 @@ mod tests {
                          {"type": "parallel", "direction": [2, 0, 0], "color": [1, 2, 3]}], "materials""#,
         ))
         .unwrap();
-        let LightKind::Spot { direction, exponent, .. } = s.lights[0].kind else { panic!() };
+        let LightKind::Spot {
+            direction,
+            exponent,
+            ..
+        } = s.lights[0].kind
+        else {
+            panic!()
+        };
         assert_eq!(direction, glam::DVec3::new(0.0, -1.0, 0.0));
         assert_eq!(exponent, 1.0, "the spot exponent defaults to 1");
         assert_eq!(s.lights[0].color, glam::DVec3::splat(2.0));
-        assert!(matches!(s.lights[1].kind, LightKind::Directional { direction } if direction == glam::DVec3::X));
+        assert!(
+            matches!(s.lights[1].kind, LightKind::Directional { direction } if direction == glam::DVec3::X)
+        );
     }
 
     #[test]
     fn errors_name_file_and_path() {
-        let e = parse(&MINIMAL.replace("[0, 0, -2]", "[0, 0, 0]")).unwrap_err().to_string();
+        let e = parse(&MINIMAL.replace("[0, 0, -2]", "[0, 0, 0]"))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("t.json: camera.direction: "), "{e}");
-        let e = parse(&MINIMAL.replace(r#"[{}]"#, r#"[{"kd": -1}]"#)).unwrap_err().to_string();
+        let e = parse(&MINIMAL.replace(r#"[{}]"#, r#"[{"kd": -1}]"#))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("t.json: materials[0].kd: "), "{e}");
-        let e = parse(&MINIMAL.replace(r#"[{}]"#, r#"[{"shininess": 3}]"#)).unwrap_err().to_string();
+        let e = parse(&MINIMAL.replace(r#"[{}]"#, r#"[{"shininess": 3}]"#))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("materials[0]") && e.contains("shininess"), "{e}");
     }
 }

@@ -10,14 +10,21 @@ use vkshade::gbuffer::{self, GBuffer};
 use vkshade::gpu::{Context, ContextOptions, GpuShader, RenderOptions};
 use vkshade::image::{self, CompareReport, HeaderInfo, Rendered, Tolerance};
 use vkshade::oracle;
-use vkshade::scene::{Camera, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpecularModel};
+use vkshade::scene::{
+    Camera, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpecularModel,
+};
 
 /// The test binary's one shader, on the default device with validation.
 pub fn gpu() -> &'static Mutex<GpuShader> {
     static SHADER: OnceLock<Mutex<GpuShader>> = OnceLock::new();
     SHADER.get_or_init(|| {
-        let options = ContextOptions { device: std::env::var("VKSHADE_DEVICE").ok(), validation: true };
-        let ctx: Arc<Context> = Context::new(&options).expect("a Vulkan device with the validation layer");
+        let options = ContextOptions {
+            device: std::env::var("VKSHADE_DEVICE").ok(),
+            validation: true,
+            force_staging: false,
+        };
+        let ctx: Arc<Context> =
+            Context::new(&options).expect("a Vulkan device with the validation layer");
         Mutex::new(GpuShader::new(&ctx).expect("the shading pipeline"))
     })
 }
@@ -25,12 +32,23 @@ pub fn gpu() -> &'static Mutex<GpuShader> {
 pub fn render_gpu_with(scene: &Scene, g: &GBuffer, options: &RenderOptions) -> Rendered {
     let mut shader = gpu().lock().unwrap_or_else(|p| p.into_inner());
     let (img, _) = shader.render(scene, g, options).expect("GPU render");
-    assert_eq!(shader.context().validation_messages(), 0, "validation messages were reported");
+    assert_eq!(
+        shader.context().validation_messages(),
+        0,
+        "validation messages were reported"
+    );
     img
 }
 
 pub fn render_gpu(scene: &Scene, g: &GBuffer) -> Rendered {
-    render_gpu_with(scene, g, &RenderOptions { aovs: true, ..RenderOptions::default() })
+    render_gpu_with(
+        scene,
+        g,
+        &RenderOptions {
+            aovs: true,
+            ..RenderOptions::default()
+        },
+    )
 }
 
 pub fn default_material() -> Material {
@@ -38,7 +56,9 @@ pub fn default_material() -> Material {
 }
 
 pub fn perspective() -> Camera {
-    Camera::Perspective { position: DVec3::new(0.0, 2.6, 7.8) }
+    Camera::Perspective {
+        position: DVec3::new(0.0, 2.6, 7.8),
+    }
 }
 
 /// A scene over the `demo` preset at `w`×`h`, with the given lights.
@@ -49,12 +69,40 @@ pub fn scene_with(lights: Vec<Light>, camera: Camera, w: u32, h: u32) -> Scene {
         background: DVec3::new(0.1, 0.2, 0.3),
         specular_model: SpecularModel::Phong,
         materials: vec![
-            Material { diffuse: DVec3::new(0.6, 0.6, 0.6), exponent: 16.0, ks: 0.5, ..Material::default() },
-            Material { diffuse: DVec3::new(0.9, 0.2, 0.1), exponent: 64.0, ..Material::default() },
-            Material { diffuse: DVec3::new(0.1, 0.5, 0.9), exponent: 500.0, ..Material::default() },
-            Material { diffuse: DVec3::new(0.8, 0.7, 0.2), specular: DVec3::new(1.0, 0.8, 0.5), exponent: 1.0, ..Material::default() },
-            Material { exponent: 0.0, ks: 0.1, ..Material::default() },
-            Material { ka: 3.0, kd: 0.5, ks: 2.0, ambient: DVec3::new(0.5, 1.0, 2.0), ..Material::default() },
+            Material {
+                diffuse: DVec3::new(0.6, 0.6, 0.6),
+                exponent: 16.0,
+                ks: 0.5,
+                ..Material::default()
+            },
+            Material {
+                diffuse: DVec3::new(0.9, 0.2, 0.1),
+                exponent: 64.0,
+                ..Material::default()
+            },
+            Material {
+                diffuse: DVec3::new(0.1, 0.5, 0.9),
+                exponent: 500.0,
+                ..Material::default()
+            },
+            Material {
+                diffuse: DVec3::new(0.8, 0.7, 0.2),
+                specular: DVec3::new(1.0, 0.8, 0.5),
+                exponent: 1.0,
+                ..Material::default()
+            },
+            Material {
+                exponent: 0.0,
+                ks: 0.1,
+                ..Material::default()
+            },
+            Material {
+                ka: 3.0,
+                kd: 0.5,
+                ks: 2.0,
+                ambient: DVec3::new(0.5, 1.0, 2.0),
+                ..Material::default()
+            },
         ],
         lights,
         gbuffer: GBufferSource::Procedural(Procedural {
@@ -80,7 +128,9 @@ pub fn gbuffer_of(scene: &Scene) -> GBuffer {
 
 pub fn point(position: [f64; 3], color: [f64; 3]) -> Light {
     Light {
-        kind: LightKind::Point { position: DVec3::from(position) },
+        kind: LightKind::Point {
+            position: DVec3::from(position),
+        },
         color: DVec3::from(color),
         range: None,
         falloff: Falloff::None,
@@ -89,14 +139,22 @@ pub fn point(position: [f64; 3], color: [f64; 3]) -> Light {
 
 pub fn directional(direction: [f64; 3], color: [f64; 3]) -> Light {
     Light {
-        kind: LightKind::Directional { direction: DVec3::from(direction).normalize() },
+        kind: LightKind::Directional {
+            direction: DVec3::from(direction).normalize(),
+        },
         color: DVec3::from(color),
         range: None,
         falloff: Falloff::None,
     }
 }
 
-pub fn spot(position: [f64; 3], direction: [f64; 3], cone_angle_deg: f64, exponent: f64, color: [f64; 3]) -> Light {
+pub fn spot(
+    position: [f64; 3],
+    direction: [f64; 3],
+    cone_angle_deg: f64,
+    exponent: f64,
+    color: [f64; 3],
+) -> Light {
     Light {
         kind: LightKind::Spot {
             position: DVec3::from(position),
@@ -124,37 +182,76 @@ pub fn assert_gpu_matches_oracle(name: &str, scene: &Scene) -> (Rendered, Render
     assert_gpu_matches_oracle_on(name, scene, &g)
 }
 
-pub fn assert_gpu_matches_oracle_on(name: &str, scene: &Scene, g: &GBuffer) -> (Rendered, Rendered) {
+pub fn assert_gpu_matches_oracle_on(
+    name: &str,
+    scene: &Scene,
+    g: &GBuffer,
+) -> (Rendered, Rendered) {
     let gpu = render_gpu(scene, g);
     let cpu = oracle::render(scene, g, true);
     let report = check(&gpu, &cpu, scene);
     if !report.matches {
         let dir = out_dir();
-        let info = HeaderInfo { device: "test".into(), scene: name.into(), max_exponent: scene.max_exponent() };
+        let info = HeaderInfo {
+            device: "test".into(),
+            scene: name.into(),
+            max_exponent: scene.max_exponent(),
+        };
         image::write_exr(&gpu, &info, false, &dir.join(format!("{name}-actual.exr"))).unwrap();
-        image::write_exr(&cpu, &info, false, &dir.join(format!("{name}-expected.exr"))).unwrap();
+        image::write_exr(
+            &cpu,
+            &info,
+            false,
+            &dir.join(format!("{name}-expected.exr")),
+        )
+        .unwrap();
         let diff = Rendered {
-            rgba: gpu.rgba.iter().zip(&cpu.rgba).map(|(a, b)| [(a[0] - b[0]).abs(), (a[1] - b[1]).abs(), (a[2] - b[2]).abs(), 1.0]).collect(),
+            rgba: gpu
+                .rgba
+                .iter()
+                .zip(&cpu.rgba)
+                .map(|(a, b)| {
+                    [
+                        (a[0] - b[0]).abs(),
+                        (a[1] - b[1]).abs(),
+                        (a[2] - b[2]).abs(),
+                        1.0,
+                    ]
+                })
+                .collect(),
             aovs: None,
             ..gpu.clone()
         };
         image::write_exr(&diff, &info, false, &dir.join(format!("{name}-diff.exr"))).unwrap();
-        panic!("{name}: GPU differs from the oracle: {report:#?}\nimages in {}", dir.display());
+        panic!(
+            "{name}: GPU differs from the oracle: {report:#?}\nimages in {}",
+            dir.display()
+        );
     }
     let covered = cpu.covered_pixels();
-    assert!(covered > 0, "{name}: no covered pixels, the test would prove nothing");
+    assert!(
+        covered > 0,
+        "{name}: no covered pixels, the test would prove nothing"
+    );
     (gpu, cpu)
 }
 
 pub fn check(gpu: &Rendered, cpu: &Rendered, scene: &Scene) -> CompareReport {
     assert_eq!((gpu.width, gpu.height), (cpu.width, cpu.height));
-    let tol = Tolerance { max_exponent: scene.max_exponent(), ..Tolerance::default() };
+    let tol = Tolerance {
+        max_exponent: scene.max_exponent(),
+        ..Tolerance::default()
+    };
     image::compare(&gpu.rgba, &cpu.rgba, gpu.width, gpu.height, tol)
 }
 
 /// The largest colour channel of the covered pixels.
 pub fn peak(img: &Rendered) -> f32 {
-    img.rgba.iter().filter(|p| p[3] > 0.0).flat_map(|p| p[..3].iter().copied()).fold(0.0, f32::max)
+    img.rgba
+        .iter()
+        .filter(|p| p[3] > 0.0)
+        .flat_map(|p| p[..3].iter().copied())
+        .fold(0.0, f32::max)
 }
 
 /// Light sum (diffuse + specular) of pixel `i`, from the AOVs.
