@@ -83,6 +83,9 @@ fn shade(
             let ctx = Context::new(&device.options())?;
             let mut shader = GpuShader::new(&ctx)?;
             let (image, stats) = shader.render(scene, g, options)?;
+            // Teardown can be validated too: check once everything is gone.
+            drop(shader);
+            ctx.check_validation()?;
             Ok(Frame {
                 image,
                 device: ctx.device_info().name.clone(),
