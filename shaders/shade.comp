@@ -1,50 +1,91 @@
 #version 460
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_vote : require
 // Shades one band of the frame: every light applied to every pixel.
 
 #include "shading.glsl"
 
+const uint INTERLEAVE = 64u;
+
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 layout(std430, set = 0, binding = 0) readonly restrict buffer GBuffer { GpuPixel pixels[]; };
-layout(std430, set = 0, binding = 1) readonly restrict buffer Lights { GpuLight lights[]; };
+layout(set = 0, binding = 1) uniform samplerBuffer light_texels;
 layout(std430, set = 0, binding = 2) readonly restrict buffer Materials { GpuMaterial materials[]; };
 layout(std430, set = 0, binding = 3) writeonly restrict buffer Color { vec4 color[]; };
 layout(std430, set = 0, binding = 4) writeonly restrict buffer Aovs { GpuAov aovs[]; };
 
 layout(push_constant) uniform Push { ShadeConstants pc; };
 
+// Lights are read as RGBA32F texels, four per GpuLight (see types.glsl),
+// rather than from a storage buffer: lavapipe loads storage-buffer data one
+// lane at a time, while a texel fetch is one vector gather per texel.
+GpuLight fetch_light(uint k) {
+    vec4 t0 = texelFetch(light_texels, int(4u * k));
+    vec4 t1 = texelFetch(light_texels, int(4u * k + 1u));
+    vec4 t2 = texelFetch(light_texels, int(4u * k + 2u));
+    vec4 t3 = texelFetch(light_texels, int(4u * k + 3u));
+    return GpuLight(t0.xyz, floatBitsToUint(t0.w), t1.xyz, t1.w, t2.xyz, t2.w, t3.x, floatBitsToUint(t3.y), t3.z,
+                    floatBitsToUint(t3.w));
+}
+
 void main() {
-    uvec2 xy = gl_GlobalInvocationID.xy;
-    if (xy.x >= pc.width || xy.y >= pc.rows) {
-        return;
+    // Workgroups are visited interleaved: group g shades tile
+    // (g % INTERLEAVE) * tile_stride + g / INTERLEAVE. A CPU driver such as
+    // lavapipe hands each thread a contiguous run of workgroups, and
+    // neighbouring tiles cost alike (sky is cheap, geometry is not), so in
+    // plain order one core idles while the other shades the ground.
+    uint tiles_x = (pc.width + 7u) / 8u;
+    uint group = gl_WorkGroupID.x;
+    uint tile = (group % INTERLEAVE) * pc.tile_stride + group / INTERLEAVE;
+    if (tile >= pc.tile_count) {
+        return; // the whole workgroup: uniform
     }
-    uint i = xy.y * pc.width + xy.x;
+    uvec2 xy = uvec2(tile % tiles_x, tile / tiles_x) * 8u + gl_LocalInvocationID.xy;
+    bool inside = xy.x < pc.width && xy.y < pc.rows;
+    uint i = min(xy.y, pc.rows - 1u) * pc.width + min(xy.x, pc.width - 1u);
     GpuPixel px = pixels[i];
 
     float len = length(px.normal);
-    if (len < 1e-6) {
+    bool covered = inside && len >= 1e-6;
+    GpuMaterial m = materials[min(px.material, pc.material_count - 1u)];
+    Surface s;
+    s.p = px.position;
+    s.n = covered ? px.normal / len : vec3(0.0, 0.0, 1.0);
+    s.v = pc.camera_kind == CAMERA_PERSPECTIVE ? normalize(pc.camera - s.p) : pc.camera;
+    s.ndotv = dot(s.n, s.v);
+    s.exponent = m.exponent;
+
+    Sums sums = Sums(vec3(0.0), vec3(0.0), 0u);
+    // A subgroup with no covered pixel skips the lights.
+    if (subgroupAny(covered)) {
+        uint end_directional = pc.directional_count;
+        uint end_point = end_directional + pc.point_count;
+        for (uint k = 0u; k < end_directional; ++k) {
+            add_directional(fetch_light(k), s, sums);
+        }
+        for (uint k = end_directional; k < end_point; ++k) {
+            add_point(fetch_light(k), s, sums);
+        }
+        for (uint k = end_point; k < pc.light_count; ++k) {
+            add_spot(fetch_light(k), s, sums);
+        }
+    }
+    if (!inside) {
+        return;
+    }
+    if (!covered) {
         color[i] = vec4(pc.background, 0.0);
         if ((pc.flags & FLAG_AOVS) != 0u) {
             aovs[i] = GpuAov(vec3(0.0), 0u, vec3(0.0), 0u, vec3(0.0), 0u);
         }
         return;
     }
-    vec3 n = px.normal / len;
-    vec3 p = px.position;
-    vec3 v = pc.camera_kind == CAMERA_PERSPECTIVE ? normalize(pc.camera - p) : pc.camera;
-    GpuMaterial m = materials[min(px.material, pc.material_count - 1u)];
-
     vec3 ambient = m.ka * (pc.ambient * m.ambient);
-    vec3 diffuse = vec3(0.0);
-    vec3 specular = vec3(0.0);
-    uint count = 0u;
-    for (uint k = 0u; k < pc.light_count; ++k) {
-        if (add_light(lights[k], m, pc.specular_model, p, n, v, diffuse, specular)) {
-            count += 1u;
-        }
-    }
+    vec3 diffuse = m.kd * (m.diffuse * sums.diffuse);
+    vec3 specular = m.ks * (m.specular * sums.specular);
     color[i] = vec4(ambient + diffuse + specular, 1.0);
     if ((pc.flags & FLAG_AOVS) != 0u) {
-        aovs[i] = GpuAov(ambient, count, diffuse, 0u, specular, 0u);
+        aovs[i] = GpuAov(ambient, sums.count, diffuse, 0u, specular, 0u);
     }
 }

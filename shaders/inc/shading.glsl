@@ -1,72 +1,106 @@
-// SHADING.md in GLSL: one light's contribution at one surface point.
+// SHADING.md in GLSL, arranged for SIMD throughput.
+//
+// Lights arrive grouped by kind (directional, then point, then spot), so
+// each group has its own loop with no per-light branch on the kind. Inside
+// a loop nothing branches: every test becomes a select, because a SIMD
+// implementation such as lavapipe runs both sides of a divergent branch
+// anyway. Per-pixel constants are hoisted out of the loops:
+//
+// * the material colours factor out of the sums, since
+//   sum(k_d ndotl (c_in * c_m)) = k_d c_m * sum(ndotl c_in), and likewise
+//   for specular, so a light adds two scalar-times-colour FMAs;
+// * Phong's r.v = u.v - 2 (u.n)(n.v) needs one dot product per light.
 
 #ifndef VKSHADE_SHADING_GLSL
 #define VKSHADE_SHADING_GLSL
 
 #include "types.glsl"
 
-// x^n with x^0 = 1 (also for x = 0); GLSL's pow is undefined for x = 0, n <= 0.
+layout(constant_id = 0) const uint SPECULAR_MODEL = SPECULAR_PHONG;
+
+// The smallest positive normal float, to keep log2 finite.
+const float TINY = 1.17549435e-38;
+
+// x^n with x^0 = 1 (also for x = 0) and 0^n = 0 for n > 0; GLSL's pow is
+// undefined at x = 0, so it is only ever evaluated at x > 0.
 float pow0(float x, float n) {
-    if (n == 0.0) {
-        return 1.0;
-    }
-    return x > 0.0 ? pow(x, n) : 0.0;
+    float r = exp2(n * log2(max(x, TINY)));
+    return n == 0.0 ? 1.0 : (x > 0.0 ? r : 0.0);
 }
 
-// Adds light `l`'s k_d*I_d and k_s*I_s at point p (unit normal n, unit view
-// vector v) to `diffuse` and `specular`; returns whether it contributed.
-bool add_light(GpuLight l, GpuMaterial m, uint specular_model, vec3 p, vec3 n, vec3 v,
-               inout vec3 diffuse, inout vec3 specular) {
-    vec3 u;
-    float a = 1.0;
-    if (l.kind == LIGHT_DIRECTIONAL) {
-        u = l.direction;
-    } else {
-        vec3 d = p - l.position;
-        float dist_sq = dot(d, d);
-        if (dist_sq == 0.0) {
-            return false; // the direction is undefined at the light itself
-        }
-        u = d * inversesqrt(dist_sq);
-        if (l.falloff == FALLOFF_INVERSE_SQUARE) {
-            a = 1.0 / max(dist_sq, 1e-4);
-        }
-        // W = saturate(1 - (dist/r)^4)^2, with (dist/r)^4 = (dist^2 / r^2)^2.
-        float q = dist_sq * l.inv_range_sq;
-        float w = clamp(1.0 - q * q, 0.0, 1.0);
-        a *= w * w;
-    }
+// One covered pixel, with what every light's evaluation needs.
+struct Surface {
+    vec3 p;
+    vec3 n;          // unit normal
+    vec3 v;          // unit view vector
+    float ndotv;
+    float exponent;  // n_s
+};
 
-    float s = 1.0;
-    if (l.kind == LIGHT_SPOT) {
-        float cos_phi = dot(u, l.direction);
-        if (cos_phi < l.cos_half_angle) {
-            return false;
-        }
-        s = pow0(max(cos_phi, 0.0), l.spot_exponent);
-    }
-    if (s * a <= 0.0) {
-        return false;
-    }
+// Sums over lights of ndotl * c_in and spec * c_in, and the count of lights
+// that contributed.
+struct Sums {
+    vec3 diffuse;
+    vec3 specular;
+    uint count;
+};
 
-    float ndotl = -dot(u, n);
-    if (ndotl <= 0.0) {
-        return false;
-    }
-    vec3 c_in = l.color * (s * a);
-
-    float spec;
-    if (specular_model == SPECULAR_BLINN) {
-        vec3 h = v - u;
+// Specular factor for incoming direction u, with ndotl = -dot(u, n).
+float specular_factor(Surface s, vec3 u, float ndotl) {
+    if (SPECULAR_MODEL == SPECULAR_BLINN) {
+        vec3 h = s.v - u;
         float h_sq = dot(h, h);
-        spec = h_sq > 0.0 ? pow0(max(dot(n, h * inversesqrt(h_sq)), 0.0), m.exponent) : 0.0;
+        float ndoth = dot(s.n, h) * inversesqrt(max(h_sq, TINY));
+        return h_sq > 0.0 ? pow0(max(ndoth, 0.0), s.exponent) : 0.0;
     } else {
-        vec3 r = u - 2.0 * dot(u, n) * n;
-        spec = pow0(max(dot(r, v), 0.0), m.exponent);
+        // r = u - 2 dot(u, n) n, so dot(r, v) = dot(u, v) + 2 ndotl ndotv.
+        float rdotv = dot(u, s.v) + 2.0 * ndotl * s.ndotv;
+        return pow0(max(rdotv, 0.0), s.exponent);
     }
-    diffuse += m.kd * ndotl * (c_in * m.diffuse);
-    specular += m.ks * spec * (c_in * m.specular);
-    return true;
+}
+
+// Adds a light arriving along u with colour c_in = color * weight, where
+// `weight` (s * a) is 0 for a light that cannot reach the point.
+void accumulate(Surface s, vec3 u, vec3 color, float weight, inout Sums sums) {
+    float ndotl = -dot(u, s.n);
+    bool lit = ndotl > 0.0 && weight > 0.0;
+    float spec = specular_factor(s, u, ndotl);
+    float wd = lit ? weight * ndotl : 0.0;
+    float ws = lit ? weight * spec : 0.0;
+    sums.diffuse += wd * color;
+    sums.specular += ws * color;
+    sums.count += lit ? 1u : 0u;
+}
+
+void add_directional(GpuLight l, Surface s, inout Sums sums) {
+    accumulate(s, l.direction, l.color, 1.0, sums);
+}
+
+// The direction from a positioned light and its distance weight a = F * W;
+// `ok` is false at the light itself, where the direction is undefined.
+float positioned(GpuLight l, Surface s, out vec3 u) {
+    vec3 d = s.p - l.position;
+    float dist_sq = dot(d, d);
+    u = d * inversesqrt(max(dist_sq, TINY));
+    float f = l.falloff == FALLOFF_INVERSE_SQUARE ? 1.0 / max(dist_sq, 1e-4) : 1.0;
+    // W = saturate(1 - (dist/r)^4)^2 with (dist/r)^4 = (dist^2 / r^2)^2.
+    float q = dist_sq * l.inv_range_sq;
+    float w = clamp(1.0 - q * q, 0.0, 1.0);
+    return dist_sq > 0.0 ? f * w * w : 0.0;
+}
+
+void add_point(GpuLight l, Surface s, inout Sums sums) {
+    vec3 u;
+    float a = positioned(l, s, u);
+    accumulate(s, u, l.color, a, sums);
+}
+
+void add_spot(GpuLight l, Surface s, inout Sums sums) {
+    vec3 u;
+    float a = positioned(l, s, u);
+    float cos_phi = dot(u, l.direction);
+    float spot = cos_phi < l.cos_half_angle ? 0.0 : pow0(max(cos_phi, 0.0), l.spot_exponent);
+    accumulate(s, u, l.color, spot * a, sums);
 }
 
 #endif

@@ -74,6 +74,10 @@ struct ShadeConstants {
     uint rows;            // rows in this dispatch (one band of the frame)
     uint material_count;
     uint flags;           // FLAG_*
+    uint directional_count; // lights[0, d) are directional,
+    uint point_count;     // lights[d, d + p) point, the rest spot
+    uint tile_count;      // 8x8 tiles in this band
+    uint tile_stride;     // ceil(tile_count / INTERLEAVE): the visiting order
 };
 
 #endif

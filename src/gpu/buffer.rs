@@ -102,6 +102,42 @@ impl Drop for Buffer {
     }
 }
 
+/// A view of a buffer as an array of RGBA32F texels, for uniform texel
+/// buffer bindings.
+pub struct TexelView {
+    ctx: Arc<Context>,
+    pub(crate) raw: vk::BufferView,
+}
+
+impl TexelView {
+    /// A view of the first `texels` RGBA32F texels of `buffer`.
+    pub fn new(ctx: &Arc<Context>, buffer: &Buffer, texels: u64) -> Result<TexelView> {
+        let info = vk::BufferViewCreateInfo::default()
+            .buffer(buffer.raw)
+            .format(vk::Format::R32G32B32A32_SFLOAT)
+            .offset(0)
+            .range(texels.max(1) * 16);
+        // SAFETY: the buffer is live and was created with UNIFORM_TEXEL_BUFFER
+        // usage by the caller; the range lies inside it.
+        let raw = unsafe { ctx.device.create_buffer_view(&info, None) }
+            .map_err(Error::vk("vkCreateBufferView"))?;
+        ctx.created(1);
+        Ok(TexelView {
+            ctx: ctx.clone(),
+            raw,
+        })
+    }
+}
+
+impl Drop for TexelView {
+    fn drop(&mut self) {
+        // SAFETY: no pending submission uses the view (every submission is
+        // waited for).
+        unsafe { self.ctx.device.destroy_buffer_view(self.raw, None) };
+        self.ctx.destroyed(1);
+    }
+}
+
 /// Which way data goes between the host and a [`DeviceBuffer`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Direction {

@@ -62,6 +62,7 @@ pub struct DeviceInfo {
     pub api_version: String,
     pub driver: String,
     pub max_storage_buffer_range: u64,
+    pub max_texel_buffer_elements: u64,
     pub max_compute_shared_memory: u32,
     pub max_compute_workgroup_invocations: u32,
     pub max_compute_workgroup_count: [u32; 3],
@@ -232,6 +233,7 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default(),
         max_storage_buffer_range: p.limits.max_storage_buffer_range as u64,
+        max_texel_buffer_elements: p.limits.max_texel_buffer_elements as u64,
         max_compute_shared_memory: p.limits.max_compute_shared_memory_size,
         max_compute_workgroup_invocations: p.limits.max_compute_work_group_invocations,
         max_compute_workgroup_count: p.limits.max_compute_work_group_count,

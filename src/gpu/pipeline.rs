@@ -1,5 +1,5 @@
-//! A compute pipeline whose bindings are all storage buffers, with its
-//! descriptor set and push-constant range.
+//! A compute pipeline whose bindings are storage buffers or uniform texel
+//! buffers, with its descriptor set and push-constant range.
 
 use std::io::Cursor;
 use std::sync::Arc;
@@ -16,17 +16,29 @@ pub struct ComputePipeline {
     pipeline: vk::Pipeline,
     pool: vk::DescriptorPool,
     pub(crate) set: vk::DescriptorSet,
-    bindings: u32,
+    bindings: Vec<vk::DescriptorType>,
+}
+
+/// What a binding points at.
+#[derive(Debug, Clone, Copy)]
+pub enum Binding {
+    /// A whole storage buffer.
+    Storage(vk::Buffer, u64),
+    /// A uniform texel buffer, through its view.
+    Texels(vk::BufferView),
 }
 
 impl ComputePipeline {
-    /// Builds the pipeline for `spirv` with `bindings` storage buffers at
-    /// bindings `0..bindings` of set 0 and `push_bytes` of push constants.
+    /// Builds the pipeline for `spirv` with `bindings[i]` (storage or
+    /// uniform texel buffers) at binding `i` of set 0, `push_bytes` of push
+    /// constants, and
+    /// `constants[i]` as specialization constant `i`.
     pub fn new(
         ctx: &Arc<Context>,
         spirv: &[u8],
-        bindings: u32,
+        bindings: &[vk::DescriptorType],
         push_bytes: u32,
+        constants: &[u32],
     ) -> Result<ComputePipeline> {
         let code = ash::util::read_spv(&mut Cursor::new(spirv))
             .map_err(|e| Error::Internal(format!("the embedded SPIR-V is malformed: {e}")))?;
@@ -38,14 +50,16 @@ impl ComputePipeline {
             pipeline: vk::Pipeline::null(),
             pool: vk::DescriptorPool::null(),
             set: vk::DescriptorSet::null(),
-            bindings,
+            bindings: bindings.to_vec(),
         };
 
-        let binding_infos: Vec<_> = (0..bindings)
-            .map(|b| {
+        let binding_infos: Vec<_> = bindings
+            .iter()
+            .enumerate()
+            .map(|(b, &ty)| {
                 vk::DescriptorSetLayoutBinding::default()
-                    .binding(b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .binding(b as u32)
+                    .descriptor_type(ty)
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::COMPUTE)
             })
@@ -76,10 +90,23 @@ impl ComputePipeline {
             let module = device
                 .create_shader_module(&info, None)
                 .map_err(Error::vk("vkCreateShaderModule"))?;
+            let entries: Vec<vk::SpecializationMapEntry> = (0..constants.len() as u32)
+                .map(|i| {
+                    vk::SpecializationMapEntry::default()
+                        .constant_id(i)
+                        .offset(4 * i)
+                        .size(4)
+                })
+                .collect();
+            let data: &[u8] = bytemuck::cast_slice(constants);
+            let specialization = vk::SpecializationInfo::default()
+                .map_entries(&entries)
+                .data(data);
             let stage = vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::COMPUTE)
                 .module(module)
-                .name(c"main");
+                .name(c"main")
+                .specialization_info(&specialization);
             let info = [vk::ComputePipelineCreateInfo::default()
                 .stage(stage)
                 .layout(p.layout)];
@@ -89,9 +116,15 @@ impl ComputePipeline {
             p.pipeline = created.map_err(|(_, e)| Error::vk("vkCreateComputePipelines")(e))?[0];
             ctx.created(1);
 
-            let sizes = [vk::DescriptorPoolSize::default()
-                .ty(vk::DescriptorType::STORAGE_BUFFER)
-                .descriptor_count(bindings)];
+            let sizes: Vec<vk::DescriptorPoolSize> = [
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+            ]
+            .into_iter()
+            .map(|ty| (ty, bindings.iter().filter(|&&b| b == ty).count() as u32))
+            .filter(|&(_, n)| n > 0)
+            .map(|(ty, n)| vk::DescriptorPoolSize::default().ty(ty).descriptor_count(n))
+            .collect();
             let info = vk::DescriptorPoolCreateInfo::default()
                 .max_sets(1)
                 .pool_sizes(&sizes);
@@ -110,36 +143,48 @@ impl ComputePipeline {
         Ok(p)
     }
 
-    /// Points binding `i` at `buffers[i]` (whole buffers). The set must not
-    /// be in use by a pending submission.
-    pub fn bind(&self, buffers: &[(vk::Buffer, u64)]) {
-        assert_eq!(
-            buffers.len(),
-            self.bindings as usize,
-            "one buffer per binding"
-        );
-        let infos: Vec<[vk::DescriptorBufferInfo; 1]> = buffers
+    /// Points binding `i` at `targets[i]`, which must match the binding's
+    /// type. The set must not be in use by a pending submission.
+    pub fn bind(&self, targets: &[Binding]) {
+        assert_eq!(targets.len(), self.bindings.len(), "one target per binding");
+        let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = targets
             .iter()
-            .map(|&(b, size)| {
-                [vk::DescriptorBufferInfo::default()
+            .map(|t| match *t {
+                Binding::Storage(b, size) => [vk::DescriptorBufferInfo::default()
                     .buffer(b)
                     .offset(0)
-                    .range(size)]
+                    .range(size)],
+                Binding::Texels(_) => [vk::DescriptorBufferInfo::default()],
             })
             .collect();
-        let writes: Vec<_> = infos
+        let views: Vec<[vk::BufferView; 1]> = targets
+            .iter()
+            .map(|t| match *t {
+                Binding::Texels(v) => [v],
+                Binding::Storage(..) => [vk::BufferView::null()],
+            })
+            .collect();
+        let writes: Vec<_> = targets
             .iter()
             .enumerate()
-            .map(|(i, info)| {
-                vk::WriteDescriptorSet::default()
+            .map(|(i, t)| {
+                let w = vk::WriteDescriptorSet::default()
                     .dst_set(self.set)
                     .dst_binding(i as u32)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                    .buffer_info(info)
+                    .descriptor_type(self.bindings[i]);
+                match (t, self.bindings[i]) {
+                    (Binding::Storage(..), vk::DescriptorType::STORAGE_BUFFER) => {
+                        w.buffer_info(&buffer_infos[i])
+                    }
+                    (Binding::Texels(_), vk::DescriptorType::UNIFORM_TEXEL_BUFFER) => {
+                        w.texel_buffer_view(&views[i])
+                    }
+                    _ => panic!("binding {i}: the target does not match the layout"),
+                }
             })
             .collect();
-        // SAFETY: the set and buffers are live, and the caller guarantees the
-        // set is not in use.
+        // SAFETY: the set, buffers and views are live, and the caller
+        // guarantees the set is not in use.
         unsafe { self.ctx.device.update_descriptor_sets(&writes, &[]) };
     }
 

@@ -13,22 +13,26 @@ use std::time::Duration;
 use ash::vk;
 use bytemuck::Zeroable;
 
-use super::buffer::{DeviceBuffer, Direction, human_bytes};
+use super::buffer::{DeviceBuffer, Direction, TexelView, human_bytes};
 use super::context::Context;
-use super::pipeline::ComputePipeline;
+use super::pipeline::{Binding, ComputePipeline};
 use super::shaders;
 use super::submit::Submitter;
-use super::types::{GpuAov, GpuLight, GpuMaterial, GpuPixel, ShadeConstants};
+use super::types::{
+    GpuAov, GpuMaterial, GpuPixel, SPECULAR_BLINN, SPECULAR_PHONG, ShadeConstants, pack_lights,
+};
 use crate::error::{Error, Result};
 use crate::gbuffer::GBuffer;
 use crate::image::{Aovs, Rendered};
-use crate::scene::Scene;
+use crate::scene::{Scene, SpecularModel};
 
 /// The most bytes one band's largest buffer may take.
 pub const BAND_BYTES_CAP: u64 = 64 << 20;
 
 /// The workgroup size of `shade.comp`.
 const GROUP: [u32; 2] = [8, 8];
+/// `INTERLEAVE` of `shade.comp`: how workgroups are spread over the frame.
+const INTERLEAVE: u32 = 64;
 
 #[derive(Debug, Clone)]
 pub struct RenderOptions {
@@ -64,12 +68,15 @@ pub struct FrameStats {
 pub struct GpuShader {
     // Fields drop in order: buffers and pipeline before the context.
     pixels: Option<DeviceBuffer>,
+    light_view: Option<TexelView>,
     lights: Option<DeviceBuffer>,
     materials: Option<DeviceBuffer>,
     color: Option<DeviceBuffer>,
     aovs: Option<DeviceBuffer>,
     submit: Submitter,
-    pipeline: ComputePipeline,
+    /// One pipeline per specular model (a specialization constant), made
+    /// when first needed.
+    pipelines: [Option<ComputePipeline>; 2],
     ctx: Arc<Context>,
     staging_pixels: Vec<GpuPixel>,
 }
@@ -80,6 +87,7 @@ fn ensure(
     slot: &mut Option<DeviceBuffer>,
     name: &str,
     bytes: u64,
+    usage: vk::BufferUsageFlags,
     direction: Direction,
 ) -> Result<()> {
     let limit = ctx.info.max_storage_buffer_range;
@@ -98,7 +106,7 @@ fn ensure(
         ctx,
         name,
         bytes.max(64),
-        vk::BufferUsageFlags::STORAGE_BUFFER,
+        usage,
         direction,
     )?);
     Ok(())
@@ -111,20 +119,15 @@ fn write_pod<T: bytemuck::Pod>(buffer: &mut DeviceBuffer, items: &[T]) {
 
 impl GpuShader {
     pub fn new(ctx: &Arc<Context>) -> Result<GpuShader> {
-        let pipeline = ComputePipeline::new(
-            ctx,
-            shaders::SHADE,
-            5,
-            std::mem::size_of::<ShadeConstants>() as u32,
-        )?;
         Ok(GpuShader {
             pixels: None,
+            light_view: None,
             lights: None,
             materials: None,
             color: None,
             aovs: None,
             submit: Submitter::new(ctx)?,
-            pipeline,
+            pipelines: [None, None],
             ctx: ctx.clone(),
             staging_pixels: Vec::new(),
         })
@@ -155,20 +158,54 @@ impl GpuShader {
         let band = self.band_rows(w, h, options);
         let band_pixels = band as u64 * w as u64;
 
-        let lights: Vec<GpuLight> = scene.lights.iter().map(GpuLight::pack).collect();
+        let model = match scene.specular_model {
+            SpecularModel::Phong => SPECULAR_PHONG,
+            SpecularModel::Blinn => SPECULAR_BLINN,
+        };
+        if self.pipelines[model as usize].is_none() {
+            let push = std::mem::size_of::<ShadeConstants>() as u32;
+            let (storage, texels) = (
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+            );
+            let bindings = [storage, texels, storage, storage, storage];
+            self.pipelines[model as usize] = Some(ComputePipeline::new(
+                &ctx,
+                shaders::SHADE,
+                &bindings,
+                push,
+                &[model],
+            )?);
+        }
+        let pipeline = self.pipelines[model as usize].as_ref().unwrap();
+        let lights = pack_lights(&scene.lights);
         let materials: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::pack).collect();
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let light_bytes = std::mem::size_of_val(lights.as_slice()) as u64;
+        let texels = light_bytes / 16;
+        if texels > ctx.info.max_texel_buffer_elements {
+            return Err(Error::Memory(format!(
+                "{} lights need {texels} texels, more than the device's maxTexelBufferElements of {}",
+                lights.len(),
+                ctx.info.max_texel_buffer_elements
+            )));
+        }
+        let light_usage = storage | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
         ensure(
             &ctx,
             &mut self.lights,
             "the light buffer",
-            (lights.len() * 64) as u64,
+            light_bytes,
+            light_usage,
             Direction::Upload,
         )?;
+        let material_bytes = std::mem::size_of_val(materials.as_slice()) as u64;
         ensure(
             &ctx,
             &mut self.materials,
             "the material buffer",
-            (materials.len() * 64) as u64,
+            material_bytes,
+            storage,
             Direction::Upload,
         )?;
         ensure(
@@ -176,6 +213,7 @@ impl GpuShader {
             &mut self.pixels,
             "the G-buffer band",
             band_pixels * 32,
+            storage,
             Direction::Upload,
         )?;
         ensure(
@@ -183,6 +221,7 @@ impl GpuShader {
             &mut self.color,
             "the colour band",
             band_pixels * 16,
+            storage,
             Direction::Download,
         )?;
         let aov_bytes = if options.aovs { band_pixels * 48 } else { 48 };
@@ -191,6 +230,7 @@ impl GpuShader {
             &mut self.aovs,
             "the AOV band",
             aov_bytes,
+            storage,
             Direction::Download,
         )?;
 
@@ -203,13 +243,18 @@ impl GpuShader {
         );
         write_pod(lb, &lights);
         write_pod(mb, &materials);
-        self.pipeline.bind(&[
-            (pb.device.raw, pb.size()),
-            (lb.device.raw, lb.size()),
-            (mb.device.raw, mb.size()),
-            (cb.device.raw, cb.size()),
-            (ab.device.raw, ab.size()),
+        // The view covers this frame's lights; the old one is unused (every
+        // submission was waited for), so it can go.
+        self.light_view = None;
+        let view = TexelView::new(&ctx, &lb.device, texels)?;
+        pipeline.bind(&[
+            Binding::Storage(pb.device.raw, pb.size()),
+            Binding::Texels(view.raw),
+            Binding::Storage(mb.device.raw, mb.size()),
+            Binding::Storage(cb.device.raw, cb.size()),
+            Binding::Storage(ab.device.raw, ab.size()),
         ]);
+        self.light_view = Some(view);
 
         let n = g.pixel_count();
         let mut rgba = vec![[0.0f32; 4]; n];
@@ -243,9 +288,10 @@ impl GpuShader {
                 );
             }
             s.timestamp(0);
-            let groups = [w.div_ceil(GROUP[0]), rows.div_ceil(GROUP[1]), 1];
-            self.pipeline
-                .record_dispatch(s.cmd, bytemuck::bytes_of(&push), groups);
+            push.tile_count = w.div_ceil(GROUP[0]) * rows.div_ceil(GROUP[1]);
+            push.tile_stride = push.tile_count.div_ceil(INTERLEAVE);
+            let groups = [push.tile_stride * INTERLEAVE, 1, 1];
+            pipeline.record_dispatch(s.cmd, bytemuck::bytes_of(&push), groups);
             s.timestamp(1);
             if cb.is_staged() {
                 s.barrier(

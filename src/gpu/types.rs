@@ -89,6 +89,10 @@ pub struct ShadeConstants {
     pub rows: u32,
     pub material_count: u32,
     pub flags: u32,
+    pub directional_count: u32,
+    pub point_count: u32,
+    pub tile_count: u32,
+    pub tile_stride: u32,
 }
 
 const _: () = assert!(size_of::<GpuLight>() == 64);
@@ -99,7 +103,7 @@ const _: () = assert!(size_of::<GpuMaterial>() == 64);
 const _: () = assert!(offset_of!(GpuMaterial, ks) == 48);
 const _: () = assert!(size_of::<GpuPixel>() == 32);
 const _: () = assert!(size_of::<GpuAov>() == 48);
-const _: () = assert!(size_of::<ShadeConstants>() == 64);
+const _: () = assert!(size_of::<ShadeConstants>() == 80);
 const _: () = assert!(
     size_of::<ShadeConstants>() <= 128,
     "Vulkan guarantees 128 bytes of push constants"
@@ -159,6 +163,23 @@ impl GpuLight {
     }
 }
 
+/// The order the shader wants lights in: directional, then point, then
+/// spot lights (each group in scene order), so each kind has its own loop.
+pub fn kind_order(light: &Light) -> u8 {
+    match light.kind {
+        LightKind::Directional { .. } => 0,
+        LightKind::Point { .. } => 1,
+        LightKind::Spot { .. } => 2,
+    }
+}
+
+/// The scene's lights packed in [`kind_order`].
+pub fn pack_lights(lights: &[Light]) -> Vec<GpuLight> {
+    let mut order: Vec<&Light> = lights.iter().collect();
+    order.sort_by_key(|l| kind_order(l));
+    order.into_iter().map(GpuLight::pack).collect()
+}
+
 impl GpuMaterial {
     pub fn pack(m: &Material) -> GpuMaterial {
         GpuMaterial {
@@ -192,6 +213,8 @@ impl GpuPixel {
 impl ShadeConstants {
     /// Everything but the band: `rows` is set per dispatch.
     pub fn for_scene(scene: &Scene, width: u32, aovs: bool) -> ShadeConstants {
+        let count =
+            |f: fn(&LightKind) -> bool| scene.lights.iter().filter(|l| f(&l.kind)).count() as u32;
         let (camera, camera_kind) = match scene.camera {
             Camera::Perspective { position } => (f3(position), CAMERA_PERSPECTIVE),
             Camera::Orthographic { direction } => (f3(-direction), CAMERA_ORTHOGRAPHIC),
@@ -210,6 +233,10 @@ impl ShadeConstants {
             rows: 0,
             material_count: scene.materials.len() as u32,
             flags: if aovs { FLAG_AOVS } else { 0 },
+            directional_count: count(|k| matches!(k, LightKind::Directional { .. })),
+            point_count: count(|k| matches!(k, LightKind::Point { .. })),
+            tile_count: 0,
+            tile_stride: 0,
         }
     }
 }
@@ -224,7 +251,7 @@ mod tests {
 
     use super::*;
 
-    const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/shade.debug.spv"));
+    const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/layout.debug.spv"));
 
     #[derive(Default)]
     struct Layout {
@@ -357,7 +384,7 @@ mod tests {
         check_struct!(
             l,
             ShadeConstants,
-            false,
+            true,
             [
                 camera,
                 camera_kind,
@@ -368,7 +395,11 @@ mod tests {
                 width,
                 rows,
                 material_count,
-                flags
+                flags,
+                directional_count,
+                point_count,
+                tile_count,
+                tile_stride
             ]
         );
     }

@@ -1,0 +1,24 @@
+#version 460
+// Not dispatched: it declares every GPU struct in a std430 block so that
+// the layout test (`gpu::types::tests`) sees each struct's member offsets
+// and array stride as glslang lays them out, including structs that the
+// real shaders read through texel buffers.
+
+#include "types.glsl"
+
+layout(local_size_x = 1) in;
+
+layout(std430, set = 0, binding = 0) buffer Lights { GpuLight lights[]; };
+layout(std430, set = 0, binding = 1) buffer Materials { GpuMaterial materials[]; };
+layout(std430, set = 0, binding = 2) buffer Pixels { GpuPixel pixels[]; };
+layout(std430, set = 0, binding = 3) buffer Aovs { GpuAov aovs[]; };
+layout(std430, set = 0, binding = 4) buffer Constants { ShadeConstants constants[]; };
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    lights[i + 1u] = lights[i];
+    materials[i + 1u] = materials[i];
+    pixels[i + 1u] = pixels[i];
+    aovs[i + 1u] = aovs[i];
+    constants[i + 1u] = constants[i];
+}
