@@ -13,6 +13,9 @@ layout(std430, set = 0, binding = 1) buffer Materials { GpuMaterial materials[];
 layout(std430, set = 0, binding = 2) buffer Pixels { GpuPixel pixels[]; };
 layout(std430, set = 0, binding = 3) buffer Aovs { GpuAov aovs[]; };
 layout(std430, set = 0, binding = 4) buffer Constants { ShadeConstants constants[]; };
+layout(std430, set = 0, binding = 5) buffer Tiles { TileInfo tiles[]; };
+layout(std430, set = 0, binding = 6) buffer Cull { CullConstants cull[]; };
+layout(std430, set = 0, binding = 7) buffer Partial { GpuSums partial[]; };
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
@@ -21,4 +24,7 @@ void main() {
     pixels[i + 1u] = pixels[i];
     aovs[i + 1u] = aovs[i];
     constants[i + 1u] = constants[i];
+    tiles[i + 1u] = tiles[i];
+    cull[i + 1u] = cull[i];
+    partial[i + 1u] = partial[i];
 }

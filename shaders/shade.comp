@@ -14,6 +14,10 @@ layout(set = 0, binding = 1) uniform samplerBuffer light_texels;
 layout(std430, set = 0, binding = 2) readonly restrict buffer Materials { GpuMaterial materials[]; };
 layout(std430, set = 0, binding = 3) writeonly restrict buffer Color { vec4 color[]; };
 layout(std430, set = 0, binding = 4) writeonly restrict buffer Aovs { GpuAov aovs[]; };
+// With FLAG_CULLED: each tile's TileInfo and the light lists (cull.comp).
+layout(set = 0, binding = 5) uniform usamplerBuffer tile_info;
+layout(set = 0, binding = 6) uniform usamplerBuffer tile_lights;
+layout(std430, set = 0, binding = 7) restrict buffer Partial { GpuSums partial[]; };
 
 layout(push_constant) uniform Push { ShadeConstants pc; };
 
@@ -27,6 +31,14 @@ GpuLight fetch_light(uint k) {
     vec4 t3 = texelFetch(light_texels, int(4u * k + 3u));
     return GpuLight(t0.xyz, floatBitsToUint(t0.w), t1.xyz, t1.w, t2.xyz, t2.w, t3.x, floatBitsToUint(t3.y), t3.z,
                     floatBitsToUint(t3.w));
+}
+
+// The part [x, y) of a run of `n` slots starting at `slot` that lies in
+// this dispatch's window.
+uvec2 window(uint slot, uint n) {
+    uint lo = clamp(pc.window_begin, slot, slot + n) - slot;
+    uint hi = clamp(pc.window_end, slot, slot + n) - slot;
+    return uvec2(lo, hi);
 }
 
 void main() {
@@ -57,21 +69,59 @@ void main() {
     s.exponent = m.exponent;
 
     Sums sums = Sums(vec3(0.0), vec3(0.0), 0u);
+    if ((pc.flags & FLAG_FIRST_WINDOW) == 0u && inside) {
+        GpuSums p = partial[i];
+        sums = Sums(p.diffuse, p.specular, p.count);
+    }
     // A subgroup with no covered pixel skips the lights.
     if (subgroupAny(covered)) {
+        // The pixel's lights form one sequence: directional, point and spot
+        // lights applied to every pixel, then the tile's listed points and
+        // spots. This dispatch applies the part inside its window, so no
+        // invocation loops more than lavapipe's 65535 times (its guard
+        // against hangs stops any longer loop early, silently).
         uint end_directional = pc.directional_count;
         uint end_point = end_directional + pc.point_count;
-        for (uint k = 0u; k < end_directional; ++k) {
+        bool culled = (pc.flags & FLAG_CULLED) != 0u;
+        uvec4 info = culled ? texelFetch(tile_info, int(tile)) : uvec4(0u, 0u, 0u, 1u);
+        bool all_ranged = info.w != 0u;
+        uint ranged_end = pc.ranged_begin + pc.ranged_points + pc.ranged_spots;
+        uint point_stop = all_ranged ? end_point : pc.ranged_begin;
+        uint spot_start = all_ranged ? end_point : ranged_end;
+        uint listed_points = all_ranged ? 0u : info.y;
+        uint listed_spots = all_ranged ? 0u : info.z;
+
+        uint slot = 0u;
+        uvec2 w = window(slot, end_directional);
+        for (uint k = w.x; k < w.y; ++k) {
             add_directional(fetch_light(k), s, sums);
         }
-        for (uint k = end_directional; k < end_point; ++k) {
-            add_point(fetch_light(k), s, sums);
+        slot += end_directional;
+        w = window(slot, point_stop - end_directional);
+        for (uint k = w.x; k < w.y; ++k) {
+            add_point(fetch_light(end_directional + k), s, sums);
         }
-        for (uint k = end_point; k < pc.light_count; ++k) {
-            add_spot(fetch_light(k), s, sums);
+        slot += point_stop - end_directional;
+        w = window(slot, pc.light_count - spot_start);
+        for (uint k = w.x; k < w.y; ++k) {
+            add_spot(fetch_light(spot_start + k), s, sums);
+        }
+        slot += pc.light_count - spot_start;
+        w = window(slot, listed_points);
+        for (uint j = w.x; j < w.y; ++j) {
+            add_point(fetch_light(texelFetch(tile_lights, int(info.x + j)).x), s, sums);
+        }
+        slot += listed_points;
+        w = window(slot, listed_spots);
+        for (uint j = w.x; j < w.y; ++j) {
+            add_spot(fetch_light(texelFetch(tile_lights, int(info.x + listed_points + j)).x), s, sums);
         }
     }
     if (!inside) {
+        return;
+    }
+    if ((pc.flags & FLAG_LAST_WINDOW) == 0u) {
+        partial[i] = GpuSums(sums.diffuse, sums.count, sums.specular, 0u);
         return;
     }
     if (!covered) {

@@ -78,6 +78,55 @@ struct ShadeConstants {
     uint point_count;     // lights[d, d + p) point, the rest spot
     uint tile_count;      // 8x8 tiles in this band
     uint tile_stride;     // ceil(tile_count / INTERLEAVE): the visiting order
+    uint ranged_begin;    // lights[ranged_begin, + ranged_points) are ranged points,
+    uint ranged_points;   // then ranged_spots ranged spots; with FLAG_CULLED they
+    uint ranged_spots;    // come from the tile's list instead of every pixel
+    uint tiles_x;         // tiles per row
+    uint window_begin;    // this dispatch applies the pixel's lights
+    uint window_end;      // [window_begin, window_end) of its sequence
+    uint pad0;
+    uint pad1;
+};
+
+const uint FLAG_CULLED = 2u;
+const uint FLAG_FIRST_WINDOW = 4u;  // start the sums from zero
+const uint FLAG_LAST_WINDOW = 8u;   // write the pixel, not the sums
+
+// Partial sums between the dispatches of one band.
+struct GpuSums {
+    vec3 diffuse;
+    uint count;
+    vec3 specular;
+    uint pad0;
+};
+
+// Per-tile light list, as the culling pass leaves it: `offset` into the
+// list buffer, then `points` point and `spots` spot light indices;
+// `fallback` != 0 means the list did not fit and the tile applies every
+// ranged light instead.
+struct TileInfo {
+    uint offset;
+    uint points;
+    uint spots;
+    uint fallback;
+};
+
+const uint CULL_COUNT = 0u;
+const uint CULL_WRITE = 1u;
+
+struct CullConstants {
+    vec3 grid_origin;
+    float cell_size;
+    uvec3 grid_dims;
+    uint mode;            // CULL_COUNT or CULL_WRITE
+    uint width;
+    uint rows;
+    uint tiles_x;
+    uint tile_count;
+    uint ranged_begin;
+    uint ranged_points;
+    uint ranged_spots;
+    uint large_count;     // ranged lights too big for the grid, tested by every tile
 };
 
 #endif

@@ -40,6 +40,10 @@ pub struct RenderArgs {
     /// device's storage-buffer limit).
     #[arg(long, value_name = "ROWS")]
     pub band_rows: Option<u32>,
+    /// Apply every light to every pixel instead of culling lights that
+    /// have a range per tile (the result is the same; culling is faster).
+    #[arg(long)]
+    pub no_culling: bool,
     /// Fail if one dispatch takes longer than this.
     #[arg(long, default_value_t = 600.0, value_name = "SECONDS")]
     pub timeout: f64,
@@ -131,6 +135,8 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         aovs: args.aovs,
         band_rows: args.band_rows,
         timeout: Duration::from_secs_f64(args.timeout),
+        culling: !args.no_culling,
+        max_list_entries: None,
     };
     let frame = shade(&scene, &g, args.backend, &args.device, &options)?;
     let mut outputs = Outputs::default();

@@ -102,23 +102,36 @@ impl Drop for Buffer {
     }
 }
 
-/// A view of a buffer as an array of RGBA32F texels, for uniform texel
-/// buffer bindings.
+/// A view of a buffer as an array of texels, for uniform texel buffer
+/// bindings.
 pub struct TexelView {
     ctx: Arc<Context>,
     pub(crate) raw: vk::BufferView,
 }
 
 impl TexelView {
-    /// A view of the first `texels` RGBA32F texels of `buffer`.
-    pub fn new(ctx: &Arc<Context>, buffer: &Buffer, texels: u64) -> Result<TexelView> {
+    /// A view of the first `texels` texels of `format` (`texel_bytes` each)
+    /// in `buffer`, which must have UNIFORM_TEXEL_BUFFER usage.
+    pub fn new(
+        ctx: &Arc<Context>,
+        buffer: &Buffer,
+        format: vk::Format,
+        texel_bytes: u64,
+        texels: u64,
+    ) -> Result<TexelView> {
+        let limit = ctx.info.max_texel_buffer_elements;
+        if texels > limit {
+            return Err(Error::Memory(format!(
+                "{texels} texels in one texel buffer, more than the device's maxTexelBufferElements of {limit}"
+            )));
+        }
+        let range = (texels.max(1) * texel_bytes).min(buffer.size);
         let info = vk::BufferViewCreateInfo::default()
             .buffer(buffer.raw)
-            .format(vk::Format::R32G32B32A32_SFLOAT)
+            .format(format)
             .offset(0)
-            .range(texels.max(1) * 16);
-        // SAFETY: the buffer is live and was created with UNIFORM_TEXEL_BUFFER
-        // usage by the caller; the range lies inside it.
+            .range(range);
+        // SAFETY: the buffer is live and has texel usage; the range lies inside it.
         let raw = unsafe { ctx.device.create_buffer_view(&info, None) }
             .map_err(Error::vk("vkCreateBufferView"))?;
         ctx.created(1);
@@ -143,6 +156,8 @@ impl Drop for TexelView {
 pub enum Direction {
     Upload,
     Download,
+    /// Written and read by the device alone: never staged.
+    DeviceOnly,
 }
 
 /// A device-local buffer with a staging twin when its memory is not
@@ -164,9 +179,12 @@ impl DeviceBuffer {
         let transfer = match direction {
             Direction::Upload => vk::BufferUsageFlags::TRANSFER_DST,
             Direction::Download => vk::BufferUsageFlags::TRANSFER_SRC,
+            Direction::DeviceOnly => vk::BufferUsageFlags::empty(),
         };
         let mut device = Buffer::new(ctx, name, size, usage | transfer, MemoryLocation::GpuOnly)?;
-        let staging = if device.host_bytes().is_some() && !ctx.force_staging {
+        let staging = if direction == Direction::DeviceOnly
+            || (device.host_bytes().is_some() && !ctx.force_staging)
+        {
             None
         } else {
             let (usage, location) = match direction {
@@ -174,6 +192,7 @@ impl DeviceBuffer {
                 Direction::Download => {
                     (vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)
                 }
+                Direction::DeviceOnly => unreachable!("never staged"),
             };
             let mut staging =
                 Buffer::new(ctx, &format!("{name} (staging)"), size, usage, location)?;
@@ -217,6 +236,7 @@ impl DeviceBuffer {
                 Direction::Download => {
                     device.cmd_copy_buffer(cmd, self.device.raw, staging.raw, &region)
                 }
+                Direction::DeviceOnly => {}
             }
         }
     }

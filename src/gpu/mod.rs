@@ -7,6 +7,7 @@
 
 mod buffer;
 mod context;
+mod cull;
 mod pipeline;
 mod shade;
 mod shaders;
@@ -17,4 +18,5 @@ pub use buffer::human_bytes;
 pub use context::{
     Context, ContextOptions, DeviceInfo, choose_device, list_devices, validation_from_env,
 };
+pub use cull::{LightGrid, bounding_sphere};
 pub use shade::{BAND_BYTES_CAP, FrameStats, GpuShader, RenderOptions};

@@ -9,6 +9,9 @@ use ash::vk;
 use super::context::Context;
 use crate::error::{Error, Result};
 
+/// Timestamps one submission can take.
+pub const QUERIES: u32 = 4;
+
 pub struct Submitter {
     ctx: Arc<Context>,
     pool: vk::CommandPool,
@@ -51,7 +54,7 @@ impl Submitter {
             if ctx.has_timestamps() {
                 let info = vk::QueryPoolCreateInfo::default()
                     .query_type(vk::QueryType::TIMESTAMP)
-                    .query_count(2);
+                    .query_count(QUERIES);
                 s.queries = d
                     .create_query_pool(&info, None)
                     .map_err(Error::vk("vkCreateQueryPool"))?;
@@ -75,7 +78,7 @@ impl Submitter {
             d.begin_command_buffer(self.cmd, &info)
                 .map_err(Error::vk("vkBeginCommandBuffer"))?;
             if self.queries != vk::QueryPool::null() {
-                d.cmd_reset_query_pool(self.cmd, self.queries, 0, 2);
+                d.cmd_reset_query_pool(self.cmd, self.queries, 0, QUERIES);
             }
         }
         self.barrier(
@@ -130,9 +133,16 @@ impl Submitter {
         };
     }
 
-    /// Ends, submits and waits; returns the device time between the two
-    /// timestamps in nanoseconds (0 without timestamp support).
-    pub fn submit_and_wait(&self, what: &'static str, timeout: Duration) -> Result<u64> {
+    /// Ends, submits and waits; returns the device time in nanoseconds
+    /// between consecutive timestamps `0..stamps` (zeros without timestamp
+    /// support).
+    pub fn submit_and_wait(
+        &self,
+        what: &'static str,
+        timeout: Duration,
+        stamps: u32,
+    ) -> Result<Vec<u64>> {
+        assert!((2..=QUERIES).contains(&stamps), "2 to {QUERIES} timestamps");
         let d = &self.ctx.device;
         // SAFETY: recording ends here; the queue is used under its lock, and
         // the fence is unsignalled (reset after every wait).
@@ -160,18 +170,21 @@ impl Submitter {
             d.reset_fences(&[self.fence])
                 .map_err(Error::vk("vkResetFences"))?;
             if self.queries == vk::QueryPool::null() {
-                return Ok(0);
+                return Ok(vec![0; stamps as usize - 1]);
             }
-            let mut stamps = [0u64; 2];
+            let mut raw = vec![0u64; stamps as usize];
             d.get_query_pool_results(
                 self.queries,
                 0,
-                &mut stamps,
+                &mut raw,
                 vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
             )
             .map_err(Error::vk("vkGetQueryPoolResults"))?;
-            let ticks = stamps[1].saturating_sub(stamps[0]);
-            Ok((ticks as f64 * self.ctx.info.timestamp_period_ns as f64) as u64)
+            let period = self.ctx.info.timestamp_period_ns as f64;
+            Ok(raw
+                .windows(2)
+                .map(|w| (w[1].saturating_sub(w[0]) as f64 * period) as u64)
+                .collect())
         }
     }
 }

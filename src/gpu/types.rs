@@ -93,7 +93,63 @@ pub struct ShadeConstants {
     pub point_count: u32,
     pub tile_count: u32,
     pub tile_stride: u32,
+    pub ranged_begin: u32,
+    pub ranged_points: u32,
+    pub ranged_spots: u32,
+    pub tiles_x: u32,
+    pub window_begin: u32,
+    pub window_end: u32,
+    pub pad0: u32,
+    pub pad1: u32,
 }
+
+/// Partial sums of one pixel between the dispatches of a band.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Pod, Zeroable)]
+pub struct GpuSums {
+    pub diffuse: [f32; 3],
+    pub count: u32,
+    pub specular: [f32; 3],
+    pub pad0: u32,
+}
+
+pub const FLAG_FIRST_WINDOW: u32 = 4;
+pub const FLAG_LAST_WINDOW: u32 = 8;
+
+/// One tile's light list (`TileInfo` in GLSL).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Pod, Zeroable)]
+pub struct TileInfo {
+    pub offset: u32,
+    pub points: u32,
+    pub spots: u32,
+    pub fallback: u32,
+}
+
+pub const CULL_COUNT: u32 = 0;
+pub const CULL_WRITE: u32 = 1;
+pub const FLAG_CULLED: u32 = 2;
+
+/// The push constants of the culling pass.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct CullConstants {
+    pub grid_origin: [f32; 3],
+    pub cell_size: f32,
+    pub grid_dims: [u32; 3],
+    pub mode: u32,
+    pub width: u32,
+    pub rows: u32,
+    pub tiles_x: u32,
+    pub tile_count: u32,
+    pub ranged_begin: u32,
+    pub ranged_points: u32,
+    pub ranged_spots: u32,
+    pub large_count: u32,
+}
+
+const _: () = assert!(size_of::<CullConstants>() == 64);
+const _: () = assert!(size_of::<TileInfo>() == 16);
 
 const _: () = assert!(size_of::<GpuLight>() == 64);
 const _: () = assert!(offset_of!(GpuLight, direction) == 16);
@@ -103,7 +159,8 @@ const _: () = assert!(size_of::<GpuMaterial>() == 64);
 const _: () = assert!(offset_of!(GpuMaterial, ks) == 48);
 const _: () = assert!(size_of::<GpuPixel>() == 32);
 const _: () = assert!(size_of::<GpuAov>() == 48);
-const _: () = assert!(size_of::<ShadeConstants>() == 80);
+const _: () = assert!(size_of::<ShadeConstants>() == 112);
+const _: () = assert!(size_of::<GpuSums>() == 32);
 const _: () = assert!(
     size_of::<ShadeConstants>() <= 128,
     "Vulkan guarantees 128 bytes of push constants"
@@ -163,21 +220,33 @@ impl GpuLight {
     }
 }
 
-/// The order the shader wants lights in: directional, then point, then
-/// spot lights (each group in scene order), so each kind has its own loop.
+/// The order the shader wants lights in: directional, point without range,
+/// point with range, spot with range, spot without range (each group in
+/// scene order). Each kind is then one contiguous run with its own loop,
+/// and the ranged lights, which culling may skip, are one run too.
 pub fn kind_order(light: &Light) -> u8 {
-    match light.kind {
-        LightKind::Directional { .. } => 0,
-        LightKind::Point { .. } => 1,
-        LightKind::Spot { .. } => 2,
+    match (light.kind, light.reach().is_some()) {
+        (LightKind::Directional { .. }, _) => 0,
+        (LightKind::Point { .. }, false) => 1,
+        (LightKind::Point { .. }, true) => 2,
+        (LightKind::Spot { .. }, true) => 3,
+        (LightKind::Spot { .. }, false) => 4,
     }
+}
+
+/// The scene's lights in [`kind_order`].
+pub fn sorted_lights(lights: &[Light]) -> Vec<&Light> {
+    let mut order: Vec<&Light> = lights.iter().collect();
+    order.sort_by_key(|l| kind_order(l));
+    order
 }
 
 /// The scene's lights packed in [`kind_order`].
 pub fn pack_lights(lights: &[Light]) -> Vec<GpuLight> {
-    let mut order: Vec<&Light> = lights.iter().collect();
-    order.sort_by_key(|l| kind_order(l));
-    order.into_iter().map(GpuLight::pack).collect()
+    sorted_lights(lights)
+        .into_iter()
+        .map(GpuLight::pack)
+        .collect()
 }
 
 impl GpuMaterial {
@@ -215,6 +284,13 @@ impl ShadeConstants {
     pub fn for_scene(scene: &Scene, width: u32, aovs: bool) -> ShadeConstants {
         let count =
             |f: fn(&LightKind) -> bool| scene.lights.iter().filter(|l| f(&l.kind)).count() as u32;
+        let count_ranged = |f: fn(&LightKind) -> bool, ranged: bool| {
+            scene
+                .lights
+                .iter()
+                .filter(|l| f(&l.kind) && l.reach().is_some() == ranged)
+                .count() as u32
+        };
         let (camera, camera_kind) = match scene.camera {
             Camera::Perspective { position } => (f3(position), CAMERA_PERSPECTIVE),
             Camera::Orthographic { direction } => (f3(-direction), CAMERA_ORTHOGRAPHIC),
@@ -237,6 +313,15 @@ impl ShadeConstants {
             point_count: count(|k| matches!(k, LightKind::Point { .. })),
             tile_count: 0,
             tile_stride: 0,
+            ranged_begin: count(|k| matches!(k, LightKind::Directional { .. }))
+                + count_ranged(|k| matches!(k, LightKind::Point { .. }), false),
+            ranged_points: count_ranged(|k| matches!(k, LightKind::Point { .. }), true),
+            ranged_spots: count_ranged(|k| matches!(k, LightKind::Spot { .. }), true),
+            tiles_x: 0,
+            window_begin: 0,
+            window_end: 0,
+            pad0: 0,
+            pad1: 0,
         }
     }
 }
@@ -399,7 +484,41 @@ mod tests {
                 directional_count,
                 point_count,
                 tile_count,
-                tile_stride
+                tile_stride,
+                ranged_begin,
+                ranged_points,
+                ranged_spots,
+                tiles_x,
+                window_begin,
+                window_end,
+                pad0,
+                pad1
+            ]
+        );
+    }
+
+    #[test]
+    fn cull_structs_match_the_shader() {
+        let l = reflect();
+        check_struct!(l, TileInfo, true, [offset, points, spots, fallback]);
+        check_struct!(l, GpuSums, true, [diffuse, count, specular, pad0]);
+        check_struct!(
+            l,
+            CullConstants,
+            true,
+            [
+                grid_origin,
+                cell_size,
+                grid_dims,
+                mode,
+                width,
+                rows,
+                tiles_x,
+                tile_count,
+                ranged_begin,
+                ranged_points,
+                ranged_spots,
+                large_count
             ]
         );
     }

@@ -30,14 +30,22 @@ pub fn gpu() -> &'static Mutex<GpuShader> {
 }
 
 pub fn render_gpu_with(scene: &Scene, g: &GBuffer, options: &RenderOptions) -> Rendered {
+    render_gpu_stats(scene, g, options).0
+}
+
+pub fn render_gpu_stats(
+    scene: &Scene,
+    g: &GBuffer,
+    options: &RenderOptions,
+) -> (Rendered, vkshade::gpu::FrameStats) {
     let mut shader = gpu().lock().unwrap_or_else(|p| p.into_inner());
-    let (img, _) = shader.render(scene, g, options).expect("GPU render");
+    let result = shader.render(scene, g, options).expect("GPU render");
     assert_eq!(
         shader.context().validation_messages(),
         0,
         "validation messages were reported"
     );
-    img
+    result
 }
 
 pub fn render_gpu(scene: &Scene, g: &GBuffer) -> Rendered {

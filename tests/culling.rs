@@ -1,0 +1,297 @@
+//! Light culling is exact: culled, unculled and oracle renders agree under
+//! SHADING.md's rule on scenes built to break it, and culling does skip
+//! work where it can.
+
+mod common;
+
+use common::*;
+use glam::DVec3;
+use vkshade::gbuffer::GBuffer;
+use vkshade::gpu::{FrameStats, RenderOptions};
+use vkshade::scene::{Camera, Falloff, Light, Scene};
+
+fn opts(culling: bool) -> RenderOptions {
+    RenderOptions {
+        aovs: true,
+        culling,
+        ..RenderOptions::default()
+    }
+}
+
+fn ranged(mut l: Light, r: f64) -> Light {
+    l.range = Some(r);
+    l.falloff = Falloff::InverseSquare;
+    l
+}
+
+/// Culled against unculled against the oracle; returns the culled stats.
+fn assert_exact(name: &str, s: &Scene, g: &GBuffer, culled_options: RenderOptions) -> FrameStats {
+    let (culled, stats) = render_gpu_stats(s, g, &culled_options);
+    let unculled = render_gpu_with(s, g, &opts(false));
+    let cpu = vkshade::oracle::render(s, g, true);
+    for (what, img) in [("culled", &culled), ("unculled", &unculled)] {
+        let r = check(img, &cpu, s);
+        assert!(r.matches, "{name}: {what} differs from the oracle: {r:#?}");
+    }
+    let r = check(&culled, &unculled, s);
+    assert!(r.matches, "{name}: culled differs from unculled: {r:#?}");
+    assert!(peak(&cpu) > 0.0, "{name}: the lights must light something");
+    // Every light that contributes is in the lists: counts agree except
+    // where f32 sits on a cutoff, which is the same on both GPU paths.
+    let (a, b) = (
+        &culled.aovs.as_ref().unwrap().lightcount,
+        &unculled.aovs.as_ref().unwrap().lightcount,
+    );
+    assert_eq!(
+        a, b,
+        "{name}: a culled light contributed in the unculled render"
+    );
+    stats
+}
+
+/// Lights whose centres sit on the G-buffer's own pixels.
+fn lights_on_pixels(g: &GBuffer, every: usize, range: f64, lift: f64) -> Vec<Light> {
+    (0..g.pixel_count())
+        .filter(|&i| !g.is_empty_pixel(i))
+        .step_by(every)
+        .map(|i| {
+            let p = DVec3::from(g.position[i].map(f64::from))
+                + DVec3::from(g.normal[i].map(f64::from)) * lift;
+            ranged(point(p.to_array(), [0.02, 0.015, 0.01]), range)
+        })
+        .collect()
+}
+
+#[test]
+fn lights_straddling_tile_edges() {
+    let s0 = small_scene(vec![]);
+    let g = gbuffer_of(&s0);
+    // Pixels on tile borders (x or y a multiple of 8, or one before).
+    let mut lights = Vec::new();
+    for y in 0..g.height as usize {
+        for x in 0..g.width as usize {
+            let i = y * g.width as usize + x;
+            let border = x % 8 == 0 || x % 8 == 7 || y % 8 == 0 || y % 8 == 7;
+            if border && !g.is_empty_pixel(i) && (x * 31 + y * 17) % 23 == 0 {
+                let p = DVec3::from(g.position[i].map(f64::from))
+                    + DVec3::from(g.normal[i].map(f64::from)) * 0.01;
+                lights.push(ranged(
+                    point(p.to_array(), [0.05, 0.04, 0.03]),
+                    0.08 + 0.02 * (i % 5) as f64,
+                ));
+            }
+        }
+    }
+    assert!(lights.len() > 50);
+    let s = small_scene(lights);
+    let stats = assert_exact("straddling", &s, &g, opts(true));
+    assert!(
+        stats.light_evaluations * 5 < stats.effective_evaluations,
+        "small lights are culled: {stats:?}"
+    );
+}
+
+#[test]
+fn huge_and_tiny_ranges_together() {
+    let s0 = small_scene(vec![]);
+    let g = gbuffer_of(&s0);
+    let mut lights = lights_on_pixels(&g, 97, 0.02, 0.005);
+    lights.extend(lights_on_pixels(&g, 211, 0.5, 0.1));
+    lights.push(ranged(point([0.0, 3.0, 0.0], [1.0, 1.0, 1.0]), 1000.0));
+    lights.push(ranged(
+        point([50.0, 3.0, 50.0], [100.0, 100.0, 100.0]),
+        80.0,
+    ));
+    lights.push(ranged(point([0.0, 30.0, 0.0], [1.0, 1.0, 1.0]), 1.0)); // reaches nothing
+    lights.push(directional([-0.3, -1.0, -0.2], [0.2, 0.2, 0.2]));
+    lights.push(point([2.0, 2.0, 2.0], [0.5, 0.5, 0.5])); // no range: everywhere
+    let s = small_scene(lights);
+    assert_exact("huge-and-tiny", &s, &g, opts(true));
+}
+
+#[test]
+fn spot_cones_culled_by_their_bounds() {
+    let s0 = small_scene(vec![]);
+    let g = gbuffer_of(&s0);
+    let mut lights = Vec::new();
+    for (i, cone) in [2.0, 10.0, 30.0, 60.0, 89.0, 90.0, 91.0, 150.0, 180.0]
+        .into_iter()
+        .enumerate()
+    {
+        for j in 0..6 {
+            let a = (i * 6 + j) as f64 * 0.7;
+            // Heights avoid the box top (y = 1.3), where light would graze.
+            let pos = [2.5 * a.cos(), 0.45 + 0.3 * j as f64, 2.5 * a.sin()];
+            // Aimed across the scene, at the floor, and up into nothing.
+            let aim = match j % 3 {
+                0 => [-a.cos(), -0.3, -a.sin()],
+                1 => [0.1, -1.0, 0.05],
+                _ => [0.0, 1.0, 0.0],
+            };
+            lights.push(ranged(
+                spot(pos, aim, cone, (j % 4) as f64 * 5.0, [2.0, 1.6, 1.2]),
+                1.5 + j as f64,
+            ));
+        }
+    }
+    let s = small_scene(lights);
+    let stats = assert_exact("spot-cones", &s, &g, opts(true));
+    assert!(
+        stats.light_evaluations < stats.effective_evaluations,
+        "{stats:?}"
+    );
+}
+
+#[test]
+fn more_lights_on_one_tile_than_any_fixed_list_holds() {
+    let s0 = small_scene(vec![]);
+    let g = gbuffer_of(&s0);
+    // 6,000 lights around one floor pixel, all reaching its tile.
+    let center = (0..g.pixel_count())
+        .find(|&i| !g.is_empty_pixel(i) && g.material[i] == 0 && i % 96 > 40)
+        .unwrap();
+    let c = DVec3::from(g.position[center].map(f64::from));
+    let lights: Vec<Light> = (0..6000)
+        .map(|k| {
+            let a = k as f64 * 2.399963;
+            let off = DVec3::new(a.cos(), 0.0, a.sin()) * (0.02 * (k % 37) as f64 / 37.0);
+            ranged(
+                point(
+                    (c + off + DVec3::Y * 0.05).to_array(),
+                    [0.001, 0.0008, 0.0006],
+                ),
+                0.3,
+            )
+        })
+        .collect();
+    let s = small_scene(lights);
+    let stats = assert_exact("crowded-tile", &s, &g, opts(true));
+    assert_eq!(
+        stats.fallback_tiles, 0,
+        "lists are sized from counts, so they never overflow"
+    );
+    let tile_pixels = 64u64;
+    assert!(
+        stats.light_evaluations >= 6000 * tile_pixels / 2,
+        "the crowded tile saw its lights: {stats:?}"
+    );
+}
+
+#[test]
+fn lists_that_do_not_fit_fall_back_to_every_light_and_stay_exact() {
+    let s0 = small_scene(vec![]);
+    let g = gbuffer_of(&s0);
+    let lights = lights_on_pixels(&g, 7, 0.4, 0.05);
+    let s = small_scene(lights);
+    let tight = RenderOptions {
+        max_list_entries: Some(500),
+        ..opts(true)
+    };
+    let stats = assert_exact("fallback", &s, &g, tight);
+    assert!(
+        stats.fallback_tiles > 0,
+        "the tiny list budget forces a fallback: {stats:?}"
+    );
+    let roomy = render_gpu_stats(&s, &g, &opts(true)).1;
+    assert_eq!(roomy.fallback_tiles, 0);
+}
+
+#[test]
+fn culling_with_bands_orthographic_views_and_blinn() {
+    let camera = Camera::Orthographic {
+        direction: DVec3::new(-0.3, -0.8, -1.0).normalize(),
+    };
+    let s0 = scene_with(vec![], camera, 90, 70);
+    let g = gbuffer_of(&s0);
+    let mut s = scene_with(lights_on_pixels(&g, 13, 0.6, 0.1), camera, 90, 70);
+    s.specular_model = vkshade::scene::SpecularModel::Blinn;
+    s.lights.push(ranged(
+        spot(
+            [0.0, 3.0, 0.0],
+            [0.0, -1.0, 0.0],
+            40.0,
+            2.0,
+            [3.0, 3.0, 3.0],
+        ),
+        5.0,
+    ));
+    let banded = RenderOptions {
+        band_rows: Some(11),
+        ..opts(true)
+    };
+    let stats = assert_exact("ortho-banded", &s, &g, banded);
+    assert_eq!(stats.bands, 7);
+    assert_eq!(
+        render_gpu_with(
+            &s,
+            &g,
+            &RenderOptions {
+                band_rows: Some(11),
+                ..opts(true)
+            }
+        ),
+        render_gpu_with(
+            &s,
+            &g,
+            &RenderOptions {
+                band_rows: Some(11),
+                ..opts(true)
+            }
+        ),
+        "culled renders are deterministic"
+    );
+}
+
+#[test]
+fn constant_density_light_sets_are_culled_hard() {
+    let json = r#"{"kind": "point", "count": 4096, "seed": 5, "bounds": {"min": [-6, 0.05, -6], "max": [6, 2.5, 6]},
+                   "range": [1.0, 1.2], "luminance": [0.02, 0.05], "falloff": "inverse_square"}"#;
+    let set: vkshade::scene::format::LightSetFile = serde_json::from_str(json).unwrap();
+    let s = scene_with(
+        vkshade::scene::generate_light_set(&set),
+        perspective(),
+        120,
+        72,
+    );
+    let g = gbuffer_of(&s);
+    let stats = assert_exact("density", &s, &g, opts(true));
+    assert!(
+        stats.light_evaluations * 10 < stats.effective_evaluations,
+        "{stats:?}"
+    );
+}
+
+/// lavapipe ends any shader loop after 65535 iterations; more lights than
+/// that per pixel are split over several dispatches, culled or not.
+#[test]
+fn more_lights_per_pixel_than_one_dispatch_may_loop_over() {
+    let n = 70_000;
+    let lights: Vec<Light> = (0..n)
+        .map(|k| {
+            let t = k as f64 / n as f64;
+            let l = point(
+                [-2.0 + 4.0 * t, 2.5 + 0.5 * (k % 7) as f64 / 7.0, 1.0],
+                [2e-5, 1.5e-5, 1e-5],
+            );
+            if k % 2 == 0 { ranged(l, 40.0) } else { l }
+        })
+        .collect();
+    let s = scene_with(lights, perspective(), 24, 16);
+    let g = gbuffer_of(&s);
+    for culling in [false, true] {
+        let (gpu, _) = render_gpu_stats(&s, &g, &opts(culling));
+        let cpu = vkshade::oracle::render(&s, &g, true);
+        let r = check(&gpu, &cpu, &s);
+        assert!(r.matches, "culling {culling}: {r:#?}");
+        let counts = &gpu.aovs.as_ref().unwrap().lightcount;
+        assert!(
+            counts.iter().any(|&c| c > 65_535),
+            "culling {culling}: no pixel saw more than 65535 lights"
+        );
+        assert_eq!(
+            counts,
+            &cpu.aovs.as_ref().unwrap().lightcount,
+            "culling {culling}"
+        );
+    }
+}
