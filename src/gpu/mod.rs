@@ -9,6 +9,7 @@ mod buffer;
 mod context;
 mod cull;
 mod pipeline;
+mod roofline;
 mod shade;
 mod shaders;
 mod submit;
@@ -19,4 +20,5 @@ pub use context::{
     Context, ContextOptions, DeviceInfo, choose_device, list_devices, validation_from_env,
 };
 pub use cull::{LightGrid, bounding_sphere};
+pub use roofline::{Roofline, measure as measure_roofline};
 pub use shade::{BAND_BYTES_CAP, FrameStats, GpuShader, RenderOptions};

@@ -5,3 +5,10 @@ pub const SHADE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/shade.spv"));
 
 /// `shaders/cull.comp`: builds each tile's light list.
 pub const CULL: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cull.spv"));
+
+/// `shaders/roofline_fma.comp`: FMA throughput.
+pub const ROOFLINE_FMA: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/roofline_fma.spv"));
+
+/// `shaders/roofline_bandwidth.comp`: memory bandwidth.
+pub const ROOFLINE_BANDWIDTH: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/roofline_bandwidth.spv"));
