@@ -10,6 +10,7 @@
 #![warn(unsafe_op_in_unsafe_fn)]
 
 pub mod error;
+mod exrfile;
 pub mod gbuffer;
 pub mod gpu;
 pub mod image;
@@ -18,3 +19,4 @@ pub mod output;
 pub mod scene;
 
 pub use error::{Error, Result};
+pub use exrfile::MAX_PIXELS;

@@ -4,29 +4,9 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use common::{code, text, vkshade};
 use vkshade::image::{self, HeaderInfo, Rendered};
-
-fn vkshade(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vkshade"))
-        .args(args)
-        .current_dir(dir)
-        .env("VKSHADE_VALIDATION", "1")
-        .output()
-        .expect("run vkshade")
-}
-
-fn code(o: &Output) -> i32 {
-    o.status.code().expect("exited normally, not by a signal")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
 
 const SCENE: &str = r#"{
   "camera": { "position": [0, 2.6, 7.8] },
@@ -565,4 +545,115 @@ fn expand_and_gbuffer_reproduce_the_render_bit_for_bit() {
         );
         assert_eq!(a.rgba().unwrap(), b.rgba().unwrap(), "{backend}");
     }
+}
+
+#[test]
+fn blender_gbuffers_written_and_read_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(d, "scene.json", SCENE);
+    let ok = |args: &[&str]| {
+        let o = vkshade(d, args);
+        assert_eq!(code(&o), 0, "{args:?}: {:?}", text(&o));
+    };
+    ok(&["gbuffer", "scene.json", "-o", "canonical.exr"]);
+    ok(&[
+        "gbuffer",
+        "scene.json",
+        "-o",
+        "blender.exr",
+        "--layout",
+        "blender",
+        "--layer",
+        "View Layer",
+    ]);
+    ok(&[
+        "gbuffer",
+        "scene.json",
+        "-o",
+        "blender-half.exr",
+        "--layout",
+        "blender",
+        "--half",
+    ]);
+    let names = |f: &str| {
+        let img = image::read_exr(&d.join(f)).unwrap();
+        img.channels.keys().cloned().collect::<Vec<_>>().join(" ")
+    };
+    assert!(names("blender.exr").contains("View Layer.IndexMA.X"));
+    assert!(
+        names("blender-half.exr").contains("ViewLayer.Position.Z"),
+        "Blender's default layer name"
+    );
+
+    let with_gbuffer = |name: &str, gbuffer: &str| {
+        let scene = SCENE.replace(
+            r#"{ "procedural": { "preset": "demo", "width": 120, "height": 80 } }"#,
+            gbuffer,
+        );
+        assert_ne!(scene, SCENE);
+        write_scene(d, name, &scene);
+    };
+    with_gbuffer("canonical.json", r#"{ "exr": "canonical.exr" }"#);
+    with_gbuffer(
+        "blender.json",
+        r#"{ "exr": "blender.exr", "layer": "View Layer" }"#,
+    );
+    with_gbuffer("half.json", r#"{ "exr": "blender-half.exr" }"#);
+    with_gbuffer(
+        "wrong.json",
+        r#"{ "exr": "blender.exr", "layer": "Other" }"#,
+    );
+    for backend in ["gpu", "cpu"] {
+        ok(&[
+            "render",
+            "canonical.json",
+            "-o",
+            "a.exr",
+            "--backend",
+            backend,
+        ]);
+        ok(&[
+            "render",
+            "blender.json",
+            "-o",
+            "b.exr",
+            "--backend",
+            backend,
+        ]);
+        let (a, b) = (
+            image::read_exr(&d.join("a.exr")).unwrap(),
+            image::read_exr(&d.join("b.exr")).unwrap(),
+        );
+        assert_eq!(a.rgba().unwrap(), b.rgba().unwrap(), "{backend}");
+    }
+    // HALF positions shade a little differently, within the tolerance of
+    // a comparison made for it.
+    ok(&["render", "half.json", "-o", "h.exr", "--backend", "cpu"]);
+    ok(&[
+        "compare",
+        "h.exr",
+        "a.exr",
+        "--rtol",
+        "0.05",
+        "--fail-percent",
+        "1",
+    ]);
+
+    let o = vkshade(d, &["render", "wrong.json", "-o", "w.exr"]);
+    let (_, err) = text(&o);
+    assert_eq!(code(&o), 1, "{err}");
+    assert!(
+        err.contains("blender.exr") && err.contains("Other.Position"),
+        "{err}"
+    );
+    assert!(
+        err.contains("\"View Layer\"") && err.contains("View Layer.Normal.X"),
+        "the layers and channels it has: {err}"
+    );
+    assert!(!d.join("w.exr").exists());
+
+    let o = vkshade(d, &["gbuffer", "scene.json", "-o", "x.exr", "--layer", "L"]);
+    assert_eq!(code(&o), 64, "--layer without --layout blender");
+    assert!(!d.join("x.exr").exists());
 }

@@ -46,7 +46,7 @@ enum Command {
     Compare(compare::CompareArgs),
     /// List the Vulkan devices and the limits that matter.
     Devices(devices::DevicesArgs),
-    /// Write a scene's G-buffer in the canonical channels.
+    /// Write a scene's G-buffer: canonical channels, or Blender's passes.
     Gbuffer(scene_tools::GbufferArgs),
     /// Scene file tools.
     #[command(subcommand)]

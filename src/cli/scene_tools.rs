@@ -3,18 +3,39 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use clap::{Args, Subcommand};
-use vkshade::gbuffer::GBuffer;
+use clap::{Args, Subcommand, ValueEnum};
+use vkshade::gbuffer::{BLENDER_DEFAULT_LAYER, GBuffer, Layout, WriteOptions, write_exr_with};
 use vkshade::output::write_atomic;
 use vkshade::scene::Scene;
 
-use super::{EXIT_OK, Exit};
+use super::{EXIT_OK, EXIT_USAGE, Exit};
 
 #[derive(Args, Debug)]
 pub struct GbufferArgs {
+    /// The scene file (SCENE.md) whose G-buffer to write.
     pub scene: PathBuf,
+    /// The EXR to write.
     #[arg(short, long, value_name = "OUT.exr")]
     pub output: PathBuf,
+    /// The channel names: vkshade's canonical `P.*`, `N.*`, `materialID`
+    /// (UINT), or Blender's view-layer passes `<layer>.Position.*`,
+    /// `<layer>.Normal.*`, `<layer>.IndexMA.X` with zeros in empty pixels.
+    #[arg(long, value_enum, default_value_t = LayoutArg::Canonical)]
+    pub layout: LayoutArg,
+    /// The view layer name of `--layout blender`.
+    #[arg(long, value_name = "NAME")]
+    pub layer: Option<String>,
+    /// Store positions and normals (and Blender's material index) as HALF.
+    #[arg(long)]
+    pub half: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LayoutArg {
+    /// `P.X/Y/Z`, `N.X/Y/Z`, `materialID`.
+    Canonical,
+    /// `<layer>.Position.X/Y/Z`, `<layer>.Normal.X/Y/Z`, `<layer>.IndexMA.X`.
+    Blender,
 }
 
 #[derive(Subcommand, Debug)]
@@ -28,9 +49,23 @@ pub enum SceneCommand {
 }
 
 pub fn gbuffer(args: GbufferArgs) -> Result<Exit> {
+    let layout = match (args.layout, args.layer) {
+        (LayoutArg::Canonical, None) => Layout::Canonical,
+        (LayoutArg::Canonical, Some(_)) => {
+            eprintln!("vkshade: --layer names a Blender view layer: it needs --layout blender");
+            return Ok(Exit(EXIT_USAGE));
+        }
+        (LayoutArg::Blender, layer) => Layout::Blender {
+            layer: layer.unwrap_or_else(|| BLENDER_DEFAULT_LAYER.to_string()),
+        },
+    };
     let scene = Scene::load(&args.scene)?;
     let g = GBuffer::for_scene(&scene)?;
-    g.save(&args.output)?;
+    let options = WriteOptions {
+        layout,
+        half: args.half,
+    };
+    write_exr_with(&g, &args.output, &options)?;
     println!("wrote {} ({}x{})", args.output.display(), g.width, g.height);
     Ok(Exit(EXIT_OK))
 }

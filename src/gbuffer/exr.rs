@@ -2,31 +2,31 @@
 //! and Blender's view-layer passes (`<layer>.Position.*`, `<layer>.Normal.*`,
 //! `<layer>.IndexMA.X`), in FLOAT or HALF, scanline or tiled, with a data
 //! window that may be smaller than the display window.
+//!
+//! The writer can produce both layouts, so that Blender-style files can be
+//! made (for tests and examples) by the same code that reads them, with no
+//! Blender at hand.
 
 use std::path::Path;
 
 use ::exr::prelude::*;
-use smallvec::smallvec;
+use smallvec::SmallVec;
 
 use super::GBuffer;
 use crate::error::{Error, Result};
+use crate::exrfile::{self, check_size, read_error, write_error};
 use crate::output::write_atomic;
 
-/// The largest G-buffer accepted, in pixels (16384 × 16384).
-pub const MAX_PIXELS: u64 = 16384 * 16384;
+/// Blender's default view layer name.
+pub const BLENDER_DEFAULT_LAYER: &str = "ViewLayer";
 
-fn exr_err(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::Exr {
-        path: path.to_path_buf(),
-        message: format!("not a readable OpenEXR file: {e}"),
-    }
-}
-
-/// The channel names one quantity may have, for one layer prefix.
+/// The channel names of the three quantities in one layout.
 struct Names {
     position: [String; 3],
     normal: [String; 3],
     material: String,
+    /// The Blender view layer, `None` for the canonical names.
+    layer: Option<String>,
 }
 
 impl Names {
@@ -35,6 +35,7 @@ impl Names {
             position: ["P.X".into(), "P.Y".into(), "P.Z".into()],
             normal: ["N.X".into(), "N.Y".into(), "N.Z".into()],
             material: "materialID".into(),
+            layer: None,
         }
     }
 
@@ -44,6 +45,7 @@ impl Names {
             position: [c("Position", "X"), c("Position", "Y"), c("Position", "Z")],
             normal: [c("Normal", "X"), c("Normal", "Y"), c("Normal", "Z")],
             material: c("IndexMA", "X"),
+            layer: Some(layer.to_string()),
         }
     }
 
@@ -55,26 +57,22 @@ impl Names {
     }
 }
 
-/// Reads a G-buffer; `layer` picks a Blender view layer by name.
-pub fn read_exr(path: &Path, layer: Option<&str>) -> Result<GBuffer> {
-    let meta = ::exr::meta::MetaData::read_from_file(path, false).map_err(|e| match e {
-        ::exr::error::Error::Io(io) => Error::io(path, io),
-        other => exr_err(path, other),
-    })?;
-    for header in &meta.headers {
-        let size = header.shared_attributes.display_window.size;
-        if size.0 as u64 * size.1 as u64 > MAX_PIXELS {
-            return Err(Error::input(
-                path.display().to_string(),
-                "header",
-                format!(
-                    "the display window is {}x{}, more than the {MAX_PIXELS} pixels allowed",
-                    size.0, size.1
-                ),
-            ));
-        }
-    }
+/// The Blender view layers of a part: every prefix of a `.Position.X`
+/// channel, in the file's (alphabetical) channel order.
+fn blender_layers(names: &[String]) -> Vec<&str> {
+    let mut layers: Vec<&str> = names
+        .iter()
+        .filter_map(|n| n.strip_suffix(".Position.X"))
+        .collect();
+    layers.dedup();
+    layers
+}
 
+/// Reads a G-buffer; `layer` picks a Blender view layer by name. Without
+/// it, the canonical channels are preferred, then the first view layer
+/// found, with a note on stderr when the file has several.
+pub fn read_exr(path: &Path, layer: Option<&str>) -> Result<GBuffer> {
+    check_size(path)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -82,53 +80,66 @@ pub fn read_exr(path: &Path, layer: Option<&str>) -> Result<GBuffer> {
         .all_layers()
         .all_attributes()
         .from_file(path)
-        .map_err(|e| exr_err(path, e))?;
+        .map_err(|e| read_error(path, e))?;
     let label = path.display().to_string();
     let display = image.attributes.display_window;
 
     // The first part that has every channel: canonical names first, then
     // Blender's, for the layer asked for or the first one found.
     let mut have = Vec::new();
+    let mut layers_seen = Vec::new();
     for part in &image.layer_data {
         let names: Vec<String> = part
             .channel_data
             .list
             .iter()
-            .map(|c| c.name.to_string())
+            .map(|c| exrfile::to_string(&c.name))
             .collect();
+        let layers = blender_layers(&names);
         let mut candidates = vec![Names::canonical()];
-        let mut layers: Vec<&str> = names
-            .iter()
-            .filter_map(|n| n.strip_suffix(".Position.X"))
-            .collect();
-        layers.dedup();
         match layer {
             Some(want) => candidates.push(Names::blender(want)),
             None => candidates.extend(layers.iter().map(|l| Names::blender(l))),
         }
         for cand in candidates {
-            if cand.all().all(|n| names.contains(n)) {
-                if layer.is_none() && layers.len() > 1 && cand.material != "materialID" {
+            if !cand.all().all(|n| names.contains(n)) {
+                continue;
+            }
+            if let (None, Some(chosen)) = (layer, &cand.layer) {
+                if layers.len() > 1 {
                     eprintln!(
-                        "note: {label} has view layers {}; using {:?} (pick one with \"layer\")",
-                        layers.join(", "),
-                        cand.material.trim_end_matches(".IndexMA.X")
+                        "note: {label} has view layers {}; using {chosen:?} \
+                         (pick one with \"gbuffer\": {{\"exr\": ..., \"layer\": NAME}})",
+                        layers
+                            .iter()
+                            .map(|l| format!("{l:?}"))
+                            .collect::<Vec<_>>()
+                            .join(", "),
                     );
                 }
-                return assemble(&label, part, display, &cand);
             }
+            return assemble(&label, part, display, &cand);
         }
+        layers_seen.extend(layers.iter().map(|l| format!("{l:?}")));
         have.extend(names);
     }
     let wanted = match layer {
         Some(l) => format!("P.X/Y/Z, N.X/Y/Z and materialID, or {l}.Position/Normal/IndexMA"),
         None => "P.X/Y/Z, N.X/Y/Z and materialID, or <layer>.Position/Normal/IndexMA".to_string(),
     };
+    let layers_note = if layers_seen.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " (view layers with a Position pass: {})",
+            layers_seen.join(", ")
+        )
+    };
     Err(Error::input(
         label,
         "channels",
         format!(
-            "missing G-buffer channels (wanted {wanted}); the file has: {}",
+            "missing G-buffer channels (wanted {wanted}){layers_note}; the file has: {}",
             have.join(", ")
         ),
     ))
@@ -140,16 +151,16 @@ fn assemble(
     display: IntegerBounds,
     names: &Names,
 ) -> Result<GBuffer> {
-    let find = |name: &str| {
+    let find = |name: &str| -> Result<&FlatSamples> {
         part.channel_data
             .list
             .iter()
-            .find(|c| c.name.to_string() == name)
+            .find(|c| exrfile::to_string(&c.name) == name)
             .map(|c| &c.sample_data)
-            .expect("channel presence was checked")
+            .ok_or_else(|| Error::Internal(format!("{label}: channel {name} vanished")))
     };
     let floats = |name: &str| -> Result<Vec<f32>> {
-        match find(name) {
+        match find(name)? {
             FlatSamples::F16(v) => Ok(v.iter().map(|x| x.to_f32()).collect()),
             FlatSamples::F32(v) => Ok(v.clone()),
             FlatSamples::U32(_) => Err(Error::input(
@@ -170,16 +181,20 @@ fn assemble(
         floats(&names.normal[1])?,
         floats(&names.normal[2])?,
     ];
-    let m: Vec<u32> = match find(&names.material) {
+    let m: Vec<u32> = match find(&names.material)? {
         FlatSamples::U32(v) => v.clone(),
         other => {
             let values: Vec<f32> = other.values_as_f32().collect();
             let mut ids = Vec::with_capacity(values.len());
             for (i, v) in values.into_iter().enumerate() {
                 if !(v >= 0.0 && v.fract() == 0.0 && v < u32::MAX as f32) {
+                    let (x, y) = (
+                        part.attributes.layer_position.0 as i64 + (i % dw) as i64,
+                        part.attributes.layer_position.1 as i64 + (i / dw) as i64,
+                    );
                     return Err(Error::input(
                         label,
-                        format!("pixel ({}, {}) channel {}", i % dw, i / dw, names.material),
+                        format!("pixel ({x}, {y}) channel {}", names.material),
                         format!("a material index must be a whole number ≥ 0, got {v}"),
                     ));
                 }
@@ -212,30 +227,168 @@ fn assemble(
     Ok(g)
 }
 
+/// How a G-buffer file names its channels.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Layout {
+    /// vkshade's `P.*`, `N.*` and `materialID` (UINT); in FLOAT every
+    /// pixel is stored as it is, so the file reads back bit for bit.
+    Canonical,
+    /// Blender's view-layer passes `<layer>.Position.*`, `<layer>.Normal.*`
+    /// and `<layer>.IndexMA.X` (a float), as Cycles and EEVEE write them:
+    /// empty pixels hold zeros in every pass.
+    Blender { layer: String },
+}
+
+/// What `write_exr_with` writes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WriteOptions {
+    pub layout: Layout,
+    /// Positions and normals (and Blender's material index) as HALF rather
+    /// than FLOAT, with zeros in empty pixels; the canonical `materialID`
+    /// stays UINT.
+    pub half: bool,
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        WriteOptions {
+            layout: Layout::Canonical,
+            half: false,
+        }
+    }
+}
+
 /// Writes the canonical channels: `P.*` and `N.*` as FLOAT, `materialID` as
 /// UINT, ZIP-compressed.
 pub fn write_exr(g: &GBuffer, path: &Path) -> Result<()> {
-    let axis = |v: &[[f32; 3]], a: usize| FlatSamples::F32(v.iter().map(|p| p[a]).collect());
-    let channels = AnyChannels::sort(smallvec![
-        AnyChannel::new("P.X", axis(&g.position, 0)),
-        AnyChannel::new("P.Y", axis(&g.position, 1)),
-        AnyChannel::new("P.Z", axis(&g.position, 2)),
-        AnyChannel::new("N.X", axis(&g.normal, 0)),
-        AnyChannel::new("N.Y", axis(&g.normal, 1)),
-        AnyChannel::new("N.Z", axis(&g.normal, 2)),
-        AnyChannel::new("materialID", FlatSamples::U32(g.material.clone())),
-    ]);
+    write_exr_with(g, path, &WriteOptions::default())
+}
+
+/// The largest whole number that HALF holds exactly, and every one below it.
+const HALF_EXACT_INTEGER_MAX: u32 = 2048;
+
+/// Writes a G-buffer in either layout, ZIP-compressed scanlines. Fails,
+/// naming the pixel and channel, where a value does not fit the sample
+/// type (HALF's largest value is 65504). HALF cannot turn a covered pixel
+/// empty: its subnormal steps (6e-8) are too fine near the 1e-6 cutoff.
+pub fn write_exr_with(g: &GBuffer, path: &Path, options: &WriteOptions) -> Result<()> {
+    let label = path.display().to_string();
+    let names = match &options.layout {
+        Layout::Canonical => Names::canonical(),
+        Layout::Blender { layer } => {
+            check_layer_name(&label, layer)?;
+            Names::blender(layer)
+        }
+    };
+    // Blender writes zeros where there is no geometry; in HALF, whatever an
+    // empty pixel held might not fit, and is of no use to anyone.
+    let zero_empty = options.half || matches!(options.layout, Layout::Blender { .. });
+    let covered = |i: usize| !g.is_empty_pixel(i);
+    let keep = |i: usize| !zero_empty || covered(i);
+
+    let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
+    for (values, channel_names, what) in [
+        (&g.position, &names.position, "position"),
+        (&g.normal, &names.normal, "normal"),
+    ] {
+        for (axis, name) in channel_names.iter().enumerate() {
+            let at = |i: usize| (i, name.as_str(), what);
+            let raw = (0..g.pixel_count()).map(|i| if keep(i) { values[i][axis] } else { 0.0 });
+            let samples = if options.half {
+                let mut out = Vec::with_capacity(g.pixel_count());
+                for (i, v) in raw.enumerate() {
+                    out.push(to_half(&label, g, at(i), v)?);
+                }
+                FlatSamples::F16(out)
+            } else {
+                FlatSamples::F32(raw.collect())
+            };
+            list.push(AnyChannel::new(exrfile::text(name), samples));
+        }
+    }
+    let material = |i: usize| if keep(i) { g.material[i] } else { 0 };
+    let material_samples = match (&options.layout, options.half) {
+        (Layout::Canonical, _) => FlatSamples::U32((0..g.pixel_count()).map(material).collect()),
+        (Layout::Blender { .. }, half) => {
+            let limit = if half {
+                HALF_EXACT_INTEGER_MAX
+            } else {
+                1 << f32::MANTISSA_DIGITS
+            };
+            if let Some(i) = (0..g.pixel_count()).find(|&i| material(i) > limit) {
+                return Err(Error::input(
+                    label,
+                    pixel_at(g, i, &names.material),
+                    format!(
+                        "material ID {} does not fit a {} sample exactly (at most {limit})",
+                        g.material[i],
+                        if half { "HALF" } else { "FLOAT" }
+                    ),
+                ));
+            }
+            let ids = (0..g.pixel_count()).map(|i| material(i) as f32);
+            if half {
+                FlatSamples::F16(ids.map(f16::from_f32).collect())
+            } else {
+                FlatSamples::F32(ids.collect())
+            }
+        }
+    };
+    list.push(AnyChannel::new(
+        exrfile::text(&names.material),
+        material_samples,
+    ));
+
     let layer = Layer::new(
         (g.width as usize, g.height as usize),
         LayerAttributes::default(),
         Encoding::SMALL_LOSSLESS,
-        channels,
+        AnyChannels::sort(list),
     );
     let image = Image::from_layer(layer);
     write_atomic(path, |w| {
-        image.write().to_buffered(w).map_err(|e| Error::Exr {
-            path: path.to_path_buf(),
-            message: format!("could not write: {e}"),
-        })
+        image
+            .write()
+            .to_buffered(w)
+            .map_err(|e| write_error(path, e))
     })
+}
+
+fn pixel_at(g: &GBuffer, i: usize, channel: &str) -> String {
+    let w = g.width as usize;
+    format!("pixel ({}, {}) channel {channel}", i % w, i / w)
+}
+
+/// `v` as HALF, or an error where it overflows.
+fn to_half(label: &str, g: &GBuffer, (i, name, what): (usize, &str, &str), v: f32) -> Result<f16> {
+    let h = f16::from_f32(v);
+    if v.is_finite() && !h.is_finite() {
+        return Err(Error::input(
+            label,
+            pixel_at(g, i, name),
+            format!("{what} value {v} does not fit in HALF (at most 65504 in magnitude)"),
+        ));
+    }
+    Ok(h)
+}
+
+/// A view layer name must make channel names that OpenEXR accepts: not
+/// empty, no NUL, at most 255 bytes in all.
+fn check_layer_name(label: &str, layer: &str) -> Result<()> {
+    let longest = format!("{layer}.Position.X").len();
+    let problem = if layer.is_empty() {
+        Some("a view layer name must not be empty".to_string())
+    } else if layer.contains('\0') {
+        Some("a view layer name must not contain NUL".to_string())
+    } else if longest > 255 {
+        Some(format!(
+            "the view layer name makes channel names of {longest} bytes; OpenEXR allows 255"
+        ))
+    } else {
+        None
+    };
+    match problem {
+        Some(message) => Err(Error::input(label, format!("layer {layer:?}"), message)),
+        None => Ok(()),
+    }
 }

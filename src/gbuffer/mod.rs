@@ -11,7 +11,9 @@ mod procedural;
 
 use std::path::Path;
 
-pub use self::exr::{read_exr, write_exr};
+pub use self::exr::{
+    BLENDER_DEFAULT_LAYER, Layout, WriteOptions, read_exr, write_exr, write_exr_with,
+};
 pub use procedural::{PRESETS, render as render_procedural};
 
 use crate::error::{Error, Result};

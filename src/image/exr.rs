@@ -9,7 +9,8 @@ use ::exr::prelude::*;
 use smallvec::SmallVec;
 
 use super::{Aovs, Rendered};
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::exrfile::{self, check_size, read_error, write_error};
 use crate::output::write_atomic;
 
 /// Header attribute names.
@@ -48,16 +49,19 @@ pub fn write_exr(img: &Rendered, info: &HeaderInfo, half: bool, path: &Path) -> 
     let mut text = |k: &str, v: &str| {
         attributes
             .other
-            .insert(Text::from(k), AttributeValue::Text(Text::from(v)));
+            .insert(exrfile::text(k), AttributeValue::Text(exrfile::text(v)));
     };
     text(ATTR_VERSION, concat!("vkshade ", env!("CARGO_PKG_VERSION")));
     text(ATTR_DEVICE, &info.device);
     text(ATTR_SCENE, &info.scene);
     attributes.other.insert(
-        Text::from(ATTR_MAX_EXPONENT),
+        exrfile::text(ATTR_MAX_EXPONENT),
         AttributeValue::F64(info.max_exponent),
     );
-    attributes.software_name = Some(Text::from(concat!("vkshade ", env!("CARGO_PKG_VERSION"))));
+    attributes.software_name = Some(exrfile::text(concat!(
+        "vkshade ",
+        env!("CARGO_PKG_VERSION")
+    )));
 
     let layer = Layer::new(
         (img.width as usize, img.height as usize),
@@ -67,10 +71,10 @@ pub fn write_exr(img: &Rendered, info: &HeaderInfo, half: bool, path: &Path) -> 
     );
     let image = Image::from_layer(layer);
     write_atomic(path, |w| {
-        image.write().to_buffered(w).map_err(|e| Error::Exr {
-            path: path.to_path_buf(),
-            message: format!("could not write: {e}"),
-        })
+        image
+            .write()
+            .to_buffered(w)
+            .map_err(|e| write_error(path, e))
     })
 }
 
@@ -125,6 +129,7 @@ impl ExrImage {
 
 /// Reads the first part of any flat EXR file.
 pub fn read_exr(path: &Path) -> Result<ExrImage> {
+    check_size(path)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -132,18 +137,12 @@ pub fn read_exr(path: &Path) -> Result<ExrImage> {
         .first_valid_layer()
         .all_attributes()
         .from_file(path)
-        .map_err(|e| match e {
-            ::exr::error::Error::Io(io) => Error::io(path, io),
-            other => Error::Exr {
-                path: path.to_path_buf(),
-                message: format!("not a readable OpenEXR file: {other}"),
-            },
-        })?;
+        .map_err(|e| read_error(path, e))?;
     let layer = image.layer_data;
     let mut channels = BTreeMap::new();
     let mut sample_types = BTreeMap::new();
     for c in &layer.channel_data.list {
-        let name = c.name.to_string();
+        let name = exrfile::to_string(&c.name);
         let ty = match &c.sample_data {
             FlatSamples::F16(_) => SampleType::F16,
             FlatSamples::F32(_) => SampleType::F32,
@@ -155,13 +154,13 @@ pub fn read_exr(path: &Path) -> Result<ExrImage> {
     let mut attributes = BTreeMap::new();
     for (k, v) in &layer.attributes.other {
         let value = match v {
-            AttributeValue::Text(t) => t.to_string(),
+            AttributeValue::Text(t) => exrfile::to_string(t),
             AttributeValue::F64(x) => x.to_string(),
             AttributeValue::F32(x) => x.to_string(),
             AttributeValue::I32(x) => x.to_string(),
             _ => continue,
         };
-        attributes.insert(k.to_string(), value);
+        attributes.insert(exrfile::to_string(k), value);
     }
     Ok(ExrImage {
         width: layer.size.0 as u32,

@@ -2,7 +2,8 @@
 //! context per test binary (validation on), and the oracle check.
 #![allow(dead_code)] // each test binary uses a different subset
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use glam::DVec3;
@@ -264,4 +265,26 @@ pub fn exr_gbuffer(g: &GBuffer, name: &str) -> PathBuf {
     let path = out_dir().join(name);
     gbuffer::write_exr(g, &path).unwrap();
     path
+}
+
+/// Runs the `vkshade` binary in `dir`, with validation on.
+pub fn vkshade(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vkshade"))
+        .args(args)
+        .current_dir(dir)
+        .env("VKSHADE_VALIDATION", "1")
+        .output()
+        .expect("run vkshade")
+}
+
+pub fn code(o: &Output) -> i32 {
+    o.status.code().expect("exited normally, not by a signal")
+}
+
+/// stdout and stderr.
+pub fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }

@@ -1,0 +1,92 @@
+//! What every EXR reader and writer in vkshade shares: the size limit
+//! checked before any pixel is allocated, the mapping of the `exr` crate's
+//! errors, and names and attributes as UTF-8.
+//!
+//! OpenEXR stores names and text attributes as bytes; Blender and OpenEXR's
+//! own tools put UTF-8 there. The `exr` crate's `Text` conversions read
+//! those bytes as Latin-1 and panic on writing anything else, so vkshade
+//! converts through the raw bytes instead: a view layer called `Vue_é` in
+//! Blender is `Vue_é` in a scene file too, and a scene path in any script
+//! never makes a write panic.
+
+use std::path::Path;
+
+use ::exr::meta::attribute::Text;
+
+use crate::error::{Error, Result};
+
+/// The largest image accepted, in pixels (16384 × 16384), for the display
+/// window and for every part's data window.
+pub const MAX_PIXELS: u64 = 16384 * 16384;
+
+/// A file that could not be read as an EXR.
+pub(crate) fn read_error(path: &Path, e: ::exr::error::Error) -> Error {
+    match e {
+        ::exr::error::Error::Io(io) => Error::io(path, io),
+        other => Error::Exr {
+            path: path.to_path_buf(),
+            message: format!("not a readable OpenEXR file: {other}"),
+        },
+    }
+}
+
+/// A file that could not be written.
+pub(crate) fn write_error(path: &Path, e: ::exr::error::Error) -> Error {
+    Error::Exr {
+        path: path.to_path_buf(),
+        message: format!("could not write: {e}"),
+    }
+}
+
+/// Reads only the headers and refuses images too large to hold, so that a
+/// header claiming billions of pixels fails with a message rather than an
+/// allocation failure.
+pub(crate) fn check_size(path: &Path) -> Result<()> {
+    let meta =
+        ::exr::meta::MetaData::read_from_file(path, false).map_err(|e| read_error(path, e))?;
+    for (i, header) in meta.headers.iter().enumerate() {
+        let display = header.shared_attributes.display_window.size;
+        let data = header.layer_size;
+        for (what, size) in [("display window", display), ("data window", data)] {
+            if size.0 as u64 * size.1 as u64 > MAX_PIXELS {
+                return Err(Error::input(
+                    path.display().to_string(),
+                    format!("part {i} header"),
+                    format!(
+                        "the {what} is {}x{}, more than the {MAX_PIXELS} pixels allowed",
+                        size.0, size.1
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// EXR text as a string, its bytes read as UTF-8 (invalid bytes replaced).
+pub(crate) fn to_string(text: &Text) -> String {
+    String::from_utf8_lossy(text.as_slice()).into_owned()
+}
+
+/// A string as EXR text, stored as its UTF-8 bytes.
+pub(crate) fn text(s: &str) -> Text {
+    Text::from_bytes_unchecked(s.as_bytes().into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_round_trips_utf8_that_the_crate_would_refuse() {
+        for s in [
+            "R",
+            "View Layer.001.Normal.X",
+            "Vue_é.IndexMA.X",
+            "場景/scene.json",
+        ] {
+            assert_eq!(to_string(&text(s)), s);
+        }
+        assert_eq!(text("é").as_slice(), &[0xc3, 0xa9]);
+    }
+}
