@@ -9,6 +9,8 @@
 
 use serde::Serialize;
 
+use super::{ExrImage, Rendered};
+
 /// Overrides of the rule's defaults; `None` takes SHADING.md's value.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Tolerance {
@@ -26,6 +28,8 @@ pub struct CompareReport {
     pub height: u32,
     pub rtol: f64,
     pub atol: f64,
+    /// `n_max`, from which the default `rtol` follows.
+    pub max_exponent: f64,
     pub mean_abs_error: f64,
     pub rms_error: f64,
     /// Against the reference's largest colour value; infinite if equal.
@@ -118,6 +122,7 @@ pub fn compare(
         height,
         rtol,
         atol,
+        max_exponent: tol.max_exponent,
         mean_abs_error: sum / samples,
         rms_error: mse.sqrt(),
         psnr_db,
@@ -131,6 +136,105 @@ pub fn compare(
         emptiness_mismatches: empty_mismatch,
         matches: nonfinite_t == 0 && nonfinite_r == 0 && empty_mismatch == 0 && failing <= allowed,
     }
+}
+
+/// Why two EXR files cannot be compared pixel by pixel (`compare`'s exit
+/// code 3).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Incomparable {
+    /// The data windows differ in size: `(width, height)` of each.
+    Sizes {
+        test: (u32, u32),
+        reference: (u32, u32),
+    },
+    /// One of them lacks an `R`, `G` or `B` channel: the channels of each.
+    Channels {
+        test: Vec<String>,
+        reference: Vec<String>,
+    },
+}
+
+/// Two EXR images compared: the report and the RGBA pixels it was made of.
+#[derive(Debug, Clone)]
+pub struct Comparison {
+    pub report: CompareReport,
+    pub test: Vec<[f32; 4]>,
+    pub reference: Vec<[f32; 4]>,
+}
+
+/// Compares two EXR files' `R,G,B(,A)` as `vkshade compare` does: sizes and
+/// colour channels must match, and `n_max` is the larger of
+/// `tol.max_exponent` and what either header records (vkshade writes it;
+/// 0 for other files).
+pub fn compare_exr(
+    test: &ExrImage,
+    reference: &ExrImage,
+    tol: Tolerance,
+) -> Result<Comparison, Incomparable> {
+    if (test.width, test.height) != (reference.width, reference.height) {
+        return Err(Incomparable::Sizes {
+            test: (test.width, test.height),
+            reference: (reference.width, reference.height),
+        });
+    }
+    let (Some(t), Some(r)) = (test.rgba(), reference.rgba()) else {
+        let names = |i: &ExrImage| i.channels.keys().cloned().collect();
+        return Err(Incomparable::Channels {
+            test: names(test),
+            reference: names(reference),
+        });
+    };
+    let max_exponent = [test.max_exponent(), reference.max_exponent()]
+        .into_iter()
+        .flatten()
+        .fold(tol.max_exponent, f64::max);
+    let tol = Tolerance {
+        max_exponent,
+        ..tol
+    };
+    Ok(Comparison {
+        report: compare(&t, &r, test.width, test.height, tol),
+        test: t,
+        reference: r,
+    })
+}
+
+/// The per-channel absolute difference `|test - reference|` as an image
+/// (alpha 1), for `--diff` files and failing tests.
+pub fn difference(test: &[[f32; 4]], reference: &[[f32; 4]], width: u32, height: u32) -> Rendered {
+    Rendered {
+        width,
+        height,
+        rgba: test
+            .iter()
+            .zip(reference)
+            .map(|(a, b)| {
+                [
+                    (a[0] - b[0]).abs(),
+                    (a[1] - b[1]).abs(),
+                    (a[2] - b[2]).abs(),
+                    1.0,
+                ]
+            })
+            .collect(),
+        aovs: None,
+    }
+}
+
+/// Each pixel's largest colour-channel difference, `None` where either
+/// image holds a value that is not finite.
+pub fn pixel_errors(test: &[[f32; 4]], reference: &[[f32; 4]]) -> Vec<Option<f64>> {
+    test.iter()
+        .zip(reference)
+        .map(|(a, b)| {
+            let finite = a.iter().chain(b).all(|v| v.is_finite());
+            finite.then(|| {
+                (0..3)
+                    .map(|c| (a[c] as f64 - b[c] as f64).abs())
+                    .fold(0.0, f64::max)
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -3,9 +3,14 @@
 
 mod compare;
 mod exr;
+mod font;
+pub mod heatmap;
 mod preview;
 
-pub use compare::{CompareReport, Tolerance, compare};
+pub use compare::{
+    CompareReport, Comparison, Incomparable, Tolerance, compare, compare_exr, difference,
+    pixel_errors,
+};
 pub use exr::{ExrImage, HeaderInfo, read_exr, write_exr};
 pub use preview::{Tonemap, write_preview};
 
