@@ -657,3 +657,361 @@ fn blender_gbuffers_written_and_read_from_the_command_line() {
     assert_eq!(code(&o), 64, "--layer without --layout blender");
     assert!(!d.join("x.exr").exists());
 }
+
+#[test]
+fn preview_aov_lightcount_draws_counts_with_a_colour_scale() {
+    use vkshade::image::heatmap::{EMPTY, strip_height, turbo};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(d, "scene.json", SCENE);
+    let args = |out: &str, png: &str, aovs: bool| {
+        let mut a = vec![
+            "render",
+            "scene.json",
+            "-o",
+            out,
+            "--preview",
+            png,
+            "--preview-aov",
+            "lightcount",
+        ];
+        if aovs {
+            a.push("--aovs");
+        }
+        a.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let run = |a: Vec<String>| {
+        let refs: Vec<&str> = a.iter().map(String::as_str).collect();
+        let o = vkshade(d, &refs);
+        assert_eq!(code(&o), 0, "{:?}", text(&o));
+    };
+    run(args("with.exr", "with.png", true));
+    run(args("without.exr", "without.png", false));
+
+    let exr = image::read_exr(&d.join("with.exr")).unwrap();
+    let counts = &exr.channels["lightcount.Y"];
+    let alpha = &exr.channels["A"];
+    let max = counts
+        .iter()
+        .zip(alpha)
+        .filter(|(_, a)| **a > 0.0)
+        .map(|(c, _)| *c)
+        .fold(0.0, f32::max);
+    assert!(max >= 5.0, "pixels see several lights: {max}");
+    let png = ::image::open(d.join("with.png")).unwrap().to_rgb8();
+    assert!(png.width() >= 120);
+    assert_eq!(
+        png.height(),
+        80 + strip_height(1),
+        "the image, then the legend"
+    );
+    let mut colours = std::collections::BTreeSet::new();
+    for y in 0..80 {
+        for x in 0..120 {
+            let i = (y * 120 + x) as usize;
+            let want = if alpha[i] > 0.0 {
+                turbo(counts[i] / max)
+            } else {
+                EMPTY
+            };
+            assert_eq!(png.get_pixel(x, y).0, want, "pixel ({x}, {y})");
+            colours.insert(want);
+        }
+    }
+    assert!(colours.len() > 5, "the map shows different counts");
+    // The legend holds the colour bar from turbo(0) to turbo(1) and text.
+    let legend: Vec<[u8; 3]> = (80..png.height())
+        .flat_map(|y| (0..png.width()).map(move |x| (x, y)))
+        .map(|(x, y)| png.get_pixel(x, y).0)
+        .collect();
+    assert!(legend.contains(&turbo(0.0)) && legend.contains(&turbo(1.0)));
+    assert!(
+        legend
+            .iter()
+            .filter(|p| p[0] > 200 && p[0] == p[1] && p[1] == p[2])
+            .count()
+            > 100
+    );
+
+    // Without --aovs the counts are still computed for the map, but the
+    // EXR does not get the AOV channels.
+    let without = image::read_exr(&d.join("without.exr")).unwrap();
+    assert!(!without.channels.contains_key("lightcount.Y"));
+    assert_eq!(
+        std::fs::read(d.join("without.png")).unwrap(),
+        std::fs::read(d.join("with.png")).unwrap()
+    );
+    let o = vkshade(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "x.exr",
+            "--preview-aov",
+            "lightcount",
+        ],
+    );
+    assert_eq!(code(&o), 64, "--preview-aov needs --preview");
+}
+
+/// A 4 × 2 image with the given pixels changed.
+fn image_with(changes: &[(usize, [f32; 4])]) -> Rendered {
+    let mut img = flat(4, 2, 1.0);
+    for &(i, p) in changes {
+        img.rgba[i] = p;
+    }
+    img
+}
+
+#[test]
+fn compare_counts_nan_and_infinity_in_each_image_and_never_matches_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let nan = [f32::NAN, 0.5, 0.25, 1.0];
+    let inf = [1.0, f32::INFINITY, 0.25, 1.0];
+    let neg_inf = [1.0, 0.5, f32::NEG_INFINITY, 1.0];
+    save(d, "clean.exr", &image_with(&[]));
+    save(d, "a.exr", &image_with(&[(1, nan), (2, inf), (6, neg_inf)]));
+    save(d, "b.exr", &image_with(&[(1, nan)]));
+
+    let json = |a: &str, b: &str| {
+        let o = vkshade(d, &["compare", a, b, "--json"]);
+        let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (code(&o), report)
+    };
+    let (c, r) = json("a.exr", "b.exr");
+    assert_eq!(c, 2);
+    assert_eq!(
+        (
+            r["nonfinite_test"].as_u64(),
+            r["nonfinite_reference"].as_u64()
+        ),
+        (Some(3), Some(1))
+    );
+    assert_eq!(
+        r["failing_pixels"], 3,
+        "every pixel non-finite in either fails"
+    );
+    assert_eq!(r["matches"], false);
+    // NaN against NaN, at the same pixel, is a failure, not a match.
+    let (c, r) = json("b.exr", "b.exr");
+    assert_eq!(c, 2);
+    assert_eq!(r["failing_pixels"], 1);
+    assert_eq!(
+        (
+            r["nonfinite_test"].as_u64(),
+            r["nonfinite_reference"].as_u64()
+        ),
+        (Some(1), Some(1))
+    );
+    let (c, r) = json("clean.exr", "b.exr");
+    assert_eq!(c, 2, "a non-finite reference fails too");
+    assert_eq!(
+        (
+            r["nonfinite_test"].as_u64(),
+            r["nonfinite_reference"].as_u64()
+        ),
+        (Some(0), Some(1))
+    );
+    assert!(
+        r["mean_abs_error"].as_f64().unwrap().is_finite(),
+        "statistics skip non-finite pixels"
+    );
+
+    let o = vkshade(d, &["compare", "a.exr", "b.exr", "--diff-png", "diff.png"]);
+    assert_eq!(code(&o), 2);
+    assert!(
+        text(&o).0.contains("non-finite pixels: 3 in a, 1 in b"),
+        "{:?}",
+        text(&o)
+    );
+    let png = ::image::open(d.join("diff.png")).unwrap().to_rgb8();
+    use vkshade::image::heatmap::{NON_FINITE, turbo};
+    for i in [1, 2, 6] {
+        assert_eq!(png.get_pixel(i % 4, i / 4).0, NON_FINITE, "pixel {i}");
+    }
+    assert_eq!(png.get_pixel(0, 0).0, turbo(0.0), "no error");
+}
+
+#[test]
+fn compare_diff_png_shows_the_error_on_a_log_scale() {
+    use vkshade::image::heatmap::{EMPTY, strip_height, turbo};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let reference = image_with(&[(7, [0.0, 0.0, 0.0, 0.0])]);
+    let mut test = reference.clone();
+    // Errors of 1e-3 and 1e-1 (in G), none elsewhere; pixel 7 empty in both.
+    test.rgba[2][1] += 1e-3;
+    test.rgba[5][1] += 0.1;
+    save(d, "ref.exr", &reference);
+    save(d, "test.exr", &test);
+    let o = vkshade(
+        d,
+        &[
+            "compare",
+            "test.exr",
+            "ref.exr",
+            "--diff-png",
+            "d.png",
+            "--diff",
+            "d.exr",
+        ],
+    );
+    assert_eq!(code(&o), 2, "{:?}", text(&o));
+    let png = ::image::open(d.join("d.png")).unwrap().to_rgb8();
+    assert_eq!(png.height(), 2 + strip_height(1));
+    // The largest error, 0.1 (a little more in f32), puts the top of the
+    // scale at 1e0 and the bottom at 1e-6.
+    let at = |e: f64| turbo(((e.log10() + 6.0) / 6.0) as f32);
+    let err = |i: usize| (test.rgba[i][1] as f64 - reference.rgba[i][1] as f64).abs();
+    assert_eq!(png.get_pixel(2, 0).0, at(err(2)));
+    assert_eq!(png.get_pixel(1, 1).0, at(err(5)));
+    assert_eq!(png.get_pixel(0, 0).0, turbo(0.0));
+    assert_eq!(png.get_pixel(3, 1).0, EMPTY);
+    assert!(at(err(2)) != at(err(5)));
+    let diff = image::read_exr(&d.join("d.exr")).unwrap();
+    assert_eq!(diff.channels["G"][5], err(5) as f32);
+
+    // A failed write of the PNG leaves neither output.
+    let o = vkshade(
+        d,
+        &[
+            "compare",
+            "test.exr",
+            "ref.exr",
+            "--diff",
+            "e.exr",
+            "--diff-png",
+            "no/such/e.png",
+        ],
+    );
+    assert_eq!(code(&o), 1);
+    assert!(!d.join("e.exr").exists());
+}
+
+#[test]
+fn render_check_compares_like_compare_and_keeps_the_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(d, "scene.json", SCENE);
+    write_scene(
+        d,
+        "brighter.json",
+        &SCENE.replace("\"color\": [4, 4, 4]", "\"color\": [4.4, 4, 4]"),
+    );
+    write_scene(
+        d,
+        "small.json",
+        &SCENE.replace(
+            "\"width\": 120, \"height\": 80",
+            "\"width\": 60, \"height\": 40",
+        ),
+    );
+    let o = vkshade(
+        d,
+        &["render", "scene.json", "-o", "ref.exr", "--backend", "cpu"],
+    );
+    assert_eq!(code(&o), 0);
+
+    let o = vkshade(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "out.exr",
+            "--check",
+            "ref.exr",
+        ],
+    );
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "the GPU matches the oracle: {err}");
+    assert!(out.contains("wrote out.exr"), "{out}");
+    assert!(
+        err.contains("check against ref.exr") && err.contains("result: match"),
+        "{err}"
+    );
+    // The same numbers as `compare OUT REF`.
+    let o = vkshade(d, &["compare", "out.exr", "ref.exr"]);
+    assert_eq!(code(&o), 0);
+    let (compared, _) = text(&o);
+    assert!(err.contains(&compared), "{err}\n---\n{compared}");
+
+    let o = vkshade(
+        d,
+        &[
+            "render",
+            "brighter.json",
+            "-o",
+            "b.exr",
+            "--check",
+            "ref.exr",
+            "--json",
+        ],
+    );
+    let (_, err) = text(&o);
+    assert_eq!(code(&o), 2, "{err}");
+    assert!(
+        err.contains("failing pixels: ") && err.contains("result: DIFFERENT"),
+        "{err}"
+    );
+    assert!(
+        d.join("b.exr").exists(),
+        "kept on a mismatch, for a CI artifact"
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["check"]["result"], "different");
+    assert!(
+        summary["check"]["report"]["failing_pixels"]
+            .as_u64()
+            .unwrap()
+            > 100
+    );
+    let o = vkshade(
+        d,
+        &[
+            "render",
+            "brighter.json",
+            "-o",
+            "b.exr",
+            "--check",
+            "ref.exr",
+            "--fail-percent",
+            "100",
+        ],
+    );
+    assert_eq!(code(&o), 0, "compare's tolerance options apply");
+
+    let o = vkshade(
+        d,
+        &["render", "small.json", "-o", "s.exr", "--check", "ref.exr"],
+    );
+    let (_, err) = text(&o);
+    assert_eq!(code(&o), 3, "{err}");
+    assert!(
+        err.contains("sizes differ") && err.contains("60x40"),
+        "{err}"
+    );
+    assert!(d.join("s.exr").exists());
+
+    let o = vkshade(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "m.exr",
+            "--check",
+            "missing.exr",
+        ],
+    );
+    assert_eq!(code(&o), 1);
+    assert!(text(&o).1.contains("missing.exr"));
+    assert!(
+        !d.join("m.exr").exists(),
+        "nothing is rendered without a reference"
+    );
+    let o = vkshade(d, &["render", "scene.json", "-o", "m.exr", "--rtol", "0.1"]);
+    assert_eq!(code(&o), 64, "a tolerance without --check");
+}

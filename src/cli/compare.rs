@@ -1,19 +1,21 @@
 //! `vkshade compare A.exr B.exr`: A is tested against the reference B.
+//!
+//! The comparison itself is the library's (`image::compare_exr`); this
+//! module adds the options, the outputs (`--diff`, `--diff-png`) and the
+//! report's text, which `render --check` shares.
 
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::Args;
-use vkshade::image::{self, CompareReport, HeaderInfo, Rendered, Tolerance};
+use vkshade::image::{self, CompareReport, ExrImage, HeaderInfo, Incomparable, Tolerance, heatmap};
 
 use super::{EXIT_DIFFERENT, EXIT_MISMATCH, EXIT_OK, Exit, Outputs};
 
-#[derive(Args, Debug)]
-pub struct CompareArgs {
-    /// The image under test (e.g. the GPU's).
-    pub a: PathBuf,
-    /// The reference image (e.g. the oracle's); atol scales with its largest value.
-    pub b: PathBuf,
+/// The tolerance options of `compare` and `render --check`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ToleranceArgs {
     /// Relative tolerance (default 1e-4 + 2e-6 · n_max, n_max from the headers).
     #[arg(long)]
     pub rtol: Option<f64>,
@@ -23,140 +25,190 @@ pub struct CompareArgs {
     /// Percentage of covered pixels allowed to fail (default 0.01%, at least one pixel).
     #[arg(long, value_name = "PERCENT")]
     pub fail_percent: Option<f64>,
+}
+
+impl ToleranceArgs {
+    /// The tolerance, once every value given is a number ≥ 0.
+    pub fn tolerance(&self) -> Result<Tolerance> {
+        for (name, v) in [
+            ("--rtol", self.rtol),
+            ("--atol", self.atol),
+            ("--fail-percent", self.fail_percent),
+        ] {
+            if let Some(v) = v {
+                anyhow::ensure!(
+                    v.is_finite() && v >= 0.0,
+                    "{name} must be a number ≥ 0, got {v}"
+                );
+            }
+        }
+        Ok(Tolerance {
+            rtol: self.rtol,
+            atol: self.atol,
+            fail_percent: self.fail_percent,
+            max_exponent: 0.0,
+        })
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// The image under test (e.g. the GPU's).
+    pub a: PathBuf,
+    /// The reference image (e.g. the oracle's); atol scales with its largest value.
+    pub b: PathBuf,
+    #[command(flatten)]
+    pub tolerance: ToleranceArgs,
     /// Write the per-pixel absolute error of R, G, B to this EXR.
     #[arg(long, value_name = "OUT.exr")]
     pub diff: Option<PathBuf>,
+    /// Write a heat map of each pixel's largest channel error (log scale,
+    /// with a colour scale; white where a value is not finite) to this PNG.
+    #[arg(long, value_name = "OUT.png")]
+    pub diff_png: Option<PathBuf>,
     /// Print the report as JSON on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
-pub fn run(args: CompareArgs) -> Result<Exit> {
-    for (name, v) in [
-        ("--rtol", args.rtol),
-        ("--atol", args.atol),
-        ("--fail-percent", args.fail_percent),
-    ] {
-        if let Some(v) = v {
-            anyhow::ensure!(
-                v.is_finite() && v >= 0.0,
-                "{name} must be a number ≥ 0, got {v}"
-            );
+/// How a comparison came out, and the exit code it gives (CLI.md).
+pub enum Verdict {
+    Compared(Box<image::Comparison>),
+    /// Why the images could not be compared, in words.
+    Incomparable(String),
+}
+
+impl Verdict {
+    pub fn exit(&self) -> Exit {
+        Exit(match self {
+            Verdict::Compared(c) if c.report.matches => EXIT_OK,
+            Verdict::Compared(_) => EXIT_DIFFERENT,
+            Verdict::Incomparable(_) => EXIT_MISMATCH,
+        })
+    }
+
+    pub fn report(&self) -> Option<&CompareReport> {
+        match self {
+            Verdict::Compared(c) => Some(&c.report),
+            Verdict::Incomparable(_) => None,
         }
     }
+}
+
+/// Compares the test image `a` (read from `a_path`) with the reference `b`.
+pub fn judge(a: &ExrImage, a_path: &Path, b: &ExrImage, b_path: &Path, tol: Tolerance) -> Verdict {
+    match image::compare_exr(a, b, tol) {
+        Ok(c) => Verdict::Compared(Box::new(c)),
+        Err(Incomparable::Sizes { test, reference }) => Verdict::Incomparable(format!(
+            "sizes differ: {} is {}x{}, {} is {}x{}",
+            a_path.display(),
+            test.0,
+            test.1,
+            b_path.display(),
+            reference.0,
+            reference.1
+        )),
+        Err(Incomparable::Channels { test, reference }) => Verdict::Incomparable(format!(
+            "both images need R, G and B channels: {} has {}; {} has {}",
+            a_path.display(),
+            test.join(", "),
+            b_path.display(),
+            reference.join(", ")
+        )),
+    }
+}
+
+pub fn run(args: CompareArgs) -> Result<Exit> {
+    let tol = args.tolerance.tolerance()?;
     let a = image::read_exr(&args.a)?;
     let b = image::read_exr(&args.b)?;
-    if (a.width, a.height) != (b.width, b.height) {
-        eprintln!(
-            "vkshade: sizes differ: {} is {}x{}, {} is {}x{}",
-            args.a.display(),
-            a.width,
-            a.height,
-            args.b.display(),
-            b.width,
-            b.height
-        );
-        return Ok(Exit(EXIT_MISMATCH));
-    }
-    let (Some(pa), Some(pb)) = (a.rgba(), b.rgba()) else {
-        let names = |i: &image::ExrImage| i.channels.keys().cloned().collect::<Vec<_>>().join(", ");
-        eprintln!(
-            "vkshade: both images need R, G and B channels: {} has {}; {} has {}",
-            args.a.display(),
-            names(&a),
-            args.b.display(),
-            names(&b)
-        );
-        return Ok(Exit(EXIT_MISMATCH));
+    let verdict = judge(&a, &args.a, &b, &args.b, tol);
+    let Verdict::Compared(c) = &verdict else {
+        if let Verdict::Incomparable(why) = &verdict {
+            eprintln!("vkshade: {why}");
+        }
+        return Ok(verdict.exit());
     };
-    let max_exponent = a
-        .max_exponent()
-        .unwrap_or(0.0)
-        .max(b.max_exponent().unwrap_or(0.0));
-    let tol = Tolerance {
-        rtol: args.rtol,
-        atol: args.atol,
-        fail_percent: args.fail_percent,
-        max_exponent,
-    };
-    let report = image::compare(&pa, &pb, a.width, a.height, tol);
 
+    let mut outputs = Outputs::default();
+    let (w, h) = (a.width, a.height);
     if let Some(path) = &args.diff {
-        let mut outputs = Outputs::default();
-        let diff = Rendered {
-            width: a.width,
-            height: a.height,
-            rgba: pa
-                .iter()
-                .zip(&pb)
-                .map(|(x, y)| {
-                    [
-                        (x[0] - y[0]).abs(),
-                        (x[1] - y[1]).abs(),
-                        (x[2] - y[2]).abs(),
-                        1.0,
-                    ]
-                })
-                .collect(),
-            aovs: None,
-        };
         let info = HeaderInfo {
             device: "vkshade compare".into(),
             scene: format!("|{} - {}|", args.a.display(), args.b.display()),
-            max_exponent,
+            max_exponent: c.report.max_exponent,
         };
-        image::write_exr(&diff, &info, false, path)?;
+        image::write_exr(
+            &image::difference(&c.test, &c.reference, w, h),
+            &info,
+            false,
+            path,
+        )?;
         outputs.wrote(path);
-        outputs.keep();
     }
+    if let Some(path) = &args.diff_png {
+        let errors = image::pixel_errors(&c.test, &c.reference);
+        let empty = |i: usize| c.test[i][3] == 0.0 && c.reference[i][3] == 0.0;
+        heatmap::error(w, h, &errors, empty).write_png(path)?;
+        outputs.wrote(path);
+    }
+    outputs.keep();
 
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        println!("{}", serde_json::to_string_pretty(&c.report)?);
     } else {
-        print_report(&report);
+        print_report(&c.report, &mut std::io::stdout().lock())?;
     }
-    Ok(Exit(if report.matches {
-        EXIT_OK
-    } else {
-        EXIT_DIFFERENT
-    }))
+    Ok(verdict.exit())
 }
 
-fn print_report(r: &CompareReport) {
+/// The report as `compare` prints it.
+pub fn print_report(r: &CompareReport, out: &mut dyn Write) -> std::io::Result<()> {
     let (x, y, c) = r.max_error_at;
-    println!(
+    writeln!(
+        out,
         "size: {}x{}, covered pixels: {}",
         r.width, r.height, r.covered_pixels
-    );
-    println!("tolerance: |a - b| <= {:.3e} + {:.3e}·|b|", r.atol, r.rtol);
-    println!("mean abs error: {:.6e}", r.mean_abs_error);
-    println!("rms error: {:.6e}", r.rms_error);
-    println!("psnr: {:.2} dB", r.psnr_db);
-    println!(
+    )?;
+    writeln!(
+        out,
+        "tolerance: |a - b| <= {:.3e} + {:.3e}·|b|",
+        r.atol, r.rtol
+    )?;
+    writeln!(out, "mean abs error: {:.6e}", r.mean_abs_error)?;
+    writeln!(out, "rms error: {:.6e}", r.rms_error)?;
+    writeln!(out, "psnr: {:.2} dB", r.psnr_db)?;
+    writeln!(
+        out,
         "max abs error: {:.6e} at pixel ({x}, {y}) channel {c}",
         r.max_abs_error
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "failing pixels: {} ({:.4}%), allowed {}",
         r.failing_pixels,
         r.failing_percent(),
         r.allowed_failing_pixels
-    );
-    if r.nonfinite_test + r.nonfinite_reference > 0 {
-        println!(
-            "non-finite pixels: {} in a, {} in b",
-            r.nonfinite_test, r.nonfinite_reference
-        );
-    }
+    )?;
+    writeln!(
+        out,
+        "non-finite pixels: {} in a, {} in b",
+        r.nonfinite_test, r.nonfinite_reference
+    )?;
     if r.emptiness_mismatches > 0 {
-        println!("pixels empty in one image only: {}", r.emptiness_mismatches);
+        writeln!(
+            out,
+            "pixels empty in one image only: {}",
+            r.emptiness_mismatches
+        )?;
     }
-    println!(
+    writeln!(
+        out,
         "{}",
         if r.matches {
             "result: match"
         } else {
             "result: DIFFERENT"
         }
-    );
+    )
 }

@@ -132,10 +132,27 @@ pub fn main() -> ExitCode {
     match result {
         Ok(Exit(code)) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("vkshade: error: {e:#}");
+            eprintln!("vkshade: error: {}", message(&e));
             ExitCode::from(exit_code(&e))
         }
     }
+}
+
+/// The error and its causes, each said once: a library error's message
+/// often already holds its source's (`path: No such file or directory`).
+fn message(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if text.contains(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
 }
 
 fn exit_code(e: &anyhow::Error) -> u8 {

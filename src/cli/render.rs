@@ -1,17 +1,19 @@
 //! `vkshade render` and the no-argument demo.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use serde::Serialize;
 use vkshade::gbuffer::GBuffer;
 use vkshade::gpu::{Context, GpuShader, RenderOptions};
-use vkshade::image::{self, HeaderInfo, Rendered, Tonemap};
+use vkshade::image::{self, CompareReport, HeaderInfo, Rendered, Tonemap, heatmap};
 use vkshade::scene::Scene;
 
-use super::{Backend, DeviceArgs, EXIT_OK, Exit, Outputs, PreviewArgs};
+use super::compare::{ToleranceArgs, Verdict, judge, print_report};
+use super::{Backend, DeviceArgs, EXIT_DIFFERENT, EXIT_OK, EXIT_USAGE, Exit, Outputs, PreviewArgs};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
@@ -25,6 +27,11 @@ pub struct RenderArgs {
     pub backend: Backend,
     #[command(flatten)]
     pub preview: PreviewArgs,
+    /// Make the --preview PNG a heat map of this AOV, with a colour scale,
+    /// instead of the tone-mapped colour (the AOV is computed for it even
+    /// without --aovs).
+    #[arg(long, value_enum, value_name = "AOV", requires = "preview")]
+    pub preview_aov: Option<PreviewAov>,
     /// Also write ambient.RGB, diffuse.RGB, specular.RGB and lightcount.Y.
     #[arg(long)]
     pub aovs: bool,
@@ -43,6 +50,23 @@ pub struct RenderArgs {
     /// Fail if one dispatch takes longer than this.
     #[arg(long, default_value_t = 600.0, value_name = "SECONDS")]
     pub timeout: f64,
+    /// After writing, compare the output with this reference exactly as
+    /// `vkshade compare OUT REF` does: the report goes to stderr, and the
+    /// exit code is compare's (2: different, 3: sizes or channels differ).
+    /// The output is kept either way, for a CI job to keep as an artifact.
+    #[arg(long, value_name = "REF.exr")]
+    pub check: Option<PathBuf>,
+    /// Tolerances of --check.
+    #[command(flatten)]
+    pub tolerance: ToleranceArgs,
+}
+
+/// The AOVs `--preview-aov` can show.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PreviewAov {
+    /// Lights per pixel (SHADING.md's `lightcount`), linear from 0 to the
+    /// largest count; empty pixels black.
+    Lightcount,
 }
 
 /// What `--json` prints.
@@ -57,6 +81,21 @@ struct Summary {
     device: String,
     device_time_ms: Option<f64>,
     wall_time_ms: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    check: Option<CheckSummary>,
+}
+
+/// What `--check` found, in `--json`'s summary.
+#[derive(Serialize)]
+struct CheckSummary {
+    reference: PathBuf,
+    /// `match`, `different` or `incomparable`.
+    result: &'static str,
+    /// Why the images could not be compared.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    message: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    report: Option<CompareReport>,
 }
 
 /// A finished render.
@@ -95,23 +134,45 @@ fn shade(
     }
 }
 
-fn write(
-    frame: &Frame,
-    scene: &Scene,
-    output: &Path,
+/// How a frame is written.
+struct WriteArgs<'a> {
+    output: &'a Path,
     half: bool,
-    preview: &PreviewArgs,
-    outputs: &mut Outputs,
-) -> Result<()> {
+    /// Whether the EXR gets the AOV channels (they may have been computed
+    /// only for the preview).
+    aov_channels: bool,
+    preview: &'a PreviewArgs,
+    preview_aov: Option<PreviewAov>,
+}
+
+fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs) -> Result<()> {
     let info = HeaderInfo {
         device: frame.device.clone(),
         scene: scene.label.clone(),
         max_exponent: scene.max_exponent(),
     };
-    image::write_exr(&frame.image, &info, half, output)?;
-    outputs.wrote(output);
-    if let Some(png) = &preview.preview {
-        image::write_preview(&frame.image, preview.exposure, preview.tonemap, png)?;
+    let preview_only = if to.aov_channels {
+        None
+    } else {
+        frame.image.aovs.take()
+    };
+    image::write_exr(&frame.image, &info, to.half, to.output)?;
+    outputs.wrote(to.output);
+    if let Some(png) = &to.preview.preview {
+        let img = &frame.image;
+        match to.preview_aov {
+            None => image::write_preview(img, to.preview.exposure, to.preview.tonemap, png)?,
+            Some(PreviewAov::Lightcount) => {
+                let aovs =
+                    img.aovs.as_ref().or(preview_only.as_ref()).ok_or_else(|| {
+                        vkshade::Error::Internal("the AOVs were not computed".into())
+                    })?;
+                heatmap::lightcount(img.width, img.height, &aovs.lightcount, |i| {
+                    img.rgba[i][3] > 0.0
+                })
+                .write_png(png)?
+            }
+        }
         outputs.wrote(png);
     }
     Ok(())
@@ -125,24 +186,51 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
             args.timeout
         );
     }
+    let tolerance = args.tolerance.tolerance()?;
+    let given = &args.tolerance;
+    if args.check.is_none()
+        && (given.rtol.is_some() || given.atol.is_some() || given.fail_percent.is_some())
+    {
+        eprintln!("vkshade: --rtol, --atol and --fail-percent go with --check REF.exr");
+        return Ok(Exit(EXIT_USAGE));
+    }
+    // The reference is read first, so that a missing one fails before any
+    // work and leaves nothing behind.
+    let reference = match &args.check {
+        Some(path) => Some(image::read_exr(path)?),
+        None => None,
+    };
     let scene = Scene::load(&args.scene)?;
     let g = GBuffer::for_scene(&scene)?;
     let options = RenderOptions {
-        aovs: args.aovs,
+        aovs: args.aovs || args.preview_aov.is_some(),
         band_rows: args.band_rows,
         timeout: Duration::from_secs_f64(args.timeout),
     };
-    let frame = shade(&scene, &g, args.backend, &args.device, &options)?;
+    let mut frame = shade(&scene, &g, args.backend, &args.device, &options)?;
     let mut outputs = Outputs::default();
-    write(
-        &frame,
-        &scene,
-        &args.output,
-        args.half,
-        &args.preview,
-        &mut outputs,
-    )
-    .with_context(|| format!("writing {}", args.output.display()))?;
+    let to = WriteArgs {
+        output: &args.output,
+        half: args.half,
+        aov_channels: args.aovs,
+        preview: &args.preview,
+        preview_aov: args.preview_aov,
+    };
+    write(&mut frame, &scene, &to, &mut outputs)
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    let verdict = match (&args.check, &reference) {
+        (Some(ref_path), Some(reference)) => {
+            let written = image::read_exr(&args.output)?;
+            Some(judge(
+                &written,
+                &args.output,
+                reference,
+                ref_path,
+                tolerance,
+            ))
+        }
+        _ => None,
+    };
     outputs.keep();
 
     let summary = Summary {
@@ -158,13 +246,48 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         device: frame.device.clone(),
         device_time_ms: frame.device_time.map(|d| d.as_secs_f64() * 1e3),
         wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
+        check: None,
     };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        print_summary(&summary);
+    let Some((verdict, ref_path)) = verdict.zip(args.check) else {
+        print(&summary, args.json)?;
+        return Ok(Exit(EXIT_OK));
+    };
+
+    let mut err = std::io::stderr().lock();
+    writeln!(err, "check against {}:", ref_path.display())?;
+    match &verdict {
+        Verdict::Compared(c) => print_report(&c.report, &mut err)?,
+        Verdict::Incomparable(why) => writeln!(err, "vkshade: {why}")?,
     }
-    Ok(Exit(EXIT_OK))
+    drop(err);
+    let exit = verdict.exit();
+    let summary = Summary {
+        check: Some(CheckSummary {
+            reference: ref_path,
+            result: match exit.0 {
+                EXIT_OK => "match",
+                EXIT_DIFFERENT => "different",
+                _ => "incomparable",
+            },
+            message: match &verdict {
+                Verdict::Incomparable(why) => Some(why.clone()),
+                Verdict::Compared(_) => None,
+            },
+            report: verdict.report().cloned(),
+        }),
+        ..summary
+    };
+    print(&summary, args.json)?;
+    Ok(exit)
+}
+
+fn print(summary: &Summary, json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(summary)?);
+    } else {
+        print_summary(summary);
+    }
+    Ok(())
 }
 
 fn print_summary(s: &Summary) {
@@ -189,7 +312,7 @@ pub fn demo() -> Result<Exit> {
     let scene = Scene::demo()?;
     let g = GBuffer::for_scene(&scene)?;
     let device = DeviceArgs::default();
-    let frame = shade(&scene, &g, Backend::Gpu, &device, &RenderOptions::default())?;
+    let mut frame = shade(&scene, &g, Backend::Gpu, &device, &RenderOptions::default())?;
     let (exr, png) = (
         PathBuf::from("vkshade-demo.exr"),
         PathBuf::from("vkshade-demo.png"),
@@ -200,7 +323,14 @@ pub fn demo() -> Result<Exit> {
         tonemap: Tonemap::Aces,
     };
     let mut outputs = Outputs::default();
-    write(&frame, &scene, &exr, false, &preview, &mut outputs)?;
+    let to = WriteArgs {
+        output: &exr,
+        half: false,
+        aov_channels: false,
+        preview: &preview,
+        preview_aov: None,
+    };
+    write(&mut frame, &scene, &to, &mut outputs)?;
     outputs.keep();
     let absolute = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     print_summary(&Summary {
@@ -213,6 +343,7 @@ pub fn demo() -> Result<Exit> {
         device: frame.device,
         device_time_ms: frame.device_time.map(|d| d.as_secs_f64() * 1e3),
         wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
+        check: None,
     });
     Ok(Exit(EXIT_OK))
 }

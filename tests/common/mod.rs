@@ -206,23 +206,7 @@ pub fn assert_gpu_matches_oracle_on(
             &dir.join(format!("{name}-expected.exr")),
         )
         .unwrap();
-        let diff = Rendered {
-            rgba: gpu
-                .rgba
-                .iter()
-                .zip(&cpu.rgba)
-                .map(|(a, b)| {
-                    [
-                        (a[0] - b[0]).abs(),
-                        (a[1] - b[1]).abs(),
-                        (a[2] - b[2]).abs(),
-                        1.0,
-                    ]
-                })
-                .collect(),
-            aovs: None,
-            ..gpu.clone()
-        };
+        let diff = image::difference(&gpu.rgba, &cpu.rgba, gpu.width, gpu.height);
         image::write_exr(&diff, &info, false, &dir.join(format!("{name}-diff.exr"))).unwrap();
         panic!(
             "{name}: GPU differs from the oracle: {report:#?}\nimages in {}",
