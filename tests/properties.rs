@@ -252,3 +252,154 @@ fn luminance_and_chroma_mean_the_same_as_rgb() {
     let [b, _] = both(&lum);
     assert!(check(&a, &b, &rgb).matches);
 }
+
+/// Whether light `l` sits within f32's reach of one of SHADING.md's
+/// cutoffs at `p` (unit normal `n`), where an f32 shader and the f64 oracle
+/// may legitimately decide differently: the back-face test, the cone's
+/// edge, the range's end, a spot or attenuation factor that underflows, a
+/// light at the surface point itself. The margin grows as the light comes
+/// close, where f32's error in `p - x_L` weighs more in the direction.
+fn near_a_cutoff(l: &vkshade::scene::Light, p: DVec3, n: DVec3) -> Option<&'static str> {
+    let (u, dist) = match l.kind {
+        LightKind::Directional { direction } => (direction, f64::INFINITY),
+        LightKind::Point { position } | LightKind::Spot { position, .. } => {
+            let d = p - position;
+            (d.normalize_or_zero(), d.length())
+        }
+    };
+    if dist < 1e-3 {
+        return Some("at the light");
+    }
+    let margin = 1e-5 * (1.0 + 1.0 / dist);
+    if (-u.dot(n)).abs() < margin {
+        return Some("back face");
+    }
+    if let Some(r) = l.range {
+        if (dist / r - 1.0).abs() < margin {
+            return Some("range end");
+        }
+    }
+    if let LightKind::Spot {
+        direction,
+        cone_angle_deg,
+        exponent,
+        ..
+    } = l.kind
+    {
+        let cos_phi = u.dot(direction);
+        let cos_half = (cone_angle_deg.to_radians() / 2.0).cos();
+        if (cos_phi - cos_half).abs() < margin {
+            return Some("cone edge");
+        }
+        let f = match l.falloff {
+            Falloff::InverseSquare => 1.0 / (dist * dist).max(1e-4),
+            Falloff::None => 1.0,
+        };
+        let w = l
+            .range
+            .map_or(1.0, |r| (1.0 - (dist / r).powi(4)).clamp(0.0, 1.0).powi(2));
+        // f32's smallest normal number is 1.2e-38; the GPU may flush below.
+        let s_a = cos_phi.max(0.0).powf(exponent) * f * w;
+        if cos_phi >= cos_half && w > 0.0 && s_a < 1e-36 {
+            return Some("underflow");
+        }
+    }
+    None
+}
+
+#[test]
+fn lightcount_equals_the_oracles_exactly_away_from_cutoffs() {
+    let set = |kind: &str, count: u64, seed: u64, extra: &str| {
+        serde_json::from_str::<vkshade::scene::format::LightSetFile>(&format!(
+            r#"{{"kind": "{kind}", "count": {count}, "seed": {seed},
+                "bounds": {{"min": [-5, 0.05, -5], "max": [5, 3, 5]}}, "luminance": [0.01, 0.05] {extra}}}"#
+        ))
+        .unwrap()
+    };
+    let mut lights = Vec::new();
+    for (kind, count, seed, extra) in [
+        (
+            "point",
+            400,
+            11,
+            r#", "range": [0.5, 3.0], "falloff": "inverse_square""#,
+        ),
+        ("point", 100, 12, r#", "range": [1.0, 4.0]"#),
+        (
+            "spot",
+            150,
+            13,
+            r#", "cone_angle": [10, 120], "exponent": [0, 30], "range": [2, 6]"#,
+        ),
+        // Cones up to a half space, whose edge is where ndotl may be 0 too.
+        (
+            "spot",
+            30,
+            14,
+            r#", "cone_angle": [170, 180], "exponent": [1, 8]"#,
+        ),
+        ("point", 20, 15, ""),
+    ] {
+        lights.extend(vkshade::scene::generate_light_set(&set(
+            kind, count, seed, extra,
+        )));
+    }
+    lights.push(directional([-0.3, -1.0, -0.2], [0.2, 0.2, 0.2]));
+    lights.push(directional([0.6, -0.2, 0.5], [0.1, 0.1, 0.1]));
+    let s = scene_with(lights, perspective(), 128, 80);
+    let g = gbuffer_of(&s);
+    let [cpu, gpu] = both(&s);
+    let (cc, gc) = (
+        &cpu.aovs.as_ref().unwrap().lightcount,
+        &gpu.aovs.as_ref().unwrap().lightcount,
+    );
+
+    let (mut exact, mut ambiguous, mut differing_ambiguous) = (0, 0, 0);
+    let mut mismatches = Vec::new();
+    let mut reasons = std::collections::BTreeMap::new();
+    for i in 0..g.pixel_count() {
+        let Some(p) = position(&g, i) else {
+            assert_eq!((cc[i], gc[i]), (0, 0), "empty pixel {i}");
+            continue;
+        };
+        let n = DVec3::from(g.normal[i].map(f64::from)).normalize();
+        // The oracle's count is its own per-light rule, summed.
+        let m = &s.materials[g.material[i] as usize];
+        let v = oracle::view_vector(&s.camera, p);
+        let direct = s
+            .lights
+            .iter()
+            .filter(|l| oracle::light_contribution(l, m, s.specular_model, p, n, v).is_some())
+            .count();
+        assert_eq!(cc[i] as usize, direct, "pixel {i}");
+        if let Some(why) = s.lights.iter().find_map(|l| near_a_cutoff(l, p, n)) {
+            *reasons.entry(why).or_insert(0) += 1;
+            ambiguous += 1;
+            differing_ambiguous += usize::from(cc[i] != gc[i]);
+        } else {
+            exact += 1;
+            if cc[i] != gc[i] {
+                mismatches.push((i % g.width as usize, i / g.width as usize, cc[i], gc[i]));
+            }
+        }
+    }
+    assert!(
+        mismatches.is_empty(),
+        "(x, y, oracle, GPU) away from every cutoff: {mismatches:?}"
+    );
+    let covered = exact + ambiguous;
+    assert!(
+        ambiguous * 50 <= covered,
+        "{ambiguous} of {covered} pixels near a cutoff ({reasons:?}): the margin is too wide to prove much"
+    );
+    assert!(exact > 5000, "{exact} pixels checked exactly");
+    assert!(
+        cc.iter().copied().max().unwrap() > 30,
+        "pixels see many lights"
+    );
+    let distinct: std::collections::BTreeSet<u32> = cc.iter().copied().collect();
+    assert!(distinct.len() > 20, "counts vary across the image");
+    eprintln!(
+        "lightcount: {exact} pixels exact, {ambiguous} near a cutoff ({reasons:?}; {differing_ambiguous} of them differ)"
+    );
+}
