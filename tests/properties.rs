@@ -309,13 +309,6 @@ fn near_a_cutoff(l: &vkshade::scene::Light, p: DVec3, n: DVec3) -> Option<&'stat
 
 #[test]
 fn lightcount_equals_the_oracles_exactly_away_from_cutoffs() {
-    let set = |kind: &str, count: u64, seed: u64, extra: &str| {
-        serde_json::from_str::<vkshade::scene::format::LightSetFile>(&format!(
-            r#"{{"kind": "{kind}", "count": {count}, "seed": {seed},
-                "bounds": {{"min": [-5, 0.05, -5], "max": [5, 3, 5]}}, "luminance": [0.01, 0.05] {extra}}}"#
-        ))
-        .unwrap()
-    };
     let mut lights = Vec::new();
     for (kind, count, seed, extra) in [
         (
@@ -340,9 +333,7 @@ fn lightcount_equals_the_oracles_exactly_away_from_cutoffs() {
         ),
         ("point", 20, 15, ""),
     ] {
-        lights.extend(vkshade::scene::generate_light_set(&set(
-            kind, count, seed, extra,
-        )));
+        lights.extend(light_set(kind, count, seed, 0.05, extra));
     }
     lights.push(directional([-0.3, -1.0, -0.2], [0.2, 0.2, 0.2]));
     lights.push(directional([0.6, -0.2, 0.5], [0.1, 0.1, 0.1]));

@@ -264,26 +264,21 @@ fn ranged_and_inverse_square_lights() {
 
 #[test]
 fn a_mixed_scene_of_many_lights() {
-    let set = |kind: &str, count: u64, seed: u64, extra: &str| {
-        serde_json::from_str::<vkshade::scene::format::LightSetFile>(&format!(
-            r#"{{"kind": "{kind}", "count": {count}, "seed": {seed},
-                "bounds": {{"min": [-5, 0.1, -5], "max": [5, 3, 5]}}, "luminance": [0.01, 0.05] {extra}}}"#
-        ))
-        .unwrap()
-    };
-    let mut lights = vkshade::scene::generate_light_set(&set(
+    let mut lights = light_set(
         "point",
         700,
         1,
+        0.1,
         r#", "range": [0.5, 3.0], "falloff": "inverse_square""#,
-    ));
-    lights.extend(vkshade::scene::generate_light_set(&set(
+    );
+    lights.extend(light_set(
         "spot",
         300,
         2,
+        0.1,
         r#", "cone_angle": [10, 120], "exponent": [0, 30]"#,
-    )));
-    lights.extend(vkshade::scene::generate_light_set(&set("point", 40, 3, "")));
+    ));
+    lights.extend(light_set("point", 40, 3, 0.1, ""));
     lights.push(directional([-0.3, -1.0, -0.2], [0.2, 0.2, 0.2]));
     lights.push(directional([0.5, -0.4, 0.6], [0.1, 0.05, 0.02]));
     let kinds = |f: fn(&LightKind) -> bool| lights.iter().filter(|l| f(&l.kind)).count();

@@ -272,3 +272,15 @@ pub fn text(o: &Output) -> (String, String) {
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
 }
+
+/// The lights of a generated set over the demo preset's volume, with
+/// luminance in [0.01, 0.05]; `extra` adds JSON fields (`, "range": [1, 2]`).
+pub fn light_set(kind: &str, count: u64, seed: u64, bottom: f64, extra: &str) -> Vec<Light> {
+    let json = format!(
+        r#"{{"kind": "{kind}", "count": {count}, "seed": {seed},
+            "bounds": {{"min": [-5, {bottom}, -5], "max": [5, 3, 5]}}, "luminance": [0.01, 0.05] {extra}}}"#
+    );
+    let file: vkshade::scene::format::LightSetFile =
+        serde_json::from_str(&json).expect("a light set");
+    vkshade::scene::generate_light_set(&file)
+}

@@ -1,0 +1,257 @@
+//! What vkshade writes, read by an independent reader: OpenEXR's reference
+//! implementation, through its Python bindings (PyPI `OpenEXR`, which
+//! `.ci/run` installs). Channel names, sample types, header attributes and
+//! every sample value must be what vkshade meant to write.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+use common::{code, text, vkshade};
+use vkshade::gbuffer::{self, GBuffer};
+use vkshade::image;
+
+/// Prints, for each file named on the command line, its windows, header
+/// text attributes and every channel's type and samples (row-major), as
+/// one JSON document.
+const READER: &str = r#"
+import json, sys
+import OpenEXR
+out = {}
+for path in sys.argv[1:]:
+    with OpenEXR.File(path, separate_channels=True) as f:
+        h = f.header()
+        channels = {}
+        for name, ch in f.channels().items():
+            channels[name] = {
+                "type": ch.type().name,
+                "values": [float(v) for v in ch.pixels.ravel()],
+            }
+        (x0, y0), (x1, y1) = h["dataWindow"]
+        out[path] = {
+            "size": [int(x1 - x0 + 1), int(y1 - y0 + 1)],
+            "text": {k: v for k, v in h.items() if isinstance(v, str)},
+            "max_exponent": [float(v) for v in h.get("vkshadeMaxExponent", [])],
+            "channels": channels,
+        }
+print(json.dumps(out))
+"#;
+
+#[derive(serde::Deserialize, Debug)]
+struct Channel {
+    #[serde(rename = "type")]
+    kind: String,
+    values: Vec<f64>,
+}
+
+#[derive(serde::Deserialize, Debug)]
+struct File {
+    size: [u32; 2],
+    text: BTreeMap<String, String>,
+    max_exponent: Vec<f64>,
+    channels: BTreeMap<String, Channel>,
+}
+
+fn read_with_openexr(dir: &Path, files: &[&str]) -> BTreeMap<String, File> {
+    let o = Command::new("python3")
+        .arg("-c")
+        .arg(READER)
+        .args(files)
+        .current_dir(dir)
+        .output()
+        .expect("python3 runs (the tests need Python 3 with the OpenEXR package)");
+    assert!(
+        o.status.success(),
+        "OpenEXR's Python reader failed; install it with `python3 -m pip install OpenEXR` \
+         (as .ci/run does):\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).expect("the reader prints JSON")
+}
+
+const SCENE: &str = r#"{
+  "camera": { "position": [0, 2.6, 7.8] },
+  "ambient": [0.02, 0.02, 0.02],
+  "materials": [ { "diffuse": [0.8, 0.2, 0.2], "exponent": 64 }, { "exponent": 300 } ],
+  "lights": [
+    { "type": "point", "position": [1, 3, 2], "color": [4, 4, 4], "falloff": "inverse_square" },
+    { "type": "spot", "position": [0, 4, 0], "direction": [0, -1, 0], "cone_angle": 40, "exponent": 8,
+      "color": [10, 9, 8], "range": 12 }
+  ],
+  "gbuffer": { "procedural": { "preset": "demo", "width": 64, "height": 40 } }
+}"#;
+
+fn f32s(c: &Channel) -> Vec<f32> {
+    c.values.iter().map(|&v| v as f32).collect()
+}
+
+#[test]
+fn openexr_reads_rendered_images_as_vkshade_wrote_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("scene.json"), SCENE).unwrap();
+    for args in [
+        &["render", "scene.json", "-o", "float.exr", "--aovs"][..],
+        &["render", "scene.json", "-o", "half.exr", "--half"][..],
+    ] {
+        let o = vkshade(d, args);
+        assert_eq!(code(&o), 0, "{:?}", text(&o));
+    }
+    let files = read_with_openexr(d, &["float.exr", "half.exr"]);
+
+    let float = &files["float.exr"];
+    assert_eq!(float.size, [64, 40]);
+    let names: Vec<&str> = float.channels.keys().map(String::as_str).collect();
+    assert_eq!(
+        names,
+        [
+            "A",
+            "B",
+            "G",
+            "R",
+            "ambient.B",
+            "ambient.G",
+            "ambient.R",
+            "diffuse.B",
+            "diffuse.G",
+            "diffuse.R",
+            "lightcount.Y",
+            "specular.B",
+            "specular.G",
+            "specular.R"
+        ]
+    );
+    assert!(float.channels.values().all(|c| c.kind == "FLOAT"));
+    assert_eq!(
+        float.text["vkshadeVersion"],
+        concat!("vkshade ", env!("CARGO_PKG_VERSION"))
+    );
+    assert_eq!(float.text["software"], float.text["vkshadeVersion"]);
+    assert!(float.text["vkshadeScene"].ends_with("scene.json"));
+    assert!(!float.text["vkshadeDevice"].is_empty());
+    assert_eq!(float.max_exponent, [300.0]);
+
+    // Every sample, as vkshade reads it back.
+    let ours = image::read_exr(&d.join("float.exr")).unwrap();
+    for (name, c) in &float.channels {
+        assert_eq!(f32s(c), ours.channels[name], "{name}");
+    }
+    let counts = &float.channels["lightcount.Y"].values;
+    assert!(counts.iter().all(|v| v.fract() == 0.0 && *v <= 2.0));
+    assert!(counts.contains(&2.0), "both lights reach some pixel");
+    assert!(float.channels["R"].values.iter().any(|&v| v > 0.1));
+
+    let half = &files["half.exr"];
+    let names: Vec<&str> = half.channels.keys().map(String::as_str).collect();
+    assert_eq!(names, ["A", "B", "G", "R"]);
+    assert!(half.channels.values().all(|c| c.kind == "HALF"));
+    let ours = image::read_exr(&d.join("half.exr")).unwrap();
+    for (name, c) in &half.channels {
+        assert_eq!(f32s(c), ours.channels[name], "{name}");
+    }
+}
+
+#[test]
+fn openexr_reads_gbuffers_in_both_layouts() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("scene.json"), SCENE).unwrap();
+    for args in [
+        &["gbuffer", "scene.json", "-o", "canonical.exr"][..],
+        &[
+            "gbuffer",
+            "scene.json",
+            "-o",
+            "blender.exr",
+            "--layout",
+            "blender",
+            "--layer",
+            "View Layer",
+            "--half",
+        ][..],
+    ] {
+        let o = vkshade(d, args);
+        assert_eq!(code(&o), 0, "{:?}", text(&o));
+    }
+    let files = read_with_openexr(d, &["canonical.exr", "blender.exr"]);
+    let g: GBuffer = gbuffer::read_exr(&d.join("canonical.exr"), None).unwrap();
+    assert!((0..g.pixel_count()).any(|i| !g.is_empty_pixel(i)));
+
+    let canonical = &files["canonical.exr"];
+    let kinds: Vec<(&str, &str)> = canonical
+        .channels
+        .iter()
+        .map(|(n, c)| (n.as_str(), c.kind.as_str()))
+        .collect();
+    assert_eq!(
+        kinds,
+        [
+            ("N.X", "FLOAT"),
+            ("N.Y", "FLOAT"),
+            ("N.Z", "FLOAT"),
+            ("P.X", "FLOAT"),
+            ("P.Y", "FLOAT"),
+            ("P.Z", "FLOAT"),
+            ("materialID", "UINT")
+        ]
+    );
+    let axis = |v: &[[f32; 3]], a: usize| v.iter().map(|p| p[a]).collect::<Vec<f32>>();
+    for (a, x) in ["X", "Y", "Z"].iter().enumerate() {
+        assert_eq!(
+            f32s(&canonical.channels[&format!("P.{x}")]),
+            axis(&g.position, a)
+        );
+        assert_eq!(
+            f32s(&canonical.channels[&format!("N.{x}")]),
+            axis(&g.normal, a)
+        );
+    }
+    let ids: Vec<u32> = g.material.clone();
+    let theirs: Vec<u32> = canonical.channels["materialID"]
+        .values
+        .iter()
+        .map(|&v| v as u32)
+        .collect();
+    assert_eq!(theirs, ids);
+
+    // Blender's names and HALF samples, zeros where nothing was hit.
+    let blender = &files["blender.exr"];
+    let names: Vec<&str> = blender.channels.keys().map(String::as_str).collect();
+    assert_eq!(
+        names,
+        [
+            "View Layer.IndexMA.X",
+            "View Layer.Normal.X",
+            "View Layer.Normal.Y",
+            "View Layer.Normal.Z",
+            "View Layer.Position.X",
+            "View Layer.Position.Y",
+            "View Layer.Position.Z"
+        ]
+    );
+    assert!(blender.channels.values().all(|c| c.kind == "HALF"));
+    let half = |v: f32| half::f16::from_f32(v).to_f32();
+    for (a, x) in ["X", "Y", "Z"].iter().enumerate() {
+        let want = |v: &[[f32; 3]]| -> Vec<f32> {
+            (0..g.pixel_count())
+                .map(|i| {
+                    if g.is_empty_pixel(i) {
+                        0.0
+                    } else {
+                        half(v[i][a])
+                    }
+                })
+                .collect()
+        };
+        let got = |pass: &str| f32s(&blender.channels[&format!("View Layer.{pass}.{x}")]);
+        assert_eq!(got("Position"), want(&g.position), "Position.{x}");
+        assert_eq!(got("Normal"), want(&g.normal), "Normal.{x}");
+    }
+    let index = f32s(&blender.channels["View Layer.IndexMA.X"]);
+    assert_eq!(
+        index,
+        g.material.iter().map(|&m| m as f32).collect::<Vec<_>>()
+    );
+}
