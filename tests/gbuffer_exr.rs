@@ -91,18 +91,7 @@ fn a_blender_float_file_shades_like_the_canonical_one() {
     gbuffer::write_exr_with(&g, &p, &blender("ViewLayer", false)).unwrap();
     let raw = image::read_exr(&p).unwrap();
     let names: Vec<&str> = raw.channels.keys().map(String::as_str).collect();
-    assert_eq!(
-        names,
-        [
-            "ViewLayer.IndexMA.X",
-            "ViewLayer.Normal.X",
-            "ViewLayer.Normal.Y",
-            "ViewLayer.Normal.Z",
-            "ViewLayer.Position.X",
-            "ViewLayer.Position.Y",
-            "ViewLayer.Position.Z"
-        ]
-    );
+    assert_eq!(names, blender_names("ViewLayer"));
     assert!(raw.sample_types.values().all(|t| *t == SampleType::F32));
     // Empty pixels hold zeros in every pass, as Blender writes them.
     let empty: Vec<usize> = (0..g.pixel_count())

@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
-use common::{code, text, vkshade};
+use common::{blender_names, code, text, vkshade};
 use vkshade::gbuffer::{self, GBuffer};
 use vkshade::image;
 
@@ -219,18 +219,7 @@ fn openexr_reads_gbuffers_in_both_layouts() {
     // Blender's names and HALF samples, zeros where nothing was hit.
     let blender = &files["blender.exr"];
     let names: Vec<&str> = blender.channels.keys().map(String::as_str).collect();
-    assert_eq!(
-        names,
-        [
-            "View Layer.IndexMA.X",
-            "View Layer.Normal.X",
-            "View Layer.Normal.Y",
-            "View Layer.Normal.Z",
-            "View Layer.Position.X",
-            "View Layer.Position.Y",
-            "View Layer.Position.Z"
-        ]
-    );
+    assert_eq!(names, blender_names("View Layer"));
     assert!(blender.channels.values().all(|c| c.kind == "HALF"));
     let half = |v: f32| half::f16::from_f32(v).to_f32();
     for (a, x) in ["X", "Y", "Z"].iter().enumerate() {

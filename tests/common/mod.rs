@@ -284,3 +284,20 @@ pub fn light_set(kind: &str, count: u64, seed: u64, bottom: f64, extra: &str) ->
         serde_json::from_str(&json).expect("a light set");
     vkshade::scene::generate_light_set(&file)
 }
+
+/// The channels of a Blender-layout G-buffer for view layer `layer`, in
+/// the file's (alphabetical) order, spelled out as SCENE.md names them.
+pub fn blender_names(layer: &str) -> Vec<String> {
+    [
+        "IndexMA.X",
+        "Normal.X",
+        "Normal.Y",
+        "Normal.Z",
+        "Position.X",
+        "Position.Y",
+        "Position.Z",
+    ]
+    .iter()
+    .map(|c| format!("{layer}.{c}"))
+    .collect()
+}

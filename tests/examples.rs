@@ -1,0 +1,133 @@
+//! The example scenes in `examples/`: each loads, and shades on the GPU as
+//! the oracle does (procedural ones at a reduced size); the Blender-style
+//! G-buffer there is exactly what `vkshade gbuffer --layout blender` makes
+//! of its source scene; the README shows pictures that exist.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::*;
+use vkshade::gbuffer;
+use vkshade::image;
+use vkshade::scene::{GBufferSource, Scene};
+
+fn examples() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")
+}
+
+/// Every scene file in `examples/` and its subfolders.
+fn example_scenes() -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut folders = vec![examples()];
+    while let Some(dir) = folders.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                folders.push(path);
+            } else if path.extension().is_some_and(|e| e == "json") {
+                found.push(path);
+            }
+        }
+    }
+    found.sort();
+    found
+}
+
+#[test]
+fn every_example_matches_the_oracle() {
+    let scenes = example_scenes();
+    assert!(scenes.len() >= 4, "{scenes:?}");
+    for path in scenes {
+        let mut s = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        if let GBufferSource::Procedural(p) = &mut s.gbuffer {
+            let (w, h) = (p.width, p.height);
+            p.width = w.min(160);
+            p.height = (h * p.width / w).max(1);
+        }
+        let name = path.strip_prefix(examples()).unwrap().display().to_string();
+        assert_gpu_matches_oracle(&name.replace('/', "-"), &s);
+    }
+}
+
+#[test]
+fn the_many_light_example_uses_light_sets_and_sees_many_lights_per_pixel() {
+    let file = std::fs::read_to_string(examples().join("many-lights.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&file).unwrap();
+    assert!(!json["light_sets"].as_array().unwrap().is_empty());
+    let mut s = Scene::load(&examples().join("many-lights.json")).unwrap();
+    assert!(s.lights.len() >= 1000, "{} lights", s.lights.len());
+    if let GBufferSource::Procedural(p) = &mut s.gbuffer {
+        (p.width, p.height) = (96, 54);
+    }
+    let g = gbuffer_of(&s);
+    let img = vkshade::oracle::render(&s, &g, true);
+    let counts = &img.aovs.unwrap().lightcount;
+    assert!(counts.iter().copied().max().unwrap() >= 10);
+}
+
+#[test]
+fn the_blender_example_is_what_the_gbuffer_command_writes() {
+    let folder = examples().join("blender");
+    let committed = folder.join("gbuffer.exr");
+    let raw = image::read_exr(&committed).unwrap();
+    let names: Vec<&str> = raw.channels.keys().map(String::as_str).collect();
+    assert_eq!(
+        names,
+        blender_names("ViewLayer"),
+        "Blender's passes only, no canonical channels to fall back on"
+    );
+    assert!(
+        raw.sample_types
+            .values()
+            .all(|t| *t == exr::prelude::SampleType::F16)
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let source = folder.join("source.json");
+    let o = vkshade(
+        dir.path(),
+        &[
+            "gbuffer",
+            source.to_str().unwrap(),
+            "-o",
+            "again.exr",
+            "--layout",
+            "blender",
+            "--layer",
+            "ViewLayer",
+            "--half",
+        ],
+    );
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    let again = gbuffer::read_exr(&dir.path().join("again.exr"), Some("ViewLayer")).unwrap();
+    let ours = gbuffer::read_exr(&committed, Some("ViewLayer")).unwrap();
+    assert!(ours == again, "examples/blender/gbuffer.exr is out of date");
+
+    // The scene reads it through the layer name, with the source's camera.
+    let scene = Scene::load(&folder.join("scene.json")).unwrap();
+    let source = Scene::load(&source).unwrap();
+    assert_eq!(scene.camera, source.camera);
+    assert!(matches!(
+        &scene.gbuffer,
+        GBufferSource::Exr { layer: Some(l), .. } if l == "ViewLayer"
+    ));
+}
+
+#[test]
+fn the_readme_shows_each_example_and_its_pictures_exist() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let mut pictures = 0;
+    for (i, _) in readme.match_indices("](examples/") {
+        let rest = &readme[i + 2..];
+        let link = &rest[..rest.find(')').unwrap()];
+        assert!(root.join(link).exists(), "README links to missing {link}");
+        pictures += usize::from(link.ends_with(".png"));
+    }
+    assert!(pictures >= 4, "{pictures} example pictures in the README");
+    for scene in example_scenes() {
+        let rel = scene.strip_prefix(root).unwrap().display().to_string();
+        assert!(readme.contains(&rel), "the README does not show {rel}");
+    }
+}
