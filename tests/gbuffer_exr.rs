@@ -554,3 +554,42 @@ fn without_a_layer_name_the_first_is_used_with_a_note() {
     let read = |f: &str| image::read_exr(&d.join(f)).unwrap().rgba().unwrap();
     assert_eq!(read("default.exr"), read("picked.exr"));
 }
+
+#[test]
+fn a_named_layer_wins_over_canonical_channels_in_the_same_file() {
+    let s = scene();
+    let (g1, g2) = (gbuffer_of(&s), other_view());
+    let dir = tempfile::tempdir().unwrap();
+    let p = path(dir.path(), "both.exr");
+    let canonical = path(dir.path(), "canonical-only.exr");
+    gbuffer::write_exr(&g1, &canonical).unwrap();
+    let mut channels: Vec<AnyChannel<FlatSamples>> =
+        exr::prelude::read_all_flat_layers_from_file(&canonical)
+            .unwrap()
+            .layer_data
+            .remove(0)
+            .channel_data
+            .list
+            .into_vec();
+    channels.extend(blender_channels("ViewLayer", &g2, frame(&g2), false));
+    write_parts(
+        &p,
+        frame(&g1),
+        vec![part(channels, frame(&g1), None, Encoding::SMALL_LOSSLESS)],
+    );
+    assert!(
+        gbuffer::read_exr(&p, None).unwrap() == g1,
+        "canonical first"
+    );
+    assert!(
+        gbuffer::read_exr(&p, Some("ViewLayer")).unwrap() == g2,
+        "unless a layer is named"
+    );
+    let err = gbuffer::read_exr(&canonical, Some("ViewLayer"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("ViewLayer.Position/Normal/IndexMA") && err.contains("P.X"),
+        "a named layer that is not there is an error, not the canonical channels: {err}"
+    );
+}

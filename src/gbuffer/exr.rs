@@ -68,9 +68,10 @@ fn blender_layers(names: &[String]) -> Vec<&str> {
     layers
 }
 
-/// Reads a G-buffer; `layer` picks a Blender view layer by name. Without
-/// it, the canonical channels are preferred, then the first view layer
-/// found, with a note on stderr when the file has several.
+/// Reads a G-buffer; `layer` picks a Blender view layer by name, and then
+/// only that layer will do. Without it, the canonical channels are
+/// preferred, then the first view layer found, with a note on stderr when
+/// the file has several.
 pub fn read_exr(path: &Path, layer: Option<&str>) -> Result<GBuffer> {
     check_size(path)?;
     let image = read()
@@ -84,8 +85,8 @@ pub fn read_exr(path: &Path, layer: Option<&str>) -> Result<GBuffer> {
     let label = path.display().to_string();
     let display = image.attributes.display_window;
 
-    // The first part that has every channel: canonical names first, then
-    // Blender's, for the layer asked for or the first one found.
+    // The first part that has every channel: the layer asked for, or else
+    // the canonical names and then Blender's for the first layer found.
     let mut have = Vec::new();
     let mut layers_seen = Vec::new();
     for part in &image.layer_data {
@@ -96,11 +97,12 @@ pub fn read_exr(path: &Path, layer: Option<&str>) -> Result<GBuffer> {
             .map(|c| exrfile::to_string(&c.name))
             .collect();
         let layers = blender_layers(&names);
-        let mut candidates = vec![Names::canonical()];
-        match layer {
-            Some(want) => candidates.push(Names::blender(want)),
-            None => candidates.extend(layers.iter().map(|l| Names::blender(l))),
-        }
+        let candidates = match layer {
+            Some(want) => vec![Names::blender(want)],
+            None => std::iter::once(Names::canonical())
+                .chain(layers.iter().map(|l| Names::blender(l)))
+                .collect(),
+        };
         for cand in candidates {
             if !cand.all().all(|n| names.contains(n)) {
                 continue;
@@ -124,7 +126,7 @@ pub fn read_exr(path: &Path, layer: Option<&str>) -> Result<GBuffer> {
         have.extend(names);
     }
     let wanted = match layer {
-        Some(l) => format!("P.X/Y/Z, N.X/Y/Z and materialID, or {l}.Position/Normal/IndexMA"),
+        Some(l) => format!("{l}.Position/Normal/IndexMA, as \"layer\" asks"),
         None => "P.X/Y/Z, N.X/Y/Z and materialID, or <layer>.Position/Normal/IndexMA".to_string(),
     };
     let layers_note = if layers_seen.is_empty() {

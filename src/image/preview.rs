@@ -64,8 +64,14 @@ pub fn write_preview(
             [q(p[0]), q(p[1]), q(p[2])]
         })
         .collect();
-    let buffer = image::RgbImage::from_raw(img.width, img.height, bytes)
-        .expect("the buffer holds width × height RGB pixels");
+    let buffer = image::RgbImage::from_raw(img.width, img.height, bytes).ok_or_else(|| {
+        Error::Internal(format!(
+            "a {}x{} preview from {} pixels",
+            img.width,
+            img.height,
+            img.rgba.len()
+        ))
+    })?;
     write_atomic(path, |w| {
         buffer
             .write_to(w, image::ImageFormat::Png)
