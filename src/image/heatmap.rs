@@ -255,7 +255,7 @@ pub fn error(
         width,
         height,
         pixels,
-        caption: "|a-b|, log scale; white: not finite".into(),
+        caption: "abs error (log scale); white: not finite".into(),
         ticks,
     }
 }
