@@ -2,7 +2,8 @@
 //! context per test binary (validation on), and the oracle check.
 #![allow(dead_code)] // each test binary uses a different subset
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use glam::DVec3;
@@ -213,23 +214,7 @@ pub fn assert_gpu_matches_oracle_on(
             &dir.join(format!("{name}-expected.exr")),
         )
         .unwrap();
-        let diff = Rendered {
-            rgba: gpu
-                .rgba
-                .iter()
-                .zip(&cpu.rgba)
-                .map(|(a, b)| {
-                    [
-                        (a[0] - b[0]).abs(),
-                        (a[1] - b[1]).abs(),
-                        (a[2] - b[2]).abs(),
-                        1.0,
-                    ]
-                })
-                .collect(),
-            aovs: None,
-            ..gpu.clone()
-        };
+        let diff = image::difference(&gpu.rgba, &cpu.rgba, gpu.width, gpu.height);
         image::write_exr(&diff, &info, false, &dir.join(format!("{name}-diff.exr"))).unwrap();
         panic!(
             "{name}: GPU differs from the oracle: {report:#?}\nimages in {}",
@@ -272,4 +257,55 @@ pub fn exr_gbuffer(g: &GBuffer, name: &str) -> PathBuf {
     let path = out_dir().join(name);
     gbuffer::write_exr(g, &path).unwrap();
     path
+}
+
+/// Runs the `vkshade` binary in `dir`, with validation on.
+pub fn vkshade(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vkshade"))
+        .args(args)
+        .current_dir(dir)
+        .env("VKSHADE_VALIDATION", "1")
+        .output()
+        .expect("run vkshade")
+}
+
+pub fn code(o: &Output) -> i32 {
+    o.status.code().expect("exited normally, not by a signal")
+}
+
+/// stdout and stderr.
+pub fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// The lights of a generated set over the demo preset's volume, with
+/// luminance in [0.01, 0.05]; `extra` adds JSON fields (`, "range": [1, 2]`).
+pub fn light_set(kind: &str, count: u64, seed: u64, bottom: f64, extra: &str) -> Vec<Light> {
+    let json = format!(
+        r#"{{"kind": "{kind}", "count": {count}, "seed": {seed},
+            "bounds": {{"min": [-5, {bottom}, -5], "max": [5, 3, 5]}}, "luminance": [0.01, 0.05] {extra}}}"#
+    );
+    let file: vkshade::scene::format::LightSetFile =
+        serde_json::from_str(&json).expect("a light set");
+    vkshade::scene::generate_light_set(&file)
+}
+
+/// The channels of a Blender-layout G-buffer for view layer `layer`, in
+/// the file's (alphabetical) order, spelled out as SCENE.md names them.
+pub fn blender_names(layer: &str) -> Vec<String> {
+    [
+        "IndexMA.X",
+        "Normal.X",
+        "Normal.Y",
+        "Normal.Z",
+        "Position.X",
+        "Position.Y",
+        "Position.Z",
+    ]
+    .iter()
+    .map(|c| format!("{layer}.{c}"))
+    .collect()
 }
