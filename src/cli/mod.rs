@@ -4,8 +4,10 @@
 //! a library error inside the chain picks the exit code (CLI.md): bad
 //! input 1, no usable Vulkan 4, usage 64.
 
+mod bench;
 mod compare;
 mod devices;
+mod plot;
 mod render;
 mod scene_tools;
 
@@ -42,6 +44,8 @@ struct Cli {
 enum Command {
     /// Shade a scene and write an HDR EXR image.
     Render(render::RenderArgs),
+    /// Time shading over sweeps of light count and resolution.
+    Bench(bench::BenchArgs),
     /// Compare two EXR images under SHADING.md's precision rule.
     Compare(compare::CompareArgs),
     /// List the Vulkan devices and the limits that matter.
@@ -125,6 +129,7 @@ pub fn main() -> ExitCode {
         None => render::demo(),
         Some(Command::Render(args)) => render::run(args),
         Some(Command::Compare(args)) => compare::run(args),
+        Some(Command::Bench(args)) => bench::run(args),
         Some(Command::Devices(args)) => devices::run(args),
         Some(Command::Gbuffer(args)) => scene_tools::gbuffer(args),
         Some(Command::Scene(cmd)) => scene_tools::run(cmd),

@@ -1,0 +1,101 @@
+//! `cargo bench`: the shading dispatch, the culling pass, the CPU oracle
+//! and EXR writing, on the benchmark scenes of `vkshade::bench`.
+//!
+//! Criterion measures wall time around each call; the GPU cases also
+//! print the device time from timestamp queries. Sizes are small so a
+//! full run stays within minutes on lavapipe.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use vkshade::bench::{BenchCase, BenchKind};
+use vkshade::gpu::{Context, ContextOptions, GpuShader, LightGrid, RenderOptions};
+use vkshade::image::{HeaderInfo, write_exr};
+
+fn case(lights: u32, ranged: bool) -> BenchCase {
+    BenchCase {
+        lights,
+        width: 480,
+        height: 270,
+        kind: BenchKind::Point,
+        ranged,
+    }
+}
+
+fn gpu(c: &mut Criterion) {
+    let ctx = Context::new(&ContextOptions::from_env()).expect("a Vulkan device");
+    let mut shader = GpuShader::new(&ctx).expect("the shading pipeline");
+    let mut group = c.benchmark_group("gpu");
+    group.sample_size(10);
+    for (name, lights, ranged, culling) in [
+        ("shade 256 unranged", 256, false, false),
+        ("shade 4096 ranged unculled", 4096, true, false),
+        ("shade 4096 ranged culled", 4096, true, true),
+        ("shade 65536 ranged culled", 65536, true, true),
+    ] {
+        let (scene, g) = case(lights, ranged).build().expect("bench scene");
+        let options = RenderOptions {
+            culling,
+            ..RenderOptions::default()
+        };
+        let (_, stats) = shader.render(&scene, &g, &options).expect("render");
+        eprintln!(
+            "{name}: device {:.2} ms (culling {:.2} ms), {} evaluations",
+            stats.device_time_ns as f64 / 1e6,
+            stats.cull_time_ns as f64 / 1e6,
+            stats.light_evaluations
+        );
+        group.bench_function(name, |b| {
+            b.iter(|| shader.render(&scene, &g, &options).expect("render"))
+        });
+    }
+    group.finish();
+}
+
+fn culling_grid(c: &mut Criterion) {
+    // The host half of culling: bounding spheres and the light grid.
+    let (scene, g) = case(262_144, true).build().expect("bench scene");
+    let lights: Vec<&vkshade::scene::Light> = scene.lights.iter().collect();
+    let (mut lo, mut hi) = (glam::DVec3::splat(f64::MAX), glam::DVec3::splat(f64::MIN));
+    for i in (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i)) {
+        let p = glam::DVec3::from(g.position[i].map(f64::from));
+        (lo, hi) = (lo.min(p), hi.max(p));
+    }
+    let mut group = c.benchmark_group("culling");
+    group.sample_size(10);
+    group.bench_function("light grid 262144", |b| {
+        b.iter(|| LightGrid::build(&lights, lo, hi))
+    });
+    group.finish();
+}
+
+fn oracle(c: &mut Criterion) {
+    let (scene, g) = case(64, false).build().expect("bench scene");
+    let mut group = c.benchmark_group("oracle");
+    group.sample_size(10);
+    group.bench_function("oracle 64 unranged 480x270", |b| {
+        b.iter(|| vkshade::oracle::render(&scene, &g, false))
+    });
+    group.finish();
+}
+
+fn exr(c: &mut Criterion) {
+    let (scene, g) = case(16, false).build().expect("bench scene");
+    let img = vkshade::oracle::render(&scene, &g, true);
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let info = HeaderInfo::default();
+    let mut group = c.benchmark_group("exr");
+    group.sample_size(10);
+    group.bench_function("write 480x270 float + aovs", |b| {
+        b.iter(|| write_exr(&img, &info, false, &dir.path().join("bench.exr")).expect("write"))
+    });
+    group.bench_function("write 480x270 half", |b| {
+        let mut plain = img.clone();
+        plain.aovs = None;
+        b.iter(|| {
+            write_exr(&plain, &info, true, &dir.path().join("bench-half.exr")).expect("write")
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, gpu, culling_grid, oracle, exr);
+criterion_main!(benches);

@@ -1,0 +1,302 @@
+//! `vkshade bench`: device time of shading over sweeps of light count,
+//! resolution, light kind, ranged or not, culled or not; optionally the
+//! CPU oracle on the same scenes, device rooflines, JSON and a plot.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context as _, Result, bail};
+use clap::Args;
+use serde::Serialize;
+use vkshade::bench::{BenchCase, BenchKind};
+use vkshade::gpu::{Context, GpuShader, RenderOptions, Roofline};
+
+use super::{DeviceArgs, EXIT_OK, Exit};
+
+/// Arithmetic of one point-light evaluation in `shade.comp`, counted from
+/// the source (an FMA is two flops, `pow` as three operations).
+const FLOPS_PER_EVALUATION: f64 = 60.0;
+/// Bytes a pixel moves to and from memory once: G-buffer in, colour out.
+const BYTES_PER_PIXEL: f64 = 48.0;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Light counts, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1,4,16,64,256,1024,4096,16384,65536,262144,1048576"
+    )]
+    pub lights: Vec<u32>,
+    /// Resolutions, comma-separated WxH.
+    #[arg(long, value_delimiter = ',', default_value = "1920x1080")]
+    pub resolution: Vec<String>,
+    /// Light kinds.
+    #[arg(long, value_delimiter = ',', value_enum, default_value = "point")]
+    pub kind: Vec<BenchKind>,
+    /// Ranged (constant density) lights, unranged lights, or both.
+    #[arg(long, value_delimiter = ',', default_value = "yes,no")]
+    pub ranged: Vec<YesNo>,
+    /// Culling on, off, or both.
+    #[arg(long, value_delimiter = ',', default_value = "on,off")]
+    pub culling: Vec<OnOff>,
+    /// Timed runs per case (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Untimed runs before them.
+    #[arg(long, default_value_t = 1)]
+    pub warmup: usize,
+    /// Skip cases that would do more light evaluations than this (unculled
+    /// cases do lights × pixels).
+    #[arg(long, default_value_t = 3e9)]
+    pub budget: f64,
+    /// Also time the CPU oracle on cases of at most --cpu-budget evaluations.
+    #[arg(long)]
+    pub cpu: bool,
+    #[arg(long, default_value_t = 1e9)]
+    pub cpu_budget: f64,
+    /// Measure the device's FMA throughput and memory bandwidth and report
+    /// the shading kernel's share of each.
+    #[arg(long)]
+    pub roofline: bool,
+    /// Write the results as JSON.
+    #[arg(long, value_name = "OUT.json")]
+    pub json: Option<PathBuf>,
+    /// Plot device time against light count (log-log).
+    #[arg(long, value_name = "OUT.png")]
+    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub device: DeviceArgs,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum YesNo {
+    Yes,
+    No,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseResult {
+    #[serde(flatten)]
+    pub case: BenchCase,
+    pub culled: bool,
+    pub runs: usize,
+    pub device_ms: f64,
+    pub cull_ms: f64,
+    pub wall_ms: f64,
+    /// Light evaluations done per frame.
+    pub evaluations: u64,
+    /// Lights × covered pixels per frame.
+    pub effective_evaluations: u64,
+    pub evaluations_per_s: f64,
+    pub effective_evaluations_per_s: f64,
+    pub cpu_ms: Option<f64>,
+    pub kernel_gflops: f64,
+    pub kernel_gbytes_per_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct Report {
+    device: String,
+    lp_num_threads: Option<String>,
+    roofline: Option<Roofline>,
+    cases: Vec<CaseResult>,
+    skipped: Vec<String>,
+}
+
+fn parse_resolution(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once('x')
+        .with_context(|| format!("resolution {s:?}: expected WxH"))?;
+    let (w, h): (u32, u32) = (w.trim().parse()?, h.trim().parse()?);
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        bail!("resolution {s:?}: each side must be 1 to 16384");
+    }
+    Ok((w, h))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+pub fn run(args: BenchArgs) -> Result<Exit> {
+    if args.runs == 0 {
+        bail!("--runs must be at least 1");
+    }
+    let ctx = Context::new(&args.device.options())?;
+    let mut shader = GpuShader::new(&ctx)?;
+    let device = ctx.device_info().name.clone();
+    eprintln!("device: {device}");
+
+    let roofline = if args.roofline {
+        let r = vkshade::gpu::measure_roofline(&ctx, args.runs)?;
+        println!(
+            "roofline: {:.1} GFLOP/s FMA, {:.1} GB/s storage-buffer copy, {:.1} GB/s texel-buffer copy",
+            r.fma_gflops, r.storage_gbytes_per_s, r.texel_gbytes_per_s
+        );
+        Some(r)
+    } else {
+        None
+    };
+
+    println!(
+        "{:>8} {:>10} {:>5} {:>6} {:>6} {:>11} {:>9} {:>10} {:>13} {:>10} {:>10} {:>10}",
+        "lights",
+        "size",
+        "kind",
+        "ranged",
+        "culled",
+        "device ms",
+        "cull ms",
+        "wall ms",
+        "evaluations",
+        "Geval/s",
+        "eff Geval/s",
+        "cpu ms"
+    );
+    let mut cases = Vec::new();
+    let mut skipped = Vec::new();
+    for res in &args.resolution {
+        let (width, height) = parse_resolution(res)?;
+        for &kind in &args.kind {
+            for &ranged in &args.ranged {
+                for &lights in &args.lights {
+                    let case = BenchCase {
+                        lights,
+                        width,
+                        height,
+                        kind,
+                        ranged: ranged == YesNo::Yes,
+                    };
+                    let (scene, g) = case.build()?;
+                    let covered = (0..g.pixel_count())
+                        .filter(|&i| !g.is_empty_pixel(i))
+                        .count() as f64;
+                    for &culling in &args.culling {
+                        let culled = culling == OnOff::On && case.ranged;
+                        if culling == OnOff::On
+                            && !case.ranged
+                            && args.culling.contains(&OnOff::Off)
+                        {
+                            continue; // nothing to cull: the same as the unculled case
+                        }
+                        let estimate = if culled {
+                            200.0 * covered
+                        } else {
+                            lights as f64 * covered
+                        };
+                        if estimate > args.budget {
+                            let why = format!(
+                                "{lights} {kind:?} lights {width}x{height}{}{}: about {estimate:.1e} evaluations, over --budget",
+                                if case.ranged { " ranged" } else { "" },
+                                if culled { " culled" } else { "" }
+                            );
+                            println!("skipped: {why}");
+                            skipped.push(why);
+                            continue;
+                        }
+                        let options = RenderOptions {
+                            culling: culled,
+                            ..RenderOptions::default()
+                        };
+                        let (mut device_t, mut cull_t, mut wall_t) =
+                            (Vec::new(), Vec::new(), Vec::new());
+                        let mut stats = Default::default();
+                        for run in 0..args.warmup + args.runs {
+                            let started = Instant::now();
+                            let (_, s) = shader.render(&scene, &g, &options)?;
+                            if run >= args.warmup {
+                                device_t.push(s.device_time_ns as f64 / 1e6);
+                                cull_t.push(s.cull_time_ns as f64 / 1e6);
+                                wall_t.push(started.elapsed().as_secs_f64() * 1e3);
+                            }
+                            stats = s;
+                        }
+                        let cpu_ms =
+                            (args.cpu && lights as f64 * covered <= args.cpu_budget).then(|| {
+                                let started = Instant::now();
+                                let _ = vkshade::oracle::render(&scene, &g, false);
+                                started.elapsed().as_secs_f64() * 1e3
+                            });
+                        let device_ms = median(device_t);
+                        let seconds = device_ms / 1e3;
+                        let r = CaseResult {
+                            case,
+                            culled,
+                            runs: args.runs,
+                            device_ms,
+                            cull_ms: median(cull_t),
+                            wall_ms: median(wall_t),
+                            evaluations: stats.light_evaluations,
+                            effective_evaluations: stats.effective_evaluations,
+                            evaluations_per_s: stats.light_evaluations as f64 / seconds,
+                            effective_evaluations_per_s: stats.effective_evaluations as f64
+                                / seconds,
+                            cpu_ms,
+                            kernel_gflops: stats.light_evaluations as f64 * FLOPS_PER_EVALUATION
+                                / seconds
+                                / 1e9,
+                            kernel_gbytes_per_s: covered * BYTES_PER_PIXEL / seconds / 1e9,
+                        };
+                        println!(
+                            "{:>8} {:>10} {:>5} {:>6} {:>6} {:>11.2} {:>9.2} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10}",
+                            lights,
+                            format!("{width}x{height}"),
+                            format!("{kind:?}").to_lowercase(),
+                            if case.ranged { "yes" } else { "no" },
+                            if culled { "yes" } else { "no" },
+                            r.device_ms,
+                            r.cull_ms,
+                            r.wall_ms,
+                            r.evaluations,
+                            r.evaluations_per_s / 1e9,
+                            r.effective_evaluations_per_s / 1e9,
+                            r.cpu_ms.map_or("-".to_string(), |c| format!("{c:.1}")),
+                        );
+                        if let Some(roof) = &roofline {
+                            println!(
+                                "{:>8} kernel: {:.1} GFLOP/s ({:.1}% of FMA peak), {:.2} GB/s ({:.2}% of storage bandwidth)",
+                                "",
+                                r.kernel_gflops,
+                                100.0 * r.kernel_gflops / roof.fma_gflops,
+                                r.kernel_gbytes_per_s,
+                                100.0 * r.kernel_gbytes_per_s / roof.storage_gbytes_per_s
+                            );
+                        }
+                        cases.push(r);
+                    }
+                }
+            }
+        }
+    }
+    ctx.check_validation()?;
+
+    let report = Report {
+        device,
+        lp_num_threads: std::env::var("LP_NUM_THREADS").ok(),
+        roofline,
+        cases,
+        skipped,
+    };
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        vkshade::output::write_atomic(path, |w| {
+            use std::io::Write;
+            w.write_all(text.as_bytes())
+                .map_err(|e| vkshade::Error::io(path, e))
+        })?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.plot {
+        super::plot::device_time_plot(&report.cases, &report.device, path)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(Exit(EXIT_OK))
+}
