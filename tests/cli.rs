@@ -1067,3 +1067,36 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
         .to_rgb8();
     assert_eq!(png.dimensions(), (1100, 700));
 }
+
+#[test]
+fn without_a_vulkan_driver_gpu_commands_exit_4_and_the_cpu_backend_works() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(d, "scene.json", SCENE);
+    let no_driver = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_vkshade"))
+            .args(args)
+            .current_dir(d)
+            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+            .output()
+            .unwrap()
+    };
+    for args in [
+        &["render", "scene.json", "-o", "gpu.exr"][..],
+        &["devices"],
+        &["bench", "--lights", "1", "--runs", "1"],
+    ] {
+        let o = no_driver(args);
+        let (_, err) = text(&o);
+        assert_eq!(code(&o), 4, "{args:?}: {err}");
+        assert!(
+            err.contains("mesa-vulkan-drivers"),
+            "{args:?}: the message names the package: {err}"
+        );
+    }
+    assert!(!d.join("gpu.exr").exists());
+    let o = no_driver(&["render", "scene.json", "-o", "cpu.exr", "--backend", "cpu"]);
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    assert!(d.join("cpu.exr").exists());
+}
