@@ -50,9 +50,10 @@ pub struct BenchArgs {
     /// cases do lights × pixels).
     #[arg(long, default_value_t = 3e9)]
     pub budget: f64,
-    /// Also time the CPU oracle on cases of at most --cpu-budget evaluations.
+    /// Do not time the CPU oracle (by default it runs on every case of at
+    /// most --cpu-budget light evaluations).
     #[arg(long)]
-    pub cpu: bool,
+    pub no_cpu: bool,
     #[arg(long, default_value_t = 1e9)]
     pub cpu_budget: f64,
     /// Measure the device's FMA throughput and memory bandwidth and report
@@ -219,8 +220,8 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                             }
                             stats = s;
                         }
-                        let cpu_ms =
-                            (args.cpu && lights as f64 * covered <= args.cpu_budget).then(|| {
+                        let cpu_ms = (!args.no_cpu && lights as f64 * covered <= args.cpu_budget)
+                            .then(|| {
                                 let started = Instant::now();
                                 let _ = vkshade::oracle::render(&scene, &g, false);
                                 started.elapsed().as_secs_f64() * 1e3
