@@ -1032,7 +1032,6 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
             "1",
             "--warmup",
             "0",
-            "--cpu",
             "--json",
             "b.json",
             "--plot",
