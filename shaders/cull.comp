@@ -33,8 +33,10 @@ layout(std430, set = 0, binding = 8) writeonly restrict buffer TileLights { uint
 
 layout(push_constant) uniform Push { CullConstants pc; };
 
-// Loop iterations a tile's walk may use, well below lavapipe's 65535.
-const uint BUDGET = 50000u;
+// Loop iterations a tile's walk may use: lavapipe allows 65535, and the
+// rest of the shader loops at most about 2,300 times (64 pixels, the
+// distinct-cell search, the cell loop).
+const uint BUDGET = 60000u;
 
 bool touches(vec4 sphere, vec3 lo, vec3 hi) {
     vec3 d = max(max(lo - sphere.xyz, sphere.xyz - hi), vec3(0.0));

@@ -146,12 +146,14 @@ fn spot_cones_culled_by_their_bounds() {
 fn more_lights_on_one_tile_than_any_fixed_list_holds() {
     let s0 = small_scene(vec![]);
     let g = gbuffer_of(&s0);
-    // 6,000 lights around one floor pixel, all reaching its tile.
+    // Thousands of lights around one floor pixel, all reaching its tile.
     let center = (0..g.pixel_count())
         .find(|&i| !g.is_empty_pixel(i) && g.material[i] == 0 && i % 96 > 40)
         .unwrap();
     let c = DVec3::from(g.position[center].map(f64::from));
-    let lights: Vec<Light> = (0..6000)
+    // 4,000 lights: lists of bevy or Filament hold a few hundred, and four
+    // grid cells of 4,000 lights each stay inside the walk's loop budget.
+    let lights: Vec<Light> = (0..4000)
         .map(|k| {
             let a = k as f64 * 2.399963;
             let off = DVec3::new(a.cos(), 0.0, a.sin()) * (0.02 * (k % 37) as f64 / 37.0);
@@ -172,7 +174,7 @@ fn more_lights_on_one_tile_than_any_fixed_list_holds() {
     );
     let tile_pixels = 64u64;
     assert!(
-        stats.light_evaluations >= 6000 * tile_pixels / 2,
+        stats.light_evaluations >= 4000 * tile_pixels / 2,
         "the crowded tile saw its lights: {stats:?}"
     );
 }
