@@ -9,6 +9,7 @@
 
 #![warn(unsafe_op_in_unsafe_fn)]
 
+pub mod batch;
 pub mod error;
 mod exrfile;
 pub mod gbuffer;

@@ -4,6 +4,7 @@
 //! a library error inside the chain picks the exit code (CLI.md): bad
 //! input 1, no usable Vulkan 4, usage 64.
 
+mod batch;
 mod compare;
 mod devices;
 mod render;
@@ -42,6 +43,9 @@ struct Cli {
 enum Command {
     /// Shade a scene and write an HDR EXR image.
     Render(render::RenderArgs),
+    /// Render every frame a manifest lists on one device, with loading,
+    /// shading and writing overlapped; `--shard` splits it over a cluster.
+    Batch(batch::BatchArgs),
     /// Compare two EXR images under SHADING.md's precision rule.
     Compare(compare::CompareArgs),
     /// List the Vulkan devices and the limits that matter.
@@ -85,6 +89,43 @@ impl DeviceArgs {
     }
 }
 
+/// Shading options shared by `render` and `batch`.
+#[derive(Args, Debug, Clone)]
+pub struct ShadeArgs {
+    /// Shade at most this many rows per dispatch (the default fits the
+    /// device's storage-buffer limit).
+    #[arg(long, value_name = "ROWS")]
+    pub band_rows: Option<u32>,
+    /// Apply every light to every pixel instead of culling lights that
+    /// have a range per tile (the result is the same; culling is faster).
+    #[arg(long)]
+    pub no_culling: bool,
+    /// Fail if one dispatch takes longer than this.
+    #[arg(long, default_value_t = 600.0, value_name = "SECONDS")]
+    pub timeout: f64,
+}
+
+impl ShadeArgs {
+    pub fn options(&self, aovs: bool) -> anyhow::Result<vkshade::gpu::RenderOptions> {
+        if !(self.timeout > 0.0 && self.timeout.is_finite()) {
+            anyhow::bail!(
+                "--timeout must be a positive number of seconds, got {}",
+                self.timeout
+            );
+        }
+        if self.band_rows == Some(0) {
+            anyhow::bail!("--band-rows must be at least 1");
+        }
+        Ok(vkshade::gpu::RenderOptions {
+            aovs,
+            band_rows: self.band_rows,
+            timeout: std::time::Duration::from_secs_f64(self.timeout),
+            culling: !self.no_culling,
+            max_list_entries: None,
+        })
+    }
+}
+
 /// Preview options shared by `render` and the demo.
 #[derive(Args, Debug, Clone)]
 pub struct PreviewArgs {
@@ -124,6 +165,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         None => render::demo(),
         Some(Command::Render(args)) => render::run(args),
+        Some(Command::Batch(args)) => batch::run(args),
         Some(Command::Compare(args)) => compare::run(args),
         Some(Command::Devices(args)) => devices::run(args),
         Some(Command::Gbuffer(args)) => scene_tools::gbuffer(args),

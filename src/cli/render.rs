@@ -13,7 +13,9 @@ use vkshade::image::{self, CompareReport, HeaderInfo, Rendered, Tonemap, heatmap
 use vkshade::scene::Scene;
 
 use super::compare::{ToleranceArgs, Verdict, judge, print_report};
-use super::{Backend, DeviceArgs, EXIT_DIFFERENT, EXIT_OK, EXIT_USAGE, Exit, Outputs, PreviewArgs};
+use super::{
+    Backend, DeviceArgs, EXIT_DIFFERENT, EXIT_OK, EXIT_USAGE, Exit, Outputs, PreviewArgs, ShadeArgs,
+};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
@@ -43,17 +45,8 @@ pub struct RenderArgs {
     /// Print a JSON summary on stdout instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Shade at most this many rows per dispatch (the default fits the
-    /// device's storage-buffer limit).
-    #[arg(long, value_name = "ROWS")]
-    pub band_rows: Option<u32>,
-    /// Apply every light to every pixel instead of culling lights that
-    /// have a range per tile (the result is the same; culling is faster).
-    #[arg(long)]
-    pub no_culling: bool,
-    /// Fail if one dispatch takes longer than this.
-    #[arg(long, default_value_t = 600.0, value_name = "SECONDS")]
-    pub timeout: f64,
+    #[command(flatten)]
+    pub shade: ShadeArgs,
     /// After writing, compare the output with this reference exactly as
     /// `vkshade compare OUT REF` does: the report goes to stderr, and the
     /// exit code is compare's (2: different, 3: sizes or channels differ).
@@ -184,12 +177,9 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
 
 pub fn run(args: RenderArgs) -> Result<Exit> {
     let started = Instant::now();
-    if !(args.timeout > 0.0 && args.timeout.is_finite()) {
-        anyhow::bail!(
-            "--timeout must be a positive number of seconds, got {}",
-            args.timeout
-        );
-    }
+    let options = args
+        .shade
+        .options(args.aovs || args.preview_aov.is_some())?;
     let tolerance = args.tolerance.tolerance()?;
     let given = &args.tolerance;
     if args.check.is_none()
@@ -206,13 +196,6 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     };
     let scene = Scene::load(&args.scene)?;
     let g = GBuffer::for_scene(&scene)?;
-    let options = RenderOptions {
-        aovs: args.aovs || args.preview_aov.is_some(),
-        band_rows: args.band_rows,
-        timeout: Duration::from_secs_f64(args.timeout),
-        culling: !args.no_culling,
-        max_list_entries: None,
-    };
     let mut frame = shade(&scene, &g, args.backend, &args.device, &options)?;
     let mut outputs = Outputs::default();
     let to = WriteArgs {

@@ -70,6 +70,7 @@ impl Buffer {
             ctx.device
                 .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
         };
+        ctx.allocated(allocation.size());
         buffer.allocation = Some(allocation);
         bound.map_err(Error::vk("vkBindBufferMemory"))?;
         Ok(buffer)
@@ -96,6 +97,7 @@ impl Drop for Buffer {
         unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
         self.ctx.destroyed(1);
         if let Some(a) = self.allocation.take() {
+            self.ctx.freed(a.size());
             let _ = self.ctx.allocator().free(a);
             self.ctx.destroyed(1);
         }

@@ -10,7 +10,7 @@
 
 use std::ffi::{CStr, c_void};
 use std::mem::ManuallyDrop;
-use std::sync::atomic::{AtomicI64, AtomicU32, Ordering};
+use std::sync::atomic::{AtomicI64, AtomicU32, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use ash::vk;
@@ -97,6 +97,9 @@ pub struct Context {
     /// Boxed so that its address, given to the messenger, never moves.
     messages: Box<Messages>,
     live_objects: AtomicI64,
+    /// Bytes of device memory bound to live buffers, and the most ever.
+    device_bytes: AtomicU64,
+    peak_device_bytes: AtomicU64,
 }
 
 fn load_entry() -> Result<ash::Entry> {
@@ -408,6 +411,8 @@ impl Context {
             _entry: entry,
             messages,
             live_objects: AtomicI64::new(0),
+            device_bytes: AtomicU64::new(0),
+            peak_device_bytes: AtomicU64::new(0),
         }))
     }
 
@@ -452,6 +457,25 @@ impl Context {
 
     pub(crate) fn destroyed(&self, n: i64) {
         self.live_objects.fetch_sub(n, Ordering::Relaxed);
+    }
+
+    /// Bytes of device memory held by live buffers now.
+    pub fn device_bytes(&self) -> u64 {
+        self.device_bytes.load(Ordering::Relaxed)
+    }
+
+    /// The most bytes of device memory live buffers ever held at once.
+    pub fn peak_device_bytes(&self) -> u64 {
+        self.peak_device_bytes.load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn allocated(&self, bytes: u64) {
+        let now = self.device_bytes.fetch_add(bytes, Ordering::Relaxed) + bytes;
+        self.peak_device_bytes.fetch_max(now, Ordering::Relaxed);
+    }
+
+    pub(crate) fn freed(&self, bytes: u64) {
+        self.device_bytes.fetch_sub(bytes, Ordering::Relaxed);
     }
 }
 

@@ -166,8 +166,14 @@ impl Scene {
 /// path (for type errors and unknown fields) or the line and column (for
 /// syntax errors).
 pub fn parse_file(text: &str, label: &str) -> Result<format::SceneFile> {
+    parse_json(text, label)
+}
+
+/// Parses JSON text into `T`, with errors that give the JSON path or the
+/// line and column, as [`parse_file`] does (batch manifests use it too).
+pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, label: &str) -> Result<T> {
     let mut de = serde_json::Deserializer::from_str(text);
-    let file: format::SceneFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
         let at = format!("line {} column {}", inner.line(), inner.column());
@@ -185,7 +191,7 @@ pub fn parse_file(text: &str, label: &str) -> Result<format::SceneFile> {
             strip_position(&e.to_string()),
         )
     })?;
-    Ok(file)
+    Ok(value)
 }
 
 /// serde_json appends " at line L column C" to its messages; the place is

@@ -1,0 +1,559 @@
+//! `vkshade batch`: many frames on one device, pipeline and set of buffers.
+//!
+//! Three stages run at once on three threads, joined by bounded channels:
+//! a loader (scene parse, G-buffer read or ray-cast, validation), the main
+//! thread shading on the device, and a writer (EXR encode and atomic
+//! write, and all reporting). Each channel holds one frame, so at most five
+//! frames are in flight (one being loaded, one queued, one shading, one
+//! queued, one being written) and host memory stays bounded whatever the
+//! batch's length. A frame that fails in any stage is reported by the
+//! writer, in frame order, and the others go on; the exit code is 1 if any
+//! failed.
+
+use std::io::IsTerminal as _;
+use std::path::PathBuf;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context as _, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use vkshade::batch::{FrameEntry, Resident, Shard, load_manifest, resident};
+use vkshade::gbuffer::GBuffer;
+use vkshade::gpu::{Context, GpuShader, RenderOptions};
+use vkshade::image::{self, HeaderInfo, Rendered};
+use vkshade::scene::Scene;
+
+use super::{DeviceArgs, EXIT_FAILED, EXIT_OK, Exit, ShadeArgs};
+
+/// Frames each channel between two stages holds.
+const QUEUED_FRAMES: usize = 1;
+
+#[derive(Args, Debug)]
+pub struct BatchArgs {
+    /// A JSON array of {"scene": PATH, "output": PATH} (paths relative to
+    /// its folder), or a folder of scene files (*.json in name order, each
+    /// written to NAME.exr beside it). Frame k is the k-th entry, from 0.
+    pub manifest: PathBuf,
+    /// Render only the frames k with k mod N == I; `auto` reads I and N
+    /// from a Slurm job array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN,
+    /// SLURM_ARRAY_TASK_COUNT) or a Kubernetes Indexed Job
+    /// (JOB_COMPLETION_INDEX, with --shard-count or VKSHADE_SHARD_COUNT).
+    #[arg(long, value_name = "I/N|auto")]
+    pub shard: Option<String>,
+    /// The shard count N for `--shard auto` (overrides the environment's).
+    #[arg(long, value_name = "N", requires = "shard")]
+    pub shard_count: Option<u32>,
+    /// Skip frames whose output exists (outputs are written atomically, so
+    /// one that exists is complete): a re-run after a crash or preemption
+    /// renders only the missing frames.
+    #[arg(long)]
+    pub skip_existing: bool,
+    /// Also write ambient.RGB, diffuse.RGB, specular.RGB and lightcount.Y.
+    #[arg(long)]
+    pub aovs: bool,
+    /// Write R, G, B, A as HALF instead of FLOAT.
+    #[arg(long)]
+    pub half: bool,
+    #[command(flatten)]
+    pub shade: ShadeArgs,
+    #[command(flatten)]
+    pub device: DeviceArgs,
+    /// Print a JSON line per frame and a summary line on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A frame read and checked, ready to shade.
+struct Loaded {
+    entry: FrameEntry,
+    scene: Scene,
+    gbuffer: GBuffer,
+    started: Instant,
+    load: Duration,
+}
+
+/// What the shading stage hands the writer.
+enum Shaded {
+    Done {
+        entry: FrameEntry,
+        image: Rendered,
+        info: HeaderInfo,
+        lights: usize,
+        started: Instant,
+        load: Duration,
+        shade: Duration,
+        device_time_ns: u64,
+        bands: u32,
+    },
+    Failed {
+        entry: FrameEntry,
+        started: Instant,
+        error: String,
+    },
+}
+
+/// One `--json` line per frame.
+#[derive(Serialize)]
+struct FrameLine {
+    frame: usize,
+    scene: PathBuf,
+    output: PathBuf,
+    /// `rendered`, `skipped` (its output existed) or `failed`.
+    status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    width: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    height: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lights: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    bands: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    device_time_ms: Option<f64>,
+    /// From the start of its loading to the end of its writing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    wall_time_ms: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    load_ms: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    shade_ms: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    write_ms: Option<f64>,
+    /// The process's resident memory once the frame was written.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rss_bytes: Option<u64>,
+}
+
+impl FrameLine {
+    fn new(entry: &FrameEntry, status: &'static str) -> FrameLine {
+        FrameLine {
+            frame: entry.index,
+            scene: entry.scene.clone(),
+            output: entry.output.clone(),
+            status,
+            error: None,
+            width: None,
+            height: None,
+            lights: None,
+            bands: None,
+            device_time_ms: None,
+            wall_time_ms: None,
+            load_ms: None,
+            shade_ms: None,
+            write_ms: None,
+            rss_bytes: None,
+        }
+    }
+}
+
+/// Sums over the batch, from the writer.
+#[derive(Default)]
+struct Tally {
+    rendered: usize,
+    failed: usize,
+    load: Duration,
+    shade: Duration,
+    write: Duration,
+    device_time_ns: u64,
+}
+
+/// The last `--json` line.
+#[derive(Serialize)]
+struct SummaryLine<'a> {
+    summary: &'a Summary,
+}
+
+#[derive(Serialize)]
+struct Summary {
+    manifest: PathBuf,
+    shard: String,
+    /// Frames in the manifest.
+    frames: usize,
+    /// Frames of this shard.
+    selected: usize,
+    rendered: usize,
+    skipped: usize,
+    failed: usize,
+    device: String,
+    wall_time_s: f64,
+    frames_per_second: f64,
+    /// Each stage's time summed over the frames; with the stages
+    /// overlapped, the wall time approaches the largest of them.
+    load_s: f64,
+    shade_s: f64,
+    write_s: f64,
+    device_time_s: f64,
+    #[serde(flatten)]
+    resident: Resident,
+    peak_device_bytes: u64,
+    /// Vulkan objects still alive once the shader is gone (zero).
+    live_objects_at_exit: i64,
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn shard_of(args: &BatchArgs) -> Result<Shard> {
+    Ok(match args.shard.as_deref() {
+        None => Shard::default(),
+        Some("auto") => Shard::from_env(|k| std::env::var(k).ok(), args.shard_count)?,
+        Some(text) => {
+            if args.shard_count.is_some() {
+                anyhow::bail!("--shard-count goes with --shard auto, not --shard {text}");
+            }
+            Shard::parse(text)?
+        }
+    })
+}
+
+pub fn run(args: BatchArgs) -> Result<Exit> {
+    let started = Instant::now();
+    let options = args.shade.options(args.aovs)?;
+    let shard = shard_of(&args)?;
+    let frames = load_manifest(&args.manifest)?;
+    let mine: Vec<FrameEntry> = frames
+        .iter()
+        .filter(|f| shard.includes(f.index))
+        .cloned()
+        .collect();
+    let (existing, todo): (Vec<FrameEntry>, Vec<FrameEntry>) = if args.skip_existing {
+        // A resumed run owns its frames: what a killed write left is stale.
+        for f in &mine {
+            vkshade::output::remove_stale_temporaries(&f.output)?;
+        }
+        mine.iter().cloned().partition(|f| f.output.is_file())
+    } else {
+        (Vec::new(), mine.clone())
+    };
+
+    let ctx = Context::new(&args.device.options())?;
+    let device = ctx.device_info().name.clone();
+    let reporter = Reporter::new(todo.len(), args.json);
+    for f in &existing {
+        reporter.line(&FrameLine::new(f, "skipped"), None);
+    }
+
+    let (load_tx, load_rx) =
+        sync_channel::<Result<Loaded, (FrameEntry, Instant, String)>>(QUEUED_FRAMES);
+    let (shade_tx, shade_rx) = sync_channel::<Shaded>(QUEUED_FRAMES);
+    let loader = std::thread::Builder::new()
+        .name("vkshade-load".into())
+        .spawn(move || load_stage(todo, load_tx))
+        .context("starting the loader thread")?;
+    let writer = {
+        let (half, aovs) = (args.half, args.aovs);
+        std::thread::Builder::new()
+            .name("vkshade-write".into())
+            .spawn(move || write_stage(shade_rx, half, aovs, reporter))
+            .context("starting the writer thread")?
+    };
+
+    let mut shader = GpuShader::new(&ctx)?;
+    shade_stage(&mut shader, &device, &options, load_rx, shade_tx);
+    drop(shader);
+    let live_objects_at_exit = ctx.live_objects();
+
+    let loader_ok = loader.join().is_ok();
+    let (tally, reporter) = writer
+        .join()
+        .map_err(|_| anyhow::anyhow!("internal error: the writer thread panicked"))?;
+    if !loader_ok {
+        anyhow::bail!("internal error: the loader thread panicked");
+    }
+    reporter.finish();
+    ctx.check_validation()?;
+    if live_objects_at_exit != 0 {
+        anyhow::bail!(
+            "internal error: {live_objects_at_exit} Vulkan objects were left alive after the batch"
+        );
+    }
+
+    let wall = started.elapsed();
+    let summary = Summary {
+        manifest: args.manifest.clone(),
+        shard: shard.to_string(),
+        frames: frames.len(),
+        selected: mine.len(),
+        rendered: tally.rendered,
+        skipped: existing.len(),
+        failed: tally.failed,
+        device,
+        wall_time_s: wall.as_secs_f64(),
+        frames_per_second: tally.rendered as f64 / wall.as_secs_f64().max(1e-9),
+        load_s: tally.load.as_secs_f64(),
+        shade_s: tally.shade.as_secs_f64(),
+        write_s: tally.write.as_secs_f64(),
+        device_time_s: tally.device_time_ns as f64 * 1e-9,
+        resident: resident(),
+        peak_device_bytes: ctx.peak_device_bytes(),
+        live_objects_at_exit,
+    };
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string(&SummaryLine { summary: &summary })?
+        );
+    } else {
+        print_summary(&summary);
+    }
+    if tally.failed > 0 {
+        eprintln!(
+            "vkshade: {} of {} frames failed (see the messages above)",
+            tally.failed,
+            summary.selected - summary.skipped
+        );
+        return Ok(Exit(EXIT_FAILED));
+    }
+    Ok(Exit(EXIT_OK))
+}
+
+fn print_summary(s: &Summary) {
+    println!(
+        "rendered {} frames of {} (shard {}: {} selected, {} skipped, {} failed)",
+        s.rendered, s.frames, s.shard, s.selected, s.skipped, s.failed
+    );
+    println!("device: {}", s.device);
+    println!(
+        "time: {:.2} s ({:.2} frames/s); summed over frames: load {:.2} s, shade {:.2} s \
+         ({:.2} s on the device), write {:.2} s",
+        s.wall_time_s, s.frames_per_second, s.load_s, s.shade_s, s.device_time_s, s.write_s
+    );
+    println!(
+        "memory: {} resident at peak, {} of device memory at peak",
+        vkshade::gpu::human_bytes(s.resident.peak_rss_bytes),
+        vkshade::gpu::human_bytes(s.peak_device_bytes)
+    );
+}
+
+type LoadResult = Result<Loaded, (FrameEntry, Instant, String)>;
+
+fn load_stage(frames: Vec<FrameEntry>, to_shader: SyncSender<LoadResult>) {
+    for entry in frames {
+        let started = Instant::now();
+        let loaded = Scene::load(&entry.scene)
+            .and_then(|scene| GBuffer::for_scene(&scene).map(|g| (scene, g)));
+        let message = match loaded {
+            Ok((scene, gbuffer)) => Ok(Loaded {
+                entry,
+                scene,
+                gbuffer,
+                started,
+                load: started.elapsed(),
+            }),
+            Err(e) => Err((entry, started, e.to_string())),
+        };
+        if to_shader.send(message).is_err() {
+            return; // the shading stage has stopped
+        }
+    }
+}
+
+fn shade_stage(
+    shader: &mut GpuShader,
+    device: &str,
+    options: &RenderOptions,
+    from_loader: Receiver<LoadResult>,
+    to_writer: SyncSender<Shaded>,
+) {
+    for loaded in from_loader {
+        let message = match loaded {
+            Err((entry, started, error)) => Shaded::Failed {
+                entry,
+                started,
+                error,
+            },
+            Ok(f) => {
+                let shading = Instant::now();
+                match shader.render(&f.scene, &f.gbuffer, options) {
+                    Ok((image, stats)) => Shaded::Done {
+                        info: HeaderInfo {
+                            device: device.to_string(),
+                            scene: f.scene.label.clone(),
+                            max_exponent: f.scene.max_exponent(),
+                        },
+                        lights: f.scene.lights.len(),
+                        entry: f.entry,
+                        image,
+                        started: f.started,
+                        load: f.load,
+                        shade: shading.elapsed(),
+                        device_time_ns: stats.device_time_ns,
+                        bands: stats.bands,
+                    },
+                    Err(e) => Shaded::Failed {
+                        entry: f.entry,
+                        started: f.started,
+                        error: e.to_string(),
+                    },
+                }
+                // The G-buffer is dropped here, before the next is taken.
+            }
+        };
+        if to_writer.send(message).is_err() {
+            return;
+        }
+    }
+}
+
+fn write_frame(entry: &FrameEntry, image: &Rendered, info: &HeaderInfo, half: bool) -> Result<()> {
+    if let Some(dir) = entry.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| vkshade::Error::io(dir, e))?;
+    }
+    image::write_exr(image, info, half, &entry.output)?;
+    Ok(())
+}
+
+fn write_stage(
+    from_shader: Receiver<Shaded>,
+    half: bool,
+    aovs: bool,
+    reporter: Reporter,
+) -> (Tally, Reporter) {
+    let mut tally = Tally::default();
+    for shaded in from_shader {
+        match shaded {
+            Shaded::Failed {
+                entry,
+                started,
+                error,
+            } => {
+                tally.failed += 1;
+                let mut line = FrameLine::new(&entry, "failed");
+                line.wall_time_ms = Some(ms(started.elapsed()));
+                line.error = Some(error);
+                reporter.line(&line, Some(&entry));
+            }
+            Shaded::Done {
+                entry,
+                mut image,
+                info,
+                lights,
+                started,
+                load,
+                shade,
+                device_time_ns,
+                bands,
+            } => {
+                let writing = Instant::now();
+                if !aovs {
+                    image.aovs = None;
+                }
+                let written = write_frame(&entry, &image, &info, half);
+                let write = writing.elapsed();
+                let (w, h) = (image.width, image.height);
+                drop(image);
+                let mut line = FrameLine::new(&entry, "rendered");
+                line.wall_time_ms = Some(ms(started.elapsed()));
+                match written {
+                    Ok(()) => {
+                        tally.rendered += 1;
+                        tally.load += load;
+                        tally.shade += shade;
+                        tally.write += write;
+                        tally.device_time_ns += device_time_ns;
+                        line.width = Some(w);
+                        line.height = Some(h);
+                        line.lights = Some(lights);
+                        line.bands = Some(bands);
+                        line.device_time_ms = Some(device_time_ns as f64 * 1e-6);
+                        line.load_ms = Some(ms(load));
+                        line.shade_ms = Some(ms(shade));
+                        line.write_ms = Some(ms(write));
+                        line.rss_bytes = Some(resident().rss_bytes);
+                    }
+                    Err(e) => {
+                        tally.failed += 1;
+                        line.status = "failed";
+                        line.error = Some(super::message(&e));
+                    }
+                }
+                reporter.line(&line, Some(&entry));
+            }
+        }
+    }
+    (tally, reporter)
+}
+
+/// Progress on stderr (a bar with rate and ETA on a terminal, a line per
+/// frame otherwise) and `--json` lines on stdout.
+struct Reporter {
+    json: bool,
+    bar: Option<ProgressBar>,
+    total: usize,
+    done: std::cell::Cell<usize>,
+}
+
+impl Reporter {
+    fn new(total: usize, json: bool) -> Reporter {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = ProgressBar::new(total as u64);
+            let style = ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} frames  {per_sec}  ETA {eta}  {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+            bar.set_style(style);
+            bar
+        });
+        Reporter {
+            json,
+            bar,
+            total,
+            done: std::cell::Cell::new(0),
+        }
+    }
+
+    /// Reports a frame; `counted` for one this run worked on (not a skip).
+    fn line(&self, line: &FrameLine, counted: Option<&FrameEntry>) {
+        if self.json {
+            if let Ok(text) = serde_json::to_string(line) {
+                println!("{text}");
+            }
+        }
+        if counted.is_some() {
+            self.done.set(self.done.get() + 1);
+        }
+        let text = match (&line.error, line.status) {
+            (Some(e), _) => format!(
+                "vkshade: frame {} ({}) failed: {e}",
+                line.frame,
+                line.scene.display()
+            ),
+            (None, "skipped") => format!(
+                "frame {}: {} exists, skipped",
+                line.frame,
+                line.output.display()
+            ),
+            (None, _) => format!(
+                "frame {} [{}/{}]: wrote {} ({:.1} ms on the device, {:.1} ms in all)",
+                line.frame,
+                self.done.get(),
+                self.total,
+                line.output.display(),
+                line.device_time_ms.unwrap_or(0.0),
+                line.wall_time_ms.unwrap_or(0.0)
+            ),
+        };
+        match &self.bar {
+            Some(bar) => {
+                if line.error.is_some() {
+                    bar.println(text);
+                }
+                if counted.is_some() {
+                    bar.inc(1);
+                }
+            }
+            None => eprintln!("{text}"),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
