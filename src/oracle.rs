@@ -4,6 +4,8 @@
 //! mistake in the shader or in the GPU data layout cannot hide in both. It
 //! is written for reading, not speed; rows are shaded in parallel.
 
+use std::ops::Range;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -143,8 +145,17 @@ pub fn shade_pixel(scene: &Scene, p: DVec3, n_raw: DVec3, material_id: u32) -> P
 
 /// Shades a whole G-buffer; `aovs` keeps the separated components.
 pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Rendered {
+    render_rows(scene, g, 0..g.height, aovs)
+}
+
+/// Shades the rows `rows` of a G-buffer only (the image is `rows.len()`
+/// rows tall), so that a sample of a frame too large for the oracle can
+/// still be checked.
+pub fn render_rows(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> Rendered {
     let w = g.width as usize;
-    let shades: Vec<Option<PixelShade>> = (0..g.height as usize)
+    let rows = rows.start.min(g.height)..rows.end.min(g.height);
+    let height = rows.len() as u32;
+    let shades: Vec<Option<PixelShade>> = (rows.start as usize..rows.end as usize)
         .into_par_iter()
         .flat_map_iter(|y| {
             (0..w).map(move |x| {
@@ -189,7 +200,7 @@ pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Rendered {
     });
     Rendered {
         width: g.width,
-        height: g.height,
+        height,
         rgba,
         aovs,
     }

@@ -86,6 +86,7 @@ enum Shaded {
         shade: Duration,
         device_time_ns: u64,
         bands: u32,
+        band_rows: u32,
     },
     Failed {
         entry: FrameEntry,
@@ -112,6 +113,9 @@ struct FrameLine {
     lights: Option<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
     bands: Option<u32>,
+    /// Rows per band (the last may have fewer).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    band_rows: Option<u32>,
     #[serde(skip_serializing_if = "Option::is_none")]
     device_time_ms: Option<f64>,
     /// From the start of its loading to the end of its writing.
@@ -140,6 +144,7 @@ impl FrameLine {
             height: None,
             lights: None,
             bands: None,
+            band_rows: None,
             device_time_ms: None,
             wall_time_ms: None,
             load_ms: None,
@@ -369,6 +374,8 @@ fn shade_stage(
             },
             Ok(f) => {
                 let shading = Instant::now();
+                let (w, h) = (f.gbuffer.width, f.gbuffer.height);
+                let band_rows = shader.band_rows(w, h, options);
                 match shader.render(&f.scene, &f.gbuffer, options) {
                     Ok((image, stats)) => Shaded::Done {
                         info: HeaderInfo {
@@ -384,6 +391,7 @@ fn shade_stage(
                         shade: shading.elapsed(),
                         device_time_ns: stats.device_time_ns,
                         bands: stats.bands,
+                        band_rows,
                     },
                     Err(e) => Shaded::Failed {
                         entry: f.entry,
@@ -438,6 +446,7 @@ fn write_stage(
                 shade,
                 device_time_ns,
                 bands,
+                band_rows,
             } => {
                 let writing = Instant::now();
                 if !aovs {
@@ -460,6 +469,7 @@ fn write_stage(
                         line.height = Some(h);
                         line.lights = Some(lights);
                         line.bands = Some(bands);
+                        line.band_rows = Some(band_rows);
                         line.device_time_ms = Some(device_time_ns as f64 * 1e-6);
                         line.load_ms = Some(ms(load));
                         line.shade_ms = Some(ms(shade));

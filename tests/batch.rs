@@ -1,0 +1,451 @@
+//! `vkshade batch` (CLI.md) and the pieces it stands on: banded shading
+//! equal to unbanded, shards that split a batch exactly, resuming a killed
+//! batch with `--skip-existing`, a bad frame that fails alone, and no
+//! Vulkan object or device memory left behind.
+
+mod common;
+
+use std::collections::BTreeSet;
+use std::io::{BufRead as _, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use common::{code, gbuffer_of, light_set, perspective, point, scene_with, spot, text, vkshade};
+use vkshade::gpu::{Context, ContextOptions, GpuShader, RenderOptions};
+use vkshade::image;
+
+/// A scene over the demo preset with `count` ranged point lights.
+fn scene_json(w: u32, h: u32, count: u32, seed: u32) -> String {
+    format!(
+        r#"{{
+  "camera": {{ "position": [0, 2.6, 7.8] }},
+  "ambient": [0.02, 0.02, 0.02],
+  "materials": [ {{ "diffuse": [0.8, 0.2, 0.2], "exponent": 64, "ks": 0.5 }}, {{ "exponent": 200 }} ],
+  "lights": [ {{ "type": "directional", "direction": [-0.3, -1, -0.2], "color": [0.3, 0.3, 0.3] }} ],
+  "light_sets": [ {{ "kind": "point", "count": {count}, "seed": {seed},
+                     "bounds": {{ "min": [-5, 0.2, -5], "max": [5, 2, 5] }},
+                     "range": [0.5, 2.0], "luminance": [0.2, 0.6] }} ],
+  "gbuffer": {{ "procedural": {{ "preset": "demo", "width": {w}, "height": {h} }} }}
+}}"#
+    )
+}
+
+/// Writes `scenes` as f{k}.json and a manifest listing them with outputs
+/// out/f{k}.exr.
+fn batch_dir(dir: &Path, scenes: &[String]) -> PathBuf {
+    let mut entries = Vec::new();
+    for (k, s) in scenes.iter().enumerate() {
+        std::fs::write(dir.join(format!("f{k}.json")), s).unwrap();
+        entries.push(serde_json::json!({
+            "scene": format!("f{k}.json"),
+            "output": format!("out/f{k}.exr"),
+        }));
+    }
+    let manifest = dir.join("frames.json");
+    std::fs::write(&manifest, serde_json::to_string(&entries).unwrap()).unwrap();
+    manifest
+}
+
+/// The `--json` lines of a run: per-frame lines and the summary.
+fn lines(stdout: &str) -> (Vec<serde_json::Value>, serde_json::Value) {
+    let mut frames = Vec::new();
+    let mut summary = serde_json::Value::Null;
+    for line in stdout.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap_or_else(|e| {
+            panic!("not a JSON line ({e}): {line}");
+        });
+        match v.get("summary") {
+            Some(s) => summary = s.clone(),
+            None => frames.push(v),
+        }
+    }
+    (frames, summary)
+}
+
+fn frames_with(frames: &[serde_json::Value], status: &str) -> BTreeSet<u64> {
+    frames
+        .iter()
+        .filter(|f| f["status"] == status)
+        .map(|f| f["frame"].as_u64().unwrap())
+        .collect()
+}
+
+/// The largest channel difference relative to the channel's size, and
+/// its pixel.
+fn largest_relative_difference(a: &[[f32; 4]], b: &[[f32; 4]]) -> (f32, usize) {
+    assert_eq!(a.len(), b.len());
+    let mut worst = (0.0f32, 0);
+    for (i, (p, q)) in a.iter().zip(b).enumerate() {
+        for c in 0..4 {
+            let d = (p[c] - q[c]).abs() / p[c].abs().max(q[c].abs()).max(1e-30);
+            if d > worst.0 || d.is_nan() {
+                worst = (d, i);
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn banded_rendering_equals_unbanded() {
+    // Ranged lights straddle band edges at every band height tried, and
+    // band heights that are not multiples of the 8-row tile split tiles.
+    let mut lights = light_set("point", 300, 3, 0.2, r#", "range": [0.5, 2.5]"#);
+    lights.extend(light_set(
+        "spot",
+        60,
+        4,
+        0.2,
+        r#", "range": [1, 3], "cone_angle": [20, 90], "exponent": [1, 20]"#,
+    ));
+    lights.push(point([0.0, 3.0, 1.0], [1.0, 1.0, 1.0]));
+    lights.push(spot([1.0, 4.0, 0.0], [0.0, -1.0, 0.0], 50.0, 4.0, [3.0; 3]));
+    let scene = scene_with(lights, perspective(), 96, 70);
+    let g = gbuffer_of(&scene);
+    let whole = RenderOptions {
+        aovs: true,
+        ..RenderOptions::default()
+    };
+    let (reference, stats) = common::render_gpu_stats(&scene, &g, &whole);
+    assert_eq!(stats.bands, 1);
+    assert!(common::peak(&reference) > 0.0);
+    for rows in [1, 5, 8, 13, 69] {
+        let banded = RenderOptions {
+            band_rows: Some(rows),
+            ..whole.clone()
+        };
+        let (img, stats) = common::render_gpu_stats(&scene, &g, &banded);
+        assert_eq!(stats.bands, 70u32.div_ceil(rows), "{rows} rows a band");
+        // The same lights reach each pixel (the counts are equal); the sums
+        // may round differently in the last bit, as a band's tile lists
+        // differ from the whole frame's.
+        let (diff, at) = largest_relative_difference(&img.rgba, &reference.rgba);
+        assert!(diff <= 1e-6, "{rows} rows a band: {diff} at pixel {at}");
+        let (a, b) = (img.aovs.unwrap(), reference.aovs.as_ref().unwrap().clone());
+        assert_eq!(a.lightcount, b.lightcount, "{rows} rows a band");
+    }
+    // And the banded image is right, not merely consistent.
+    let cpu = vkshade::oracle::render(&scene, &g, false);
+    assert!(common::check(&reference, &cpu, &scene).matches);
+}
+
+#[test]
+fn device_memory_does_not_grow_with_frame_height() {
+    let options = ContextOptions {
+        device: std::env::var("VKSHADE_DEVICE").ok(),
+        validation: true,
+        force_staging: false,
+    };
+    let banded = RenderOptions {
+        band_rows: Some(16),
+        ..RenderOptions::default()
+    };
+    let mut peaks = Vec::new();
+    for h in [32, 640] {
+        let ctx = Context::new(&options).unwrap();
+        let mut shader = GpuShader::new(&ctx).unwrap();
+        let lights = light_set("point", 100, 5, 0.2, r#", "range": [0.5, 2.5]"#);
+        let scene = scene_with(lights, perspective(), 64, h);
+        let (_, stats) = shader.render(&scene, &gbuffer_of(&scene), &banded).unwrap();
+        assert_eq!(stats.bands, h.div_ceil(16));
+        assert!(ctx.device_bytes() > 0);
+        drop(shader);
+        assert_eq!(ctx.device_bytes(), 0, "device memory left allocated");
+        assert_eq!(ctx.live_objects(), 0, "objects left alive");
+        assert_eq!(ctx.validation_messages(), 0);
+        peaks.push(ctx.peak_device_bytes());
+    }
+    // A frame 20 times taller, in bands of the same height, takes no more
+    // device memory (the light grid may differ a little with the bounds).
+    assert!(peaks[1] <= peaks[0] + (1 << 20), "{peaks:?}");
+}
+
+#[test]
+fn one_shader_renders_frames_of_different_sizes_and_leaves_nothing_alive() {
+    let options = ContextOptions {
+        device: std::env::var("VKSHADE_DEVICE").ok(),
+        validation: true,
+        force_staging: false,
+    };
+    let ctx = Context::new(&options).unwrap();
+    let mut shader = GpuShader::new(&ctx).unwrap();
+    // Small, large, small again, with light counts up and down: buffers
+    // grow and are reused, and a stale buffer must never leak into a frame.
+    for (k, (w, h, n)) in [(40, 30, 10), (130, 90, 400), (33, 17, 1), (90, 60, 150)]
+        .into_iter()
+        .enumerate()
+    {
+        let lights = light_set("point", n, k as u64, 0.2, r#", "range": [0.5, 2.5]"#);
+        let scene = scene_with(lights, perspective(), w, h);
+        let g = gbuffer_of(&scene);
+        let (gpu, _) = shader
+            .render(&scene, &g, &RenderOptions::default())
+            .unwrap();
+        let cpu = vkshade::oracle::render(&scene, &g, false);
+        assert!(common::check(&gpu, &cpu, &scene).matches, "frame {k}");
+    }
+    assert!(ctx.live_objects() > 0);
+    drop(shader);
+    assert_eq!(ctx.live_objects(), 0, "objects left alive");
+    assert_eq!(ctx.validation_messages(), 0);
+}
+
+#[test]
+fn a_batch_renders_what_separate_renders_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scenes = [
+        scene_json(64, 40, 50, 1),
+        scene_json(120, 80, 300, 2),
+        scene_json(30, 20, 0, 3),
+        scene_json(100, 60, 120, 4),
+    ];
+    let manifest = batch_dir(d, &scenes);
+    let o = vkshade(
+        d,
+        &[
+            "batch",
+            manifest.to_str().unwrap(),
+            "--json",
+            "--band-rows",
+            "7",
+        ],
+    );
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "{err}");
+    let (frames, summary) = lines(&out);
+    assert_eq!(frames_with(&frames, "rendered"), (0..4).collect());
+    assert_eq!(summary["rendered"], 4);
+    assert_eq!(summary["live_objects_at_exit"], 0);
+    assert!(summary["peak_rss_bytes"].as_u64().unwrap() > 0);
+    let peak_device = summary["peak_device_bytes"].as_u64().unwrap();
+    assert!(peak_device > 0 && peak_device < 1 << 30, "{peak_device}");
+    for f in &frames {
+        assert!(f["device_time_ms"].as_f64().unwrap() > 0.0, "{f}");
+        assert!(f["wall_time_ms"].as_f64().unwrap() > 0.0, "{f}");
+        assert_eq!(f["bands"], f["height"].as_u64().unwrap().div_ceil(7));
+    }
+    // Text progress: a line per frame on stderr (not a terminal here).
+    assert_eq!(err.matches("wrote").count(), 4, "{err}");
+
+    for k in 0..4 {
+        let single = d.join(format!("single{k}.exr"));
+        let o = vkshade(
+            d,
+            &[
+                "render",
+                &format!("f{k}.json"),
+                "-o",
+                single.to_str().unwrap(),
+                "--band-rows",
+                "7",
+            ],
+        );
+        assert_eq!(code(&o), 0, "{}", text(&o).1);
+        let a = image::read_exr(&d.join(format!("out/f{k}.exr"))).unwrap();
+        let b = image::read_exr(&single).unwrap();
+        assert_eq!((a.width, a.height), (b.width, b.height));
+        // Bit for bit: reused, grown buffers leak nothing between frames.
+        assert_eq!(a.rgba(), b.rgba(), "frame {k}");
+    }
+}
+
+#[test]
+fn a_folder_is_a_manifest() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for name in ["b", "a"] {
+        std::fs::write(d.join(format!("{name}.json")), scene_json(24, 16, 5, 1)).unwrap();
+    }
+    let o = vkshade(d, &["batch", ".", "--json"]);
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "{err}");
+    let (frames, _) = lines(&out);
+    assert_eq!(frames[0]["output"], "./a.exr");
+    assert_eq!(frames[1]["output"], "./b.exr");
+    assert!(d.join("a.exr").is_file() && d.join("b.exr").is_file());
+}
+
+#[test]
+fn shards_cover_every_frame_exactly_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scenes: Vec<String> = (0..7).map(|k| scene_json(16, 8, 2, k)).collect();
+    let manifest = batch_dir(d, &scenes);
+    let m = manifest.to_str().unwrap();
+    let mut seen = Vec::new();
+    // Shard 0 by --shard I/N, 1 as a Slurm array task (ids from 1), 2 as a
+    // Kubernetes Indexed Job pod.
+    let runs: [(Vec<&str>, Vec<(&str, &str)>); 3] = [
+        (vec!["--shard", "0/3"], vec![]),
+        (
+            vec!["--shard", "auto"],
+            vec![
+                ("SLURM_ARRAY_TASK_ID", "2"),
+                ("SLURM_ARRAY_TASK_MIN", "1"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ],
+        ),
+        (
+            vec!["--shard", "auto", "--shard-count", "3"],
+            vec![("JOB_COMPLETION_INDEX", "2")],
+        ),
+    ];
+    for (i, (flags, env)) in runs.iter().enumerate() {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_vkshade"));
+        cmd.args(["batch", m, "--json"])
+            .args(flags)
+            .current_dir(d)
+            .env("VKSHADE_VALIDATION", "1");
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
+        let o = cmd.output().unwrap();
+        let (out, err) = text(&o);
+        assert_eq!(code(&o), 0, "shard {i}: {err}");
+        let (frames, summary) = lines(&out);
+        assert_eq!(summary["shard"], format!("{i}/3"));
+        let rendered = frames_with(&frames, "rendered");
+        assert!(rendered.iter().all(|k| k % 3 == i as u64), "{rendered:?}");
+        seen.extend(rendered);
+    }
+    seen.sort();
+    assert_eq!(seen, (0..7).collect::<Vec<u64>>());
+    for k in 0..7 {
+        assert!(d.join(format!("out/f{k}.exr")).is_file());
+    }
+
+    for bad in [vec!["--shard", "3/3"], vec!["--shard", "auto"]] {
+        let o = Command::new(env!("CARGO_BIN_EXE_vkshade"))
+            .args(["batch", m])
+            .args(&bad)
+            .current_dir(d)
+            .env_remove("SLURM_ARRAY_TASK_ID")
+            .env_remove("JOB_COMPLETION_INDEX")
+            .output()
+            .unwrap();
+        assert_eq!(code(&o), 1, "{bad:?}");
+        assert!(text(&o).1.contains("--shard"), "{}", text(&o).1);
+    }
+}
+
+#[test]
+fn skip_existing_after_a_kill_renders_each_frame_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scenes: Vec<String> = (0..20).map(|k| scene_json(160, 100, 200, k)).collect();
+    let manifest = batch_dir(d, &scenes);
+    let m = manifest.to_str().unwrap();
+
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vkshade"))
+        .args(["batch", m, "--json"])
+        .current_dir(d)
+        .env("VKSHADE_VALIDATION", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut first = BTreeSet::new();
+    let stdout = child.stdout.take().unwrap();
+    for line in BufReader::new(stdout).lines() {
+        let v: serde_json::Value = serde_json::from_str(&line.unwrap()).unwrap();
+        if v["status"] == "rendered" {
+            first.insert(v["frame"].as_u64().unwrap());
+        }
+        if first.len() == 3 {
+            break;
+        }
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert_eq!(first.len(), 3, "the batch ended before it could be killed");
+    let existing: BTreeSet<u64> = (0..20)
+        .filter(|k| d.join(format!("out/f{k}.exr")).is_file())
+        .collect();
+    assert!(existing.is_superset(&first));
+    assert!(existing.len() < 20, "every frame was done before the kill");
+
+    let o = vkshade(d, &["batch", m, "--json", "--skip-existing"]);
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "{err}");
+    let (frames, summary) = lines(&out);
+    let second = frames_with(&frames, "rendered");
+    assert_eq!(frames_with(&frames, "skipped"), existing);
+    assert!(second.is_disjoint(&existing), "a frame was rendered twice");
+    assert_eq!(
+        second.union(&existing).copied().collect::<Vec<_>>(),
+        (0..20).collect::<Vec<u64>>()
+    );
+    assert_eq!(summary["skipped"], existing.len());
+    for k in 0..20 {
+        let img = image::read_exr(&d.join(format!("out/f{k}.exr"))).unwrap();
+        assert_eq!((img.width, img.height), (160, 100), "frame {k}");
+    }
+    // What the killed write left under a temporary name is gone too.
+    let leftovers: Vec<_> = std::fs::read_dir(d.join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+
+    // Once complete, a re-run renders nothing.
+    let o = vkshade(d, &["batch", m, "--json", "--skip-existing"]);
+    assert_eq!(code(&o), 0);
+    let (frames, _) = lines(&text(&o).0);
+    assert!(frames_with(&frames, "rendered").is_empty());
+}
+
+#[test]
+fn a_bad_frame_fails_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut scenes: Vec<String> = (0..4).map(|k| scene_json(32, 20, 10, k)).collect();
+    scenes[2] = scenes[2].replace("\"exponent\": 200", "\"exponent\": -1");
+    let manifest = batch_dir(d, &scenes);
+    // Frame 4's scene does not exist.
+    let mut entries: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    entries.as_array_mut().unwrap().push(serde_json::json!({
+        "scene": "missing.json", "output": "out/f4.exr"
+    }));
+    std::fs::write(&manifest, entries.to_string()).unwrap();
+
+    let o = vkshade(d, &["batch", manifest.to_str().unwrap(), "--json"]);
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 1, "{err}");
+    assert!(
+        err.contains("frame 2") && err.contains("materials[1].exponent"),
+        "{err}"
+    );
+    assert!(
+        err.contains("frame 4") && err.contains("missing.json"),
+        "{err}"
+    );
+    assert!(err.contains("2 of 5 frames failed"), "{err}");
+    let (frames, summary) = lines(&out);
+    assert_eq!(frames_with(&frames, "failed"), [2, 4].into());
+    assert_eq!(frames_with(&frames, "rendered"), [0, 1, 3].into());
+    assert_eq!(summary["failed"], 2);
+    for k in [0, 1, 3] {
+        assert!(d.join(format!("out/f{k}.exr")).is_file());
+    }
+    assert!(!d.join("out/f2.exr").exists() && !d.join("out/f4.exr").exists());
+}
+
+#[test]
+fn bad_manifests_and_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("m.json"), r#"[{"scene": "a.json"}]"#).unwrap();
+    let o = vkshade(d, &["batch", "m.json"]);
+    assert_eq!(code(&o), 1);
+    assert!(text(&o).1.contains("m.json") && text(&o).1.contains("output"));
+    let o = vkshade(d, &["batch", "nothing.json"]);
+    assert_eq!(code(&o), 1);
+    assert!(text(&o).1.contains("nothing.json"));
+    let o = vkshade(d, &["batch", "m.json", "--band-rows", "0"]);
+    assert_eq!(code(&o), 1);
+    let o = vkshade(d, &["batch"]);
+    assert_eq!(code(&o), 64);
+}

@@ -1,0 +1,116 @@
+//! Frames beyond the device's limits: an 8192×8192 frame with 4,096
+//! ranged lights, shaded in bands, checked against the oracle on the rows
+//! at band edges. It takes minutes on lavapipe, so it is ignored by
+//! default: `cargo test --release --test large -- --ignored --nocapture`
+//! runs it and prints the time and memory it took.
+
+mod common;
+
+use std::path::Path;
+
+use common::{code, gbuffer_of, light_set, perspective, scene_with, text, vkshade};
+use vkshade::gbuffer::GBuffer;
+use vkshade::image::{self, Rendered, Tolerance};
+use vkshade::oracle;
+use vkshade::scene::Scene;
+
+/// `rows` of the whole-frame image `img`.
+fn rows_of(img: &[[f32; 4]], width: u32, rows: std::ops::Range<u32>) -> Vec<[f32; 4]> {
+    img[(rows.start * width) as usize..(rows.end * width) as usize].to_vec()
+}
+
+fn assert_rows_match(scene: &Scene, g: &GBuffer, gpu: &[[f32; 4]], rows: std::ops::Range<u32>) {
+    let cpu = oracle::render_rows(scene, g, rows.clone(), false);
+    let part = rows_of(gpu, g.width, rows.clone());
+    let tol = Tolerance {
+        max_exponent: scene.max_exponent(),
+        ..Tolerance::default()
+    };
+    let report = image::compare(&part, &cpu.rgba, g.width, cpu.height, tol);
+    assert!(report.matches, "rows {rows:?}: {report:#?}");
+}
+
+#[test]
+fn oracle_rows_are_the_rows_of_the_whole_frame() {
+    let lights = light_set("point", 40, 2, 0.2, r#", "range": [0.5, 2.5]"#);
+    let s = scene_with(lights, perspective(), 50, 30);
+    let g = gbuffer_of(&s);
+    let whole: Rendered = oracle::render(&s, &g, true);
+    let part = oracle::render_rows(&s, &g, 7..19, true);
+    assert_eq!((part.width, part.height), (50, 12));
+    assert_eq!(part.rgba, rows_of(&whole.rgba, 50, 7..19));
+    let a = part.aovs.unwrap();
+    assert_eq!(
+        a.lightcount[..],
+        whole.aovs.unwrap().lightcount[7 * 50..19 * 50]
+    );
+    // Rows past the end are clipped, not a panic.
+    assert_eq!(oracle::render_rows(&s, &g, 25..40, false).height, 5);
+}
+
+#[test]
+#[ignore = "minutes on lavapipe; run by hand to measure"]
+fn an_8192_square_frame_with_4096_ranged_lights() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene_text = r#"{
+  "camera": { "position": [0, 2.6, 7.8] },
+  "ambient": [0.02, 0.02, 0.02],
+  "materials": [ { "diffuse": [0.8, 0.2, 0.2], "exponent": 64, "ks": 0.5 }, { "exponent": 200 } ],
+  "light_sets": [ { "kind": "point", "count": 3072, "seed": 11,
+                    "bounds": { "min": [-5, 0.2, -5], "max": [5, 2.5, 5] },
+                    "range": [0.4, 1.5], "luminance": [0.05, 0.3] },
+                  { "kind": "spot", "count": 1024, "seed": 12,
+                    "bounds": { "min": [-5, 0.5, -5], "max": [5, 3, 5] },
+                    "range": [1, 3], "luminance": [0.1, 0.5],
+                    "cone_angle": [20, 90], "exponent": [1, 20] } ],
+  "gbuffer": { "procedural": { "preset": "demo", "width": 8192, "height": 8192 } }
+}"#;
+    std::fs::write(d.join("big.json"), scene_text).unwrap();
+    std::fs::write(
+        d.join("frames.json"),
+        r#"[{"scene": "big.json", "output": "big.exr"}]"#,
+    )
+    .unwrap();
+    let o = vkshade(d, &["batch", "frames.json", "--json"]);
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "{err}");
+    println!("{out}");
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let frame = &lines[0];
+    let summary = &lines[1]["summary"];
+    assert_eq!(frame["status"], "rendered");
+    let peak_device = summary["peak_device_bytes"].as_u64().unwrap();
+    assert!(
+        peak_device < 1 << 30,
+        "{peak_device} bytes of device memory"
+    );
+
+    let scene = Scene::load(&d.join("big.json")).unwrap();
+    assert_eq!(scene.lights.len(), 4096);
+    let g = gbuffer_of(&scene);
+    let gpu = image::read_exr(Path::new(&d.join("big.exr"))).unwrap();
+    let rgba = gpu.rgba().unwrap();
+    let band = frame["band_rows"].as_u64().unwrap() as u32;
+    let bands = frame["bands"].as_u64().unwrap() as u32;
+    assert!(bands > 1, "the frame must be banded");
+    // The rows either side of three band edges, and the first and last.
+    let mut sampled = vec![0..1, 8191..8192];
+    for b in [1, bands / 2, bands - 1] {
+        sampled.push(b * band - 1..b * band + 1);
+    }
+    for rows in sampled {
+        assert_rows_match(&scene, &g, &rgba, rows);
+    }
+    println!(
+        "8192x8192, 4096 ranged lights: {bands} bands of {band} rows; device {:.1} s, wall {:.1} s; \
+         peak resident {:.2} GiB; peak device memory {:.0} MiB",
+        frame["device_time_ms"].as_f64().unwrap() / 1e3,
+        frame["wall_time_ms"].as_f64().unwrap() / 1e3,
+        summary["peak_rss_bytes"].as_f64().unwrap() / (1u64 << 30) as f64,
+        peak_device as f64 / (1u64 << 20) as f64,
+    );
+}
