@@ -6,10 +6,12 @@
 //! cluster relies on (every frame rendered by exactly one shard, frame
 //! numbers that do not depend on the shard) can be tested on their own.
 
+mod in_flight;
 mod manifest;
 mod resident;
 mod shard;
 
+pub use in_flight::InFlight;
 pub use manifest::{FrameEntry, load_manifest};
 pub use resident::{Resident, resident};
 pub use shard::Shard;

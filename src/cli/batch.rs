@@ -5,13 +5,16 @@
 //! thread shading on the device, and a writer (EXR encode and atomic
 //! write, and all reporting). Each channel holds one frame, so at most five
 //! frames are in flight (one being loaded, one queued, one shading, one
-//! queued, one being written) and host memory stays bounded whatever the
-//! batch's length. A frame that fails in any stage is reported by the
+//! queued, one being written); and the loader waits while the frames
+//! loaded and not yet written hold more than [`PIXELS_IN_FLIGHT`] pixels,
+//! so huge frames go one at a time. Host memory stays bounded whatever
+//! the batch's length and its frames' sizes. A frame that fails in any stage is reported by the
 //! writer, in frame order, and the others go on; the exit code is 1 if any
 //! failed.
 
 use std::io::IsTerminal as _;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::time::{Duration, Instant};
 
@@ -19,7 +22,7 @@ use anyhow::{Context as _, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use vkshade::batch::{FrameEntry, Resident, Shard, load_manifest, resident};
+use vkshade::batch::{FrameEntry, InFlight, Resident, Shard, load_manifest, resident};
 use vkshade::gbuffer::GBuffer;
 use vkshade::gpu::{Context, GpuShader, RenderOptions};
 use vkshade::image::{self, HeaderInfo, Rendered};
@@ -29,6 +32,9 @@ use super::{DeviceArgs, EXIT_FAILED, EXIT_OK, Exit, ShadeArgs};
 
 /// Frames each channel between two stages holds.
 const QUEUED_FRAMES: usize = 1;
+/// Pixels of loaded, unwritten frames beyond which the loader waits
+/// (about 4.5 GiB of host memory at 70 bytes a pixel).
+const PIXELS_IN_FLIGHT: u64 = 64 << 20;
 
 #[derive(Args, Debug)]
 pub struct BatchArgs {
@@ -92,6 +98,8 @@ enum Shaded {
         entry: FrameEntry,
         started: Instant,
         error: String,
+        /// Pixels it held in flight (0 if it never loaded).
+        pixels: u64,
     },
 }
 
@@ -246,15 +254,20 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     let (load_tx, load_rx) =
         sync_channel::<Result<Loaded, (FrameEntry, Instant, String)>>(QUEUED_FRAMES);
     let (shade_tx, shade_rx) = sync_channel::<Shaded>(QUEUED_FRAMES);
-    let loader = std::thread::Builder::new()
-        .name("vkshade-load".into())
-        .spawn(move || load_stage(todo, load_tx))
-        .context("starting the loader thread")?;
+    let in_flight = Arc::new(InFlight::new(PIXELS_IN_FLIGHT));
+    let loader = {
+        let in_flight = in_flight.clone();
+        std::thread::Builder::new()
+            .name("vkshade-load".into())
+            .spawn(move || load_stage(todo, load_tx, &in_flight))
+    }
+    .context("starting the loader thread")?;
     let writer = {
         let (half, aovs) = (args.half, args.aovs);
+        let in_flight = in_flight.clone();
         std::thread::Builder::new()
             .name("vkshade-write".into())
-            .spawn(move || write_stage(shade_rx, half, aovs, reporter))
+            .spawn(move || write_stage(shade_rx, half, aovs, reporter, &in_flight))
             .context("starting the writer thread")?
     };
 
@@ -337,18 +350,22 @@ fn print_summary(s: &Summary) {
 
 type LoadResult = Result<Loaded, (FrameEntry, Instant, String)>;
 
-fn load_stage(frames: Vec<FrameEntry>, to_shader: SyncSender<LoadResult>) {
+fn load_stage(frames: Vec<FrameEntry>, to_shader: SyncSender<LoadResult>, in_flight: &InFlight) {
     for entry in frames {
+        in_flight.admit();
         let started = Instant::now();
         let loaded = Scene::load(&entry.scene)
             .and_then(|scene| GBuffer::for_scene(&scene).map(|g| (scene, g)));
         let message = match loaded {
-            Ok((scene, gbuffer)) => Ok(Loaded {
-                entry,
-                scene,
-                gbuffer,
-                started,
-                load: started.elapsed(),
+            Ok((scene, gbuffer)) => Ok({
+                in_flight.hold(gbuffer.pixel_count() as u64);
+                Loaded {
+                    entry,
+                    scene,
+                    gbuffer,
+                    started,
+                    load: started.elapsed(),
+                }
             }),
             Err(e) => Err((entry, started, e.to_string())),
         };
@@ -371,6 +388,7 @@ fn shade_stage(
                 entry,
                 started,
                 error,
+                pixels: 0,
             },
             Ok(f) => {
                 let shading = Instant::now();
@@ -397,6 +415,7 @@ fn shade_stage(
                         entry: f.entry,
                         started: f.started,
                         error: e.to_string(),
+                        pixels: f.gbuffer.pixel_count() as u64,
                     },
                 }
                 // The G-buffer is dropped here, before the next is taken.
@@ -421,6 +440,7 @@ fn write_stage(
     half: bool,
     aovs: bool,
     reporter: Reporter,
+    in_flight: &InFlight,
 ) -> (Tally, Reporter) {
     let mut tally = Tally::default();
     for shaded in from_shader {
@@ -429,7 +449,9 @@ fn write_stage(
                 entry,
                 started,
                 error,
+                pixels,
             } => {
+                in_flight.release(pixels);
                 tally.failed += 1;
                 let mut line = FrameLine::new(&entry, "failed");
                 line.wall_time_ms = Some(ms(started.elapsed()));
@@ -456,6 +478,7 @@ fn write_stage(
                 let write = writing.elapsed();
                 let (w, h) = (image.width, image.height);
                 drop(image);
+                in_flight.release(w as u64 * h as u64);
                 let mut line = FrameLine::new(&entry, "rendered");
                 line.wall_time_ms = Some(ms(started.elapsed()));
                 match written {

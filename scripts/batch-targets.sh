@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Measures the batch targets of the README on the default device:
+#   1. 100 frames at 1280x720 with 256 ranged lights each, as one batch and
+#      as 100 separate `vkshade render` runs, and the batch's wall time
+#      against its slowest stage summed over the frames;
+#   2. resident memory after 100 and after 1,000 frames of one batch.
+# Usage: scripts/batch-targets.sh [VKSHADE] [WORKDIR]   (FRAMES_LONG=1000)
+set -euo pipefail
+bin="${1:-${CARGO_TARGET_DIR:-target}/release/vkshade}"
+work="${2:-$(mktemp -d)}"
+long="${FRAMES_LONG:-1000}"
+mkdir -p "$work"
+cd "$work"
+for k in $(seq 0 99); do
+    cat > "s$k.json" <<SCENE
+{"camera": {"position": [0, 2.6, 7.8]}, "ambient": [0.02, 0.02, 0.02],
+ "materials": [{"diffuse": [0.8, 0.2, 0.2], "exponent": 64, "ks": 0.5}, {"exponent": 200}],
+ "light_sets": [{"kind": "point", "count": 256, "seed": $k,
+   "bounds": {"min": [-5, 0.2, -5], "max": [5, 2.5, 5]}, "range": [0.5, 2.0], "luminance": [0.2, 0.6]}],
+ "gbuffer": {"procedural": {"preset": "demo", "width": 1280, "height": 720}}}
+SCENE
+done
+python3 - "$long" <<'PY'
+import json, sys
+n = int(sys.argv[1])
+json.dump([{"scene": f"s{k}.json", "output": f"batch/f{k:03d}.exr"} for k in range(100)], open("m100.json", "w"))
+json.dump([{"scene": f"s{k % 100}.json", "output": f"long/f{k:04d}.exr"} for k in range(n)], open("mlong.json", "w"))
+PY
+
+start=$(date +%s.%N)
+for k in $(seq 0 99); do
+    "$bin" render "s$k.json" -o "single$k.exr" > /dev/null
+done
+separate=$(echo "$(date +%s.%N) - $start" | bc)
+
+"$bin" batch m100.json --json 2> /dev/null > batch100.jsonl
+python3 - "$separate" <<'PY'
+import json, sys
+separate = float(sys.argv[1])
+s = json.loads(open("batch100.jsonl").read().splitlines()[-1])["summary"]
+slowest = max(s["load_s"], s["shade_s"], s["write_s"])
+print(f"100 separate renders: {separate:.1f} s")
+print(f"one batch: {s['wall_time_s']:.1f} s ({separate / s['wall_time_s']:.2f}x faster)")
+print(f"stage sums: load {s['load_s']:.1f} s, shade {s['shade_s']:.1f} s "
+      f"(device {s['device_time_s']:.1f} s), write {s['write_s']:.1f} s; "
+      f"wall / slowest stage = {s['wall_time_s'] / slowest:.2f}")
+print(f"peak resident {s['peak_rss_bytes'] / 2**20:.0f} MiB, peak device memory {s['peak_device_bytes'] / 2**20:.0f} MiB")
+PY
+
+"$bin" batch mlong.json --json 2> /dev/null > batchlong.jsonl
+python3 - "$long" <<'PY'
+import json, sys
+n = int(sys.argv[1])
+lines = [json.loads(l) for l in open("batchlong.jsonl")]
+frames = [l for l in lines if "frame" in l]
+s = lines[-1]["summary"]
+at = lambda k: frames[k - 1]["rss_bytes"] / 2**20
+print(f"resident after 100 frames {at(100):.0f} MiB, after {n}: {at(n):.0f} MiB "
+      f"({(at(n) / at(100) - 1) * 100:+.1f}%); peak {s['peak_rss_bytes'] / 2**20:.0f} MiB; "
+      f"{s['rendered']} rendered, {s['failed']} failed, live objects at exit {s['live_objects_at_exit']}")
+PY

@@ -1,0 +1,82 @@
+//! A bound on the pixels a pipelined batch holds at once.
+//!
+//! The stages of `vkshade batch` are joined by channels that hold one frame
+//! each, which bounds the frames in flight (five) but not their size: five
+//! 16384 × 16384 frames would need tens of GiB. So the loader also waits,
+//! before reading the next frame, until the frames already loaded and not
+//! yet written hold fewer pixels than a budget. Small frames never wait;
+//! frames beyond the budget go one at a time.
+
+use std::sync::{Condvar, Mutex};
+
+/// Pixels held by frames between loading and writing.
+pub struct InFlight {
+    budget: u64,
+    held: Mutex<u64>,
+    changed: Condvar,
+}
+
+impl InFlight {
+    pub fn new(budget_pixels: u64) -> InFlight {
+        InFlight {
+            budget: budget_pixels,
+            held: Mutex::new(0),
+            changed: Condvar::new(),
+        }
+    }
+
+    /// Waits until the frames held are under the budget.
+    pub fn admit(&self) {
+        let mut held = self.held.lock().unwrap_or_else(|p| p.into_inner());
+        while *held >= self.budget {
+            held = self.changed.wait(held).unwrap_or_else(|p| p.into_inner());
+        }
+    }
+
+    /// A frame of `pixels` was loaded.
+    pub fn hold(&self, pixels: u64) {
+        *self.held.lock().unwrap_or_else(|p| p.into_inner()) += pixels;
+    }
+
+    /// A frame of `pixels` was written (or failed).
+    pub fn release(&self, pixels: u64) {
+        let mut held = self.held.lock().unwrap_or_else(|p| p.into_inner());
+        *held = held.saturating_sub(pixels);
+        self.changed.notify_all();
+    }
+
+    /// Pixels held now.
+    pub fn held(&self) -> u64 {
+        *self.held.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    #[test]
+    fn a_frame_over_the_budget_waits_for_the_last_to_be_written() {
+        let f = Arc::new(InFlight::new(100));
+        f.admit(); // nothing held
+        f.hold(60);
+        f.admit(); // 60 < 100
+        f.hold(60);
+        let admitted = Arc::new(AtomicBool::new(false));
+        let waiter = {
+            let (f, admitted) = (f.clone(), admitted.clone());
+            std::thread::spawn(move || {
+                f.admit();
+                admitted.store(true, Ordering::SeqCst);
+            })
+        };
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        assert!(!admitted.load(Ordering::SeqCst), "admitted over the budget");
+        f.release(60);
+        waiter.join().unwrap();
+        assert!(admitted.load(Ordering::SeqCst));
+        assert_eq!(f.held(), 60);
+    }
+}
