@@ -54,8 +54,17 @@ n = int(sys.argv[1])
 lines = [json.loads(l) for l in open("batchlong.jsonl")]
 frames = [l for l in lines if "frame" in l]
 s = lines[-1]["summary"]
-at = lambda k: frames[k - 1]["rss_bytes"] / 2**20
-print(f"resident after 100 frames {at(100):.0f} MiB, after {n}: {at(n):.0f} MiB "
-      f"({(at(n) / at(100) - 1) * 100:+.1f}%); peak {s['peak_rss_bytes'] / 2**20:.0f} MiB; "
-      f"{s['rendered']} rendered, {s['failed']} failed, live objects at exit {s['live_objects_at_exit']}")
+# A single frame's figure depends on what else is in flight at that moment
+# (the last frames, with the pipeline draining, hold less), so compare the
+# median and the largest over the first and the last hundred frames.
+def window(a, b):
+    rss = sorted(f["rss_bytes"] / 2**20 for f in frames[a:b])
+    return rss[len(rss) // 2], rss[-1]
+m0, x0 = window(0, 100)
+m1, x1 = window(n - 100, n)
+print(f"resident over frames 1-100: median {m0:.0f} MiB, largest {x0:.0f} MiB; "
+      f"over frames {n - 99}-{n}: median {m1:.0f} MiB ({(m1 / m0 - 1) * 100:+.1f}%), "
+      f"largest {x1:.0f} MiB ({(x1 / x0 - 1) * 100:+.1f}%); peak {s['peak_rss_bytes'] / 2**20:.0f} MiB")
+print(f"{s['rendered']} rendered in {s['wall_time_s']:.0f} s, {s['failed']} failed, "
+      f"live Vulkan objects at exit {s['live_objects_at_exit']}")
 PY
