@@ -48,24 +48,21 @@ fn oracle_rows_are_the_rows_of_the_whole_frame() {
     assert_eq!(oracle::render_rows(&s, &g, 25..40, false).height, 5);
 }
 
-#[test]
-#[ignore = "minutes on lavapipe; run by hand to measure"]
-fn an_8192_square_frame_with_4096_ranged_lights() {
+/// Renders a `w`×`h` frame lit by `light_sets` (JSON) with `vkshade batch`,
+/// checks it against the oracle on the rows either side of three band
+/// edges and the first and last rows, and prints what it took.
+fn check_large_frame(w: u32, h: u32, light_sets: &str, lights: usize) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let scene_text = r#"{
-  "camera": { "position": [0, 2.6, 7.8] },
+    let scene_text = format!(
+        r#"{{
+  "camera": {{ "position": [0, 2.6, 7.8] }},
   "ambient": [0.02, 0.02, 0.02],
-  "materials": [ { "diffuse": [0.8, 0.2, 0.2], "exponent": 64, "ks": 0.5 }, { "exponent": 200 } ],
-  "light_sets": [ { "kind": "point", "count": 3072, "seed": 11,
-                    "bounds": { "min": [-5, 0.2, -5], "max": [5, 2.5, 5] },
-                    "range": [0.4, 1.5], "luminance": [0.05, 0.3] },
-                  { "kind": "spot", "count": 1024, "seed": 12,
-                    "bounds": { "min": [-5, 0.5, -5], "max": [5, 3, 5] },
-                    "range": [1, 3], "luminance": [0.1, 0.5],
-                    "cone_angle": [20, 90], "exponent": [1, 20] } ],
-  "gbuffer": { "procedural": { "preset": "demo", "width": 8192, "height": 8192 } }
-}"#;
+  "materials": [ {{ "diffuse": [0.8, 0.2, 0.2], "exponent": 64, "ks": 0.5 }}, {{ "exponent": 200 }} ],
+  "light_sets": {light_sets},
+  "gbuffer": {{ "procedural": {{ "preset": "demo", "width": {w}, "height": {h} }} }}
+}}"#
+    );
     std::fs::write(d.join("big.json"), scene_text).unwrap();
     std::fs::write(
         d.join("frames.json"),
@@ -90,15 +87,14 @@ fn an_8192_square_frame_with_4096_ranged_lights() {
     );
 
     let scene = Scene::load(&d.join("big.json")).unwrap();
-    assert_eq!(scene.lights.len(), 4096);
+    assert_eq!(scene.lights.len(), lights);
     let g = gbuffer_of(&scene);
     let gpu = image::read_exr(Path::new(&d.join("big.exr"))).unwrap();
     let rgba = gpu.rgba().unwrap();
     let band = frame["band_rows"].as_u64().unwrap() as u32;
     let bands = frame["bands"].as_u64().unwrap() as u32;
     assert!(bands > 1, "the frame must be banded");
-    // The rows either side of three band edges, and the first and last.
-    let mut sampled = vec![0..1, 8191..8192];
+    let mut sampled = vec![0..1, h - 1..h];
     for b in [1, bands / 2, bands - 1] {
         sampled.push(b * band - 1..b * band + 1);
     }
@@ -106,11 +102,33 @@ fn an_8192_square_frame_with_4096_ranged_lights() {
         assert_rows_match(&scene, &g, &rgba, rows);
     }
     println!(
-        "8192x8192, 4096 ranged lights: {bands} bands of {band} rows; device {:.1} s, wall {:.1} s; \
+        "{w}x{h}, {lights} ranged lights: {bands} bands of {band} rows; device {:.1} s, wall {:.1} s; \
          peak resident {:.2} GiB; peak device memory {:.0} MiB",
         frame["device_time_ms"].as_f64().unwrap() / 1e3,
         frame["wall_time_ms"].as_f64().unwrap() / 1e3,
         summary["peak_rss_bytes"].as_f64().unwrap() / (1u64 << 30) as f64,
         peak_device as f64 / (1u64 << 20) as f64,
     );
+}
+
+const POINTS_AND_SPOTS: &str = r#"[
+  { "kind": "point", "count": 3072, "seed": 11,
+    "bounds": { "min": [-5, 0.2, -5], "max": [5, 2.5, 5] },
+    "range": [0.4, 1.5], "luminance": [0.05, 0.3] },
+  { "kind": "spot", "count": 1024, "seed": 12,
+    "bounds": { "min": [-5, 0.5, -5], "max": [5, 3, 5] },
+    "range": [1, 3], "luminance": [0.1, 0.5],
+    "cone_angle": [20, 90], "exponent": [1, 20] } ]"#;
+
+#[test]
+#[ignore = "about a minute on lavapipe, 4.5 GiB of host memory; run by hand to measure"]
+fn an_8192_square_frame_with_4096_ranged_lights() {
+    check_large_frame(8192, 8192, POINTS_AND_SPOTS, 4096);
+}
+
+#[test]
+#[ignore = "a minute on lavapipe; run by hand to measure"]
+fn a_frame_16384_wide_and_one_16384_tall() {
+    check_large_frame(16384, 1024, POINTS_AND_SPOTS, 4096);
+    check_large_frame(512, 16384, POINTS_AND_SPOTS, 4096);
 }

@@ -158,32 +158,34 @@ pub fn render(p: &Procedural, camera: &Camera, material_count: usize) -> GBuffer
 
     let mut g = GBuffer::empty(p.width, p.height);
     let material_count = material_count.max(1) as u32;
-    let rows: Vec<_> = (0..h)
-        .into_par_iter()
-        .map(|y| {
-            (0..w)
-                .map(|x| {
-                    let (o, d) = ray(x, y);
-                    objects
-                        .iter()
-                        .filter_map(|obj| {
-                            intersect(&obj.shape, o, d).map(|(t, n)| (t, n, obj.material))
-                        })
-                        .min_by(|a, b| a.0.total_cmp(&b.0))
-                        .map(|(t, n, m)| (o + t * d, n, m))
-                })
-                .collect::<Vec<_>>()
-        })
-        .collect();
-    for (y, row) in rows.into_iter().enumerate() {
-        for (x, hit) in row.into_iter().enumerate() {
-            if let Some((pos, n, m)) = hit {
-                let i = y * w + x;
-                g.position[i] = pos.as_vec3().to_array();
-                g.normal[i] = n.as_vec3().to_array();
-                g.material[i] = m % material_count;
+    // Each row is cast straight into the G-buffer: no per-pixel f64 hits
+    // are kept, so host memory is the G-buffer's 28 bytes a pixel.
+    let GBuffer {
+        position,
+        normal,
+        material,
+        ..
+    } = &mut g;
+    position
+        .par_chunks_mut(w.max(1))
+        .zip(normal.par_chunks_mut(w.max(1)))
+        .zip(material.par_chunks_mut(w.max(1)))
+        .enumerate()
+        .for_each(|(y, ((pos_row, n_row), m_row))| {
+            for x in 0..w {
+                let (o, d) = ray(x, y);
+                let hit = objects
+                    .iter()
+                    .filter_map(|obj| {
+                        intersect(&obj.shape, o, d).map(|(t, n)| (t, n, obj.material))
+                    })
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                if let Some((t, n, m)) = hit {
+                    pos_row[x] = (o + t * d).as_vec3().to_array();
+                    n_row[x] = n.as_vec3().to_array();
+                    m_row[x] = m % material_count;
+                }
             }
-        }
-    }
+        });
     g
 }
