@@ -132,3 +132,9 @@ fn a_frame_16384_wide_and_one_16384_tall() {
     check_large_frame(16384, 1024, POINTS_AND_SPOTS, 4096);
     check_large_frame(512, 16384, POINTS_AND_SPOTS, 4096);
 }
+
+#[test]
+#[ignore = "minutes on lavapipe, about 12 GiB of host memory; run by hand to measure"]
+fn a_16384_square_frame() {
+    check_large_frame(16384, 16384, POINTS_AND_SPOTS, 4096);
+}

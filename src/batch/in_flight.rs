@@ -12,7 +12,8 @@ use std::sync::{Condvar, Mutex};
 /// Pixels held by frames between loading and writing.
 pub struct InFlight {
     budget: u64,
-    held: Mutex<u64>,
+    /// Pixels held, and whether the batch is over (nothing waits then).
+    held: Mutex<(u64, bool)>,
     changed: Condvar,
 }
 
@@ -20,34 +21,42 @@ impl InFlight {
     pub fn new(budget_pixels: u64) -> InFlight {
         InFlight {
             budget: budget_pixels,
-            held: Mutex::new(0),
+            held: Mutex::new((0, false)),
             changed: Condvar::new(),
         }
     }
 
-    /// Waits until the frames held are under the budget.
+    /// Waits until the frames held are under the budget, or the batch is
+    /// closed.
     pub fn admit(&self) {
         let mut held = self.held.lock().unwrap_or_else(|p| p.into_inner());
-        while *held >= self.budget {
+        while held.0 >= self.budget && !held.1 {
             held = self.changed.wait(held).unwrap_or_else(|p| p.into_inner());
         }
     }
 
     /// A frame of `pixels` was loaded.
     pub fn hold(&self, pixels: u64) {
-        *self.held.lock().unwrap_or_else(|p| p.into_inner()) += pixels;
+        self.held.lock().unwrap_or_else(|p| p.into_inner()).0 += pixels;
     }
 
     /// A frame of `pixels` was written (or failed).
     pub fn release(&self, pixels: u64) {
         let mut held = self.held.lock().unwrap_or_else(|p| p.into_inner());
-        *held = held.saturating_sub(pixels);
+        held.0 = held.0.saturating_sub(pixels);
+        self.changed.notify_all();
+    }
+
+    /// The later stages have stopped: let a waiting loader go on (and find
+    /// its channel closed) rather than wait for releases that never come.
+    pub fn close(&self) {
+        self.held.lock().unwrap_or_else(|p| p.into_inner()).1 = true;
         self.changed.notify_all();
     }
 
     /// Pixels held now.
     pub fn held(&self) -> u64 {
-        *self.held.lock().unwrap_or_else(|p| p.into_inner())
+        self.held.lock().unwrap_or_else(|p| p.into_inner()).0
     }
 }
 
@@ -78,5 +87,10 @@ mod tests {
         waiter.join().unwrap();
         assert!(admitted.load(Ordering::SeqCst));
         assert_eq!(f.held(), 60);
+
+        // Closed, nothing waits.
+        f.hold(100);
+        f.close();
+        f.admit();
     }
 }

@@ -33,7 +33,7 @@ use super::{DeviceArgs, EXIT_FAILED, EXIT_OK, Exit, ShadeArgs};
 /// Frames each channel between two stages holds.
 const QUEUED_FRAMES: usize = 1;
 /// Pixels of loaded, unwritten frames beyond which the loader waits
-/// (about 4.5 GiB of host memory at 70 bytes a pixel).
+/// (under 3 GiB of host memory at 45 bytes a pixel).
 const PIXELS_IN_FLIGHT: u64 = 64 << 20;
 
 #[derive(Args, Debug)]
@@ -273,6 +273,7 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
 
     let mut shader = GpuShader::new(&ctx)?;
     shade_stage(&mut shader, &device, &options, load_rx, shade_tx);
+    in_flight.close();
     drop(shader);
     let live_objects_at_exit = ctx.live_objects();
 
