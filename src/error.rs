@@ -46,6 +46,11 @@ pub enum Error {
     #[error("{0} Vulkan validation message(s) were reported (see stderr)")]
     Validation(u32),
 
+    /// SIGINT or SIGTERM (the signal number) asked the work to stop
+    /// (`cancel.rs`).
+    #[error("stopped by {}; no output written", crate::cancel::signal_name(*.0))]
+    Cancelled(i32),
+
     /// A bug in vkshade rather than in its input.
     #[error("internal error: {0}")]
     Internal(String),

@@ -10,14 +10,30 @@
 //! never makes a write panic.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use ::exr::meta::attribute::Text;
 
 use crate::error::{Error, Result};
 
-/// The largest image accepted, in pixels (16384 × 16384), for the display
-/// window and for every part's data window.
+/// The default largest image accepted, in pixels (16384 × 16384), for the
+/// display window and for every part's data window.
 pub const MAX_PIXELS: u64 = 16384 * 16384;
+
+/// The limit in force: [`MAX_PIXELS`] unless a command's `--max-pixels`
+/// changed it. Process-wide, so that every reader (G-buffers, images to
+/// compare, `--check` references) refuses the same sizes.
+static LIMIT: AtomicU64 = AtomicU64::new(MAX_PIXELS);
+
+/// Sets the largest image, in pixels, that EXR readers accept.
+pub fn set_max_pixels(pixels: u64) {
+    LIMIT.store(pixels, Ordering::Relaxed);
+}
+
+/// The largest image, in pixels, that EXR readers accept.
+pub fn max_pixels() -> u64 {
+    LIMIT.load(Ordering::Relaxed)
+}
 
 /// A file that could not be read as an EXR.
 pub(crate) fn read_error(path: &Path, e: ::exr::error::Error) -> Error {
@@ -44,17 +60,21 @@ pub(crate) fn write_error(path: &Path, e: ::exr::error::Error) -> Error {
 pub(crate) fn check_size(path: &Path) -> Result<()> {
     let meta =
         ::exr::meta::MetaData::read_from_file(path, false).map_err(|e| read_error(path, e))?;
+    let limit = max_pixels();
     for (i, header) in meta.headers.iter().enumerate() {
         let display = header.shared_attributes.display_window.size;
         let data = header.layer_size;
         for (what, size) in [("display window", display), ("data window", data)] {
-            if size.0 as u64 * size.1 as u64 > MAX_PIXELS {
+            if size.0 as u64 * size.1 as u64 > limit {
                 return Err(Error::input(
                     path.display().to_string(),
                     format!("part {i} header"),
                     format!(
-                        "the {what} is {}x{}, more than the {MAX_PIXELS} pixels allowed",
-                        size.0, size.1
+                        "the {what} is {}x{} = {} pixels, more than the {limit} allowed \
+                         (--max-pixels); refused before reading any pixel",
+                        size.0,
+                        size.1,
+                        size.0 as u64 * size.1 as u64
                     ),
                 ));
             }

@@ -10,6 +10,7 @@
 #![warn(unsafe_op_in_unsafe_fn)]
 
 pub mod bench;
+pub mod cancel;
 pub mod error;
 mod exrfile;
 pub mod gbuffer;
@@ -20,4 +21,4 @@ pub mod output;
 pub mod scene;
 
 pub use error::{Error, Result};
-pub use exrfile::MAX_PIXELS;
+pub use exrfile::{MAX_PIXELS, max_pixels, set_max_pixels};

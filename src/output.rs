@@ -2,6 +2,17 @@
 //! in the destination folder and is renamed into place once complete, so a
 //! crash, a kill or a full disk never leaves a truncated file under the
 //! final name (CLI.md).
+//!
+//! An output path that already exists and is not a regular file (a
+//! character device such as `/dev/null` or `/dev/full`, a FIFO, a
+//! terminal) cannot be renamed onto: replacing a device node with a file
+//! would be wrong, and as root it would succeed. Such a path is a stream,
+//! so it is written directly, and a failed write (`/dev/full`: no space
+//! left on device) is an error that names it; no file is left either way.
+//!
+//! While a temporary file exists it is registered with `cancel.rs`, so
+//! that a SIGINT or SIGTERM that has to end the process deletes it too;
+//! a stop asked for before the rename fails the write instead.
 
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -15,6 +26,11 @@ pub fn write_atomic<F>(path: &Path, fill: F) -> Result<()>
 where
     F: FnOnce(&mut BufWriter<&mut std::fs::File>) -> Result<()>,
 {
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() && !meta.is_dir() {
+            return write_stream(path, fill);
+        }
+    }
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -28,13 +44,45 @@ where
         .prefix(&format!(".{name}."))
         .suffix(".tmp")
         .tempfile_in(dir)
-        .map_err(|e| Error::io(path, e))?;
+        .map_err(|e| {
+            // tempfile's message names the random temporary name; the
+            // folder is what the user can do something about.
+            let cause = match e.raw_os_error() {
+                Some(code) => std::io::Error::from_raw_os_error(code).to_string(),
+                None => e.kind().to_string(),
+            };
+            let why = std::io::Error::new(
+                e.kind(),
+                format!(
+                    "cannot create a file in the folder {}: {cause}",
+                    dir.display()
+                ),
+            );
+            Error::io(path, why)
+        })?;
+    let _registered = crate::cancel::TempGuard::new(tmp.path());
     {
         let mut w = BufWriter::new(tmp.as_file_mut());
         fill(&mut w)?;
         w.flush().map_err(|e| Error::io(path, e))?;
     }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
+    crate::cancel::check()?;
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    Ok(())
+}
+
+/// Writes straight to an existing non-regular file (a device, a FIFO).
+fn write_stream<F>(path: &Path, fill: F) -> Result<()>
+where
+    F: FnOnce(&mut BufWriter<&mut std::fs::File>) -> Result<()>,
+{
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| Error::io(path, e))?;
+    let mut w = BufWriter::new(&mut file);
+    fill(&mut w)?;
+    w.flush().map_err(|e| Error::io(path, e))?;
     Ok(())
 }

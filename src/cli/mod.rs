@@ -36,6 +36,10 @@ pub const EXIT_USAGE: u8 = 64;
     With no command, renders the built-in demo scene to vkshade-demo.exr and vkshade-demo.png."
 )]
 struct Cli {
+    /// Refuse any EXR input (G-buffer, image to compare, --check reference)
+    /// whose header claims more pixels than this, before reading pixels.
+    #[arg(long, global = true, value_name = "PIXELS", default_value_t = vkshade::MAX_PIXELS)]
+    max_pixels: u64,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -125,6 +129,10 @@ pub fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    vkshade::set_max_pixels(cli.max_pixels);
+    if let Err(e) = vkshade::cancel::install_handlers() {
+        eprintln!("vkshade: warning: {e}; SIGINT and SIGTERM will not clean up");
+    }
     let result = match cli.command {
         None => render::demo(),
         Some(Command::Render(args)) => render::run(args),
@@ -163,6 +171,8 @@ fn message(e: &anyhow::Error) -> String {
 fn exit_code(e: &anyhow::Error) -> u8 {
     match e.chain().find_map(|c| c.downcast_ref::<Error>()) {
         Some(Error::NoVulkan(_)) => EXIT_NO_VULKAN,
+        // The shells' convention for a process ended by a signal.
+        Some(Error::Cancelled(signal)) => u8::try_from(128 + signal).unwrap_or(EXIT_FAILED),
         _ => EXIT_FAILED,
     }
 }
@@ -185,8 +195,12 @@ impl Outputs {
 
 impl Drop for Outputs {
     fn drop(&mut self) {
+        // Only regular files: an output that is a device (`-o /dev/null`)
+        // was written as a stream and must never be deleted.
         for p in &self.0 {
-            let _ = std::fs::remove_file(p);
+            if std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
+                let _ = std::fs::remove_file(p);
+            }
         }
     }
 }

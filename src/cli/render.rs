@@ -2,6 +2,7 @@
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
@@ -115,6 +116,7 @@ fn shade(
     backend: Backend,
     device: &DeviceArgs,
     options: &RenderOptions,
+    opened: Option<Arc<Context>>,
 ) -> Result<Frame> {
     match backend {
         Backend::Cpu => Ok(Frame {
@@ -123,7 +125,10 @@ fn shade(
             device_time: None,
         }),
         Backend::Gpu => {
-            let ctx = Context::new(&device.options())?;
+            let ctx = match opened {
+                Some(ctx) => ctx,
+                None => Context::new(&device.options())?,
+            };
             let mut shader = GpuShader::new(&ctx)?;
             let (image, stats) = shader.render(scene, g, options)?;
             // Teardown can be validated too: check once everything is gone.
@@ -136,6 +141,37 @@ fn shade(
             })
         }
     }
+}
+
+/// Light counts below this always fit: Vulkan guarantees a
+/// maxStorageBufferRange of at least 128 MiB, two million 64-byte lights.
+const LIGHTS_THAT_ALWAYS_FIT: u64 = (128 << 20) / 64;
+
+/// Counts the lights a scene file asks for (explicit and generated) and,
+/// past what every device holds, opens the device and checks them against
+/// its limits. A file that does not parse is left to `Scene::load`, which
+/// reports it.
+fn check_light_count_early(scene: &Path, device: &DeviceArgs) -> Result<Option<Arc<Context>>> {
+    let Ok(text) = std::fs::read_to_string(scene) else {
+        return Ok(None);
+    };
+    let label = scene.display().to_string();
+    let Ok(file) = vkshade::scene::parse_file(&text, &label) else {
+        return Ok(None);
+    };
+    let count = file.lights.len() as u64
+        + file
+            .light_sets
+            .iter()
+            .map(|s| s.count.min(vkshade::scene::MAX_SET_COUNT))
+            .sum::<u64>();
+    if count <= LIGHTS_THAT_ALWAYS_FIT {
+        return Ok(None);
+    }
+    let ctx = Context::new(&device.options())?;
+    vkshade::gpu::check_light_count(&ctx, count)
+        .with_context(|| format!("{label}: lights and light_sets"))?;
+    Ok(Some(ctx))
 }
 
 /// How a frame is written.
@@ -204,6 +240,12 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         Some(path) => Some(image::read_exr(path)?),
         None => None,
     };
+    // A scene with millions of lights is checked against the device's
+    // limits before they are generated (seconds and gigabytes at 16M).
+    let opened = match args.backend {
+        Backend::Gpu => check_light_count_early(&args.scene, &args.device)?,
+        Backend::Cpu => None,
+    };
     let scene = Scene::load(&args.scene)?;
     let g = GBuffer::for_scene(&scene)?;
     let options = RenderOptions {
@@ -213,7 +255,7 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         culling: !args.no_culling,
         max_list_entries: None,
     };
-    let mut frame = shade(&scene, &g, args.backend, &args.device, &options)?;
+    let mut frame = shade(&scene, &g, args.backend, &args.device, &options, opened)?;
     let mut outputs = Outputs::default();
     let to = WriteArgs {
         output: &args.output,
@@ -318,7 +360,14 @@ pub fn demo() -> Result<Exit> {
     let scene = Scene::demo()?;
     let g = GBuffer::for_scene(&scene)?;
     let device = DeviceArgs::default();
-    let mut frame = shade(&scene, &g, Backend::Gpu, &device, &RenderOptions::default())?;
+    let mut frame = shade(
+        &scene,
+        &g,
+        Backend::Gpu,
+        &device,
+        &RenderOptions::default(),
+        None,
+    )?;
     let (exr, png) = (
         PathBuf::from("vkshade-demo.exr"),
         PathBuf::from("vkshade-demo.png"),

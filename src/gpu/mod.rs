@@ -21,4 +21,4 @@ pub use context::{
 };
 pub use cull::{LightGrid, bounding_sphere};
 pub use roofline::{Roofline, measure as measure_roofline};
-pub use shade::{BAND_BYTES_CAP, FrameStats, GpuShader, RenderOptions};
+pub use shade::{BAND_BYTES_CAP, FrameStats, GpuShader, RenderOptions, check_light_count};

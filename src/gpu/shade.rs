@@ -196,6 +196,45 @@ pub struct GpuShader {
     staging_pixels: Vec<GpuPixel>,
 }
 
+impl Drop for GpuShader {
+    fn drop(&mut self) {
+        // SAFETY: a render that stopped early (a timeout, a SIGINT) may have
+        // left a submission running that reads the buffers dropped next;
+        // waiting for the device first makes their destruction legal.
+        unsafe {
+            let _ = self.ctx.device.device_wait_idle();
+        }
+    }
+}
+
+/// Checks, before any light is generated or uploaded, that `count` lights
+/// fit the device's light buffer: one storage buffer and one texel view of
+/// `GpuLight`s. The error gives the memory needed and the limit.
+pub fn check_light_count(ctx: &Context, count: u64) -> Result<()> {
+    let light_bytes = std::mem::size_of::<super::types::GpuLight>() as u64;
+    let bytes = count.saturating_mul(light_bytes);
+    let limit = ctx.info.max_storage_buffer_range;
+    if bytes > limit {
+        return Err(Error::Memory(format!(
+            "{count} lights need {} for the light buffer, more than the device's \
+             maxStorageBufferRange of {} (at most {} lights)",
+            human_bytes(bytes),
+            human_bytes(limit),
+            limit / light_bytes
+        )));
+    }
+    let texels = bytes / 16;
+    let texel_limit = ctx.info.max_texel_buffer_elements;
+    if texels > texel_limit {
+        return Err(Error::Memory(format!(
+            "{count} lights need {texels} texels in one texel buffer, more than the \
+             device's maxTexelBufferElements of {texel_limit} (at most {} lights)",
+            texel_limit * 16 / light_bytes
+        )));
+    }
+    Ok(())
+}
+
 /// Makes `slot` hold a buffer of at least `bytes`, growing it if needed.
 fn ensure(
     ctx: &Arc<Context>,
@@ -501,6 +540,7 @@ impl GpuShader {
 
         let mut y0 = 0u32;
         while y0 < h {
+            crate::cancel::check()?;
             let rows = band.min(h - y0);
             let start = y0 as usize * w as usize;
             let count = rows as usize * w as usize;

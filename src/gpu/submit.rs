@@ -2,12 +2,15 @@
 //! wait with a timeout, read the device time.
 
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use ash::vk;
 
 use super::context::Context;
 use crate::error::{Error, Result};
+
+/// How often a fence wait looks at the cancellation flag.
+const CANCEL_POLL: Duration = Duration::from_millis(50);
 
 /// Timestamps one submission can take.
 pub const QUERIES: u32 = 4;
@@ -156,16 +159,26 @@ impl Submitter {
                 d.queue_submit(*queue, &submit, self.fence)
                     .map_err(Error::vk("vkQueueSubmit"))?;
             }
-            let timeout_ns = u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
-            match d.wait_for_fences(&[self.fence], true, timeout_ns) {
-                Ok(()) => {}
-                Err(vk::Result::TIMEOUT) => {
-                    return Err(Error::Timeout {
-                        what,
-                        timeout_ms: timeout.as_millis() as u64,
-                    });
+            // Waited in slices, so that a SIGINT (`cancel.rs`) is noticed
+            // within one slice even while a long dispatch runs.
+            let deadline = Instant::now() + timeout;
+            loop {
+                let left = deadline.saturating_duration_since(Instant::now());
+                let slice = left.min(CANCEL_POLL);
+                let slice_ns = u64::try_from(slice.as_nanos()).unwrap_or(u64::MAX);
+                match d.wait_for_fences(&[self.fence], true, slice_ns) {
+                    Ok(()) => break,
+                    Err(vk::Result::TIMEOUT) => {
+                        crate::cancel::check()?;
+                        if slice == left {
+                            return Err(Error::Timeout {
+                                what,
+                                timeout_ms: timeout.as_millis() as u64,
+                            });
+                        }
+                    }
+                    Err(e) => return Err(Error::vk("vkWaitForFences")(e)),
                 }
-                Err(e) => return Err(Error::vk("vkWaitForFences")(e)),
             }
             d.reset_fences(&[self.fence])
                 .map_err(Error::vk("vkResetFences"))?;

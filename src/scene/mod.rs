@@ -17,7 +17,7 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 pub use format::{Falloff, SpecularModel};
-pub use light_sets::generate as generate_light_set;
+pub use light_sets::{MAX_SET_COUNT, generate as generate_light_set};
 
 /// A validated scene.
 #[derive(Debug, Clone)]
@@ -169,9 +169,11 @@ pub fn parse_file(text: &str, label: &str) -> Result<format::SceneFile> {
     let mut de = serde_json::Deserializer::from_str(text);
     let file: format::SceneFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
+        let path = path.trim_end_matches(".?");
         let inner = e.into_inner();
         let at = format!("line {} column {}", inner.line(), inner.column());
-        let place = if path == "." || path.is_empty() {
+        // serde_path_to_error writes `?` where it lost track (a syntax error).
+        let place = if path == "." || path == "?" || path.is_empty() {
             at
         } else {
             format!("{path} ({at})")
