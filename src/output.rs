@@ -47,9 +47,11 @@ where
         .map_err(|e| {
             // tempfile's message names the random temporary name; the
             // folder is what the user can do something about.
-            let cause = match e.raw_os_error() {
-                Some(code) => std::io::Error::from_raw_os_error(code).to_string(),
-                None => e.kind().to_string(),
+            // (It hides the OS error's own text; asking about the folder
+            // gives it back where the folder is the problem.)
+            let cause = match std::fs::metadata(dir) {
+                Err(m) => m.to_string(),
+                Ok(_) => e.kind().to_string(),
             };
             let why = std::io::Error::new(
                 e.kind(),

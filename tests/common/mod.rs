@@ -269,6 +269,16 @@ pub fn vkshade(dir: &Path, args: &[&str]) -> Output {
         .expect("run vkshade")
 }
 
+/// The names of the files in `dir`, sorted: what a command left there.
+pub fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
 pub fn code(o: &Output) -> i32 {
     o.status.code().expect("exited normally, not by a signal")
 }

@@ -1,0 +1,544 @@
+//! README's table of bad inputs, one test per row: each exits 1 with a
+//! message that names the file and the place, and leaves no output file.
+//! And no input, however mangled, makes vkshade panic. (SCENE.md's scene
+//! errors and a missing output folder are rows too; their tests are in
+//! `cli.rs`.)
+
+mod common;
+
+use std::os::unix::fs::FileTypeExt;
+use std::path::Path;
+
+use common::{code, names, text, vkshade};
+use exr::prelude::*;
+use vkshade::gbuffer::{self, GBuffer};
+
+const SCENE: &str = r#"{
+  "camera": { "position": [0, 2.6, 7.8] },
+  "materials": [ { "diffuse": [0.8, 0.2, 0.2] }, { "exponent": 500 } ],
+  "lights": [ { "type": "point", "position": [1, 3, 2], "color": [4, 4, 4] },
+              { "type": "spot", "position": [0, 4, 0], "direction": [0, -1, 0], "cone_angle": 40,
+                "color": [10, 9, 8], "range": 12 } ],
+  "light_sets": [ { "kind": "point", "count": 200, "seed": 7, "bounds": { "min": [-5, 0.2, -5], "max": [5, 2, 5] },
+                    "range": [0.5, 1.5], "luminance": [0.2, 0.6] } ],
+  "gbuffer": { "exr": "g.exr" }
+}"#;
+
+/// A small covered G-buffer: every pixel faces the camera, material 0.
+fn flat_gbuffer() -> GBuffer {
+    let mut g = GBuffer::empty(16, 8);
+    for i in 0..g.pixel_count() {
+        g.position[i] = [(i % 16) as f32 * 0.1, (i / 16) as f32 * 0.1, 0.0];
+        g.normal[i] = [0.0, 0.0, 1.0];
+    }
+    g
+}
+
+/// A folder with `scene.json` (over `g.exr`) and `g.exr` holding `g`.
+fn setup(g: &GBuffer) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.json"), SCENE).unwrap();
+    gbuffer::write_exr(g, &dir.path().join("g.exr")).unwrap();
+    dir
+}
+
+/// Runs vkshade in `dir`; asserts exit 1, every `says` in the message, no
+/// panic, and that the folder holds what it held before.
+fn fails(dir: &Path, args: &[&str], says: &[&str]) -> String {
+    let before = names(dir);
+    let o = vkshade(dir, args);
+    let (_, err) = text(&o);
+    assert_eq!(code(&o), 1, "{args:?}: {err}");
+    for s in says {
+        assert!(err.contains(s), "{args:?}: the message says {s:?}: {err}");
+    }
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert_eq!(names(dir), before, "{args:?}: a file was left behind");
+    err
+}
+
+fn render_fails(dir: &Path, says: &[&str]) -> String {
+    fails(
+        dir,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "out.exr",
+            "--preview",
+            "out.png",
+        ],
+        says,
+    )
+}
+
+/// Writes one part of FLOAT/UINT channels, `w`×`h`.
+fn write_channels(path: &Path, (w, h): (usize, usize), channels: Vec<(&str, FlatSamples)>) {
+    let list: Vec<AnyChannel<FlatSamples>> = channels
+        .into_iter()
+        .map(|(name, samples)| AnyChannel::new(name, samples))
+        .collect();
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::default(),
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(list.into()),
+    );
+    Image::from_layer(layer).write().to_file(path).unwrap();
+}
+
+fn floats(n: usize, v: f32) -> FlatSamples {
+    FlatSamples::F32(vec![v; n])
+}
+
+#[test]
+fn a_missing_gbuffer_file_is_named() {
+    let dir = setup(&flat_gbuffer());
+    std::fs::remove_file(dir.path().join("g.exr")).unwrap();
+    render_fails(dir.path(), &["g.exr", "No such file or directory"]);
+}
+
+#[test]
+fn a_truncated_gbuffer_is_not_readable() {
+    let dir = setup(&flat_gbuffer());
+    let p = dir.path().join("g.exr");
+    let bytes = std::fs::read(&p).unwrap();
+    for keep in [0, 4, 100, bytes.len() / 2, bytes.len() - 1] {
+        std::fs::write(&p, &bytes[..keep]).unwrap();
+        render_fails(dir.path(), &["g.exr", "not a readable OpenEXR file"]);
+    }
+}
+
+#[test]
+fn a_corrupt_gbuffer_is_not_readable() {
+    let dir = setup(&flat_gbuffer());
+    let p = dir.path().join("g.exr");
+    let mut bytes = std::fs::read(&p).unwrap();
+    // The compressed pixel data is the second half of the file.
+    let n = bytes.len();
+    for b in &mut bytes[n / 2..] {
+        *b = 0xa5;
+    }
+    std::fs::write(&p, &bytes).unwrap();
+    render_fails(dir.path(), &["g.exr", "not a readable OpenEXR file"]);
+}
+
+#[test]
+fn a_file_that_is_not_an_exr_says_so() {
+    let dir = setup(&flat_gbuffer());
+    std::fs::write(dir.path().join("g.exr"), "P3\n1 1\n255\n0 0 0\n").unwrap();
+    render_fails(
+        dir.path(),
+        &[
+            "g.exr",
+            "not a readable OpenEXR file",
+            "file identifier missing",
+        ],
+    );
+}
+
+#[test]
+fn a_missing_channel_lists_the_channels_the_file_has() {
+    let dir = setup(&flat_gbuffer());
+    let n = 16 * 8;
+    let mut channels = vec![];
+    for c in ["P.X", "P.Y", "P.Z", "N.X", "N.Y"] {
+        channels.push((c, floats(n, 0.0)));
+    }
+    channels.push(("N.Z", floats(n, 1.0)));
+    write_channels(&dir.path().join("g.exr"), (16, 8), channels);
+    render_fails(
+        dir.path(),
+        &[
+            "g.exr",
+            "channels",
+            "missing G-buffer channels",
+            "the file has: N.X, N.Y, N.Z, P.X, P.Y, P.Z",
+        ],
+    );
+}
+
+#[test]
+fn a_channel_of_the_wrong_type_is_named() {
+    let dir = setup(&flat_gbuffer());
+    let n = 16 * 8;
+    write_channels(
+        &dir.path().join("g.exr"),
+        (16, 8),
+        vec![
+            ("P.X", FlatSamples::U32(vec![0; n])),
+            ("P.Y", floats(n, 0.0)),
+            ("P.Z", floats(n, 0.0)),
+            ("N.X", floats(n, 0.0)),
+            ("N.Y", floats(n, 0.0)),
+            ("N.Z", floats(n, 1.0)),
+            ("materialID", FlatSamples::U32(vec![0; n])),
+        ],
+    );
+    render_fails(
+        dir.path(),
+        &[
+            "g.exr",
+            "channel P.X",
+            "expected FLOAT or HALF samples, got UINT",
+        ],
+    );
+}
+
+#[test]
+fn non_finite_positions_and_normals_name_the_first_pixel() {
+    for (what, x, y, value) in [
+        ("position", 3, 2, f32::NAN),
+        ("position", 15, 7, f32::INFINITY),
+        ("normal", 1, 0, f32::NEG_INFINITY),
+        ("normal", 0, 5, f32::NAN),
+    ] {
+        let mut g = flat_gbuffer();
+        let i = y * 16 + x;
+        match what {
+            "position" => g.position[i][1] = value,
+            _ => g.normal[i][2] = value,
+        }
+        // A later bad pixel too: the first one is named.
+        g.position[16 * 8 - 1][0] = if i == 16 * 8 - 1 { value } else { f32::NAN };
+        let dir = setup(&g);
+        render_fails(
+            dir.path(),
+            &[
+                "g.exr",
+                &format!("pixel ({x}, {y})"),
+                &format!("{what} "),
+                "is not finite",
+            ],
+        );
+    }
+}
+
+#[test]
+fn a_material_id_without_a_material_names_the_pixel_and_the_id() {
+    let mut g = flat_gbuffer();
+    g.material[2 * 16 + 9] = 2;
+    let dir = setup(&g);
+    render_fails(
+        dir.path(),
+        &[
+            "g.exr",
+            "pixel (9, 2)",
+            "material ID 2 has no material (the scene has 2)",
+        ],
+    );
+}
+
+/// Rewrites the display and data windows in a file's header to claim
+/// `side`×`side` pixels.
+fn claim_size(path: &Path, side: i32) {
+    let mut bytes = std::fs::read(path).unwrap();
+    for name in [&b"dataWindow\0box2i\0"[..], b"displayWindow\0box2i\0"] {
+        let at = bytes
+            .windows(name.len())
+            .position(|w| w == name)
+            .expect("the attribute")
+            + name.len()
+            + 4;
+        bytes[at + 8..at + 12].copy_from_slice(&(side - 1).to_le_bytes());
+        bytes[at + 12..at + 16].copy_from_slice(&(side - 1).to_le_bytes());
+    }
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn a_header_claiming_an_enormous_size_is_refused_before_reading_pixels() {
+    let dir = setup(&flat_gbuffer());
+    claim_size(&dir.path().join("g.exr"), 100_000);
+    render_fails(
+        dir.path(),
+        &[
+            "g.exr",
+            "part 0 header",
+            "100000x100000 = 10000000000 pixels, more than the 268435456 allowed",
+            "--max-pixels",
+        ],
+    );
+    // compare reads images through the same check.
+    fails(
+        dir.path(),
+        &["compare", "g.exr", "g.exr"],
+        &["g.exr", "more than the 268435456 allowed"],
+    );
+}
+
+#[test]
+fn max_pixels_lowers_the_limit_for_every_exr_read() {
+    let dir = setup(&flat_gbuffer());
+    let d = dir.path();
+    let o = vkshade(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "ok.exr",
+            "--backend",
+            "cpu",
+            "--max-pixels",
+            "128",
+        ],
+    );
+    assert_eq!(code(&o), 0, "16x8 is within 128 pixels: {:?}", text(&o));
+    std::fs::remove_file(d.join("ok.exr")).unwrap();
+    fails(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "out.exr",
+            "--max-pixels",
+            "127",
+        ],
+        &["g.exr", "16x8 = 128 pixels, more than the 127 allowed"],
+    );
+    fails(
+        d,
+        &["--max-pixels", "100", "compare", "g.exr", "g.exr"],
+        &["g.exr", "more than the 100 allowed"],
+    );
+}
+
+#[test]
+fn an_output_folder_that_does_not_exist_or_is_not_writable() {
+    let dir = setup(&flat_gbuffer());
+    let d = dir.path();
+    let cpu = ["--backend", "cpu"];
+    fn render<'a>(out: &'a str, cpu: [&'a str; 2]) -> Vec<&'a str> {
+        let mut v = vec!["render", "scene.json", "-o"];
+        v.push(out);
+        v.extend(cpu);
+        v
+    }
+    fails(
+        d,
+        &render("no/such/out.exr", cpu),
+        &[
+            "no/such/out.exr",
+            "cannot create a file in the folder no/such",
+            "No such file or directory",
+        ],
+    );
+    // A file where a folder should be.
+    fails(
+        d,
+        &render("scene.json/out.exr", cpu),
+        &["scene.json/out.exr", "not a directory"],
+    );
+    // /proc takes no new files, not even from root.
+    fails(
+        d,
+        &render("/proc/vkshade-out.exr", cpu),
+        &[
+            "/proc/vkshade-out.exr",
+            "cannot create a file in the folder /proc",
+        ],
+    );
+}
+
+/// A full disk: `/dev/full` is a device, so it is written as a stream
+/// rather than renamed onto, and every write fails.
+#[test]
+fn a_full_disk_fails_with_no_space_left_and_the_device_is_untouched() {
+    let dir = setup(&flat_gbuffer());
+    let d = dir.path();
+    fails(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "/dev/full",
+            "--backend",
+            "cpu",
+        ],
+        &["/dev/full", "No space left on device"],
+    );
+    fails(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "out.exr",
+            "--preview",
+            "/dev/full",
+            "--backend",
+            "cpu",
+        ],
+        &["/dev/full", "No space left on device"],
+    );
+    for dev in ["/dev/full", "/dev/null"] {
+        let meta = std::fs::symlink_metadata(dev).unwrap();
+        assert!(meta.file_type().is_char_device(), "{dev} is still a device");
+    }
+    // A device written successfully, then a later failure: the device is
+    // not "removed" as a partial output.
+    fails(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "/dev/null",
+            "--preview",
+            "no/such/p.png",
+            "--backend",
+            "cpu",
+        ],
+        &["no/such/p.png"],
+    );
+    assert!(
+        std::fs::symlink_metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+}
+
+#[test]
+fn lights_that_would_not_fit_the_device_give_the_memory_and_the_limit() {
+    let dir = setup(&flat_gbuffer());
+    let d = dir.path();
+    // 2.2 million lights: 134 MiB of light buffer, past lavapipe's (and
+    // Vulkan's guaranteed) 128 MiB; checked before they are generated.
+    let json = SCENE.replace(
+        "\"kind\": \"point\", \"count\": 200",
+        "\"kind\": \"point\", \"count\": 2200000",
+    );
+    std::fs::write(d.join("scene.json"), json).unwrap();
+    let err = render_fails(
+        d,
+        &[
+            "scene.json",
+            "light_sets",
+            "2200002 lights need 134.3 MiB for the light buffer",
+            "maxStorageBufferRange of",
+        ],
+    );
+    assert!(err.contains("at most"), "{err}");
+}
+
+/// A deterministic byte generator (no test depends on a seed's luck).
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        self.0 >> 33
+    }
+}
+
+/// G-buffer bytes truncated everywhere and mangled at random, and scene
+/// text truncated and edited, through the same functions the commands
+/// use: each gives `Ok` or `Err`, never a panic.
+#[test]
+fn no_mangled_input_makes_the_library_panic() {
+    let dir = setup(&flat_gbuffer());
+    let p = dir.path().join("g.exr");
+    let good = std::fs::read(&p).unwrap();
+    let mut rng = Lcg(7);
+    let mut inputs: Vec<Vec<u8>> = (0..good.len())
+        .step_by(37)
+        .map(|n| good[..n].to_vec())
+        .collect();
+    for _ in 0..300 {
+        let mut b = good.clone();
+        for _ in 0..1 + rng.next() % 8 {
+            let i = rng.next() as usize % b.len();
+            b[i] = rng.next() as u8;
+        }
+        inputs.push(b);
+    }
+    inputs.push((0..4000).map(|_| rng.next() as u8).collect());
+    let (mut ok, mut err) = (0, 0);
+    for (k, bytes) in inputs.iter().enumerate() {
+        std::fs::write(&p, bytes).unwrap();
+        let r = std::panic::catch_unwind(|| gbuffer::read_exr(&p, None).map(|g| g.check("g", 2)));
+        match r {
+            Ok(Ok(Ok(()))) => ok += 1,
+            Ok(_) => err += 1,
+            Err(_) => panic!("input {k} ({} bytes) panicked", bytes.len()),
+        }
+    }
+    assert!(
+        err > 0 && ok > 0,
+        "both kinds of input were tried: {ok} ok, {err} errors"
+    );
+
+    let chars: Vec<char> = SCENE.chars().collect();
+    let mut texts: Vec<String> = (0..chars.len())
+        .step_by(5)
+        .map(|n| chars[..n].iter().collect())
+        .collect();
+    let junk = [
+        '{', '}', '[', ']', '"', ',', ':', '0', '9', '-', 'e', '.', ' ', 'x',
+    ];
+    for _ in 0..500 {
+        let mut c = chars.clone();
+        for _ in 0..1 + rng.next() % 3 {
+            let i = rng.next() as usize % c.len();
+            c[i] = junk[rng.next() as usize % junk.len()];
+        }
+        texts.push(c.into_iter().collect());
+    }
+    for (k, t) in texts.iter().enumerate() {
+        let r = std::panic::catch_unwind(|| vkshade::scene::Scene::parse(t, "s.json", dir.path()));
+        assert!(r.is_ok(), "scene text {k} panicked: {t}");
+    }
+}
+
+/// The same, through the binary: every truncated file exits 1, every
+/// mangled one 0 or 1, and none prints a panic.
+#[test]
+fn no_mangled_input_makes_the_binary_panic() {
+    let dir = setup(&flat_gbuffer());
+    let d = dir.path();
+    let good = std::fs::read(d.join("g.exr")).unwrap();
+    let mut rng = Lcg(11);
+    let run = |expect_failure: bool, what: &str| {
+        let o = vkshade(
+            d,
+            &["render", "scene.json", "-o", "out.exr", "--backend", "cpu"],
+        );
+        let (_, err) = text(&o);
+        assert!(!err.contains("panicked"), "{what}: {err}");
+        if expect_failure {
+            assert_eq!(code(&o), 1, "{what}: {err}");
+            assert!(!d.join("out.exr").exists(), "{what}");
+        } else {
+            assert!(matches!(code(&o), 0 | 1), "{what}: {err}");
+        }
+        let _ = std::fs::remove_file(d.join("out.exr"));
+    };
+    for n in (0..good.len()).step_by(good.len() / 12 + 1) {
+        std::fs::write(d.join("g.exr"), &good[..n]).unwrap();
+        run(true, &format!("G-buffer truncated to {n} bytes"));
+    }
+    for k in 0..12 {
+        let mut b = good.clone();
+        for _ in 0..4 {
+            let i = rng.next() as usize % b.len();
+            b[i] = rng.next() as u8;
+        }
+        std::fs::write(d.join("g.exr"), &b).unwrap();
+        run(false, &format!("G-buffer mangled ({k})"));
+    }
+    std::fs::write(d.join("g.exr"), &good).unwrap();
+    for n in (0..SCENE.len()).step_by(SCENE.len() / 10 + 1) {
+        std::fs::write(d.join("scene.json"), &SCENE.as_bytes()[..n]).unwrap();
+        run(true, &format!("scene truncated to {n} bytes"));
+    }
+    let bytes: Vec<u8> = (0..500).map(|_| rng.next() as u8).collect();
+    std::fs::write(d.join("scene.json"), bytes).unwrap();
+    run(true, "random bytes as a scene");
+}
