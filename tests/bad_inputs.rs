@@ -425,6 +425,35 @@ fn lights_that_would_not_fit_the_device_give_the_memory_and_the_limit() {
     assert!(err.contains("at most"), "{err}");
 }
 
+/// A dispatch that runs past `--timeout` fails with a message saying so,
+/// after the device has finished with the buffers (no validation error).
+#[test]
+fn a_dispatch_past_the_timeout_says_so() {
+    let dir = setup(&flat_gbuffer());
+    let d = dir.path();
+    let json = SCENE.replace("\"count\": 200", "\"count\": 2000").replace(
+        "\"exr\": \"g.exr\"",
+        "\"procedural\": { \"preset\": \"demo\", \"width\": 1280, \"height\": 720 }",
+    );
+    std::fs::write(d.join("scene.json"), json).unwrap();
+    let err = fails(
+        d,
+        &[
+            "render",
+            "scene.json",
+            "-o",
+            "out.exr",
+            "--no-culling",
+            "--band-rows",
+            "16",
+            "--timeout",
+            "0.001",
+        ],
+        &["did not finish the shading dispatch within 1 ms"],
+    );
+    assert!(!err.contains("Validation Error"), "{err}");
+}
+
 /// A deterministic byte generator (no test depends on a seed's luck).
 struct Lcg(u64);
 
