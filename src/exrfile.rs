@@ -60,6 +60,17 @@ pub(crate) fn write_error(path: &Path, e: ::exr::error::Error) -> Error {
 pub(crate) fn check_size(path: &Path) -> Result<()> {
     let meta =
         ::exr::meta::MetaData::read_from_file(path, false).map_err(|e| read_error(path, e))?;
+    check_headers(path, &meta)
+}
+
+/// [`check_size`] for a file held in memory, `path` naming it.
+pub(crate) fn check_size_of(path: &Path, bytes: &[u8]) -> Result<()> {
+    let meta = ::exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+        .map_err(|e| read_error(path, e))?;
+    check_headers(path, &meta)
+}
+
+fn check_headers(path: &Path, meta: &::exr::meta::MetaData) -> Result<()> {
     let limit = max_pixels();
     for (i, header) in meta.headers.iter().enumerate() {
         let display = header.shared_attributes.display_window.size;

@@ -14,7 +14,7 @@ use smallvec::SmallVec;
 
 use super::GBuffer;
 use crate::error::{Error, Result};
-use crate::exrfile::{self, check_size, read_error, write_error};
+use crate::exrfile::{self, check_size, check_size_of, read_error, write_error};
 use crate::output::write_atomic;
 
 /// Blender's default view layer name.
@@ -74,14 +74,41 @@ fn blender_layers(names: &[String]) -> Vec<&str> {
 /// the file has several.
 pub fn read_exr(path: &Path, layer: Option<&str>) -> Result<GBuffer> {
     check_size(path)?;
-    let image = read()
+    let image = read_image(Source::File(path)).map_err(|e| read_error(path, e))?;
+    from_image(path, image, layer)
+}
+
+/// [`read_exr`] for a file held in memory; `label` names it in messages.
+/// The same checks, in the same order (the fuzz targets use this).
+pub fn read_exr_bytes(bytes: &[u8], label: &str, layer: Option<&str>) -> Result<GBuffer> {
+    let path = Path::new(label);
+    check_size_of(path, bytes)?;
+    let image = read_image(Source::Bytes(bytes)).map_err(|e| read_error(path, e))?;
+    from_image(path, image, layer)
+}
+
+type AnyImage = Image<Layers<AnyChannels<FlatSamples>>>;
+
+enum Source<'a> {
+    File(&'a Path),
+    Bytes(&'a [u8]),
+}
+
+/// Every channel of every part, at the largest resolution.
+fn read_image(source: Source) -> std::result::Result<AnyImage, ::exr::error::Error> {
+    let reader = read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .all_layers()
-        .all_attributes()
-        .from_file(path)
-        .map_err(|e| read_error(path, e))?;
+        .all_attributes();
+    match source {
+        Source::File(path) => reader.from_file(path),
+        Source::Bytes(bytes) => reader.from_buffered(std::io::Cursor::new(bytes)),
+    }
+}
+
+fn from_image(path: &Path, image: AnyImage, layer: Option<&str>) -> Result<GBuffer> {
     let label = path.display().to_string();
     let display = image.attributes.display_window;
 

@@ -12,7 +12,8 @@ mod procedural;
 use std::path::Path;
 
 pub use self::exr::{
-    BLENDER_DEFAULT_LAYER, Layout, WriteOptions, read_exr, write_exr, write_exr_with,
+    BLENDER_DEFAULT_LAYER, Layout, WriteOptions, read_exr, read_exr_bytes, write_exr,
+    write_exr_with,
 };
 pub use procedural::{PRESETS, render as render_procedural};
 

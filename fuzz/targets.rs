@@ -1,0 +1,75 @@
+//! The bodies of the fuzz targets, shared with `tests/fuzz_corpus.rs`,
+//! which replays the committed corpora through them on every
+//! `cargo test`: the same entry points the commands use
+//! (`vkshade::scene::Scene::parse`, `vkshade::gbuffer::read_exr_bytes`
+//! and `GBuffer::check`), with only the limits a fuzzer needs to stay
+//! fast (few generated lights, small images).
+
+use std::path::Path;
+
+use vkshade::gbuffer::GBuffer;
+use vkshade::scene::{GBufferSource, Scene};
+
+/// What a target made of its input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Accepted all the way.
+    Accepted,
+    /// Refused with an error (the expected fate of most inputs).
+    Rejected,
+    /// Past a fuzzing limit, not tried.
+    Skipped,
+}
+
+/// Generated lights a scene may ask for before it is skipped: millions
+/// are legal but take seconds (a slow input, not a finding).
+const MAX_LIGHTS: u64 = 100_000;
+
+/// Procedural G-buffers up to this many pixels are ray-cast too.
+const MAX_PROCEDURAL_PIXELS: u64 = 64 * 64;
+
+/// Scene text: parse, validate, and for a small procedural G-buffer,
+/// ray-cast and check it.
+pub fn scene(data: &[u8]) -> Outcome {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return Outcome::Rejected;
+    };
+    let Ok(file) = vkshade::scene::parse_file(text, "fuzz.json") else {
+        return Outcome::Rejected;
+    };
+    let lights = file
+        .light_sets
+        .iter()
+        .map(|s| s.count)
+        .fold(0u64, u64::saturating_add);
+    if lights > MAX_LIGHTS {
+        return Outcome::Skipped;
+    }
+    let Ok(scene) = Scene::parse(text, "fuzz.json", Path::new(".")) else {
+        return Outcome::Rejected;
+    };
+    if let GBufferSource::Procedural(p) = &scene.gbuffer {
+        if p.width as u64 * p.height as u64 <= MAX_PROCEDURAL_PIXELS
+            && GBuffer::for_scene(&scene).is_err()
+        {
+            return Outcome::Rejected;
+        }
+    }
+    Outcome::Accepted
+}
+
+/// The largest G-buffer the fuzzer reads, so that a header claiming a
+/// big (but legal) image fails fast instead of allocating gigabytes.
+const MAX_FUZZ_PIXELS: u64 = 1 << 20;
+
+/// EXR bytes: read as a G-buffer, then checked against four materials.
+pub fn gbuffer(data: &[u8]) -> Outcome {
+    vkshade::set_max_pixels(MAX_FUZZ_PIXELS);
+    match vkshade::gbuffer::read_exr_bytes(data, "fuzz.exr", None) {
+        Ok(g) => match g.check("fuzz.exr", 4) {
+            Ok(()) => Outcome::Accepted,
+            Err(_) => Outcome::Rejected,
+        },
+        Err(_) => Outcome::Rejected,
+    }
+}
