@@ -124,10 +124,17 @@ pub fn install_handlers() -> Result<()> {
                 std::thread::sleep(Duration::from_millis(20));
             }
             remove_temporaries();
-            eprintln!(
-                "vkshade: stopped by {}; temporary files removed, no output written",
+            // Straight to fd 2: the main thread may hold stderr's lock.
+            let message = format!(
+                "vkshade: stopped by {}; temporary files removed, no output written\n",
                 signal_name(first)
             );
+            // SAFETY: fd 2 stays open for the life of the process, and the
+            // `File` is never dropped, so it is never closed here.
+            let mut stderr = std::mem::ManuallyDrop::new(unsafe {
+                <std::fs::File as std::os::fd::FromRawFd>::from_raw_fd(2)
+            });
+            let _ = std::io::Write::write_all(&mut *stderr, message.as_bytes());
             // SAFETY: `_exit` ends the process without running atexit
             // handlers or destructors, which may be mid-use on the main
             // thread; every file that must go has been removed above.
