@@ -35,13 +35,23 @@ pub fn max_pixels() -> u64 {
     LIMIT.load(Ordering::Relaxed)
 }
 
-/// A file that could not be read as an EXR.
+/// A file whose pixel data could not be read (its headers were read
+/// first, by [`check_size`]).
 pub(crate) fn read_error(path: &Path, e: ::exr::error::Error) -> Error {
+    read_error_in(path, "pixel data", e)
+}
+
+/// A file whose headers could not be read.
+fn header_error(path: &Path, e: ::exr::error::Error) -> Error {
+    read_error_in(path, "header", e)
+}
+
+fn read_error_in(path: &Path, place: &str, e: ::exr::error::Error) -> Error {
     match e {
         ::exr::error::Error::Io(io) => Error::io(path, io),
         other => Error::Exr {
             path: path.to_path_buf(),
-            message: format!("not a readable OpenEXR file: {other}"),
+            message: format!("{place}: not a readable OpenEXR file: {other}"),
         },
     }
 }
@@ -59,14 +69,14 @@ pub(crate) fn write_error(path: &Path, e: ::exr::error::Error) -> Error {
 /// allocation failure.
 pub(crate) fn check_size(path: &Path) -> Result<()> {
     let meta =
-        ::exr::meta::MetaData::read_from_file(path, false).map_err(|e| read_error(path, e))?;
+        ::exr::meta::MetaData::read_from_file(path, false).map_err(|e| header_error(path, e))?;
     check_headers(path, &meta)
 }
 
 /// [`check_size`] for a file held in memory, `path` naming it.
 pub(crate) fn check_size_of(path: &Path, bytes: &[u8]) -> Result<()> {
     let meta = ::exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
-        .map_err(|e| read_error(path, e))?;
+        .map_err(|e| header_error(path, e))?;
     check_headers(path, &meta)
 }
 

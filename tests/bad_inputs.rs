@@ -34,6 +34,16 @@ fn flat_gbuffer() -> GBuffer {
     g
 }
 
+/// A G-buffer whose pixel data is most of its file (16x8's is not).
+fn larger_gbuffer() -> GBuffer {
+    let mut g = GBuffer::empty(128, 64);
+    for i in 0..g.pixel_count() {
+        g.position[i] = [(i % 128) as f32 * 0.01, (i / 128) as f32 * 0.01, 0.0];
+        g.normal[i] = [0.0, 0.0, 1.0];
+    }
+    g
+}
+
 /// A folder with `scene.json` (over `g.exr`) and `g.exr` holding `g`.
 fn setup(g: &GBuffer) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
@@ -100,18 +110,27 @@ fn a_missing_gbuffer_file_is_named() {
 
 #[test]
 fn a_truncated_gbuffer_is_not_readable() {
-    let dir = setup(&flat_gbuffer());
+    let dir = setup(&larger_gbuffer());
     let p = dir.path().join("g.exr");
     let bytes = std::fs::read(&p).unwrap();
-    for keep in [0, 4, 100, bytes.len() / 2, bytes.len() - 1] {
+    for (keep, place) in [
+        (0, "header"),
+        (4, "header"),
+        (100, "header"),
+        (bytes.len() / 2, "pixel data"),
+        (bytes.len() - 1, "pixel data"),
+    ] {
         std::fs::write(&p, &bytes[..keep]).unwrap();
-        render_fails(dir.path(), &["g.exr", "not a readable OpenEXR file"]);
+        render_fails(
+            dir.path(),
+            &["g.exr", &format!("{place}: not a readable OpenEXR file")],
+        );
     }
 }
 
 #[test]
 fn a_corrupt_gbuffer_is_not_readable() {
-    let dir = setup(&flat_gbuffer());
+    let dir = setup(&larger_gbuffer());
     let p = dir.path().join("g.exr");
     let mut bytes = std::fs::read(&p).unwrap();
     // The compressed pixel data is the second half of the file.
@@ -120,7 +139,10 @@ fn a_corrupt_gbuffer_is_not_readable() {
         *b = 0xa5;
     }
     std::fs::write(&p, &bytes).unwrap();
-    render_fails(dir.path(), &["g.exr", "not a readable OpenEXR file"]);
+    render_fails(
+        dir.path(),
+        &["g.exr", "pixel data: not a readable OpenEXR file"],
+    );
 }
 
 #[test]
@@ -449,7 +471,10 @@ fn a_dispatch_past_the_timeout_says_so() {
             "--timeout",
             "0.001",
         ],
-        &["did not finish the shading dispatch within 1 ms"],
+        &[
+            "rendering scene.json",
+            "did not finish the shading dispatch within 1 ms",
+        ],
     );
     assert!(!err.contains("Validation Error"), "{err}");
 }

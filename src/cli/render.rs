@@ -255,7 +255,8 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         culling: !args.no_culling,
         max_list_entries: None,
     };
-    let mut frame = shade(&scene, &g, args.backend, &args.device, &options, opened)?;
+    let mut frame = shade(&scene, &g, args.backend, &args.device, &options, opened)
+        .with_context(|| format!("rendering {}", args.scene.display()))?;
     let mut outputs = Outputs::default();
     let to = WriteArgs {
         output: &args.output,
