@@ -13,9 +13,16 @@
 //! While a temporary file exists it is registered with `cancel.rs`, so
 //! that a SIGINT or SIGTERM that has to end the process deletes it too;
 //! a stop asked for before the rename fails the write instead.
+//!
+//! Each file renamed into place is remembered by its inode, so that a
+//! command that fails later removes its own output ([`remove_if_ours`])
+//! and never the complete file another process has since renamed onto the
+//! same path.
 
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::os::unix::fs::MetadataExt;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use crate::error::{Error, Result};
 
@@ -70,8 +77,41 @@ where
     }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
     crate::cancel::check()?;
+    let identity = tmp.as_file().metadata().ok().map(|m| (m.dev(), m.ino()));
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    if let Some(identity) = identity {
+        remember(path, identity);
+    }
     Ok(())
+}
+
+/// The files this process renamed into place, by path: (device, inode).
+static WRITTEN: Mutex<Vec<(PathBuf, (u64, u64))>> = Mutex::new(Vec::new());
+
+fn remember(path: &Path, identity: (u64, u64)) {
+    let mut list = WRITTEN.lock().unwrap_or_else(|p| p.into_inner());
+    list.retain(|(p, _)| p != path);
+    list.push((path.to_path_buf(), identity));
+}
+
+fn forget(path: &Path) -> Option<(u64, u64)> {
+    let mut list = WRITTEN.lock().unwrap_or_else(|p| p.into_inner());
+    let i = list.iter().position(|(p, _)| p == path)?;
+    Some(list.swap_remove(i).1)
+}
+
+/// Removes `path` if it is still the regular file this process wrote there
+/// with [`write_atomic`]: not a device written as a stream, not a file
+/// another process has renamed onto the path since.
+pub fn remove_if_ours(path: &Path) {
+    let Some(ours) = forget(path) else {
+        return;
+    };
+    if let Ok(m) = std::fs::symlink_metadata(path) {
+        if m.is_file() && (m.dev(), m.ino()) == ours {
+            let _ = std::fs::remove_file(path);
+        }
+    }
 }
 
 /// Writes straight to an existing non-regular file (a device, a FIFO).

@@ -198,3 +198,55 @@ fn two_renders_to_one_path_leave_one_complete_exr() {
         assert_eq!(left, ["same.exr"], "round {round}: temporaries left");
     }
 }
+
+/// A render that fails after renaming its EXR into place removes only its
+/// own file: if another process has renamed a complete EXR onto the path
+/// meanwhile, that one stays. The failing render's preview goes to a FIFO,
+/// which holds it after the EXR is written until the test has put the
+/// other file in place, and whose reader then hangs up.
+#[test]
+fn a_failing_render_never_removes_another_process_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("small.json"),
+        HEAVY
+            .replace("\"count\": 2000", "\"count\": 4")
+            .replace("1280, \"height\": 720", "64, \"height\": 32"),
+    )
+    .unwrap();
+    let fifo = d.join("preview.fifo");
+    let c_path = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c_path.as_ptr(), 0o644) }, 0);
+    let child = Command::new(env!("CARGO_BIN_EXE_vkshade"))
+        .args(["render", "small.json", "-o", "same.exr", "--backend", "cpu"])
+        .args(["--preview", "preview.fifo"])
+        .current_dir(d)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start vkshade");
+    let start = Instant::now();
+    while !d.join("same.exr").exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the EXR never appeared"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // Another writer's complete file replaces it, atomically.
+    let other = std::fs::read(d.join("same.exr")).unwrap();
+    std::fs::write(d.join("other.tmp"), &other).unwrap();
+    std::fs::rename(d.join("other.tmp"), d.join("same.exr")).unwrap();
+    // Open the FIFO and hang up: the preview write fails (EPIPE).
+    drop(std::fs::File::open(&fifo).unwrap());
+    let o = wait_at_most(child, Duration::from_secs(30));
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "the preview failed: {err}");
+    assert!(err.contains("preview.fifo"), "{err}");
+    assert_eq!(
+        std::fs::read(d.join("same.exr")).expect("the other file stays"),
+        other
+    );
+}

@@ -195,12 +195,11 @@ impl Outputs {
 
 impl Drop for Outputs {
     fn drop(&mut self) {
-        // Only regular files: an output that is a device (`-o /dev/null`)
-        // was written as a stream and must never be deleted.
+        // Only what this process put there: never a device written as a
+        // stream (`-o /dev/null`), nor another process's complete file
+        // renamed onto the same path since.
         for p in &self.0 {
-            if std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
-                let _ = std::fs::remove_file(p);
-            }
+            vkshade::output::remove_if_ours(p);
         }
     }
 }
