@@ -11,6 +11,7 @@
 
 pub mod batch;
 pub mod bench;
+pub mod cancel;
 pub mod error;
 mod exrfile;
 pub mod gbuffer;
@@ -21,4 +22,4 @@ pub mod output;
 pub mod scene;
 
 pub use error::{Error, Result};
-pub use exrfile::MAX_PIXELS;
+pub use exrfile::{MAX_PIXELS, max_pixels, set_max_pixels};

@@ -2,9 +2,27 @@
 //! in the destination folder and is renamed into place once complete, so a
 //! crash, a kill or a full disk never leaves a truncated file under the
 //! final name (CLI.md).
+//!
+//! An output path that already exists and is not a regular file (a
+//! character device such as `/dev/null` or `/dev/full`, a FIFO, a
+//! terminal) cannot be renamed onto: replacing a device node with a file
+//! would be wrong, and as root it would succeed. Such a path is a stream,
+//! so it is written directly, and a failed write (`/dev/full`: no space
+//! left on device) is an error that names it; no file is left either way.
+//!
+//! While a temporary file exists it is registered with `cancel.rs`, so
+//! that a SIGINT or SIGTERM that has to end the process deletes it too;
+//! a stop asked for before the rename fails the write instead.
+//!
+//! Each file renamed into place is remembered by its inode, so that a
+//! command that fails later removes its own output ([`remove_if_ours`])
+//! and never the complete file another process has since renamed onto the
+//! same path.
 
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::os::unix::fs::MetadataExt;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use crate::error::{Error, Result};
 
@@ -15,6 +33,11 @@ pub fn write_atomic<F>(path: &Path, fill: F) -> Result<()>
 where
     F: FnOnce(&mut BufWriter<&mut std::fs::File>) -> Result<()>,
 {
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() && !meta.is_dir() {
+            return write_stream(path, fill);
+        }
+    }
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -28,14 +51,81 @@ where
         .prefix(&format!(".{name}."))
         .suffix(".tmp")
         .tempfile_in(dir)
-        .map_err(|e| Error::io(path, e))?;
+        .map_err(|e| {
+            // tempfile's message names the random temporary name; the
+            // folder is what the user can do something about.
+            // (It hides the OS error's own text; asking about the folder
+            // gives it back where the folder is the problem.)
+            let cause = match std::fs::metadata(dir) {
+                Err(m) => m.to_string(),
+                Ok(_) => e.kind().to_string(),
+            };
+            let why = std::io::Error::new(
+                e.kind(),
+                format!(
+                    "cannot create a file in the folder {}: {cause}",
+                    dir.display()
+                ),
+            );
+            Error::io(path, why)
+        })?;
+    let _registered = crate::cancel::TempGuard::new(tmp.path());
     {
         let mut w = BufWriter::new(tmp.as_file_mut());
         fill(&mut w)?;
         w.flush().map_err(|e| Error::io(path, e))?;
     }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
+    crate::cancel::check()?;
+    let identity = tmp.as_file().metadata().ok().map(|m| (m.dev(), m.ino()));
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    if let Some(identity) = identity {
+        remember(path, identity);
+    }
+    Ok(())
+}
+
+/// The files this process renamed into place, by path: (device, inode).
+static WRITTEN: Mutex<Vec<(PathBuf, (u64, u64))>> = Mutex::new(Vec::new());
+
+fn remember(path: &Path, identity: (u64, u64)) {
+    let mut list = WRITTEN.lock().unwrap_or_else(|p| p.into_inner());
+    list.retain(|(p, _)| p != path);
+    list.push((path.to_path_buf(), identity));
+}
+
+fn forget(path: &Path) -> Option<(u64, u64)> {
+    let mut list = WRITTEN.lock().unwrap_or_else(|p| p.into_inner());
+    let i = list.iter().position(|(p, _)| p == path)?;
+    Some(list.swap_remove(i).1)
+}
+
+/// Removes `path` if it is still the regular file this process wrote there
+/// with [`write_atomic`]: not a device written as a stream, not a file
+/// another process has renamed onto the path since.
+pub fn remove_if_ours(path: &Path) {
+    let Some(ours) = forget(path) else {
+        return;
+    };
+    if let Ok(m) = std::fs::symlink_metadata(path) {
+        if m.is_file() && (m.dev(), m.ino()) == ours {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
+
+/// Writes straight to an existing non-regular file (a device, a FIFO).
+fn write_stream<F>(path: &Path, fill: F) -> Result<()>
+where
+    F: FnOnce(&mut BufWriter<&mut std::fs::File>) -> Result<()>,
+{
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| Error::io(path, e))?;
+    let mut w = BufWriter::new(&mut file);
+    fill(&mut w)?;
+    w.flush().map_err(|e| Error::io(path, e))?;
     Ok(())
 }
 
