@@ -276,7 +276,8 @@ fn shards_cover_every_frame_exactly_once() {
     let mut seen = Vec::new();
     // Shard 0 by --shard I/N, 1 as a Slurm array task (ids from 1), 2 as a
     // Kubernetes Indexed Job pod.
-    let runs: [(Vec<&str>, Vec<(&str, &str)>); 3] = [
+    type Run<'a> = (Vec<&'a str>, Vec<(&'a str, &'a str)>);
+    let runs: [Run; 3] = [
         (vec!["--shard", "0/3"], vec![]),
         (
             vec!["--shard", "auto"],
@@ -394,6 +395,57 @@ fn skip_existing_after_a_kill_renders_each_frame_once() {
     assert_eq!(code(&o), 0);
     let (frames, _) = lines(&text(&o).0);
     assert!(frames_with(&frames, "rendered").is_empty());
+}
+
+/// SIGTERM in the middle of a batch stops it at once: exit 128 + 15, the
+/// frames written are complete EXRs, no temporary file is left, and the
+/// frames not begun are left for `--skip-existing`.
+#[test]
+fn sigterm_stops_a_batch_between_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scenes: Vec<String> = (0..40).map(|k| scene_json(320, 200, 400, k)).collect();
+    let manifest = batch_dir(d, &scenes);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vkshade"))
+        .args([
+            "batch",
+            manifest.to_str().unwrap(),
+            "--json",
+            "--no-culling",
+        ])
+        .current_dir(d)
+        .env("VKSHADE_VALIDATION", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    stdout.read_line(&mut line).unwrap();
+    let first: serde_json::Value = serde_json::from_str(&line).expect("a frame line");
+    assert_eq!(first["status"], "rendered", "{line}");
+    // SAFETY: kill(2) on a child that has not been waited for yet.
+    assert_eq!(
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) },
+        0
+    );
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut rest).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(128 + libc::SIGTERM), "{err}");
+    assert!(err.contains("SIGTERM"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let left: Vec<String> = std::fs::read_dir(d.join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(left.iter().all(|n| n.ends_with(".exr")), "{left:?}");
+    assert!(left.len() < 40, "the batch finished before the signal");
+    for n in &left {
+        let img = image::read_exr(&d.join("out").join(n)).expect("a complete EXR");
+        assert_eq!((img.width, img.height), (320, 200), "{n}");
+    }
 }
 
 #[test]

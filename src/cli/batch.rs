@@ -80,7 +80,9 @@ struct Loaded {
     load: Duration,
 }
 
-/// What the shading stage hands the writer.
+/// What the shading stage hands the writer (a `Done` is the large case and
+/// the common one: boxing it would only add an allocation a frame).
+#[allow(clippy::large_enum_variant)]
 enum Shaded {
     Done {
         entry: FrameEntry,
@@ -278,6 +280,9 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     let live_objects_at_exit = ctx.live_objects();
 
     let loader_ok = loader.join().is_ok();
+    // After a SIGINT or SIGTERM every stage has stopped at its next frame;
+    // what was written is complete, what was being written is deleted.
+    let stopped = vkshade::cancel::check();
     let (tally, reporter) = writer
         .join()
         .map_err(|_| anyhow::anyhow!("internal error: the writer thread panicked"))?;
@@ -285,6 +290,7 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
         anyhow::bail!("internal error: the loader thread panicked");
     }
     reporter.finish();
+    stopped?;
     ctx.check_validation()?;
     if live_objects_at_exit != 0 {
         anyhow::bail!(
@@ -353,6 +359,9 @@ type LoadResult = Result<Loaded, (FrameEntry, Instant, String)>;
 
 fn load_stage(frames: Vec<FrameEntry>, to_shader: SyncSender<LoadResult>, in_flight: &InFlight) {
     for entry in frames {
+        if vkshade::cancel::requested().is_some() {
+            return; // a signal: the frames not begun are left for a re-run
+        }
         in_flight.admit();
         let started = Instant::now();
         let loaded = Scene::load(&entry.scene)
@@ -384,6 +393,9 @@ fn shade_stage(
     to_writer: SyncSender<Shaded>,
 ) {
     for loaded in from_loader {
+        if vkshade::cancel::requested().is_some() {
+            return;
+        }
         let message = match loaded {
             Err((entry, started, error)) => Shaded::Failed {
                 entry,
@@ -445,6 +457,9 @@ fn write_stage(
 ) -> (Tally, Reporter) {
     let mut tally = Tally::default();
     for shaded in from_shader {
+        if vkshade::cancel::requested().is_some() {
+            break;
+        }
         match shaded {
             Shaded::Failed {
                 entry,
