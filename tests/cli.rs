@@ -210,7 +210,8 @@ fn compare_exit_codes() {
 #[test]
 fn bad_scenes_name_the_json_path_and_leave_no_output() {
     let base: serde_json::Value = serde_json::from_str(SCENE).unwrap();
-    let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "negative colour",
             Box::new(|s| s["lights"][0]["color"][1] = (-1.0).into()),
@@ -1065,6 +1066,50 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
         .expect("a readable plot")
         .to_rgb8();
     assert_eq!(png.dimensions(), (1100, 700));
+}
+
+#[test]
+fn without_a_vulkan_loader_gpu_commands_exit_4_and_the_cpu_backend_works() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(d, "scene.json", SCENE);
+    std::fs::write(
+        d.join("frames.json"),
+        r#"[{"scene": "scene.json", "output": "batch.exr"}]"#,
+    )
+    .unwrap();
+    let no_loader = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_vkshade"))
+            .args(args)
+            .current_dir(d)
+            .env("VKSHADE_VULKAN_LOADER", "/nonexistent/libvulkan.so.1")
+            .output()
+            .unwrap()
+    };
+    for args in [
+        &["render", "scene.json", "-o", "gpu.exr"][..],
+        &["batch", "frames.json"],
+        &["devices"],
+        &["bench", "--lights", "1", "--runs", "1"],
+        &[],
+    ] {
+        let o = no_loader(args);
+        let (_, err) = text(&o);
+        assert_eq!(code(&o), 4, "{args:?}: {err}");
+        assert!(
+            err.contains("no Vulkan loader") && err.contains("/nonexistent/libvulkan.so.1"),
+            "{args:?}: {err}"
+        );
+        assert!(
+            err.contains("libvulkan1 mesa-vulkan-drivers"),
+            "{args:?}: the message names the packages: {err}"
+        );
+    }
+    let left = common::names(d);
+    assert_eq!(left, ["frames.json", "scene.json"], "no output is left");
+    let o = no_loader(&["render", "scene.json", "-o", "cpu.exr", "--backend", "cpu"]);
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    assert!(d.join("cpu.exr").exists());
 }
 
 #[test]

@@ -102,12 +102,30 @@ pub struct Context {
     peak_device_bytes: AtomicU64,
 }
 
+/// The Vulkan loader to use instead of the system's `libvulkan.so.1`: a
+/// path to a loader library (a custom build, a loader in a container's
+/// bundle). Tests point it at nothing to see the no-loader error.
+pub const LOADER_ENV: &str = "VKSHADE_VULKAN_LOADER";
+
 fn load_entry() -> Result<ash::Entry> {
-    // SAFETY: loading the system's Vulkan loader runs its initialisation,
-    // which is what every Vulkan program does.
-    unsafe { ash::Entry::load() }.map_err(|e| {
+    let custom = std::env::var_os(LOADER_ENV).filter(|p| !p.is_empty());
+    // SAFETY: loading a Vulkan loader runs its initialisation, which is
+    // what every Vulkan program does; a custom path is the user's choice
+    // of loader library.
+    let loaded = match &custom {
+        Some(path) => unsafe { ash::Entry::load_from(path) },
+        None => unsafe { ash::Entry::load() },
+    };
+    loaded.map_err(|e| {
+        let which = match &custom {
+            Some(path) => format!(
+                "{} (from {LOADER_ENV})",
+                std::path::Path::new(path).display()
+            ),
+            None => "libvulkan.so.1".to_string(),
+        };
         Error::NoVulkan(format!(
-            "no Vulkan loader could be loaded ({e}); install libvulkan1 and a driver \
+            "no Vulkan loader could be loaded: {which}: {e}; install libvulkan1 and a driver \
              (for the CPU driver lavapipe: apt-get install libvulkan1 mesa-vulkan-drivers)"
         ))
     })
