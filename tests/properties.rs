@@ -208,8 +208,8 @@ fn ambient_alone_is_ka_times_ambient_light_times_material_ambient() {
         for i in (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i)) {
             let m = &s.materials[g.material[i] as usize];
             let want = (m.ka * (s.ambient * m.ambient)).as_vec3().to_array();
-            for c in 0..3 {
-                assert!((img.rgba[i][c] - want[c]).abs() <= 1e-6 * want[c].max(1.0));
+            for (got, want) in img.rgba[i].iter().zip(want) {
+                assert!((got - want).abs() <= 1e-6 * want.max(1.0));
             }
         }
     }

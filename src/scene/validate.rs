@@ -61,6 +61,8 @@ impl Checker<'_> {
     fn direction(&self, place: &str, v: [f64; 3]) -> Result<DVec3> {
         let d = self.vec3(place, v)?;
         let len = d.length();
+        // Written so that NaN fails too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(len > 1e-12) || !len.is_finite() {
             return Err(self.err(place, "a direction must not be zero-length"));
         }
@@ -227,6 +229,7 @@ fn light(c: &Checker, at: &str, l: &LightFile) -> Result<Light> {
             let y = c.non_negative(&f("luminance"), y)?;
             let chroma = c.color(&f("chroma"), chroma.unwrap_or([1.0; 3]))?;
             let sum = chroma.x + chroma.y + chroma.z;
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN fails too
             if !(sum > 0.0) {
                 return Err(c.err(f("chroma"), "a chroma must have a positive sum"));
             }
