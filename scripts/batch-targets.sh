@@ -27,16 +27,23 @@ json.dump([{"scene": f"s{k}.json", "output": f"batch/f{k:03d}.exr"} for k in ran
 json.dump([{"scene": f"s{k % 100}.json", "output": f"long/f{k:04d}.exr"} for k in range(n)], open("mlong.json", "w"))
 PY
 
+# CPU seconds (user + system) as well as wall time: on a machine where the
+# device is the CPU (lavapipe), the batch cannot beat the CPU work it does.
+rm -f separate.times
+cpu_of() { awk '{ printf "%.2f", $1 + $2 }' "$1"; }
 start=$(date +%s.%N)
 for k in $(seq 0 99); do
-    "$bin" render "s$k.json" -o "single$k.exr" > /dev/null
+    /usr/bin/time -a -o separate.times -f "%U %S" "$bin" render "s$k.json" -o "single$k.exr" > /dev/null
 done
 separate=$(echo "$(date +%s.%N) - $start" | bc)
+separate_cpu=$(awk '{ u += $1; s += $2 } END { printf "%.2f", u + s }' separate.times)
 
-"$bin" batch m100.json --json 2> /dev/null > batch100.jsonl
-python3 - "$separate" <<'PY'
+/usr/bin/time -o batch.times -f "%U %S" "$bin" batch m100.json --json 2> /dev/null > batch100.jsonl
+batch_cpu=$(cpu_of batch.times)
+python3 - "$separate" "$separate_cpu" "$batch_cpu" "$(nproc)" <<'PY'
 import json, sys
 separate = float(sys.argv[1])
+separate_cpu, batch_cpu, cores = float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
 s = json.loads(open("batch100.jsonl").read().splitlines()[-1])["summary"]
 slowest = max(s["load_s"], s["shade_s"], s["write_s"])
 print(f"100 separate renders: {separate:.1f} s")
@@ -45,6 +52,9 @@ print(f"stage sums: load {s['load_s']:.1f} s, shade {s['shade_s']:.1f} s "
       f"(device {s['device_time_s']:.1f} s), write {s['write_s']:.1f} s; "
       f"wall / slowest stage = {s['wall_time_s'] / slowest:.2f}")
 print(f"peak resident {s['peak_rss_bytes'] / 2**20:.0f} MiB, peak device memory {s['peak_device_bytes'] / 2**20:.0f} MiB")
+print(f"CPU time: separate renders {separate_cpu:.1f} s, batch {batch_cpu:.1f} s; "
+      f"the batch's floor on {cores} cores is {batch_cpu / cores:.1f} s "
+      f"(wall / floor = {s['wall_time_s'] / (batch_cpu / cores):.2f})")
 PY
 
 "$bin" batch mlong.json --json 2> /dev/null > batchlong.jsonl
