@@ -34,16 +34,15 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
     let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in cases {
         let name = format!(
-            "{}x{} {:?}{}{}",
+            "{}x{} {:?}{}",
             c.case.width,
             c.case.height,
             c.case.kind,
-            if c.case.ranged {
-                " ranged"
-            } else {
-                " unranged"
+            match (c.case.ranged, c.culled) {
+                (true, true) => " ranged culled",
+                (true, false) => " ranged unculled",
+                (false, _) => " unranged",
             },
-            if c.culled { " culled" } else { "" }
         )
         .to_lowercase();
         let point = (c.case.lights.max(1) as f64, c.device_ms.max(1e-3));
