@@ -144,6 +144,16 @@ pub fn install_handlers() -> Result<()> {
     Ok(())
 }
 
+/// Ends the process at once with `status`, running no destructors and no
+/// `atexit` handlers: for a process whose device was abandoned with a
+/// submission still running on the driver's threads
+/// ([`crate::gpu::device_abandoned`]), where the driver's global teardown
+/// must not run under it. Flush what must be seen first.
+pub fn exit_now(status: u8) -> ! {
+    // SAFETY: see `libc_exit` below; the caller has flushed its output.
+    unsafe { libc_exit(i32::from(status)) }
+}
+
 unsafe extern "C" {
     #[link_name = "_exit"]
     fn libc_exit(status: i32) -> !;

@@ -34,9 +34,16 @@ pub enum Error {
     #[error("the Vulkan device was lost during {0}")]
     DeviceLost(&'static str),
 
-    /// A fence wait ran past its timeout.
-    #[error("the device did not finish {what} within {timeout_ms} ms")]
+    /// A fence wait ran past its timeout; the device is given up on.
+    #[error(
+        "the device did not finish {what} within {timeout_ms} ms (--timeout); \
+         it was abandoned, still running"
+    )]
     Timeout { what: &'static str, timeout_ms: u64 },
+
+    /// The device was given up on after an earlier timeout.
+    #[error("the device was abandoned after an earlier dispatch ran past --timeout")]
+    Abandoned,
 
     /// Device memory could not be had.
     #[error("device memory: {0}")]

@@ -479,6 +479,108 @@ fn a_dispatch_past_the_timeout_says_so() {
     assert!(!err.contains("Validation Error"), "{err}");
 }
 
+/// A scene whose one band takes about a minute on lavapipe: 1280x720
+/// pixels x 20,000 lights, every light on every pixel.
+fn minute_long_scene(d: &Path) {
+    let json = SCENE.replace("\"count\": 200", "\"count\": 20000").replace(
+        "\"exr\": \"g.exr\"",
+        "\"procedural\": { \"preset\": \"demo\", \"width\": 1280, \"height\": 720 }",
+    );
+    std::fs::write(d.join("scene.json"), json).unwrap();
+}
+
+const MINUTE_LONG_FLAGS: [&str; 5] = ["--no-culling", "--band-rows", "720", "--timeout", "1"];
+
+/// Runs vkshade in `dir` and waits for it, at most `limit`: long enough
+/// for everything but the dispatch it must not wait for.
+fn run_at_most(dir: &Path, args: &[&str], limit: std::time::Duration) -> std::process::Output {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_vkshade"))
+        .args(args)
+        .current_dir(dir)
+        .env("VKSHADE_VALIDATION", "1")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let o = child.wait_with_output().unwrap();
+            panic!("{args:?} waited for the dispatch: {:?}", text(&o));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// A dispatch that would run for a minute, past a one-second `--timeout`,
+/// is abandoned rather than waited for: the render fails with the
+/// timeout's message within seconds, with no output and no validation
+/// message (nothing the dispatch uses is destroyed under it).
+#[test]
+fn a_dispatch_past_the_timeout_is_abandoned_not_waited_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    minute_long_scene(d);
+    let mut args = vec!["render", "scene.json", "-o", "out.exr"];
+    args.extend(MINUTE_LONG_FLAGS);
+    let o = run_at_most(d, &args, std::time::Duration::from_secs(20));
+    let (_, err) = text(&o);
+    assert_eq!(code(&o), 1, "{err}");
+    assert!(
+        err.contains("did not finish the shading dispatch within 1000 ms (--timeout)")
+            && err.contains("abandoned"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("Validation Error") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert_eq!(names(d), ["scene.json"], "no output is left");
+}
+
+/// In a batch, the frame that ran past `--timeout` fails, and so does every
+/// frame after it, as abandoned, without waiting for the device.
+#[test]
+fn a_batch_after_a_timeout_fails_the_frames_left() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    minute_long_scene(d);
+    std::fs::write(
+        d.join("frames.json"),
+        r#"[{"scene": "scene.json", "output": "a.exr"},
+            {"scene": "scene.json", "output": "b.exr"},
+            {"scene": "scene.json", "output": "c.exr"}]"#,
+    )
+    .unwrap();
+    let mut args = vec!["batch", "frames.json", "--json"];
+    args.extend(MINUTE_LONG_FLAGS);
+    let o = run_at_most(d, &args, std::time::Duration::from_secs(30));
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 1, "{err}");
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let errors: Vec<&str> = lines
+        .iter()
+        .filter(|l| l["status"] == "failed")
+        .map(|l| l["error"].as_str().unwrap())
+        .collect();
+    assert_eq!(errors.len(), 3, "{out}");
+    assert!(errors[0].contains("within 1000 ms"), "{}", errors[0]);
+    for e in &errors[1..] {
+        assert!(e.contains("abandoned after an earlier dispatch"), "{e}");
+    }
+    assert_eq!(lines.last().unwrap()["summary"]["failed"], 3, "{out}");
+    assert!(
+        !err.contains("Validation Error") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert_eq!(names(d), ["frames.json", "scene.json"]);
+}
+
 /// A deterministic byte generator (no test depends on a seed's luck).
 struct Lcg(u64);
 

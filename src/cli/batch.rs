@@ -292,7 +292,8 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     reporter.finish();
     stopped?;
     ctx.check_validation()?;
-    if live_objects_at_exit != 0 {
+    // After a timeout the device's objects are left alive on purpose.
+    if live_objects_at_exit != 0 && !ctx.is_stalled() {
         anyhow::bail!(
             "internal error: {live_objects_at_exit} Vulkan objects were left alive after the batch"
         );

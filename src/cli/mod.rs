@@ -184,13 +184,20 @@ pub fn main() -> ExitCode {
         Some(Command::Gbuffer(args)) => scene_tools::gbuffer(args),
         Some(Command::Scene(cmd)) => scene_tools::run(cmd),
     };
-    match result {
-        Ok(Exit(code)) => ExitCode::from(code),
+    let code = match result {
+        Ok(Exit(code)) => code,
         Err(e) => {
             eprintln!("vkshade: error: {}", message(&e));
-            ExitCode::from(exit_code(&e))
+            exit_code(&e)
         }
+    };
+    if vkshade::gpu::device_abandoned() {
+        // A dispatch that ran past --timeout may still run on the driver's
+        // threads: end without tearing the driver down under it.
+        let _ = std::io::Write::flush(&mut std::io::stdout());
+        vkshade::cancel::exit_now(code);
     }
+    ExitCode::from(code)
 }
 
 /// The error and its causes, each said once: a library error's message

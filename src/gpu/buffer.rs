@@ -92,6 +92,9 @@ impl Buffer {
 
 impl Drop for Buffer {
     fn drop(&mut self) {
+        if self.ctx.is_stalled() {
+            return; // a submission still running may use it: left alive
+        }
         // SAFETY: the owner waited for every submission using the buffer
         // (each submission is fenced and waited for before return).
         unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
@@ -146,6 +149,9 @@ impl TexelView {
 
 impl Drop for TexelView {
     fn drop(&mut self) {
+        if self.ctx.is_stalled() {
+            return; // a submission still running may use it: left alive
+        }
         // SAFETY: no pending submission uses the view (every submission is
         // waited for).
         unsafe { self.ctx.device.destroy_buffer_view(self.raw, None) };

@@ -10,7 +10,7 @@
 
 use std::ffi::{CStr, c_void};
 use std::mem::ManuallyDrop;
-use std::sync::atomic::{AtomicI64, AtomicU32, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU32, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use ash::vk;
@@ -97,6 +97,9 @@ pub struct Context {
     /// Boxed so that its address, given to the messenger, never moves.
     messages: Box<Messages>,
     live_objects: AtomicI64,
+    /// Set when a submission ran past its timeout: it may still be running,
+    /// so nothing it uses may be destroyed and nothing more is submitted.
+    stalled: AtomicBool,
     /// Bytes of device memory bound to live buffers, and the most ever.
     device_bytes: AtomicU64,
     peak_device_bytes: AtomicU64,
@@ -429,6 +432,7 @@ impl Context {
             _entry: entry,
             messages,
             live_objects: AtomicI64::new(0),
+            stalled: AtomicBool::new(false),
             device_bytes: AtomicU64::new(0),
             peak_device_bytes: AtomicU64::new(0),
         }))
@@ -469,6 +473,28 @@ impl Context {
         self.live_objects.load(Ordering::Relaxed)
     }
 
+    /// Whether a submission ran past its timeout and the device was given
+    /// up on: its objects are left alive (destroying what a running
+    /// submission uses is illegal, and waiting for it may never end), and
+    /// every later submission fails with [`Error::Abandoned`].
+    pub fn is_stalled(&self) -> bool {
+        self.stalled.load(Ordering::SeqCst)
+    }
+
+    /// Gives up on the device after a fence wait timed out.
+    pub(crate) fn mark_stalled(&self) {
+        self.stalled.store(true, Ordering::SeqCst);
+        ANY_STALLED.store(true, Ordering::SeqCst);
+    }
+
+    /// `Err(Error::Abandoned)` once the device has been given up on.
+    pub(crate) fn check_not_stalled(&self) -> Result<()> {
+        if self.is_stalled() {
+            return Err(Error::Abandoned);
+        }
+        Ok(())
+    }
+
     pub(crate) fn created(&self, n: i64) {
         self.live_objects.fetch_add(n, Ordering::Relaxed);
     }
@@ -497,8 +523,23 @@ impl Context {
     }
 }
 
+/// Whether any context of this process has given up on its device.
+static ANY_STALLED: AtomicBool = AtomicBool::new(false);
+
+/// Whether this process gave up on a device whose submission ran past its
+/// timeout. That submission may still be running on driver threads (on
+/// lavapipe, threads of this process), so the process should end with
+/// `_exit`, not run the driver's global destructors under it.
+pub fn device_abandoned() -> bool {
+    ANY_STALLED.load(Ordering::SeqCst)
+}
+
 impl Drop for Context {
     fn drop(&mut self) {
+        if self.is_stalled() {
+            // Left for the process's end: waiting idle may never return.
+            return;
+        }
         // SAFETY: every object made from the device holds an Arc of this
         // context, so none is left; waiting idle makes the teardown safe even
         // after an error. Destruction runs in reverse order of creation.

@@ -17,7 +17,8 @@ pub mod types;
 
 pub use buffer::human_bytes;
 pub use context::{
-    Context, ContextOptions, DeviceInfo, choose_device, list_devices, validation_from_env,
+    Context, ContextOptions, DeviceInfo, choose_device, device_abandoned, list_devices,
+    validation_from_env,
 };
 pub use cull::{LightGrid, bounding_sphere};
 pub use roofline::{Roofline, measure as measure_roofline};

@@ -210,6 +210,9 @@ impl ComputePipeline {
 
 impl Drop for ComputePipeline {
     fn drop(&mut self) {
+        if self.ctx.is_stalled() {
+            return; // a submission still running may use it: left alive
+        }
         let d = &self.ctx.device;
         // SAFETY: no submission using the pipeline is pending (every
         // submission is waited for); reverse order of creation. Destroying

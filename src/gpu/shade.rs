@@ -198,9 +198,13 @@ pub struct GpuShader {
 
 impl Drop for GpuShader {
     fn drop(&mut self) {
-        // SAFETY: a render that stopped early (a timeout, a SIGINT) may have
-        // left a submission running that reads the buffers dropped next;
-        // waiting for the device first makes their destruction legal.
+        // SAFETY: a render that stopped early (a SIGINT) may have left a
+        // submission running that reads the buffers dropped next; waiting
+        // for the device first makes their destruction legal. After a
+        // timeout nothing is waited for or destroyed (`is_stalled`).
+        if self.ctx.is_stalled() {
+            return;
+        }
         unsafe {
             let _ = self.ctx.device.device_wait_idle();
         }
@@ -395,6 +399,8 @@ impl GpuShader {
         g: &GBuffer,
         options: &RenderOptions,
     ) -> Result<(Rendered, FrameStats)> {
+        // After a timeout the buffers may still be read by the device.
+        self.ctx.check_not_stalled()?;
         let ctx = self.ctx.clone();
         let (w, h) = (g.width, g.height);
         let band = self.band_rows(w, h, options);

@@ -70,6 +70,8 @@ impl Submitter {
     /// Starts recording, with a barrier that orders everything this
     /// submission does after everything earlier submissions did.
     pub fn begin(&self) -> Result<()> {
+        // After a timeout the command buffer may still be pending.
+        self.ctx.check_not_stalled()?;
         let d = &self.ctx.device;
         // SAFETY: the command buffer is not pending (every submit is waited
         // for before the next begin).
@@ -171,6 +173,7 @@ impl Submitter {
                     Err(vk::Result::TIMEOUT) => {
                         crate::cancel::check()?;
                         if slice == left {
+                            self.ctx.mark_stalled();
                             return Err(Error::Timeout {
                                 what,
                                 timeout_ms: timeout.as_millis() as u64,
@@ -204,6 +207,9 @@ impl Submitter {
 
 impl Drop for Submitter {
     fn drop(&mut self) {
+        if self.ctx.is_stalled() {
+            return; // the submission may still be running: left alive
+        }
         let d = &self.ctx.device;
         // SAFETY: after a timeout the submission may still run, so wait for
         // the device before destroying what it uses; reverse order.

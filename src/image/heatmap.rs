@@ -31,7 +31,11 @@ pub fn turbo(t: f32) -> [u8; 3] {
     const R2: [f64; 2] = [-152.942_393_96, 59.286_379_43];
     const G2: [f64; 2] = [4.277_298_57, 2.829_566_04];
     const B2: [f64; 2] = [-89.903_109_12, 27.348_249_73];
-    let x = if t.is_nan() { 0.0 } else { f64::from(t.clamp(0.0, 1.0)) };
+    let x = if t.is_nan() {
+        0.0
+    } else {
+        f64::from(t.clamp(0.0, 1.0))
+    };
     let v4 = [1.0, x, x * x, x * x * x];
     let v2 = [v4[2] * v4[2], v4[3] * v4[2]];
     let dot = |k4: [f64; 4], k2: [f64; 2]| {
