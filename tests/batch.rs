@@ -250,6 +250,55 @@ fn a_batch_renders_what_separate_renders_do() {
     }
 }
 
+/// Frames whose G-buffer comes from the same source (the same procedural
+/// preset and camera; the same unchanged EXR file) load it once, and what
+/// they render is what separate renders give; a different size loads
+/// again (a rewritten EXR file too: `gbuffer::tests`).
+#[test]
+fn frames_that_share_a_gbuffer_load_it_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let exr_scene = |seed: u32| {
+        scene_json(1, 1, 40, seed).replace(
+            r#""procedural": { "preset": "demo", "width": 1, "height": 1 }"#,
+            r#""exr": "g.exr""#,
+        )
+    };
+    let scenes = [
+        scene_json(64, 40, 50, 1),
+        scene_json(64, 40, 60, 2), // the same G-buffer, other lights
+        scene_json(64, 40, 70, 3),
+        scene_json(48, 30, 50, 4), // another size
+        exr_scene(5),
+        exr_scene(6),
+    ];
+    let manifest = batch_dir(d, &scenes);
+    let m = manifest.to_str().unwrap();
+    let write_gbuffer = |json: &str| {
+        std::fs::write(d.join("g-source.json"), json).unwrap();
+        let o = vkshade(d, &["gbuffer", "g-source.json", "-o", "g.exr"]);
+        assert_eq!(code(&o), 0, "{}", text(&o).1);
+    };
+    write_gbuffer(&scene_json(40, 24, 0, 0));
+    let o = vkshade(d, &["batch", m, "--json"]);
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "{err}");
+    let (frames, summary) = lines(&out);
+    let reused: Vec<bool> = frames
+        .iter()
+        .map(|f| f["gbuffer_reused"].as_bool().unwrap())
+        .collect();
+    assert_eq!(reused, [false, true, true, false, false, true], "{out}");
+    assert_eq!(summary["gbuffers_reused"], 3);
+    for k in 0..scenes.len() {
+        let o = vkshade(d, &["render", &format!("f{k}.json"), "-o", "single.exr"]);
+        assert_eq!(code(&o), 0, "{}", text(&o).1);
+        let a = image::read_exr(&d.join(format!("out/f{k}.exr"))).unwrap();
+        let b = image::read_exr(&d.join("single.exr")).unwrap();
+        assert_eq!(a.rgba(), b.rgba(), "frame {k}");
+    }
+}
+
 #[test]
 fn a_folder_is_a_manifest() {
     let dir = tempfile::tempdir().unwrap();

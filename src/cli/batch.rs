@@ -23,7 +23,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use vkshade::batch::{FrameEntry, InFlight, Resident, Shard, load_manifest, resident};
-use vkshade::gbuffer::GBuffer;
+use vkshade::gbuffer::{GBuffer, GBufferCache};
 use vkshade::gpu::{Context, GpuShader, RenderOptions};
 use vkshade::image::{self, HeaderInfo, Rendered};
 use vkshade::scene::Scene;
@@ -75,7 +75,9 @@ pub struct BatchArgs {
 struct Loaded {
     entry: FrameEntry,
     scene: Scene,
-    gbuffer: GBuffer,
+    gbuffer: Arc<GBuffer>,
+    /// The previous frame's G-buffer, not loaded again.
+    gbuffer_reused: bool,
     started: Instant,
     load: Duration,
 }
@@ -95,6 +97,7 @@ enum Shaded {
         device_time_ns: u64,
         bands: u32,
         band_rows: u32,
+        gbuffer_reused: bool,
     },
     Failed {
         entry: FrameEntry,
@@ -126,6 +129,9 @@ struct FrameLine {
     /// Rows per band (the last may have fewer).
     #[serde(skip_serializing_if = "Option::is_none")]
     band_rows: Option<u32>,
+    /// The previous frame's G-buffer was used again (same source).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gbuffer_reused: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     device_time_ms: Option<f64>,
     /// From the start of its loading to the end of its writing.
@@ -155,6 +161,7 @@ impl FrameLine {
             lights: None,
             bands: None,
             band_rows: None,
+            gbuffer_reused: None,
             device_time_ms: None,
             wall_time_ms: None,
             load_ms: None,
@@ -170,6 +177,7 @@ impl FrameLine {
 struct Tally {
     rendered: usize,
     failed: usize,
+    gbuffers_reused: usize,
     load: Duration,
     shade: Duration,
     write: Duration,
@@ -193,6 +201,8 @@ struct Summary {
     rendered: usize,
     skipped: usize,
     failed: usize,
+    /// Rendered frames that used the previous frame's G-buffer again.
+    gbuffers_reused: usize,
     device: String,
     wall_time_s: f64,
     frames_per_second: f64,
@@ -308,6 +318,7 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
         rendered: tally.rendered,
         skipped: existing.len(),
         failed: tally.failed,
+        gbuffers_reused: tally.gbuffers_reused,
         device,
         wall_time_s: wall.as_secs_f64(),
         frames_per_second: tally.rendered as f64 / wall.as_secs_f64().max(1e-9),
@@ -340,8 +351,9 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
 
 fn print_summary(s: &Summary) {
     println!(
-        "rendered {} frames of {} (shard {}: {} selected, {} skipped, {} failed)",
-        s.rendered, s.frames, s.shard, s.selected, s.skipped, s.failed
+        "rendered {} frames of {} (shard {}: {} selected, {} skipped, {} failed; \
+         {} reused the previous frame's G-buffer)",
+        s.rendered, s.frames, s.shard, s.selected, s.skipped, s.failed, s.gbuffers_reused
     );
     println!("device: {}", s.device);
     println!(
@@ -359,21 +371,24 @@ fn print_summary(s: &Summary) {
 type LoadResult = Result<Loaded, (FrameEntry, Instant, String)>;
 
 fn load_stage(frames: Vec<FrameEntry>, to_shader: SyncSender<LoadResult>, in_flight: &InFlight) {
+    let mut gbuffers = GBufferCache::default();
     for entry in frames {
         if vkshade::cancel::requested().is_some() {
             return; // a signal: the frames not begun are left for a re-run
         }
         in_flight.admit();
         let started = Instant::now();
-        let loaded = Scene::load(&entry.scene)
-            .and_then(|scene| GBuffer::for_scene(&scene).map(|g| (scene, g)));
+        let loaded =
+            Scene::load(&entry.scene).and_then(|scene| gbuffers.load(&scene).map(|g| (scene, g)));
         let message = match loaded {
-            Ok((scene, gbuffer)) => Ok({
+            Ok((scene, (gbuffer, gbuffer_reused))) => Ok({
+                // Counted per frame even when shared: a bound, not a tally.
                 in_flight.hold(gbuffer.pixel_count() as u64);
                 Loaded {
                     entry,
                     scene,
                     gbuffer,
+                    gbuffer_reused,
                     started,
                     load: started.elapsed(),
                 }
@@ -424,6 +439,7 @@ fn shade_stage(
                         device_time_ns: stats.device_time_ns,
                         bands: stats.bands,
                         band_rows,
+                        gbuffer_reused: f.gbuffer_reused,
                     },
                     Err(e) => Shaded::Failed {
                         entry: f.entry,
@@ -432,7 +448,8 @@ fn shade_stage(
                         pixels: f.gbuffer.pixel_count() as u64,
                     },
                 }
-                // The G-buffer is dropped here, before the next is taken.
+                // The G-buffer is let go here, before the next is taken (the
+                // loader may still hold it, to reuse for the next frame).
             }
         };
         if to_writer.send(message).is_err() {
@@ -486,6 +503,7 @@ fn write_stage(
                 device_time_ns,
                 bands,
                 band_rows,
+                gbuffer_reused,
             } => {
                 let writing = Instant::now();
                 if !aovs {
@@ -510,6 +528,8 @@ fn write_stage(
                         line.lights = Some(lights);
                         line.bands = Some(bands);
                         line.band_rows = Some(band_rows);
+                        line.gbuffer_reused = Some(gbuffer_reused);
+                        tally.gbuffers_reused += usize::from(gbuffer_reused);
                         line.device_time_ms = Some(device_time_ns as f64 * 1e-6);
                         line.load_ms = Some(ms(load));
                         line.shade_ms = Some(ms(shade));
