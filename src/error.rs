@@ -108,3 +108,31 @@ impl Error {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_lost_device_is_reported_as_such() {
+        let e = Error::vk("vkWaitForFences")(vk::Result::ERROR_DEVICE_LOST);
+        assert!(matches!(e, Error::DeviceLost("vkWaitForFences")));
+        assert_eq!(
+            e.to_string(),
+            "the Vulkan device was lost during vkWaitForFences"
+        );
+        let e = Error::vk("vkAllocateMemory")(vk::Result::ERROR_OUT_OF_DEVICE_MEMORY);
+        assert!(matches!(e, Error::Memory(_)), "{e}");
+        let e = Error::vk("vkQueueSubmit")(vk::Result::ERROR_UNKNOWN);
+        assert!(
+            matches!(
+                e,
+                Error::Vulkan {
+                    call: "vkQueueSubmit",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+}
