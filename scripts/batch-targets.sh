@@ -4,11 +4,14 @@
 #      as 100 separate `vkshade render` runs, and the batch's wall time
 #      against its slowest stage summed over the frames;
 #   2. resident memory after 100 and after 1,000 frames of one batch.
-# Usage: scripts/batch-targets.sh [VKSHADE] [WORKDIR]   (FRAMES_LONG=1000)
+# Usage: scripts/batch-targets.sh [VKSHADE] [WORKDIR]
+#   FRAMES_LONG=1000 (0 skips the long batch); FLAGS="--compression rle"
+#   adds flags to every render and batch.
 set -euo pipefail
 bin="${1:-${CARGO_TARGET_DIR:-target}/release/vkshade}"
 work="${2:-$(mktemp -d)}"
 long="${FRAMES_LONG:-1000}"
+flags="${FLAGS:-}"
 mkdir -p "$work"
 cd "$work"
 for k in $(seq 0 99); do
@@ -33,12 +36,12 @@ rm -f separate.times
 cpu_of() { awk '{ printf "%.2f", $1 + $2 }' "$1"; }
 start=$(date +%s.%N)
 for k in $(seq 0 99); do
-    /usr/bin/time -a -o separate.times -f "%U %S" "$bin" render "s$k.json" -o "single$k.exr" > /dev/null
+    /usr/bin/time -a -o separate.times -f "%U %S" "$bin" render "s$k.json" -o "single$k.exr" $flags > /dev/null
 done
 separate=$(echo "$(date +%s.%N) - $start" | bc)
 separate_cpu=$(awk '{ u += $1; s += $2 } END { printf "%.2f", u + s }' separate.times)
 
-/usr/bin/time -o batch.times -f "%U %S" "$bin" batch m100.json --json 2> /dev/null > batch100.jsonl
+/usr/bin/time -o batch.times -f "%U %S" "$bin" batch m100.json --json $flags 2> /dev/null > batch100.jsonl
 batch_cpu=$(cpu_of batch.times)
 python3 - "$separate" "$separate_cpu" "$batch_cpu" "$(nproc)" <<'PY'
 import json, sys
@@ -57,7 +60,8 @@ print(f"CPU time: separate renders {separate_cpu:.1f} s, batch {batch_cpu:.1f} s
       f"(wall / floor = {s['wall_time_s'] / (batch_cpu / cores):.2f})")
 PY
 
-"$bin" batch mlong.json --json 2> /dev/null > batchlong.jsonl
+[ "$long" -ge 100 ] || exit 0
+"$bin" batch mlong.json --json $flags 2> /dev/null > batchlong.jsonl
 python3 - "$long" <<'PY'
 import json, sys
 n = int(sys.argv[1])

@@ -300,19 +300,31 @@ fn frames_that_share_a_gbuffer_load_it_once() {
 }
 
 #[test]
-fn a_folder_is_a_manifest() {
+fn a_folder_is_a_manifest_and_takes_the_exr_options() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     for name in ["b", "a"] {
         std::fs::write(d.join(format!("{name}.json")), scene_json(24, 16, 5, 1)).unwrap();
     }
-    let o = vkshade(d, &["batch", ".", "--json"]);
+    let o = vkshade(
+        d,
+        &["batch", ".", "--json", "--compression", "piz", "--half"],
+    );
     let (out, err) = text(&o);
     assert_eq!(code(&o), 0, "{err}");
     let (frames, _) = lines(&out);
     assert_eq!(frames[0]["output"], "./a.exr");
     assert_eq!(frames[1]["output"], "./b.exr");
-    assert!(d.join("a.exr").is_file() && d.join("b.exr").is_file());
+    for name in ["a.exr", "b.exr"] {
+        // The EXR options of `render` hold for a batch too.
+        let meta = exr::meta::MetaData::read_from_file(d.join(name), false).unwrap();
+        assert_eq!(
+            meta.headers[0].compression,
+            exr::compression::Compression::PIZ
+        );
+        let img = image::read_exr(&d.join(name)).unwrap();
+        assert_eq!(img.sample_types["R"], exr::prelude::SampleType::F16);
+    }
 }
 
 #[test]

@@ -117,3 +117,36 @@ fn a_gbuffer_without_the_channels_names_the_ones_it_has() {
     assert!(err.contains("missing G-buffer channels"), "{err}");
     assert!(err.contains("R, ") && err.contains("lightcount.Y"), "{err}");
 }
+
+/// Every output compression is lossless: FLOAT and HALF read back exactly
+/// as the ZIP default does, and the header names the compression.
+#[test]
+fn every_output_compression_reads_back_bit_for_bit() {
+    use vkshade::image::{ExrOutput, OutputCompression};
+    let (_, img) = rendered();
+    let dir = tempfile::tempdir().unwrap();
+    for half in [false, true] {
+        let zip = dir.path().join("zip.exr");
+        image::write_exr(&img, &info(), half, &zip).unwrap();
+        let want = image::read_exr(&zip).unwrap();
+        for (compression, name) in [
+            (OutputCompression::Zip, exr::compression::Compression::ZIP16),
+            (OutputCompression::Zips, exr::compression::Compression::ZIP1),
+            (OutputCompression::Piz, exr::compression::Compression::PIZ),
+            (OutputCompression::Rle, exr::compression::Compression::RLE),
+            (
+                OutputCompression::None,
+                exr::compression::Compression::Uncompressed,
+            ),
+        ] {
+            let path = dir.path().join(format!("{compression:?}-{half}.exr"));
+            let output = ExrOutput { half, compression };
+            image::write_exr_with(&img, &info(), &output, &path).unwrap();
+            let back = image::read_exr(&path).unwrap();
+            assert_eq!(back.channels, want.channels, "{compression:?}, half {half}");
+            assert_eq!(back.sample_types, want.sample_types);
+            let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();
+            assert_eq!(meta.headers[0].compression, name, "{compression:?}");
+        }
+    }
+}

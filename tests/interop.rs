@@ -34,6 +34,7 @@ for path in sys.argv[1:]:
             "size": [int(x1 - x0 + 1), int(y1 - y0 + 1)],
             "text": {k: v for k, v in h.items() if isinstance(v, str)},
             "max_exponent": [float(v) for v in h.get("vkshadeMaxExponent", [])],
+            "compression": str(h["compression"]),
             "channels": channels,
         }
 print(json.dumps(out))
@@ -51,6 +52,8 @@ struct File {
     size: [u32; 2],
     text: BTreeMap<String, String>,
     max_exponent: Vec<f64>,
+    /// As the bindings print it: `Compression.ZIP_COMPRESSION`.
+    compression: String,
     channels: BTreeMap<String, Channel>,
 }
 
@@ -150,6 +153,62 @@ fn openexr_reads_rendered_images_as_vkshade_wrote_them() {
     let ours = image::read_exr(&d.join("half.exr")).unwrap();
     for (name, c) in &half.channels {
         assert_eq!(f32s(c), ours.channels[name], "{name}");
+    }
+}
+
+/// Every `--compression` is lossless and standard: OpenEXR's reader sees
+/// the compression asked for and exactly the samples of the ZIP file.
+#[test]
+fn openexr_reads_every_output_compression() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("scene.json"), SCENE).unwrap();
+    let kinds = [
+        ("zip", "ZIP_COMPRESSION"),
+        ("zips", "ZIPS_COMPRESSION"),
+        ("piz", "PIZ_COMPRESSION"),
+        ("rle", "RLE_COMPRESSION"),
+        ("none", "NO_COMPRESSION"),
+    ];
+    let mut names = Vec::new();
+    for (flag, _) in kinds {
+        for half in [false, true] {
+            let name = format!("{flag}{}.exr", if half { "-half" } else { "" });
+            let mut args = vec!["render", "scene.json", "-o", &name, "--aovs"];
+            args.extend(["--compression", flag]);
+            if half {
+                args.push("--half");
+            }
+            let o = vkshade(d, &args);
+            assert_eq!(code(&o), 0, "{:?}", text(&o));
+            names.push(name);
+        }
+    }
+    let files = read_with_openexr(d, &names.iter().map(String::as_str).collect::<Vec<_>>());
+    let reference = [
+        image::read_exr(&d.join("zip.exr")).unwrap(),
+        image::read_exr(&d.join("zip-half.exr")).unwrap(),
+    ];
+    for (flag, compression) in kinds {
+        for (half, ours) in [false, true].into_iter().zip(&reference) {
+            let name = format!("{flag}{}.exr", if half { "-half" } else { "" });
+            let file = &files[&name];
+            assert_eq!(
+                file.compression,
+                format!("Compression.{compression}"),
+                "{name}"
+            );
+            assert_eq!(file.channels.len(), 14, "{name}");
+            for (channel, c) in &file.channels {
+                let want = if half && channel.len() == 1 {
+                    "HALF"
+                } else {
+                    "FLOAT"
+                };
+                assert_eq!(c.kind, want, "{name} {channel}");
+                assert_eq!(f32s(c), ours.channels[channel], "{name} {channel}");
+            }
+        }
     }
 }
 

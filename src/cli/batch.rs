@@ -25,10 +25,10 @@ use serde::Serialize;
 use vkshade::batch::{FrameEntry, InFlight, Resident, Shard, load_manifest, resident};
 use vkshade::gbuffer::{GBuffer, GBufferCache};
 use vkshade::gpu::{Context, GpuShader, RenderOptions};
-use vkshade::image::{self, HeaderInfo, Rendered};
+use vkshade::image::{self, ExrOutput, HeaderInfo, Rendered};
 use vkshade::scene::Scene;
 
-use super::{DeviceArgs, EXIT_FAILED, EXIT_OK, Exit, ShadeArgs};
+use super::{DeviceArgs, EXIT_FAILED, EXIT_OK, Exit, ExrArgs, ShadeArgs};
 
 /// Frames each channel between two stages holds.
 const QUEUED_FRAMES: usize = 1;
@@ -59,9 +59,8 @@ pub struct BatchArgs {
     /// Also write ambient.RGB, diffuse.RGB, specular.RGB and lightcount.Y.
     #[arg(long)]
     pub aovs: bool,
-    /// Write R, G, B, A as HALF instead of FLOAT.
-    #[arg(long)]
-    pub half: bool,
+    #[command(flatten)]
+    pub exr: ExrArgs,
     #[command(flatten)]
     pub shade: ShadeArgs,
     #[command(flatten)]
@@ -275,11 +274,11 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     }
     .context("starting the loader thread")?;
     let writer = {
-        let (half, aovs) = (args.half, args.aovs);
+        let (exr, aovs) = (args.exr.output(), args.aovs);
         let in_flight = in_flight.clone();
         std::thread::Builder::new()
             .name("vkshade-write".into())
-            .spawn(move || write_stage(shade_rx, half, aovs, reporter, &in_flight))
+            .spawn(move || write_stage(shade_rx, exr, aovs, reporter, &in_flight))
             .context("starting the writer thread")?
     };
 
@@ -458,17 +457,22 @@ fn shade_stage(
     }
 }
 
-fn write_frame(entry: &FrameEntry, image: &Rendered, info: &HeaderInfo, half: bool) -> Result<()> {
+fn write_frame(
+    entry: &FrameEntry,
+    image: &Rendered,
+    info: &HeaderInfo,
+    exr: &ExrOutput,
+) -> Result<()> {
     if let Some(dir) = entry.output.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| vkshade::Error::io(dir, e))?;
     }
-    image::write_exr(image, info, half, &entry.output)?;
+    image::write_exr_with(image, info, exr, &entry.output)?;
     Ok(())
 }
 
 fn write_stage(
     from_shader: Receiver<Shaded>,
-    half: bool,
+    exr: ExrOutput,
     aovs: bool,
     reporter: Reporter,
     in_flight: &InFlight,
@@ -509,7 +513,7 @@ fn write_stage(
                 if !aovs {
                     image.aovs = None;
                 }
-                let written = write_frame(&entry, &image, &info, half);
+                let written = write_frame(&entry, &image, &info, &exr);
                 let write = writing.elapsed();
                 let (w, h) = (image.width, image.height);
                 drop(image);

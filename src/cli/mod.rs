@@ -97,6 +97,27 @@ impl DeviceArgs {
     }
 }
 
+/// How `render` and `batch` encode their EXRs.
+#[derive(Args, Debug, Clone)]
+pub struct ExrArgs {
+    /// Write R, G, B, A as HALF instead of FLOAT.
+    #[arg(long)]
+    pub half: bool,
+    /// Lossless compression: zip (16 scanlines a block), zips (one),
+    /// piz, rle (fastest to write) or none.
+    #[arg(long, value_enum, default_value_t = vkshade::image::OutputCompression::Zip)]
+    pub compression: vkshade::image::OutputCompression,
+}
+
+impl ExrArgs {
+    pub fn output(&self) -> vkshade::image::ExrOutput {
+        vkshade::image::ExrOutput {
+            half: self.half,
+            compression: self.compression,
+        }
+    }
+}
+
 /// Shading options shared by `render` and `batch`.
 #[derive(Args, Debug, Clone)]
 pub struct ShadeArgs {

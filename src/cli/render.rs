@@ -15,7 +15,8 @@ use vkshade::scene::Scene;
 
 use super::compare::{ToleranceArgs, Verdict, judge, print_report};
 use super::{
-    Backend, DeviceArgs, EXIT_DIFFERENT, EXIT_OK, EXIT_USAGE, Exit, Outputs, PreviewArgs, ShadeArgs,
+    Backend, DeviceArgs, EXIT_DIFFERENT, EXIT_OK, EXIT_USAGE, Exit, ExrArgs, Outputs, PreviewArgs,
+    ShadeArgs,
 };
 
 #[derive(Args, Debug)]
@@ -38,9 +39,8 @@ pub struct RenderArgs {
     /// Also write ambient.RGB, diffuse.RGB, specular.RGB and lightcount.Y.
     #[arg(long)]
     pub aovs: bool,
-    /// Write R, G, B, A as HALF instead of FLOAT.
-    #[arg(long)]
-    pub half: bool,
+    #[command(flatten)]
+    pub exr: ExrArgs,
     #[command(flatten)]
     pub device: DeviceArgs,
     /// Print a JSON summary on stdout instead of text.
@@ -170,7 +170,7 @@ fn check_light_count_early(scene: &Path, device: &DeviceArgs) -> Result<Option<A
 /// How a frame is written.
 struct WriteArgs<'a> {
     output: &'a Path,
-    half: bool,
+    exr: vkshade::image::ExrOutput,
     /// Whether the EXR gets the AOV channels (they may have been computed
     /// only for the preview).
     aov_channels: bool,
@@ -189,7 +189,7 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
     } else {
         frame.image.aovs.take()
     };
-    image::write_exr(&frame.image, &info, to.half, to.output)?;
+    image::write_exr_with(&frame.image, &info, &to.exr, to.output)?;
     outputs.wrote(to.output);
     if let Some(png) = &to.preview.preview {
         let img = &frame.image;
@@ -243,7 +243,7 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     let mut outputs = Outputs::default();
     let to = WriteArgs {
         output: &args.output,
-        half: args.half,
+        exr: args.exr.output(),
         aov_channels: args.aovs,
         preview: &args.preview,
         preview_aov: args.preview_aov,
@@ -364,7 +364,7 @@ pub fn demo() -> Result<Exit> {
     let mut outputs = Outputs::default();
     let to = WriteArgs {
         output: &exr,
-        half: false,
+        exr: vkshade::image::ExrOutput::default(),
         aov_channels: false,
         preview: &preview,
         preview_aov: None,

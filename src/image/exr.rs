@@ -1,6 +1,6 @@
 //! Rendered EXR files: `R,G,B,A` as FLOAT (or HALF), AOV channels as FLOAT,
-//! ZIP compression, and header attributes that record where the image came
-//! from. Reading accepts any EXR with `R,G,B` (and optionally `A`) channels.
+//! lossless compression (ZIP unless asked otherwise), and header attributes
+//! that record where the image came from. Reading accepts any EXR with `R,G,B` (and optionally `A`) channels.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -28,8 +28,63 @@ pub struct HeaderInfo {
     pub max_exponent: f64,
 }
 
-/// Writes a rendered frame.
+/// The lossless compressions a rendered EXR can be written with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum OutputCompression {
+    /// ZIP over blocks of 16 scanlines: small files, what Blender and most
+    /// tools write by default.
+    #[default]
+    Zip,
+    /// ZIP over single scanlines (ZIPS): a little larger, about a quarter
+    /// faster to write.
+    Zips,
+    /// PIZ (wavelet and Huffman): the smallest files for noisy float
+    /// images, about as fast as ZIP.
+    Piz,
+    /// Run-length: about ten times faster to write than ZIP, files 30%
+    /// larger on the demo and little compression on fully covered frames.
+    Rle,
+    /// No compression.
+    None,
+}
+
+impl OutputCompression {
+    fn to_exr(self) -> Compression {
+        match self {
+            OutputCompression::Zip => Compression::ZIP16,
+            OutputCompression::Zips => Compression::ZIP1,
+            OutputCompression::Piz => Compression::PIZ,
+            OutputCompression::Rle => Compression::RLE,
+            OutputCompression::None => Compression::Uncompressed,
+        }
+    }
+}
+
+/// How a rendered EXR is encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ExrOutput {
+    /// `R,G,B,A` as HALF instead of FLOAT (AOVs stay FLOAT).
+    pub half: bool,
+    pub compression: OutputCompression,
+}
+
+/// Writes a rendered frame, ZIP-compressed.
 pub fn write_exr(img: &Rendered, info: &HeaderInfo, half: bool, path: &Path) -> Result<()> {
+    let output = ExrOutput {
+        half,
+        compression: OutputCompression::Zip,
+    };
+    write_exr_with(img, info, &output, path)
+}
+
+/// Writes a rendered frame as `output` says.
+pub fn write_exr_with(
+    img: &Rendered,
+    info: &HeaderInfo,
+    output: &ExrOutput,
+    path: &Path,
+) -> Result<()> {
+    let half = output.half;
     let color = |c: usize| -> FlatSamples {
         if half {
             FlatSamples::F16(img.rgba.iter().map(|p| f16::from_f32(p[c])).collect())
@@ -66,7 +121,11 @@ pub fn write_exr(img: &Rendered, info: &HeaderInfo, half: bool, path: &Path) -> 
     let layer = Layer::new(
         (img.width as usize, img.height as usize),
         attributes,
-        Encoding::SMALL_LOSSLESS,
+        Encoding {
+            compression: output.compression.to_exr(),
+            blocks: Blocks::ScanLines,
+            line_order: LineOrder::Increasing,
+        },
         AnyChannels::sort(list),
     );
     let image = Image::from_layer(layer);

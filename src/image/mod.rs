@@ -11,7 +11,9 @@ pub use compare::{
     CompareReport, Comparison, Incomparable, Tolerance, compare, compare_exr, difference,
     pixel_errors,
 };
-pub use exr::{ExrImage, HeaderInfo, read_exr, write_exr};
+pub use exr::{
+    ExrImage, ExrOutput, HeaderInfo, OutputCompression, read_exr, write_exr, write_exr_with,
+};
 pub use preview::{Tonemap, write_preview};
 
 /// A shaded frame: straight (not premultiplied) RGBA, alpha 0 on empty
