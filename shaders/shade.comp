@@ -33,6 +33,27 @@ GpuLight fetch_light(uint k) {
                     floatBitsToUint(t3.w));
 }
 
+// Applies ADD(light, s, sums) to the lights INDEX for k in [LO, HI), where
+// INDEX is an expression in k: two lights an iteration, into two sums. The
+// two dependency chains overlap on a CPU driver (lavapipe: 1.3x on
+// unculled points); a GPU hides the latency anyway.
+#define APPLY_LIGHTS(LO, HI, INDEX, ADD)                                   \
+    {                                                                      \
+        Sums odd_ = Sums(vec3(0.0), vec3(0.0), 0u);                        \
+        uint k0_ = (LO);                                                   \
+        for (; k0_ + 1u < (HI); k0_ += 2u) {                               \
+            { uint k = k0_; ADD(fetch_light(INDEX), s, sums); }            \
+            { uint k = k0_ + 1u; ADD(fetch_light(INDEX), s, odd_); }       \
+        }                                                                  \
+        if (k0_ < (HI)) {                                                  \
+            uint k = k0_;                                                  \
+            ADD(fetch_light(INDEX), s, sums);                              \
+        }                                                                  \
+        sums.diffuse += odd_.diffuse;                                      \
+        sums.specular += odd_.specular;                                    \
+        sums.count += odd_.count;                                          \
+    }
+
 // The part [x, y) of a run of `n` slots starting at `slot` that lies in
 // this dispatch's window.
 uvec2 window(uint slot, uint n) {
@@ -98,24 +119,16 @@ void main() {
         }
         slot += end_directional;
         w = window(slot, point_stop - end_directional);
-        for (uint k = w.x; k < w.y; ++k) {
-            add_point(fetch_light(end_directional + k), s, sums);
-        }
+        APPLY_LIGHTS(w.x, w.y, end_directional + k, add_point)
         slot += point_stop - end_directional;
         w = window(slot, pc.light_count - spot_start);
-        for (uint k = w.x; k < w.y; ++k) {
-            add_spot(fetch_light(spot_start + k), s, sums);
-        }
+        APPLY_LIGHTS(w.x, w.y, spot_start + k, add_spot)
         slot += pc.light_count - spot_start;
         w = window(slot, listed_points);
-        for (uint j = w.x; j < w.y; ++j) {
-            add_point(fetch_light(texelFetch(tile_lights, int(info.x + j)).x), s, sums);
-        }
+        APPLY_LIGHTS(w.x, w.y, texelFetch(tile_lights, int(info.x + k)).x, add_point)
         slot += listed_points;
         w = window(slot, listed_spots);
-        for (uint j = w.x; j < w.y; ++j) {
-            add_spot(fetch_light(texelFetch(tile_lights, int(info.x + listed_points + j)).x), s, sums);
-        }
+        APPLY_LIGHTS(w.x, w.y, texelFetch(tile_lights, int(info.x + listed_points + k)).x, add_spot)
     }
     if (!inside) {
         return;
