@@ -29,13 +29,18 @@ const FMA_ITERATIONS: u32 = 4096;
 /// 64 MiB of vec4s per copy.
 const COPY_ELEMENTS: u32 = 1 << 22;
 
-fn median(mut v: Vec<u64>) -> u64 {
-    v.sort_unstable();
-    v[v.len() / 2]
+/// Runs of each kernel at least: a roofline is a peak, so the fastest run
+/// counts, and noise on a shared CPU only ever slows a run down.
+const MIN_RUNS: usize = 7;
+
+fn fastest(v: &[u64]) -> u64 {
+    v.iter().copied().min().unwrap_or(u64::MAX).max(1)
 }
 
-/// Runs each kernel `runs` times (after one warm-up) and takes the median.
+/// Runs each kernel `runs` times (at least [`MIN_RUNS`], after one
+/// warm-up) and takes the fastest run.
 pub fn measure(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
+    let runs = runs.max(MIN_RUNS);
     let timeout = Duration::from_secs(120);
     let submit = Submitter::new(ctx)?;
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -66,7 +71,7 @@ pub fn measure(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
     }
     times.remove(0);
     let flops = FMA_GROUPS as f64 * 64.0 * FMA_ITERATIONS as f64 * 64.0;
-    let fma_gflops = flops / median(times) as f64;
+    let fma_gflops = flops / fastest(&times) as f64;
 
     let bytes = COPY_ELEMENTS as u64 * 16;
     let texel_usage = storage | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
@@ -116,7 +121,7 @@ pub fn measure(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
             times.push(submit.submit_and_wait("the bandwidth roofline kernel", timeout, 2)?[0]);
         }
         times.remove(0);
-        *rate = 2.0 * bytes as f64 / median(times) as f64;
+        *rate = 2.0 * bytes as f64 / fastest(&times) as f64;
     }
     ctx.check_validation()?;
     Ok(Roofline {
