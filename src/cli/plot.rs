@@ -60,6 +60,10 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
                 hi.max(c.device_ms),
             )
         });
+    // Whole decades, so that the log axis labels every 1-2-5 step inside.
+    let decade_below = |v: f64| 10f64.powf(v.log10().floor());
+    let decade_above = |v: f64| 10f64.powf(v.log10().ceil());
+    let (y_lo, y_hi) = (decade_below(y_min), decade_above(y_max * 1.01));
     let tmp = path.with_extension("tmp.png");
     {
         let root = BitMapBackend::new(&tmp, (1100, 700)).into_drawing_area();
@@ -74,13 +78,23 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
             .y_label_area_size(70)
             .build_cartesian_2d(
                 (0.8f64..x_max * 1.5).log_scale(),
-                (y_min * 0.7..y_max * 1.5).log_scale(),
+                (y_lo..y_hi).log_scale(),
             )?;
         chart
             .configure_mesh()
             .x_desc("lights")
             .y_desc("device time per frame (ms)")
             .label_style(("sans-serif", 15))
+            .x_labels(12)
+            .y_labels(24)
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| {
+                if *v >= 1.0 {
+                    format!("{v:.0}")
+                } else {
+                    format!("{v}")
+                }
+            })
             .draw()?;
         for (i, (name, pts)) in series.iter().enumerate() {
             let color = Palette99::pick(i).to_rgba();
