@@ -76,10 +76,7 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
             .margin(20)
             .x_label_area_size(50)
             .y_label_area_size(70)
-            .build_cartesian_2d(
-                (0.8f64..x_max * 1.5).log_scale(),
-                (y_lo..y_hi).log_scale(),
-            )?;
+            .build_cartesian_2d((0.8f64..x_max * 1.5).log_scale(), (y_lo..y_hi).log_scale())?;
         chart
             .configure_mesh()
             .x_desc("lights")
