@@ -494,7 +494,7 @@ const MINUTE_LONG_FLAGS: [&str; 5] = ["--no-culling", "--band-rows", "720", "--t
 /// Runs vkshade in `dir` and waits for it, at most `limit`: long enough
 /// for everything but the dispatch it must not wait for.
 fn run_at_most(dir: &Path, args: &[&str], limit: std::time::Duration) -> std::process::Output {
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_vkshade"))
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_vkshade"))
         .args(args)
         .current_dir(dir)
         .env("VKSHADE_VALIDATION", "1")
@@ -502,16 +502,7 @@ fn run_at_most(dir: &Path, args: &[&str], limit: std::time::Duration) -> std::pr
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let start = std::time::Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let o = child.wait_with_output().unwrap();
-            panic!("{args:?} waited for the dispatch: {:?}", text(&o));
-        }
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    }
-    child.wait_with_output().unwrap()
+    common::wait_at_most(child, limit, "vkshade waited for the dispatch: not done")
 }
 
 /// A dispatch that would run for a minute, past a one-second `--timeout`,

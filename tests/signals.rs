@@ -41,22 +41,8 @@ fn send(child: &Child, signal: i32) {
     assert_eq!(r, 0, "kill({}, {signal})", child.id());
 }
 
-/// Waits for `child`, killing it (and failing) if it has not ended within
-/// `limit`: a hang check, not a measurement.
-fn wait_at_most(mut child: Child, limit: Duration) -> std::process::Output {
-    let start = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let o = child.wait_with_output().unwrap();
-            panic!(
-                "vkshade did not stop within {limit:?} of the signal: {:?}",
-                text(&o)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
+fn wait_at_most(child: Child, limit: Duration) -> std::process::Output {
+    common::wait_at_most(child, limit, "vkshade did not stop after the signal")
 }
 
 /// Waits until the render has surely started shading: the process is

@@ -319,3 +319,22 @@ pub fn blender_names(layer: &str) -> Vec<String> {
     .map(|c| format!("{layer}.{c}"))
     .collect()
 }
+
+/// Waits for `child`, killing it (and failing with `what` and its output)
+/// if it has not ended within `limit`: a hang check, not a measurement.
+pub fn wait_at_most(
+    mut child: std::process::Child,
+    limit: std::time::Duration,
+    what: &str,
+) -> Output {
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let o = child.wait_with_output().unwrap();
+            panic!("{what} within {limit:?}: {:?}", text(&o));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
