@@ -448,16 +448,12 @@ fn lights_that_would_not_fit_the_device_give_the_memory_and_the_limit() {
 }
 
 /// A dispatch that runs past `--timeout` fails with a message saying so,
-/// after the device has finished with the buffers (no validation error).
+/// and with no validation error (nothing it uses is destroyed under it).
 #[test]
 fn a_dispatch_past_the_timeout_says_so() {
     let dir = setup(&flat_gbuffer());
     let d = dir.path();
-    let json = SCENE.replace("\"count\": 200", "\"count\": 2000").replace(
-        "\"exr\": \"g.exr\"",
-        "\"procedural\": { \"preset\": \"demo\", \"width\": 1280, \"height\": 720 }",
-    );
-    std::fs::write(d.join("scene.json"), json).unwrap();
+    heavy_scene(d, 2000);
     let err = fails(
         d,
         &[
@@ -479,14 +475,22 @@ fn a_dispatch_past_the_timeout_says_so() {
     assert!(!err.contains("Validation Error"), "{err}");
 }
 
+/// The demo preset at 1280x720 lit by `count` generated point lights
+/// (with `--no-culling`, every light on every pixel).
+fn heavy_scene(d: &Path, count: u32) {
+    let json = SCENE
+        .replace("\"count\": 200", &format!("\"count\": {count}"))
+        .replace(
+            "\"exr\": \"g.exr\"",
+            "\"procedural\": { \"preset\": \"demo\", \"width\": 1280, \"height\": 720 }",
+        );
+    std::fs::write(d.join("scene.json"), json).unwrap();
+}
+
 /// A scene whose one band takes about a minute on lavapipe: 1280x720
 /// pixels x 20,000 lights, every light on every pixel.
 fn minute_long_scene(d: &Path) {
-    let json = SCENE.replace("\"count\": 200", "\"count\": 20000").replace(
-        "\"exr\": \"g.exr\"",
-        "\"procedural\": { \"preset\": \"demo\", \"width\": 1280, \"height\": 720 }",
-    );
-    std::fs::write(d.join("scene.json"), json).unwrap();
+    heavy_scene(d, 20000);
 }
 
 const MINUTE_LONG_FLAGS: [&str; 5] = ["--no-culling", "--band-rows", "720", "--timeout", "1"];

@@ -1068,8 +1068,10 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
     assert_eq!(png.dimensions(), (1100, 700));
 }
 
-#[test]
-fn without_a_vulkan_loader_gpu_commands_exit_4_and_the_cpu_backend_works() {
+/// With `env` hiding Vulkan, every GPU command (render, batch, devices,
+/// bench, the demo) exits 4 with a message holding each of `says`, leaves
+/// no output, and `--backend cpu` still renders.
+fn gpu_commands_exit_4_without_vulkan(env: &[(&str, &str)], says: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write_scene(d, "scene.json", SCENE);
@@ -1078,11 +1080,11 @@ fn without_a_vulkan_loader_gpu_commands_exit_4_and_the_cpu_backend_works() {
         r#"[{"scene": "scene.json", "output": "batch.exr"}]"#,
     )
     .unwrap();
-    let no_loader = |args: &[&str]| {
+    let run = |args: &[&str]| {
         std::process::Command::new(env!("CARGO_BIN_EXE_vkshade"))
             .args(args)
             .current_dir(d)
-            .env("VKSHADE_VULKAN_LOADER", "/nonexistent/libvulkan.so.1")
+            .envs(env.iter().copied())
             .output()
             .unwrap()
     };
@@ -1093,54 +1095,39 @@ fn without_a_vulkan_loader_gpu_commands_exit_4_and_the_cpu_backend_works() {
         &["bench", "--lights", "1", "--runs", "1"],
         &[],
     ] {
-        let o = no_loader(args);
+        let o = run(args);
         let (_, err) = text(&o);
         assert_eq!(code(&o), 4, "{args:?}: {err}");
-        assert!(
-            err.contains("no Vulkan loader") && err.contains("/nonexistent/libvulkan.so.1"),
-            "{args:?}: {err}"
-        );
-        assert!(
-            err.contains("libvulkan1 mesa-vulkan-drivers"),
-            "{args:?}: the message names the packages: {err}"
-        );
+        for s in says {
+            assert!(err.contains(s), "{args:?}: the message says {s:?}: {err}");
+        }
     }
     let left = common::names(d);
     assert_eq!(left, ["frames.json", "scene.json"], "no output is left");
-    let o = no_loader(&["render", "scene.json", "-o", "cpu.exr", "--backend", "cpu"]);
+    let o = run(&["render", "scene.json", "-o", "cpu.exr", "--backend", "cpu"]);
     assert_eq!(code(&o), 0, "{:?}", text(&o));
     assert!(d.join("cpu.exr").exists());
 }
 
 #[test]
+fn without_a_vulkan_loader_gpu_commands_exit_4_and_the_cpu_backend_works() {
+    gpu_commands_exit_4_without_vulkan(
+        &[("VKSHADE_VULKAN_LOADER", "/nonexistent/libvulkan.so.1")],
+        &[
+            "no Vulkan loader",
+            "/nonexistent/libvulkan.so.1",
+            "libvulkan1 mesa-vulkan-drivers",
+        ],
+    );
+}
+
+#[test]
 fn without_a_vulkan_driver_gpu_commands_exit_4_and_the_cpu_backend_works() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    write_scene(d, "scene.json", SCENE);
-    let no_driver = |args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_vkshade"))
-            .args(args)
-            .current_dir(d)
-            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
-            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
-            .output()
-            .unwrap()
-    };
-    for args in [
-        &["render", "scene.json", "-o", "gpu.exr"][..],
-        &["devices"],
-        &["bench", "--lights", "1", "--runs", "1"],
-    ] {
-        let o = no_driver(args);
-        let (_, err) = text(&o);
-        assert_eq!(code(&o), 4, "{args:?}: {err}");
-        assert!(
-            err.contains("mesa-vulkan-drivers"),
-            "{args:?}: the message names the package: {err}"
-        );
-    }
-    assert!(!d.join("gpu.exr").exists());
-    let o = no_driver(&["render", "scene.json", "-o", "cpu.exr", "--backend", "cpu"]);
-    assert_eq!(code(&o), 0, "{:?}", text(&o));
-    assert!(d.join("cpu.exr").exists());
+    gpu_commands_exit_4_without_vulkan(
+        &[
+            ("VK_ICD_FILENAMES", "/nonexistent/icd.json"),
+            ("VK_DRIVER_FILES", "/nonexistent/icd.json"),
+        ],
+        &["mesa-vulkan-drivers"],
+    );
 }
