@@ -189,16 +189,15 @@ fn two_renders_to_one_path_leave_one_complete_exr() {
 /// own file: if another process has renamed a complete EXR onto the path
 /// meanwhile, that one stays. The failing render's preview goes to a FIFO,
 /// which holds it after the EXR is written until the test has put the
-/// other file in place, and whose reader then hangs up.
+/// other file in place, and whose reader then hangs up mid-write.
 #[test]
 fn a_failing_render_never_removes_another_process_output() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(
         d.join("small.json"),
-        HEAVY
-            .replace("\"count\": 2000", "\"count\": 4")
-            .replace("1280, \"height\": 720", "64, \"height\": 32"),
+        // A preview of about 200 KB: more than a pipe holds (64 KiB).
+        HEAVY.replace("\"count\": 2000", "\"count\": 50"),
     )
     .unwrap();
     let fifo = d.join("preview.fifo");
@@ -225,8 +224,12 @@ fn a_failing_render_never_removes_another_process_output() {
     let other = std::fs::read(d.join("same.exr")).unwrap();
     std::fs::write(d.join("other.tmp"), &other).unwrap();
     std::fs::rename(d.join("other.tmp"), d.join("same.exr")).unwrap();
-    // Open the FIFO and hang up: the preview write fails (EPIPE).
-    drop(std::fs::File::open(&fifo).unwrap());
+    // Open the FIFO, take one byte (the preview is being written, and most
+    // of it cannot fit in the pipe yet) and hang up: the rest of the write
+    // fails (EPIPE), whenever the writer got to it.
+    let mut reader = std::fs::File::open(&fifo).unwrap();
+    std::io::Read::read_exact(&mut reader, &mut [0u8; 1]).unwrap();
+    drop(reader);
     let o = wait_at_most(child, Duration::from_secs(30));
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(1), "the preview failed: {err}");
