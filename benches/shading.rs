@@ -7,7 +7,10 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use vkshade::bench::{BenchCase, BenchKind};
-use vkshade::gpu::{Context, ContextOptions, GpuShader, LightGrid, RenderOptions};
+use vkshade::gpu::types::PackedLights;
+use vkshade::gpu::{
+    Context, ContextOptions, Culling, GpuShader, LightGrid, RenderOptions, TileLists,
+};
 use vkshade::image::{HeaderInfo, write_exr};
 
 fn case(lights: u32, ranged: bool) -> BenchCase {
@@ -33,7 +36,7 @@ fn gpu(c: &mut Criterion) {
     ] {
         let (scene, g) = case(lights, ranged).build().expect("bench scene");
         let options = RenderOptions {
-            culling,
+            culling: if culling { Culling::On } else { Culling::Off },
             ..RenderOptions::default()
         };
         let (_, stats) = shader.render(&scene, &g, &options).expect("render");
@@ -50,20 +53,33 @@ fn gpu(c: &mut Criterion) {
     group.finish();
 }
 
-fn culling_grid(c: &mut Criterion) {
-    // The host half of culling: bounding spheres and the light grid.
-    let (scene, g) = case(262_144, true).build().expect("bench scene");
-    let lights: Vec<&vkshade::scene::Light> = scene.lights.iter().collect();
-    let (mut lo, mut hi) = (glam::DVec3::splat(f64::MAX), glam::DVec3::splat(f64::MIN));
-    for i in (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i)) {
-        let p = glam::DVec3::from(g.position[i].map(f64::from));
-        (lo, hi) = (lo.min(p), hi.max(p));
-    }
+fn culling(c: &mut Criterion) {
+    // Culling, on the host: the light grid, then one 1920x1080 band's lists.
     let mut group = c.benchmark_group("culling");
     group.sample_size(10);
-    group.bench_function("light grid 262144", |b| {
-        b.iter(|| LightGrid::build(&lights, lo, hi))
-    });
+    for lights in [4096, 65_536, 1_048_576] {
+        let (scene, g) = BenchCase {
+            width: 1920,
+            height: 1080,
+            ..case(lights, true)
+        }
+        .build()
+        .expect("bench scene");
+        let ranged: Vec<&vkshade::scene::Light> = scene.lights.iter().collect();
+        let (mut lo, mut hi) = (glam::DVec3::splat(f64::MAX), glam::DVec3::splat(f64::MIN));
+        for i in (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i)) {
+            let p = glam::DVec3::from(g.position[i].map(f64::from));
+            (lo, hi) = (lo.min(p), hi.max(p));
+        }
+        let packed = PackedLights::pack(&scene.lights);
+        group.bench_function(format!("light grid {lights}"), |b| {
+            b.iter(|| LightGrid::build(&ranged, lo, hi))
+        });
+        let grid = LightGrid::build(&ranged, lo, hi);
+        group.bench_function(format!("tile lists {lights} 1920x1080"), |b| {
+            b.iter(|| TileLists::build(&grid, &packed, &g, 0, g.height, u64::MAX))
+        });
+    }
     group.finish();
 }
 
@@ -97,5 +113,5 @@ fn exr(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, gpu, culling_grid, oracle, exr);
+criterion_group!(benches, gpu, culling, oracle, exr);
 criterion_main!(benches);

@@ -8,23 +8,25 @@
 
 layout(local_size_x = 1) in;
 
-layout(std430, set = 0, binding = 0) buffer Lights { GpuLight lights[]; };
-layout(std430, set = 0, binding = 1) buffer Materials { GpuMaterial materials[]; };
-layout(std430, set = 0, binding = 2) buffer Pixels { GpuPixel pixels[]; };
-layout(std430, set = 0, binding = 3) buffer Aovs { GpuAov aovs[]; };
-layout(std430, set = 0, binding = 4) buffer Constants { ShadeConstants constants[]; };
-layout(std430, set = 0, binding = 5) buffer Tiles { TileInfo tiles[]; };
-layout(std430, set = 0, binding = 6) buffer Cull { CullConstants cull[]; };
-layout(std430, set = 0, binding = 7) buffer Partial { GpuSums partial[]; };
+layout(std430, set = 0, binding = 0) buffer Directional { GpuDirectional directional[]; };
+layout(std430, set = 0, binding = 1) buffer Points { GpuPoint points[]; };
+layout(std430, set = 0, binding = 2) buffer Spots { GpuSpot spots[]; };
+layout(std430, set = 0, binding = 3) buffer Materials { GpuMaterial materials[]; };
+layout(std430, set = 0, binding = 4) buffer Pixels { GpuPixel pixels[]; };
+layout(std430, set = 0, binding = 5) buffer Aovs { GpuAov aovs[]; };
+layout(std430, set = 0, binding = 6) buffer Constants { ShadeConstants constants[]; };
+layout(std430, set = 0, binding = 7) buffer Tiles { TileInfo tiles[]; };
+layout(std430, set = 0, binding = 8) buffer Partial { GpuSums partial[]; };
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
-    lights[i + 1u] = lights[i];
+    directional[i + 1u] = directional[i];
+    points[i + 1u] = points[i];
+    spots[i + 1u] = spots[i];
     materials[i + 1u] = materials[i];
     pixels[i + 1u] = pixels[i];
     aovs[i + 1u] = aovs[i];
     constants[i + 1u] = constants[i];
     tiles[i + 1u] = tiles[i];
-    cull[i + 1u] = cull[i];
     partial[i + 1u] = partial[i];
 }

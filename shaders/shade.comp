@@ -1,154 +1,199 @@
 #version 460
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_vote : require
-// Shades one band of the frame: every light applied to every pixel.
+#extension GL_EXT_control_flow_attributes : require
+// Shades one band of the frame: each workgroup one 8x8 tile, each
+// invocation a column of PX pixels of it, every light the pixel takes
+// applied to it.
 
 #include "shading.glsl"
 
-const uint INTERLEAVE = 64u;
+// Pixels one invocation shades (1, 2, 4 or 8), chosen per device: on a
+// CPU driver several pixels share each light's fetch and the loop's
+// overhead; a GPU prefers one.
+layout(constant_id = 1) const uint PX = 1u;
+// The light loops this pipeline has (LOOP_*). lavapipe runs the body of
+// any loop at least once, even with no lights, so a frame's pipeline
+// leaves out the loops it has no lights for.
+layout(constant_id = 2) const uint LOOPS = 127u;
+// Whether the AOVs are written (constant_id 4, COUNT_LIGHTS, goes with it).
+layout(constant_id = 5) const bool AOVS = true;
+// The workgroup is TILE x (TILE / PX): the host sets id 3 to TILE / PX.
+layout(local_size_x = 8, local_size_y_id = 3, local_size_z = 1) in;
 
-layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
-
-layout(std430, set = 0, binding = 0) readonly restrict buffer GBuffer { GpuPixel pixels[]; };
+// Two texels per pixel: (position, material bits), (normal, 0).
+layout(set = 0, binding = 0) uniform samplerBuffer pixel_texels;
 layout(set = 0, binding = 1) uniform samplerBuffer light_texels;
-layout(std430, set = 0, binding = 2) readonly restrict buffer Materials { GpuMaterial materials[]; };
+layout(set = 0, binding = 2) uniform samplerBuffer material_texels;
 layout(std430, set = 0, binding = 3) writeonly restrict buffer Color { vec4 color[]; };
 layout(std430, set = 0, binding = 4) writeonly restrict buffer Aovs { GpuAov aovs[]; };
-// With FLAG_CULLED: each tile's TileInfo and the light lists (cull.comp).
+// Per tile (culled frames): the tile's TileInfo; the lists as pairs of
+// light texel offsets (src/gpu/cull.rs).
 layout(set = 0, binding = 5) uniform usamplerBuffer tile_info;
-layout(set = 0, binding = 6) uniform usamplerBuffer tile_lights;
+layout(set = 0, binding = 6) uniform usamplerBuffer tile_pairs;
 layout(std430, set = 0, binding = 7) restrict buffer Partial { GpuSums partial[]; };
+// The band's tiles that have a covered pixel; the host fills the others
+// with the background.
+layout(set = 0, binding = 8) uniform usamplerBuffer occupied_tiles;
 
 layout(push_constant) uniform Push { ShadeConstants pc; };
 
-// Lights are read as RGBA32F texels, four per GpuLight (see types.glsl),
-// rather than from a storage buffer: lavapipe loads storage-buffer data one
-// lane at a time, while a texel fetch is one vector gather per texel.
-GpuLight fetch_light(uint k) {
-    vec4 t0 = texelFetch(light_texels, int(4u * k));
-    vec4 t1 = texelFetch(light_texels, int(4u * k + 1u));
-    vec4 t2 = texelFetch(light_texels, int(4u * k + 2u));
-    vec4 t3 = texelFetch(light_texels, int(4u * k + 3u));
-    return GpuLight(t0.xyz, floatBitsToUint(t0.w), t1.xyz, t1.w, t2.xyz, t2.w, t3.x, floatBitsToUint(t3.y), t3.z,
-                    floatBitsToUint(t3.w));
+// Everything is read through texel buffers: lavapipe loads storage-buffer
+// data one lane and one component at a time, while a texel fetch is one
+// gather per texel.
+GpuDirectional fetch_directional(uint t) {
+    vec4 a = texelFetch(light_texels, int(t));
+    vec4 b = texelFetch(light_texels, int(t + 1u));
+    return GpuDirectional(a.xyz, a.w, b.xyz, 0.0);
 }
 
-// Applies ADD(light, s, sums) to the lights INDEX for k in [LO, HI), where
-// INDEX is an expression in k: two lights an iteration, into two sums. The
-// two dependency chains overlap on a CPU driver (lavapipe: 1.3x on
-// unculled points); a GPU hides the latency anyway.
-#define APPLY_LIGHTS(LO, HI, INDEX, ADD)                                   \
-    {                                                                      \
-        Sums odd_ = Sums(vec3(0.0), vec3(0.0), 0u);                        \
-        uint k0_ = (LO);                                                   \
-        for (; k0_ + 1u < (HI); k0_ += 2u) {                               \
-            { uint k = k0_; ADD(fetch_light(INDEX), s, sums); }            \
-            { uint k = k0_ + 1u; ADD(fetch_light(INDEX), s, odd_); }       \
-        }                                                                  \
-        if (k0_ < (HI)) {                                                  \
-            uint k = k0_;                                                  \
-            ADD(fetch_light(INDEX), s, sums);                              \
-        }                                                                  \
-        sums.diffuse += odd_.diffuse;                                      \
-        sums.specular += odd_.specular;                                    \
-        sums.count += odd_.count;                                          \
-    }
+GpuPoint fetch_point(uint t) {
+    vec4 a = texelFetch(light_texels, int(t));
+    vec4 b = texelFetch(light_texels, int(t + 1u));
+    return GpuPoint(a.xyz, a.w, b.xyz, b.w);
+}
 
-// The part [x, y) of a run of `n` slots starting at `slot` that lies in
-// this dispatch's window.
+GpuSpot fetch_spot(uint t) {
+    vec4 a = texelFetch(light_texels, int(t));
+    vec4 b = texelFetch(light_texels, int(t + 1u));
+    vec4 c = texelFetch(light_texels, int(t + 2u));
+    return GpuSpot(a.xyz, a.w, b.xyz, b.w, c.xyz, c.w);
+}
+
+// The part [x, y) of a run of `n` pairs starting at `slot` of the pixel's
+// sequence that lies in this dispatch's window.
 uvec2 window(uint slot, uint n) {
     uint lo = clamp(pc.window_begin, slot, slot + n) - slot;
     uint hi = clamp(pc.window_end, slot, slot + n) - slot;
     return uvec2(lo, hi);
 }
 
+// Applies pairs [w.x, w.y) of a run of N pairs at `slot` of the pixel's
+// sequence, then moves `slot` past the run: OFFSETS (an expression in the
+// pair index q) gives the pair's two texel offsets, FETCH reads a LIGHT,
+// ADD adds a pair to each of the invocation's pixels. A do-while, since
+// lavapipe runs a top-tested loop's body once more, masked, at its end.
+#define APPLY_PAIRS(N, OFFSETS, LIGHT, FETCH, ADD)                \
+    {                                                             \
+        uvec2 w = window(slot, N);                                \
+        if (w.x < w.y) {                                          \
+            uint q = w.x;                                         \
+            do {                                                  \
+                uvec2 o = OFFSETS;                                \
+                LIGHT a = FETCH(o.x);                             \
+                LIGHT b = FETCH(o.y);                             \
+                [[unroll]] for (uint j = 0u; j < PX; ++j) {                  \
+                    ADD(a, b, s[j], sums[j]);                     \
+                }                                                 \
+                q += 1u;                                          \
+            } while (q < w.y);                                    \
+        }                                                         \
+    }                                                             \
+    slot += N;
+
 void main() {
-    // Workgroups are visited interleaved: group g shades tile
+    // Workgroups are visited interleaved: group g shades occupied tile
     // (g % INTERLEAVE) * tile_stride + g / INTERLEAVE. A CPU driver such as
     // lavapipe hands each thread a contiguous run of workgroups, and
-    // neighbouring tiles cost alike (sky is cheap, geometry is not), so in
-    // plain order one core idles while the other shades the ground.
-    uint tiles_x = (pc.width + 7u) / 8u;
+    // neighbouring tiles cost alike, so in plain order one core could idle
+    // while the other shades the ground.
     uint group = gl_WorkGroupID.x;
-    uint tile = (group % INTERLEAVE) * pc.tile_stride + group / INTERLEAVE;
-    if (tile >= pc.tile_count) {
+    uint place = (group % INTERLEAVE) * pc.tile_stride + group / INTERLEAVE;
+    if (place >= pc.tile_count) {
         return; // the whole workgroup: uniform
     }
-    uvec2 xy = uvec2(tile % tiles_x, tile / tiles_x) * 8u + gl_LocalInvocationID.xy;
-    bool inside = xy.x < pc.width && xy.y < pc.rows;
-    uint i = min(xy.y, pc.rows - 1u) * pc.width + min(xy.x, pc.width - 1u);
-    GpuPixel px = pixels[i];
+    uint tile = texelFetch(occupied_tiles, int(place)).x;
+    uvec2 origin = uvec2(tile % pc.tiles_x, tile / pc.tiles_x) * TILE;
+    uint x = origin.x + gl_LocalInvocationID.x;
+    uint y0 = origin.y + gl_LocalInvocationID.y * PX;
 
-    float len = length(px.normal);
-    bool covered = inside && len >= 1e-6;
-    GpuMaterial m = materials[min(px.material, pc.material_count - 1u)];
-    Surface s;
-    s.p = px.position;
-    s.n = covered ? px.normal / len : vec3(0.0, 0.0, 1.0);
-    s.v = pc.camera_kind == CAMERA_PERSPECTIVE ? normalize(pc.camera - s.p) : pc.camera;
-    s.ndotv = dot(s.n, s.v);
-    s.exponent = m.exponent;
-
-    Sums sums = Sums(vec3(0.0), vec3(0.0), 0u);
-    if ((pc.flags & FLAG_FIRST_WINDOW) == 0u && inside) {
-        GpuSums p = partial[i];
-        sums = Sums(p.diffuse, p.specular, p.count);
+    Surface s[PX];
+    Sums sums[PX];
+    bool covered[PX];
+    uint material[PX];
+    bool any_covered = false;
+    [[unroll]] for (uint j = 0u; j < PX; ++j) {
+        uint y = y0 + j;
+        uint i = min(y, pc.rows - 1u) * pc.width + min(x, pc.width - 1u);
+        vec4 t0 = texelFetch(pixel_texels, int(2u * i));
+        vec3 normal = texelFetch(pixel_texels, int(2u * i + 1u)).xyz;
+        float len = length(normal);
+        covered[j] = x < pc.width && y < pc.rows && len >= 1e-6;
+        any_covered = any_covered || covered[j];
+        material[j] = min(floatBitsToUint(t0.w), pc.material_count - 1u);
+        s[j].p = t0.xyz;
+        s[j].n = covered[j] ? normal / len : vec3(0.0, 0.0, 1.0);
+        vec3 v = pc.camera_kind == CAMERA_PERSPECTIVE ? normalize(pc.camera - s[j].p) : pc.camera;
+        s[j].m = SPECULAR_MODEL == SPECULAR_BLINN ? v : v - 2.0 * dot(s[j].n, v) * s[j].n;
+        s[j].exponent = texelFetch(material_texels, int(3u * material[j])).w;
+        s[j].zero_pow = s[j].exponent == 0.0 ? 1.0 : 0.0;
+        sums[j] = Sums(vec3(0.0), vec3(0.0), 0u);
+        if ((pc.flags & FLAG_FIRST_WINDOW) == 0u && x < pc.width && y < pc.rows) {
+            GpuSums p = partial[y * pc.width + x];
+            sums[j] = Sums(p.diffuse, p.specular, p.count);
+        }
     }
-    // A subgroup with no covered pixel skips the lights.
-    if (subgroupAny(covered)) {
-        // The pixel's lights form one sequence: directional, point and spot
-        // lights applied to every pixel, then the tile's listed points and
-        // spots. This dispatch applies the part inside its window, so no
-        // invocation loops more than lavapipe's 65535 times (its guard
-        // against hangs stops any longer loop early, silently).
-        uint end_directional = pc.directional_count;
-        uint end_point = end_directional + pc.point_count;
-        bool culled = (pc.flags & FLAG_CULLED) != 0u;
-        uvec4 info = culled ? texelFetch(tile_info, int(tile)) : uvec4(0u, 0u, 0u, 1u);
-        bool all_ranged = info.w != 0u;
-        uint ranged_end = pc.ranged_begin + pc.ranged_points + pc.ranged_spots;
-        uint point_stop = all_ranged ? end_point : pc.ranged_begin;
-        uint spot_start = all_ranged ? end_point : ranged_end;
-        uint listed_points = all_ranged ? 0u : info.y;
-        uint listed_spots = all_ranged ? 0u : info.z;
 
+    // A subgroup with no covered pixel skips the lights (on a GPU; a CPU
+    // driver masks them instead).
+    if (subgroupAny(any_covered)) {
+        uvec4 info = (LOOPS & (LOOP_LISTED_POINTS | LOOP_LISTED_SPOTS)) != 0u
+                         ? texelFetch(tile_info, int(tile))
+                         : uvec4(0u);
+        // Loops a pipeline leaves out have no pairs in its frames.
         uint slot = 0u;
-        uvec2 w = window(slot, end_directional);
-        for (uint k = w.x; k < w.y; ++k) {
-            add_directional(fetch_light(k), s, sums);
+        if ((LOOPS & LOOP_DIRECTIONAL) != 0u) {
+            APPLY_PAIRS(pc.directional_pairs, pc.directional_texel + 4u * q + uvec2(0u, 2u),
+                        GpuDirectional, fetch_directional, add_directional_pair)
         }
-        slot += end_directional;
-        w = window(slot, point_stop - end_directional);
-        APPLY_LIGHTS(w.x, w.y, end_directional + k, add_point)
-        slot += point_stop - end_directional;
-        w = window(slot, pc.light_count - spot_start);
-        APPLY_LIGHTS(w.x, w.y, spot_start + k, add_spot)
-        slot += pc.light_count - spot_start;
-        w = window(slot, listed_points);
-        APPLY_LIGHTS(w.x, w.y, texelFetch(tile_lights, int(info.x + k)).x, add_point)
-        slot += listed_points;
-        w = window(slot, listed_spots);
-        APPLY_LIGHTS(w.x, w.y, texelFetch(tile_lights, int(info.x + listed_points + k)).x, add_spot)
-    }
-    if (!inside) {
-        return;
-    }
-    if ((pc.flags & FLAG_LAST_WINDOW) == 0u) {
-        partial[i] = GpuSums(sums.diffuse, sums.count, sums.specular, 0u);
-        return;
-    }
-    if (!covered) {
-        color[i] = vec4(pc.background, 0.0);
-        if ((pc.flags & FLAG_AOVS) != 0u) {
-            aovs[i] = GpuAov(vec3(0.0), 0u, vec3(0.0), 0u, vec3(0.0), 0u);
+        if ((LOOPS & LOOP_PLAIN_POINTS) != 0u) {
+            APPLY_PAIRS(pc.plain_point_pairs, pc.plain_point_texel + 4u * q + uvec2(0u, 2u),
+                        GpuPoint, fetch_point, add_plain_point_pair)
         }
-        return;
+        if ((LOOPS & LOOP_POINTS) != 0u) {
+            APPLY_PAIRS(pc.point_pairs, pc.point_texel + 4u * q + uvec2(0u, 2u),
+                        GpuPoint, fetch_point, add_point_pair)
+        }
+        if ((LOOPS & LOOP_PLAIN_SPOTS) != 0u) {
+            APPLY_PAIRS(pc.plain_spot_pairs, pc.plain_spot_texel + 6u * q + uvec2(0u, 3u),
+                        GpuSpot, fetch_spot, add_plain_spot_pair)
+        }
+        if ((LOOPS & LOOP_SPOTS) != 0u) {
+            APPLY_PAIRS(pc.spot_pairs, pc.spot_texel + 6u * q + uvec2(0u, 3u),
+                        GpuSpot, fetch_spot, add_spot_pair)
+        }
+        if ((LOOPS & LOOP_LISTED_POINTS) != 0u) {
+            APPLY_PAIRS(info.y, texelFetch(tile_pairs, int(info.x + q)).xy,
+                        GpuPoint, fetch_point, add_point_pair)
+        }
+        if ((LOOPS & LOOP_LISTED_SPOTS) != 0u) {
+            APPLY_PAIRS(info.z, texelFetch(tile_pairs, int(info.x + info.y + q)).xy,
+                        GpuSpot, fetch_spot, add_spot_pair)
+        }
     }
-    vec3 ambient = m.ka * (pc.ambient * m.ambient);
-    vec3 diffuse = m.kd * (m.diffuse * sums.diffuse);
-    vec3 specular = m.ks * (m.specular * sums.specular);
-    color[i] = vec4(ambient + diffuse + specular, 1.0);
-    if ((pc.flags & FLAG_AOVS) != 0u) {
-        aovs[i] = GpuAov(ambient, sums.count, diffuse, 0u, specular, 0u);
+
+    [[unroll]] for (uint j = 0u; j < PX; ++j) {
+        uint y = y0 + j;
+        if (x >= pc.width || y >= pc.rows) {
+            continue;
+        }
+        uint i = y * pc.width + x;
+        if ((pc.flags & FLAG_LAST_WINDOW) == 0u) {
+            partial[i] = GpuSums(sums[j].diffuse, sums[j].count, sums[j].specular, 0u);
+        } else if (!covered[j]) {
+            color[i] = vec4(pc.background, 0.0);
+            if (AOVS) {
+                aovs[i] = GpuAov(vec3(0.0), 0u, vec3(0.0), 0u, vec3(0.0), 0u);
+            }
+        } else {
+            uint m = 3u * material[j];
+            vec3 ambient = texelFetch(material_texels, int(m + 2u)).xyz;
+            vec3 diffuse = texelFetch(material_texels, int(m)).xyz * sums[j].diffuse;
+            vec3 specular = texelFetch(material_texels, int(m + 1u)).xyz * sums[j].specular;
+            color[i] = vec4(ambient + diffuse + specular, 1.0);
+            if (AOVS) {
+                aovs[i] = GpuAov(ambient, sums[j].count, diffuse, 0u, specular, 0u);
+            }
+        }
     }
 }

@@ -428,20 +428,31 @@ fn a_full_disk_fails_with_no_space_left_and_the_device_is_untouched() {
 fn lights_that_would_not_fit_the_device_give_the_memory_and_the_limit() {
     let dir = setup(&flat_gbuffer());
     let d = dir.path();
-    // 2.2 million lights: 134 MiB of light buffer, past lavapipe's (and
-    // Vulkan's guaranteed) 128 MiB; checked before they are generated.
+    // 50 million spot lights in three sets: 150 million texels of light
+    // buffer, past lavapipe's maxTexelBufferElements (2^27); checked
+    // before they are generated.
+    let set = r#"{ "kind": "spot", "count": 16666667, "seed": 1,
+                   "bounds": { "min": [0, 1, 0], "max": [1, 2, 1] }, "luminance": [1, 1] }"#;
     let json = SCENE.replace(
-        "\"kind\": \"point\", \"count\": 200",
-        "\"kind\": \"point\", \"count\": 2200000",
+        "\"light_sets\": [",
+        &format!("\"light_sets\": [{set}, {set}, {set}, "),
     );
     std::fs::write(d.join("scene.json"), json).unwrap();
+    let limit = vkshade::gpu::list_devices()
+        .ok()
+        .and_then(|d| d.into_iter().find(|d| d.usable))
+        .map(|d| d.max_texel_buffer_elements);
+    if limit.is_some_and(|l| l >= 150_000_000) {
+        eprintln!("skipped: this device holds 150 million light texels");
+        return;
+    }
     let err = render_fails(
         d,
         &[
             "scene.json",
             "light_sets",
-            "2200002 lights need 134.3 MiB for the light buffer",
-            "maxStorageBufferRange of",
+            "lights need",
+            "maxTexelBufferElements of",
         ],
     );
     assert!(err.contains("at most"), "{err}");

@@ -7,13 +7,14 @@ mod common;
 use common::*;
 use glam::DVec3;
 use vkshade::gbuffer::GBuffer;
-use vkshade::gpu::{FrameStats, RenderOptions};
+use vkshade::gpu::{Culling, FrameStats, RenderOptions};
 use vkshade::scene::{Camera, Falloff, Light, Scene};
 
+/// Culling forced on or off.
 fn opts(culling: bool) -> RenderOptions {
     RenderOptions {
         aovs: true,
-        culling,
+        culling: if culling { Culling::On } else { Culling::Off },
         ..RenderOptions::default()
     }
 }
@@ -280,20 +281,26 @@ fn more_lights_per_pixel_than_one_dispatch_may_loop_over() {
         .collect();
     let s = scene_with(lights, perspective(), 24, 16);
     let g = gbuffer_of(&s);
-    for culling in [false, true] {
-        let (gpu, _) = render_gpu_stats(&s, &g, &opts(culling));
-        let cpu = vkshade::oracle::render(&s, &g, true);
+    let cpu = vkshade::oracle::render(&s, &g, true);
+    // The loop budget is per group of 8 invocations: 8 pixels with one
+    // pixel an invocation, 64 with eight.
+    for (culling, px) in [(false, 1), (false, 8), (true, 1), (true, 8)] {
+        let options = RenderOptions {
+            pixels_per_invocation: Some(px),
+            ..opts(culling)
+        };
+        let (gpu, _) = render_gpu_stats(&s, &g, &options);
         let r = check(&gpu, &cpu, &s);
-        assert!(r.matches, "culling {culling}: {r:#?}");
+        assert!(r.matches, "culling {culling}, {px} px: {r:#?}");
         let counts = &gpu.aovs.as_ref().unwrap().lightcount;
         assert!(
             counts.iter().any(|&c| c > 65_535),
-            "culling {culling}: no pixel saw more than 65535 lights"
+            "culling {culling}, {px} px: no pixel saw more than 65535 lights"
         );
         assert_eq!(
             counts,
             &cpu.aovs.as_ref().unwrap().lightcount,
-            "culling {culling}"
+            "culling {culling}, {px} px"
         );
     }
 }

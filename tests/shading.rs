@@ -6,7 +6,7 @@ mod common;
 
 use common::*;
 use glam::DVec3;
-use vkshade::scene::{Camera, Falloff, LightKind, SpecularModel};
+use vkshade::scene::{Camera, Falloff, LightKind, Scene, SpecularModel};
 
 const ABOVE: [f64; 3] = [0.5, 3.0, 2.0];
 
@@ -409,4 +409,137 @@ fn every_vulkan_object_is_destroyed() {
     }
     assert_eq!(ctx.live_objects(), 0, "objects left alive");
     assert_eq!(ctx.validation_messages(), 0);
+}
+
+/// Lights of every group the shader has a loop for (directional; plain,
+/// falloff-only and ranged points; ranged, falloff-only and plain spots),
+/// each group an odd count so that every run ends in padding.
+fn every_light_group() -> Scene {
+    let mut lights = light_set("point", 21, 11, 0.1, "");
+    lights.extend(light_set(
+        "point",
+        17,
+        12,
+        0.1,
+        r#", "falloff": "inverse_square""#,
+    ));
+    lights.extend(light_set(
+        "point",
+        61,
+        13,
+        0.1,
+        r#", "range": [0.5, 2.0], "falloff": "inverse_square""#,
+    ));
+    lights.extend(light_set(
+        "spot",
+        15,
+        14,
+        0.5,
+        r#", "range": [2.0, 5.0], "exponent": [0, 8]"#,
+    ));
+    lights.extend(light_set(
+        "spot",
+        9,
+        15,
+        0.5,
+        r#", "falloff": "inverse_square", "cone_angle": [30, 180], "exponent": [0, 3]"#,
+    ));
+    lights.extend(light_set("spot", 7, 16, 0.5, r#", "cone_angle": [10, 90]"#));
+    lights.push(directional([-0.3, -1.0, -0.2], [0.2, 0.2, 0.2]));
+    lights.push(directional([0.5, -0.4, 0.6], [0.1, 0.05, 0.02]));
+    lights.push(directional([0.1, -0.9, 0.3], [0.05, 0.1, 0.1]));
+    scene_with(lights, perspective(), 72, 40)
+}
+
+/// The pixels an invocation shades change nothing: every choice matches
+/// the oracle, culled and not, and on lavapipe (IEEE arithmetic, no fused
+/// operations) every choice gives the same bits.
+#[test]
+fn every_pixels_per_invocation_matches_the_oracle() {
+    use vkshade::gpu::{Culling, RenderOptions};
+    let s = every_light_group();
+    let g = gbuffer_of(&s);
+    let cpu = vkshade::oracle::render(&s, &g, true);
+    let llvmpipe = gpu()
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .context()
+        .device_info()
+        .name
+        .contains("llvmpipe");
+    for culling in [Culling::On, Culling::Off] {
+        let mut first = None;
+        for px in [1, 2, 4, 8] {
+            let options = RenderOptions {
+                aovs: true,
+                culling,
+                pixels_per_invocation: Some(px),
+                ..RenderOptions::default()
+            };
+            let (img, stats) = render_gpu_stats(&s, &g, &options);
+            assert_eq!(stats.pixels_per_invocation, px);
+            assert_eq!(stats.culled, culling == Culling::On);
+            let r = check(&img, &cpu, &s);
+            assert!(r.matches, "{px} pixels an invocation, {culling:?}: {r:#?}");
+            if llvmpipe {
+                let first = first.get_or_insert_with(|| img.clone());
+                assert_eq!(
+                    &img, first,
+                    "{px} pixels an invocation, {culling:?}: other bits"
+                );
+            }
+        }
+    }
+}
+
+/// An all-empty frame has no tile to shade: background everywhere, alpha 0,
+/// with no dispatch at all.
+#[test]
+fn a_frame_with_no_covered_pixel() {
+    let s = small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0])]);
+    let g = vkshade::gbuffer::GBuffer::empty(37, 21);
+    let (img, stats) = render_gpu_stats(&s, &g, &vkshade::gpu::RenderOptions::default());
+    let bg = s.background.as_vec3().to_array();
+    assert!(img.rgba.iter().all(|p| p[..3] == bg && p[3] == 0.0));
+    assert_eq!(stats.device_time_ns, 0, "nothing was dispatched");
+    assert_eq!(stats.light_evaluations, 0);
+}
+
+/// `Culling::Auto` culls a frame with enough ranged lights and not one
+/// with a few; `On` and `Off` force it.
+#[test]
+fn the_renderer_chooses_culling_per_frame() {
+    use vkshade::gpu::{AUTO_CULLING_MIN_LIGHTS, Culling, RenderOptions};
+    let ranged = |n: u64| {
+        light_set(
+            "point",
+            n,
+            3,
+            0.1,
+            r#", "range": [0.5, 1.0], "falloff": "inverse_square""#,
+        )
+    };
+    let few = small_scene(ranged(AUTO_CULLING_MIN_LIGHTS as u64 - 1));
+    let many = small_scene(ranged(AUTO_CULLING_MIN_LIGHTS as u64));
+    let unranged = small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0]); 200]);
+    for (name, s, auto) in [
+        ("few", &few, false),
+        ("many", &many, true),
+        ("unranged", &unranged, false),
+    ] {
+        let g = gbuffer_of(s);
+        for (culling, expected) in [
+            (Culling::Auto, auto),
+            (Culling::On, name != "unranged"),
+            (Culling::Off, false),
+        ] {
+            let options = RenderOptions {
+                culling,
+                ..RenderOptions::default()
+            };
+            let (img, stats) = render_gpu_stats(s, &g, &options);
+            assert_eq!(stats.culled, expected, "{name}, {culling:?}");
+            assert!(check(&img, &vkshade::oracle::render(s, &g, false), s).matches);
+        }
+    }
 }

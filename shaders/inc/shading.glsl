@@ -1,15 +1,23 @@
-// SHADING.md in GLSL, arranged for SIMD throughput.
+// SHADING.md in GLSL, arranged for SIMD throughput on a CPU driver.
 //
-// Lights arrive grouped by kind (directional, then point, then spot), so
-// each group has its own loop with no per-light branch on the kind. Inside
-// a loop nothing branches: every test becomes a select, because a SIMD
-// implementation such as lavapipe runs both sides of a divergent branch
-// anyway. Per-pixel constants are hoisted out of the loops:
+// Lights arrive grouped by kind, so each kind has its own loop with no
+// per-light branch on the kind, and two at a time, so a loop iteration
+// adds two independent chains to the sums in one write. Inside a loop
+// nothing branches: every test is a select, because a SIMD implementation
+// such as lavapipe runs both sides of a divergent branch anyway. Whatever
+// depends only on the pixel is computed once per pixel, not per light
+// (lavapipe hoists nothing out of loops):
 //
 // * the material colours factor out of the sums, since
-//   sum(k_d ndotl (c_in * c_m)) = k_d c_m * sum(ndotl c_in), and likewise
-//   for specular, so a light adds two scalar-times-colour FMAs;
-// * Phong's r.v = u.v - 2 (u.n)(n.v) needs one dot product per light.
+//   sum(k_d ndotl (c_in o c_m)) = k_d c_m o sum(ndotl c_in), and likewise
+//   for specular, so a light adds two scalar-times-colour products;
+// * Phong's r.v, with r = u - 2 (u.n) n, is u.m with m = v - 2 (n.v) n;
+// * x^n at x <= 0 is the pixel's `zero_pow`;
+// * a point light's inverse-square factor 1 / max(d^2, 1e-4) is
+//   min(r^2, 1e4) with r = inversesqrt(d^2), which the direction needs
+//   anyway: one division fewer per light;
+// * "plain" lights (no range, no falloff: the seed's model) skip the
+//   attenuation altogether.
 
 #ifndef VKSHADE_SHADING_GLSL
 #define VKSHADE_SHADING_GLSL
@@ -17,90 +25,138 @@
 #include "types.glsl"
 
 layout(constant_id = 0) const uint SPECULAR_MODEL = SPECULAR_PHONG;
+// Whether the lights that reach each pixel are counted (the lightcount
+// AOV); without it, a light's test is one compare fewer.
+layout(constant_id = 4) const bool COUNT_LIGHTS = true;
 
 // The smallest positive normal float, to keep log2 finite.
 const float TINY = 1.17549435e-38;
-
-// x^n with x^0 = 1 (also for x = 0) and 0^n = 0 for n > 0; GLSL's pow is
-// undefined at x = 0, so it is only ever evaluated at x > 0.
-float pow0(float x, float n) {
-    float r = exp2(n * log2(max(x, TINY)));
-    return n == 0.0 ? 1.0 : (x > 0.0 ? r : 0.0);
-}
 
 // One covered pixel, with what every light's evaluation needs.
 struct Surface {
     vec3 p;
     vec3 n;          // unit normal
-    vec3 v;          // unit view vector
-    float ndotv;
+    vec3 m;          // Phong: v - 2 (n.v) n; Blinn-Phong: v (unit view vector)
     float exponent;  // n_s
+    float zero_pow;  // x^n_s at x <= 0: 1 for n_s = 0 (x^0 = 1), else 0
 };
 
-// Sums over lights of ndotl * c_in and spec * c_in, and the count of lights
-// that contributed.
+// Sums over lights of ndotl * c_in and spec * c_in, and the count of
+// lights that contributed.
 struct Sums {
     vec3 diffuse;
     vec3 specular;
     uint count;
 };
 
-// Specular factor for incoming direction u, with ndotl = -dot(u, n).
-float specular_factor(Surface s, vec3 u, float ndotl) {
+// x^n for x > 0. GLSL's pow is undefined at x = 0; here log2 sees at least
+// TINY, and callers choose the result for x <= 0 themselves.
+float pow_positive(float x, float n) {
+    return exp2(n * log2(max(x, TINY)));
+}
+
+// The weights of a light arriving along u with distance weight a = s * a
+// (0 for a light that cannot reach the point): diffuse a * ndotl and
+// specular a * spec, zero where the light is behind the surface, and
+// whether it counts.
+void weights(Surface s, vec3 u, float a, out float wd, out float ws, out uint lit) {
+    float ndotl = -dot(u, s.n);
+    float x;
     if (SPECULAR_MODEL == SPECULAR_BLINN) {
-        vec3 h = s.v - u;
-        float h_sq = dot(h, h);
-        float ndoth = dot(s.n, h) * inversesqrt(max(h_sq, TINY));
-        return h_sq > 0.0 ? pow0(max(ndoth, 0.0), s.exponent) : 0.0;
+        // h = normalize(v - u); at h = 0 the light is behind the surface.
+        vec3 h = s.m - u;
+        x = dot(s.n, h) * inversesqrt(max(dot(h, h), TINY));
     } else {
-        // r = u - 2 dot(u, n) n, so dot(r, v) = dot(u, v) + 2 ndotl ndotv.
-        float rdotv = dot(u, s.v) + 2.0 * ndotl * s.ndotv;
-        return pow0(max(rdotv, 0.0), s.exponent);
+        x = dot(u, s.m);
+    }
+    float spec = x > 0.0 ? pow_positive(x, s.exponent) : s.zero_pow;
+    float w;
+    if (COUNT_LIGHTS) {
+        bool on = ndotl > 0.0 && a > 0.0;
+        w = on ? a : 0.0;
+        lit = on ? 1u : 0u;
+    } else {
+        // A light with a = 0 adds zeros; only the count must skip it.
+        w = ndotl > 0.0 ? a : 0.0;
+        lit = 0u;
+    }
+    wd = w * ndotl;
+    ws = w * spec;
+}
+
+// Adds a pair of lights with weights (d0, s0, c0) and (d1, s1, c1).
+void add_pair(vec3 color0, float d0, float s0, uint c0, vec3 color1, float d1, float s1, uint c1,
+              inout Sums sums) {
+    sums.diffuse += d0 * color0 + d1 * color1;
+    sums.specular += s0 * color0 + s1 * color1;
+    if (COUNT_LIGHTS) {
+        sums.count += c0 + c1;
     }
 }
 
-// Adds a light arriving along u with colour c_in = color * weight, where
-// `weight` (s * a) is 0 for a light that cannot reach the point.
-void accumulate(Surface s, vec3 u, vec3 color, float weight, inout Sums sums) {
-    float ndotl = -dot(u, s.n);
-    bool lit = ndotl > 0.0 && weight > 0.0;
-    float spec = specular_factor(s, u, ndotl);
-    float wd = lit ? weight * ndotl : 0.0;
-    float ws = lit ? weight * spec : 0.0;
-    sums.diffuse += wd * color;
-    sums.specular += ws * color;
-    sums.count += lit ? 1u : 0u;
+void directional_weights(GpuDirectional l, Surface s, bool plain, out float wd, out float ws,
+                         out uint lit) {
+    weights(s, l.direction, l.weight, wd, ws, lit);
 }
 
-void add_directional(GpuLight l, Surface s, inout Sums sums) {
-    accumulate(s, l.direction, l.color, 1.0, sums);
+// Defines NAME(l0, l1, s, sums), which adds a pair of LIGHTs weighed by
+// WEIGHTS(light, s, PLAIN, wd, ws, lit) in one write.
+#define PAIR_ADDER(NAME, LIGHT, WEIGHTS, PLAIN)                         \
+    void NAME(LIGHT l0, LIGHT l1, Surface s, inout Sums sums) {         \
+        float d0, s0, d1, s1;                                           \
+        uint c0, c1;                                                    \
+        WEIGHTS(l0, s, PLAIN, d0, s0, c0);                              \
+        WEIGHTS(l1, s, PLAIN, d1, s1, c1);                              \
+        add_pair(l0.color, d0, s0, c0, l1.color, d1, s1, c1, sums);     \
+    }
+
+PAIR_ADDER(add_directional_pair, GpuDirectional, directional_weights, true)
+
+// The direction u from a light at `position`, and r = 1 / dist. At the
+// light itself u = 0, so ndotl = 0 and it adds nothing, as SHADING.md's
+// undefined direction requires.
+vec3 direction_from(vec3 position, Surface s, out float dist_sq, out float r) {
+    vec3 d = s.p - position;
+    dist_sq = dot(d, d);
+    r = inversesqrt(max(dist_sq, TINY));
+    return d * r;
 }
 
-// The direction from a positioned light and its distance weight a = F * W;
-// `ok` is false at the light itself, where the direction is undefined.
-float positioned(GpuLight l, Surface s, out vec3 u) {
-    vec3 d = s.p - l.position;
-    float dist_sq = dot(d, d);
-    u = d * inversesqrt(max(dist_sq, TINY));
-    float f = l.falloff == FALLOFF_INVERSE_SQUARE ? 1.0 / max(dist_sq, 1e-4) : 1.0;
-    // W = saturate(1 - (dist/r)^4)^2 with (dist/r)^4 = (dist^2 / r^2)^2.
-    float q = dist_sq * l.inv_range_sq;
-    float w = clamp(1.0 - q * q, 0.0, 1.0);
-    return dist_sq > 0.0 ? f * w * w : 0.0;
+// The distance weight a = F * W, where F is the inverse-square factor when
+// `code` < 0 and `f_none` otherwise.
+float attenuation(float dist_sq, float r, float inv_range_sq, float code, float f_none) {
+    float f = code < 0.0 ? min(r * r, 1e4) : f_none;
+    // W = saturate(1 - (dist/r)^4)^2 with (dist/r)^4 = (dist^2 / r^2)^2,
+    // which is never negative, so 1 - it is at most 1.
+    float q = dist_sq * inv_range_sq;
+    float w = max(1.0 - q * q, 0.0);
+    return f * w * w;
 }
 
-void add_point(GpuLight l, Surface s, inout Sums sums) {
-    vec3 u;
-    float a = positioned(l, s, u);
-    accumulate(s, u, l.color, a, sums);
+// PLAIN: the light has no range and no falloff (a = 1, or 0 for padding).
+void point_weights(GpuPoint l, Surface s, bool plain, out float wd, out float ws, out uint lit) {
+    float dist_sq, r;
+    vec3 u = direction_from(l.position, s, dist_sq, r);
+    // F = code for code >= 0: 1, or 0 for padding.
+    float a = plain ? l.code : attenuation(dist_sq, r, l.inv_range_sq, l.code, l.code);
+    weights(s, u, a, wd, ws, lit);
 }
 
-void add_spot(GpuLight l, Surface s, inout Sums sums) {
-    vec3 u;
-    float a = positioned(l, s, u);
+PAIR_ADDER(add_point_pair, GpuPoint, point_weights, false)
+PAIR_ADDER(add_plain_point_pair, GpuPoint, point_weights, true)
+
+void spot_weights(GpuSpot l, Surface s, bool plain, out float wd, out float ws, out uint lit) {
+    float dist_sq, r;
+    vec3 u = direction_from(l.position, s, dist_sq, r);
+    float a = plain ? 1.0 : attenuation(dist_sq, r, l.inv_range_sq, l.code, 1.0);
     float cos_phi = dot(u, l.direction);
-    float spot = cos_phi < l.cos_half_angle ? 0.0 : pow0(max(cos_phi, 0.0), l.spot_exponent);
-    accumulate(s, u, l.color, spot * a, sums);
+    // Inside a cone of at most 180 degrees cos_phi > 0, so pow_positive
+    // is exact there; outside it the spot factor is 0.
+    float spot = cos_phi < l.cos_half_angle ? 0.0 : pow_positive(cos_phi, abs(l.code) - 1.0);
+    weights(s, u, spot * a, wd, ws, lit);
 }
+
+PAIR_ADDER(add_spot_pair, GpuSpot, spot_weights, false)
+PAIR_ADDER(add_plain_spot_pair, GpuSpot, spot_weights, true)
 
 #endif

@@ -1,17 +1,10 @@
 // GPU data shared with Rust: src/gpu/types.rs defines the same structs,
-// field for field, in std430 layout. Change both together; the layout test
-// (`gpu::types::tests`) reads this file's compiled SPIR-V and fails on any
-// difference.
+// field for field, in std430 layout, and the same constants. Change both
+// together; the layout test (`gpu::types::tests`) reads this file's
+// compiled SPIR-V and fails on any difference.
 
 #ifndef VKSHADE_TYPES_GLSL
 #define VKSHADE_TYPES_GLSL
-
-const uint LIGHT_POINT = 0u;
-const uint LIGHT_DIRECTIONAL = 1u;
-const uint LIGHT_SPOT = 2u;
-
-const uint FALLOFF_NONE = 0u;
-const uint FALLOFF_INVERSE_SQUARE = 1u;
 
 const uint CAMERA_PERSPECTIVE = 0u;
 const uint CAMERA_ORTHOGRAPHIC = 1u;
@@ -19,34 +12,72 @@ const uint CAMERA_ORTHOGRAPHIC = 1u;
 const uint SPECULAR_PHONG = 0u;
 const uint SPECULAR_BLINN = 1u;
 
-const uint FLAG_AOVS = 1u;
+// The edge of the square screen tile a workgroup shades, in pixels; the
+// culling tile too.
+const uint TILE = 8u;
+// How workgroups are spread over the band's tiles (see shade.comp).
+const uint INTERLEAVE = 64u;
 
-struct GpuLight {
-    vec3 position;        // point, spot
-    uint kind;            // LIGHT_*
-    vec3 direction;       // directional: where rays travel; spot: aim (unit)
-    float cos_half_angle; // spot: cos(cone_angle / 2); others: -2 (always inside)
+// ShadeConstants.flags
+const uint FLAG_FIRST_WINDOW = 1u;  // start the sums from zero
+const uint FLAG_LAST_WINDOW = 2u;   // write the pixel, not the sums
+
+// The light loops a pipeline has (its LOOPS specialization constant).
+// "Plain" lights have no range and no falloff (the seed's model).
+const uint LOOP_DIRECTIONAL = 1u;    // directional lights, every pixel
+const uint LOOP_PLAIN_POINTS = 2u;   // plain point lights, every pixel
+const uint LOOP_POINTS = 4u;         // other point lights, every pixel
+const uint LOOP_PLAIN_SPOTS = 8u;    // plain spot lights, every pixel
+const uint LOOP_SPOTS = 16u;         // other spot lights, every pixel
+const uint LOOP_LISTED_POINTS = 32u; // the tile's list of point lights
+const uint LOOP_LISTED_SPOTS = 64u;  // the tile's list of spot lights
+
+// Lights are records of RGBA32F texels in one texel buffer, each kind in
+// runs of its own record (src/gpu/types.rs lays them out). Every run has
+// an even length, padded with a light that adds nothing, so the shader
+// always takes lights two at a time.
+
+// Two texels.
+struct GpuDirectional {
+    vec3 direction;       // where the rays travel (unit)
+    float weight;         // 1; 0 for padding
     vec3 color;           // c_L with intensity applied
-    float spot_exponent;  // n_L; 0 for other kinds
+    float pad0;
+};
+
+// Two texels. `code` is 1 for no falloff, -1 for inverse-square falloff,
+// and 0 for padding (the light then weighs nothing).
+struct GpuPoint {
+    vec3 position;
     float inv_range_sq;   // 1 / r^2, or 0 for no range
-    uint falloff;         // FALLOFF_*
-    float range;          // r, or 0 for no range (for culling)
-    uint pad0;
+    vec3 color;
+    float code;
 };
 
+// Three texels. `code` is (1 + n_L), negated for inverse-square falloff;
+// padding has cos_half_angle = 2, outside any cone.
+struct GpuSpot {
+    vec3 position;
+    float inv_range_sq;
+    vec3 color;
+    float code;
+    vec3 direction;       // the aim (unit)
+    float cos_half_angle; // cos(cone_angle / 2)
+};
+
+// Three texels. The material's factors and colours multiplied on the
+// host: kd_diffuse = k_d c_m, ks_specular = k_s c_s and
+// ka_ambient = k_a (c_a o c_am), with the scene's ambient light c_a.
 struct GpuMaterial {
-    vec3 diffuse;
-    float exponent;
-    vec3 specular;
-    float ka;
-    vec3 ambient;
-    float kd;
-    float ks;
-    uint pad0;
-    uint pad1;
-    uint pad2;
+    vec3 kd_diffuse;
+    float exponent;       // n_s
+    vec3 ks_specular;
+    float pad0;
+    vec3 ka_ambient;
+    float pad1;
 };
 
+// Two texels.
 struct GpuPixel {
     vec3 position;
     uint material;
@@ -63,34 +94,38 @@ struct GpuAov {
     uint pad1;
 };
 
+// A pixel's lights are one sequence of light pairs, the loops' runs in
+// the order of LOOP_*: the directional pairs, the plain and other point
+// pairs, the plain and other spot pairs, then the tile's listed point
+// pairs and listed spot pairs. Each dispatch applies the part [window_begin,
+// window_end) of it, which keeps every invocation's loops inside
+// lavapipe's budget of 65535 iterations.
 struct ShadeConstants {
     vec3 camera;          // perspective: eye position; orthographic: v
     uint camera_kind;     // CAMERA_*
-    vec3 ambient;         // the scene's c_a
-    uint specular_model;  // SPECULAR_*
     vec3 background;
-    uint light_count;
-    uint width;           // pixels per row
-    uint rows;            // rows in this dispatch (one band of the frame)
-    uint material_count;
     uint flags;           // FLAG_*
-    uint directional_count; // lights[0, d) are directional,
-    uint point_count;     // lights[d, d + p) point, the rest spot
-    uint tile_count;      // 8x8 tiles in this band
-    uint tile_stride;     // ceil(tile_count / INTERLEAVE): the visiting order
-    uint ranged_begin;    // lights[ranged_begin, + ranged_points) are ranged points,
-    uint ranged_points;   // then ranged_spots ranged spots; with FLAG_CULLED they
-    uint ranged_spots;    // come from the tile's list instead of every pixel
+    uint width;           // pixels per row
+    uint rows;            // rows in this band
     uint tiles_x;         // tiles per row
-    uint window_begin;    // this dispatch applies the pixel's lights
-    uint window_end;      // [window_begin, window_end) of its sequence
+    uint tile_count;      // tiles this band shades: those with a covered pixel
+    uint tile_stride;     // ceil(tile_count / INTERLEAVE): the visiting order
+    uint material_count;
+    uint window_begin;    // in light pairs
+    uint window_end;
+    uint directional_texel; // where the run of directional lights starts,
+    uint directional_pairs; // and its length in pairs
+    uint plain_point_texel; // the plain point lights
+    uint plain_point_pairs;
+    uint point_texel;     // the other point lights every pixel takes
+    uint point_pairs;
+    uint plain_spot_texel;
+    uint plain_spot_pairs;
+    uint spot_texel;      // the other spot lights every pixel takes
+    uint spot_pairs;
     uint pad0;
     uint pad1;
 };
-
-const uint FLAG_CULLED = 2u;
-const uint FLAG_FIRST_WINDOW = 4u;  // start the sums from zero
-const uint FLAG_LAST_WINDOW = 8u;   // write the pixel, not the sums
 
 // Partial sums between the dispatches of one band.
 struct GpuSums {
@@ -100,33 +135,14 @@ struct GpuSums {
     uint pad0;
 };
 
-// Per-tile light list, as the culling pass leaves it: `offset` into the
-// list buffer, then `points` point and `spots` spot light indices;
-// `fallback` != 0 means the list did not fit and the tile applies every
-// ranged light instead.
+// One tile's light list (src/gpu/cull.rs): `point_pairs` pairs of point
+// light texel offsets from `first_pair` in the list buffer, then
+// `spot_pairs` pairs of spot light offsets.
 struct TileInfo {
-    uint offset;
-    uint points;
-    uint spots;
-    uint fallback;
-};
-
-const uint CULL_COUNT = 0u;
-const uint CULL_WRITE = 1u;
-
-struct CullConstants {
-    vec3 grid_origin;
-    float cell_size;
-    uvec3 grid_dims;
-    uint mode;            // CULL_COUNT or CULL_WRITE
-    uint width;
-    uint rows;
-    uint tiles_x;
-    uint tile_count;
-    uint ranged_begin;
-    uint ranged_points;
-    uint ranged_spots;
-    uint large_count;     // ranged lights too big for the grid, tested by every tile
+    uint first_pair;
+    uint point_pairs;
+    uint spot_pairs;
+    uint pad0;
 };
 
 #endif

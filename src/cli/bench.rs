@@ -40,6 +40,10 @@ pub struct BenchArgs {
     /// Culling on, off, or both.
     #[arg(long, value_delimiter = ',', default_value = "on,off")]
     pub culling: Vec<OnOff>,
+    /// Pixels an invocation shades (1, 2, 4, 8), comma-separated; by
+    /// default the device's choice.
+    #[arg(long, value_delimiter = ',', value_name = "N")]
+    pub pixels_per_invocation: Vec<u32>,
     /// Timed runs per case (the median is reported).
     #[arg(long, default_value_t = 5)]
     pub runs: usize,
@@ -87,6 +91,7 @@ pub struct CaseResult {
     #[serde(flatten)]
     pub case: BenchCase,
     pub culled: bool,
+    pub pixels_per_invocation: u32,
     pub runs: usize,
     pub device_ms: f64,
     pub cull_ms: f64,
@@ -148,12 +153,13 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
     };
 
     println!(
-        "{:>8} {:>10} {:>5} {:>6} {:>6} {:>11} {:>9} {:>10} {:>13} {:>10} {:>10} {:>10}",
+        "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11} {:>9} {:>10} {:>13} {:>10} {:>10} {:>10}",
         "lights",
         "size",
         "kind",
         "ranged",
         "culled",
+        "px",
         "device ms",
         "cull ms",
         "wall ms",
@@ -180,7 +186,19 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                     let covered = (0..g.pixel_count())
                         .filter(|&i| !g.is_empty_pixel(i))
                         .count() as f64;
-                    for &culling in &args.culling {
+                    let pxs: Vec<Option<u32>> = if args.pixels_per_invocation.is_empty() {
+                        vec![None]
+                    } else {
+                        args.pixels_per_invocation
+                            .iter()
+                            .map(|&p| Some(p))
+                            .collect()
+                    };
+                    for (&culling, px) in args
+                        .culling
+                        .iter()
+                        .flat_map(|c| pxs.iter().map(move |p| (c, *p)))
+                    {
                         let culled = culling == OnOff::On && case.ranged;
                         if culling == OnOff::On
                             && !case.ranged
@@ -204,7 +222,12 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                             continue;
                         }
                         let options = RenderOptions {
-                            culling: culled,
+                            culling: if culled {
+                                vkshade::gpu::Culling::On
+                            } else {
+                                vkshade::gpu::Culling::Off
+                            },
+                            pixels_per_invocation: px,
                             ..RenderOptions::default()
                         };
                         let (mut device_t, mut cull_t, mut wall_t) =
@@ -231,6 +254,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                         let r = CaseResult {
                             case,
                             culled,
+                            pixels_per_invocation: stats.pixels_per_invocation,
                             runs: args.runs,
                             device_ms,
                             cull_ms: median(cull_t),
@@ -247,12 +271,13 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                             kernel_gbytes_per_s: covered * BYTES_PER_PIXEL / seconds / 1e9,
                         };
                         println!(
-                            "{:>8} {:>10} {:>5} {:>6} {:>6} {:>11.2} {:>9.2} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10}",
+                            "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11.2} {:>9.2} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10}",
                             lights,
                             format!("{width}x{height}"),
                             format!("{kind:?}").to_lowercase(),
                             if case.ranged { "yes" } else { "no" },
                             if culled { "yes" } else { "no" },
+                            r.pixels_per_invocation,
                             r.device_ms,
                             r.cull_ms,
                             r.wall_ms,

@@ -125,9 +125,13 @@ pub struct ShadeArgs {
     /// device's storage-buffer limit).
     #[arg(long, value_name = "ROWS")]
     pub band_rows: Option<u32>,
-    /// Apply every light to every pixel instead of culling lights that
-    /// have a range per tile (the result is the same; culling is faster).
-    #[arg(long)]
+    /// Cull lights that have a range per 8x8 tile: auto (when the frame
+    /// has enough of them to pay), on, or off (every light on every pixel).
+    /// The result is the same either way.
+    #[arg(long, value_enum, default_value_t = CullingArg::Auto, value_name = "WHEN")]
+    pub culling: CullingArg,
+    /// The same as --culling off.
+    #[arg(long, conflicts_with = "culling")]
     pub no_culling: bool,
     /// Fail if one dispatch takes longer than this.
     #[arg(long, default_value_t = 600.0, value_name = "SECONDS")]
@@ -149,9 +153,31 @@ impl ShadeArgs {
             aovs,
             band_rows: self.band_rows,
             timeout: std::time::Duration::from_secs_f64(self.timeout),
-            culling: !self.no_culling,
+            culling: if self.no_culling {
+                vkshade::gpu::Culling::Off
+            } else {
+                self.culling.into()
+            },
             max_list_entries: None,
+            pixels_per_invocation: None,
         })
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CullingArg {
+    Auto,
+    On,
+    Off,
+}
+
+impl From<CullingArg> for vkshade::gpu::Culling {
+    fn from(c: CullingArg) -> Self {
+        match c {
+            CullingArg::Auto => vkshade::gpu::Culling::Auto,
+            CullingArg::On => vkshade::gpu::Culling::On,
+            CullingArg::Off => vkshade::gpu::Culling::Off,
+        }
     }
 }
 

@@ -79,8 +79,33 @@ struct Summary {
     device: String,
     device_time_ms: Option<f64>,
     wall_time_ms: f64,
+    /// Where the wall time went.
+    phases_ms: Phases,
+    /// The GPU frame's counts and choices (culling, evaluations).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stats: Option<vkshade::gpu::FrameStats>,
     #[serde(skip_serializing_if = "Option::is_none")]
     check: Option<CheckSummary>,
+}
+
+/// Wall time of each step of a render, in milliseconds.
+#[derive(Serialize, Default, Clone, Copy)]
+struct Phases {
+    /// Reading the scene and generating its light sets.
+    scene: f64,
+    /// Reading or ray-casting the G-buffer.
+    gbuffer: f64,
+    /// Opening the device and making the pipeline.
+    setup: f64,
+    /// Shading, with everything on the host it takes (packing, culling,
+    /// reading back).
+    shade: f64,
+    /// Writing the EXR and the preview.
+    write: f64,
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
 }
 
 /// What `--check` found, in `--json`'s summary.
@@ -101,6 +126,10 @@ struct Frame {
     image: Rendered,
     device: String,
     device_time: Option<Duration>,
+    stats: Option<vkshade::gpu::FrameStats>,
+    /// Wall time opening the device, and shading.
+    setup_ms: f64,
+    shade_ms: f64,
 }
 
 fn shade(
@@ -112,18 +141,30 @@ fn shade(
     opened: Option<Arc<Context>>,
 ) -> Result<Frame> {
     match backend {
-        Backend::Cpu => Ok(Frame {
-            image: vkshade::oracle::render(scene, g, options.aovs),
-            device: "CPU oracle (f64)".into(),
-            device_time: None,
-        }),
+        Backend::Cpu => {
+            let started = Instant::now();
+            let image = vkshade::oracle::render(scene, g, options.aovs);
+            Ok(Frame {
+                image,
+                device: "CPU oracle (f64)".into(),
+                device_time: None,
+                stats: None,
+                setup_ms: 0.0,
+                shade_ms: ms_since(started),
+            })
+        }
         Backend::Gpu => {
+            let started = Instant::now();
             let ctx = match opened {
                 Some(ctx) => ctx,
                 None => Context::new(&device.options())?,
             };
             let mut shader = GpuShader::new(&ctx)?;
+            shader.prepare(scene, options)?;
+            let setup_ms = ms_since(started);
+            let started = Instant::now();
             let (image, stats) = shader.render(scene, g, options)?;
+            let shade_ms = ms_since(started);
             // Teardown can be validated too: check once everything is gone.
             drop(shader);
             ctx.check_validation()?;
@@ -131,14 +172,18 @@ fn shade(
                 image,
                 device: ctx.device_info().name.clone(),
                 device_time: Some(Duration::from_nanos(stats.device_time_ns)),
+                stats: Some(stats),
+                setup_ms,
+                shade_ms,
             })
         }
     }
 }
 
 /// Light counts below this always fit: Vulkan guarantees a
-/// maxStorageBufferRange of at least 128 MiB, two million 64-byte lights.
-const LIGHTS_THAT_ALWAYS_FIT: u64 = (128 << 20) / 64;
+/// maxTexelBufferElements of at least 65536, and a light takes at most
+/// three texels.
+const LIGHTS_THAT_ALWAYS_FIT: u64 = 65536 / 3 - 8;
 
 /// Counts the lights a scene file asks for (explicit and generated) and,
 /// past what every device holds, opens the device and checks them against
@@ -152,17 +197,26 @@ fn check_light_count_early(scene: &Path, device: &DeviceArgs) -> Result<Option<A
     let Ok(file) = vkshade::scene::parse_file(&text, &label) else {
         return Ok(None);
     };
-    let count = file.lights.len() as u64
-        + file
-            .light_sets
-            .iter()
-            .map(|s| s.count.min(vkshade::scene::MAX_SET_COUNT))
-            .sum::<u64>();
-    if count <= LIGHTS_THAT_ALWAYS_FIT {
+    use vkshade::scene::format::{LightSetKind, LightType};
+    let (mut points, mut spots, mut directional) = (0u64, 0u64, 0u64);
+    for l in &file.lights {
+        *match l.kind {
+            LightType::Point => &mut points,
+            LightType::Spot => &mut spots,
+            LightType::Directional => &mut directional,
+        } += 1;
+    }
+    for s in &file.light_sets {
+        *match s.kind {
+            LightSetKind::Point => &mut points,
+            LightSetKind::Spot => &mut spots,
+        } += s.count.min(vkshade::scene::MAX_SET_COUNT);
+    }
+    if points + spots + directional <= LIGHTS_THAT_ALWAYS_FIT {
         return Ok(None);
     }
     let ctx = Context::new(&device.options())?;
-    vkshade::gpu::check_light_count(&ctx, count)
+    vkshade::gpu::check_light_count(&ctx, points, spots, directional)
         .with_context(|| format!("{label}: lights and light_sets"))?;
     Ok(Some(ctx))
 }
@@ -236,10 +290,16 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         Backend::Gpu => check_light_count_early(&args.scene, &args.device)?,
         Backend::Cpu => None,
     };
+    let mut phases = Phases::default();
+    let t = Instant::now();
     let scene = Scene::load(&args.scene)?;
+    phases.scene = ms_since(t);
+    let t = Instant::now();
     let g = GBuffer::for_scene(&scene)?;
+    phases.gbuffer = ms_since(t);
     let mut frame = shade(&scene, &g, args.backend, &args.device, &options, opened)
         .with_context(|| format!("rendering {}", args.scene.display()))?;
+    (phases.setup, phases.shade) = (frame.setup_ms, frame.shade_ms);
     let mut outputs = Outputs::default();
     let to = WriteArgs {
         output: &args.output,
@@ -248,8 +308,10 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         preview: &args.preview,
         preview_aov: args.preview_aov,
     };
+    let t = Instant::now();
     write(&mut frame, &scene, &to, &mut outputs)
         .with_context(|| format!("writing {}", args.output.display()))?;
+    phases.write = ms_since(t);
     let verdict = match (&args.check, &reference) {
         (Some(ref_path), Some(reference)) => {
             let written = image::read_exr(&args.output)?;
@@ -278,6 +340,8 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         device: frame.device.clone(),
         device_time_ms: frame.device_time.map(|d| d.as_secs_f64() * 1e3),
         wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
+        phases_ms: phases,
+        stats: frame.stats,
         check: None,
     };
     let Some((verdict, ref_path)) = verdict.zip(args.check) else {
@@ -382,6 +446,8 @@ pub fn demo() -> Result<Exit> {
         device: frame.device,
         device_time_ms: frame.device_time.map(|d| d.as_secs_f64() * 1e3),
         wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
+        phases_ms: Phases::default(),
+        stats: frame.stats,
         check: None,
     });
     Ok(Exit(EXIT_OK))

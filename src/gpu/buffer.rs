@@ -268,3 +268,94 @@ pub fn human_bytes(n: u64) -> String {
         format!("{v:.1} {}", UNITS[u])
     }
 }
+
+/// A [`DeviceBuffer`] that shaders read as texels, with its view. The two
+/// are made and replaced together, so a view can never outlive its buffer
+/// or point at one that was replaced.
+pub struct TexelBuffer {
+    // Fields drop in order: the view before its buffer.
+    view: Option<TexelView>,
+    buffer: Option<DeviceBuffer>,
+    name: &'static str,
+    format: vk::Format,
+    texel_bytes: u64,
+    usage: vk::BufferUsageFlags,
+    /// Bytes written by the last fill, which staged copies carry over.
+    filled: u64,
+}
+
+impl TexelBuffer {
+    /// A buffer read as a uniform texel buffer.
+    pub fn new(name: &'static str, format: vk::Format, texel_bytes: u64) -> TexelBuffer {
+        TexelBuffer {
+            view: None,
+            buffer: None,
+            name,
+            format,
+            texel_bytes,
+            usage: vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
+            filled: 0,
+        }
+    }
+
+    /// Makes room for `texels` texels (growing the buffer and its view if
+    /// needed; at least one, so the view is never empty) and returns the
+    /// bytes the host writes them to. The device must not be using the
+    /// buffer.
+    pub fn reserve(&mut self, ctx: &Arc<Context>, texels: u64) -> Result<&mut [u8]> {
+        let bytes = texels.max(1) * self.texel_bytes;
+        let limit = ctx.info.max_texel_buffer_elements;
+        if texels > limit {
+            return Err(Error::Memory(format!(
+                "{} needs {texels} texels in one texel buffer, more than the device's \
+                 maxTexelBufferElements of {limit}",
+                self.name
+            )));
+        }
+        if self.buffer.as_ref().is_none_or(|b| b.size() < bytes) {
+            self.view = None;
+            self.buffer = None; // free the old one first
+            let buffer = DeviceBuffer::new(ctx, self.name, bytes, self.usage, Direction::Upload)?;
+            let texels = buffer.size() / self.texel_bytes;
+            self.view = Some(TexelView::new(
+                ctx,
+                &buffer.device,
+                self.format,
+                self.texel_bytes,
+                texels,
+            )?);
+            self.buffer = Some(buffer);
+        }
+        self.filled = bytes;
+        let buffer = self.buffer.as_mut().expect("made above");
+        Ok(&mut buffer.host_bytes()[..bytes as usize])
+    }
+
+    /// Fills the buffer with `items`.
+    pub fn fill<T: bytemuck::Pod>(&mut self, ctx: &Arc<Context>, items: &[T]) -> Result<()> {
+        let bytes: &[u8] = bytemuck::cast_slice(items);
+        let texels = (bytes.len() as u64).div_ceil(self.texel_bytes);
+        self.reserve(ctx, texels)?[..bytes.len()].copy_from_slice(bytes);
+        Ok(())
+    }
+
+    /// The view, once the buffer has been filled.
+    pub fn view(&self) -> Result<vk::BufferView> {
+        self.view
+            .as_ref()
+            .map(|v| v.raw)
+            .ok_or_else(|| Error::Internal(format!("{} was bound before it was filled", self.name)))
+    }
+
+    /// Records the staging copy of what the last fill wrote; returns
+    /// whether there was one (and so a barrier is needed).
+    pub(crate) fn record_copy(&self, device: &ash::Device, cmd: vk::CommandBuffer) -> bool {
+        match &self.buffer {
+            Some(b) if b.is_staged() => {
+                b.record_copy(device, cmd, self.filled);
+                true
+            }
+            _ => false,
+        }
+    }
+}

@@ -20,6 +20,9 @@ pub use context::{
     Context, ContextOptions, DeviceInfo, choose_device, device_abandoned, list_devices,
     validation_from_env,
 };
-pub use cull::{LightGrid, bounding_sphere};
+pub use cull::{LightGrid, TileLists, bounding_sphere};
 pub use roofline::{Roofline, measure as measure_roofline};
-pub use shade::{BAND_BYTES_CAP, FrameStats, GpuShader, RenderOptions, check_light_count};
+pub use shade::{
+    AUTO_CULLING_MIN_LIGHTS, BAND_BYTES_CAP, Culling, FrameStats, GpuShader, RenderOptions,
+    check_light_count,
+};

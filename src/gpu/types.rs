@@ -2,9 +2,10 @@
 //!
 //! Each struct mirrors the GLSL block of the same name in
 //! `shaders/inc/types.glsl`, field for field, in std430 layout, with
-//! explicit padding. The `const` assertions catch a size change at compile
-//! time; the unit tests below read the shader's SPIR-V and check every
-//! offset and array stride against these structs. Packing from the scene
+//! explicit padding, and each constant the GLSL constant of the same name.
+//! The `const` assertions catch a size change at compile time; the unit
+//! tests below read the shader's SPIR-V and check every offset, array
+//! stride and constant against these definitions. Packing from the scene
 //! model lives here too, next to the types it fills.
 
 use std::mem::{offset_of, size_of};
@@ -12,49 +13,77 @@ use std::mem::{offset_of, size_of};
 use bytemuck::{Pod, Zeroable};
 
 use crate::gbuffer::GBuffer;
-use crate::scene::{Camera, Falloff, Light, LightKind, Material, Scene, SpecularModel};
+use crate::scene::{Camera, Falloff, Light, LightKind, Material, Scene};
 
-pub const LIGHT_POINT: u32 = 0;
-pub const LIGHT_DIRECTIONAL: u32 = 1;
-pub const LIGHT_SPOT: u32 = 2;
-pub const FALLOFF_NONE: u32 = 0;
-pub const FALLOFF_INVERSE_SQUARE: u32 = 1;
 pub const CAMERA_PERSPECTIVE: u32 = 0;
 pub const CAMERA_ORTHOGRAPHIC: u32 = 1;
 pub const SPECULAR_PHONG: u32 = 0;
 pub const SPECULAR_BLINN: u32 = 1;
-pub const FLAG_AOVS: u32 = 1;
+/// The edge of a screen tile in pixels: a workgroup's tile, and culling's.
+pub const TILE: u32 = 8;
+/// How `shade.comp` spreads workgroups over a band's tiles.
+pub const INTERLEAVE: u32 = 64;
+pub const FLAG_FIRST_WINDOW: u32 = 1;
+pub const FLAG_LAST_WINDOW: u32 = 2;
+pub const LOOP_DIRECTIONAL: u32 = 1;
+pub const LOOP_PLAIN_POINTS: u32 = 2;
+pub const LOOP_POINTS: u32 = 4;
+pub const LOOP_PLAIN_SPOTS: u32 = 8;
+pub const LOOP_SPOTS: u32 = 16;
+pub const LOOP_LISTED_POINTS: u32 = 32;
+pub const LOOP_LISTED_SPOTS: u32 = 64;
 
+/// A directional light: two texels.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuLight {
-    pub position: [f32; 3],
-    pub kind: u32,
+pub struct GpuDirectional {
     pub direction: [f32; 3],
-    pub cos_half_angle: f32,
+    /// 1; 0 for padding.
+    pub weight: f32,
     pub color: [f32; 3],
-    pub spot_exponent: f32,
-    pub inv_range_sq: f32,
-    pub falloff: u32,
-    pub range: f32,
-    pub pad0: u32,
+    pub pad0: f32,
 }
 
+/// A point light: two texels. `code` is 1 for no falloff, -1 for
+/// inverse-square falloff, 0 for padding.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuPoint {
+    pub position: [f32; 3],
+    pub inv_range_sq: f32,
+    pub color: [f32; 3],
+    pub code: f32,
+}
+
+/// A spot light: three texels. `code` is `1 + n_L`, negated for
+/// inverse-square falloff; padding has `cos_half_angle` 2.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuSpot {
+    pub position: [f32; 3],
+    pub inv_range_sq: f32,
+    pub color: [f32; 3],
+    pub code: f32,
+    pub direction: [f32; 3],
+    pub cos_half_angle: f32,
+}
+
+/// A material with its factors and colours multiplied out (three texels).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuMaterial {
-    pub diffuse: [f32; 3],
+    /// `k_d · c_m`
+    pub kd_diffuse: [f32; 3],
     pub exponent: f32,
-    pub specular: [f32; 3],
-    pub ka: f32,
-    pub ambient: [f32; 3],
-    pub kd: f32,
-    pub ks: f32,
-    pub pad0: u32,
-    pub pad1: u32,
-    pub pad2: u32,
+    /// `k_s · c_s`
+    pub ks_specular: [f32; 3],
+    pub pad0: f32,
+    /// `k_a · (c_a ∘ c_am)`, with the scene's ambient light `c_a`.
+    pub ka_ambient: [f32; 3],
+    pub pad1: f32,
 }
 
+/// One G-buffer pixel: two texels.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuPixel {
@@ -81,24 +110,26 @@ pub struct GpuAov {
 pub struct ShadeConstants {
     pub camera: [f32; 3],
     pub camera_kind: u32,
-    pub ambient: [f32; 3],
-    pub specular_model: u32,
     pub background: [f32; 3],
-    pub light_count: u32,
+    pub flags: u32,
     pub width: u32,
     pub rows: u32,
-    pub material_count: u32,
-    pub flags: u32,
-    pub directional_count: u32,
-    pub point_count: u32,
+    pub tiles_x: u32,
     pub tile_count: u32,
     pub tile_stride: u32,
-    pub ranged_begin: u32,
-    pub ranged_points: u32,
-    pub ranged_spots: u32,
-    pub tiles_x: u32,
+    pub material_count: u32,
     pub window_begin: u32,
     pub window_end: u32,
+    pub directional_texel: u32,
+    pub directional_pairs: u32,
+    pub plain_point_texel: u32,
+    pub plain_point_pairs: u32,
+    pub point_texel: u32,
+    pub point_pairs: u32,
+    pub plain_spot_texel: u32,
+    pub plain_spot_pairs: u32,
+    pub spot_texel: u32,
+    pub spot_pairs: u32,
     pub pad0: u32,
     pub pad1: u32,
 }
@@ -113,184 +144,343 @@ pub struct GpuSums {
     pub pad0: u32,
 }
 
-pub const FLAG_FIRST_WINDOW: u32 = 4;
-pub const FLAG_LAST_WINDOW: u32 = 8;
-
-/// One tile's light list (`TileInfo` in GLSL).
+/// One tile's light list: `point_pairs` pairs of point-light texel offsets
+/// from `first_pair` in the list buffer, then `spot_pairs` of spots.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Pod, Zeroable)]
 pub struct TileInfo {
-    pub offset: u32,
-    pub points: u32,
-    pub spots: u32,
-    pub fallback: u32,
+    pub first_pair: u32,
+    pub point_pairs: u32,
+    pub spot_pairs: u32,
+    pub pad0: u32,
 }
 
-pub const CULL_COUNT: u32 = 0;
-pub const CULL_WRITE: u32 = 1;
-pub const FLAG_CULLED: u32 = 2;
+/// One RGBA32F texel.
+pub type Texel = [f32; 4];
+pub const TEXEL_BYTES: u64 = size_of::<Texel>() as u64;
 
-/// The push constants of the culling pass.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct CullConstants {
-    pub grid_origin: [f32; 3],
-    pub cell_size: f32,
-    pub grid_dims: [u32; 3],
-    pub mode: u32,
-    pub width: u32,
-    pub rows: u32,
-    pub tiles_x: u32,
-    pub tile_count: u32,
-    pub ranged_begin: u32,
-    pub ranged_points: u32,
-    pub ranged_spots: u32,
-    pub large_count: u32,
-}
-
-const _: () = assert!(size_of::<CullConstants>() == 64);
-const _: () = assert!(size_of::<TileInfo>() == 16);
-
-const _: () = assert!(size_of::<GpuLight>() == 64);
-const _: () = assert!(offset_of!(GpuLight, direction) == 16);
-const _: () = assert!(offset_of!(GpuLight, color) == 32);
-const _: () = assert!(offset_of!(GpuLight, inv_range_sq) == 48);
-const _: () = assert!(size_of::<GpuMaterial>() == 64);
-const _: () = assert!(offset_of!(GpuMaterial, ks) == 48);
-const _: () = assert!(size_of::<GpuPixel>() == 32);
+const _: () = assert!(size_of::<GpuDirectional>() == 2 * TEXEL_BYTES as usize);
+const _: () = assert!(size_of::<GpuPoint>() == 2 * TEXEL_BYTES as usize);
+const _: () = assert!(size_of::<GpuSpot>() == 3 * TEXEL_BYTES as usize);
+const _: () = assert!(size_of::<GpuMaterial>() == 3 * TEXEL_BYTES as usize);
+const _: () = assert!(size_of::<GpuPixel>() == 2 * TEXEL_BYTES as usize);
+const _: () = assert!(offset_of!(GpuSpot, direction) == 32);
+const _: () = assert!(offset_of!(GpuMaterial, ka_ambient) == 32);
+const _: () = assert!(
+    GpuSpot::PADDING.cos_half_angle > 1.0,
+    "padding: outside every cone"
+);
 const _: () = assert!(size_of::<GpuAov>() == 48);
 const _: () = assert!(size_of::<ShadeConstants>() == 112);
 const _: () = assert!(size_of::<GpuSums>() == 32);
+const _: () = assert!(size_of::<TileInfo>() == 16);
 const _: () = assert!(
     size_of::<ShadeConstants>() <= 128,
     "Vulkan guarantees 128 bytes of push constants"
 );
 
+/// The texels of a record type.
+pub const fn texels_of<T>() -> u32 {
+    (size_of::<T>() / size_of::<Texel>()) as u32
+}
+
 fn f3(v: glam::DVec3) -> [f32; 3] {
     v.as_vec3().to_array()
 }
 
-impl GpuLight {
-    pub fn pack(l: &Light) -> GpuLight {
-        let falloff = match l.falloff {
-            Falloff::None => FALLOFF_NONE,
-            Falloff::InverseSquare => FALLOFF_INVERSE_SQUARE,
+fn falloff_sign(falloff: Falloff) -> f32 {
+    match falloff {
+        Falloff::None => 1.0,
+        Falloff::InverseSquare => -1.0,
+    }
+}
+
+fn inv_range_sq(l: &Light) -> f32 {
+    l.reach().map_or(0.0, |r| (1.0 / (r * r)) as f32)
+}
+
+impl GpuDirectional {
+    pub fn pack(l: &Light) -> GpuDirectional {
+        let LightKind::Directional { direction } = l.kind else {
+            unreachable!("packed by kind")
         };
-        let (range, inv_range_sq) = match l.reach() {
-            Some(r) => (r as f32, (1.0 / (r * r)) as f32),
-            None => (0.0, 0.0),
-        };
-        let base = GpuLight {
-            position: [0.0; 3],
-            kind: LIGHT_POINT,
-            direction: [0.0; 3],
-            cos_half_angle: -2.0,
+        GpuDirectional {
+            direction: f3(direction),
+            weight: 1.0,
             color: f3(l.color),
-            spot_exponent: 0.0,
-            inv_range_sq,
-            falloff,
-            range,
-            pad0: 0,
+            pad0: 0.0,
+        }
+    }
+
+    /// Adds nothing: `weight` 0.
+    pub const PADDING: GpuDirectional = GpuDirectional {
+        direction: [0.0; 3],
+        weight: 0.0,
+        color: [0.0; 3],
+        pad0: 0.0,
+    };
+}
+
+impl GpuPoint {
+    pub fn pack(l: &Light) -> GpuPoint {
+        let LightKind::Point { position } = l.kind else {
+            unreachable!("packed by kind")
         };
-        match l.kind {
-            LightKind::Point { position } => GpuLight {
-                position: f3(position),
-                ..base
-            },
-            LightKind::Directional { direction } => GpuLight {
-                kind: LIGHT_DIRECTIONAL,
-                direction: f3(direction),
-                falloff: FALLOFF_NONE,
-                ..base
-            },
-            LightKind::Spot {
-                position,
-                direction,
-                cone_angle_deg,
-                exponent,
-            } => GpuLight {
-                kind: LIGHT_SPOT,
-                position: f3(position),
-                direction: f3(direction),
-                cos_half_angle: (cone_angle_deg.to_radians() / 2.0).cos() as f32,
-                spot_exponent: exponent as f32,
-                ..base
-            },
+        GpuPoint {
+            position: f3(position),
+            inv_range_sq: inv_range_sq(l),
+            color: f3(l.color),
+            code: falloff_sign(l.falloff),
+        }
+    }
+
+    /// Adds nothing: `code` 0.
+    pub const PADDING: GpuPoint = GpuPoint {
+        position: [0.0; 3],
+        inv_range_sq: 0.0,
+        color: [0.0; 3],
+        code: 0.0,
+    };
+}
+
+impl GpuSpot {
+    pub fn pack(l: &Light) -> GpuSpot {
+        let LightKind::Spot {
+            position,
+            direction,
+            cone_angle_deg,
+            exponent,
+        } = l.kind
+        else {
+            unreachable!("packed by kind")
+        };
+        GpuSpot {
+            position: f3(position),
+            inv_range_sq: inv_range_sq(l),
+            color: f3(l.color),
+            code: falloff_sign(l.falloff) * (1.0 + exponent as f32),
+            direction: f3(direction),
+            cos_half_angle: (cone_angle_deg.to_radians() / 2.0).cos() as f32,
+        }
+    }
+
+    /// Adds nothing: outside any cone. Read as a point or directional
+    /// light it adds nothing either (code and weight 0), so one such
+    /// record pads the tile lists of every kind.
+    pub const PADDING: GpuSpot = GpuSpot {
+        position: [0.0; 3],
+        inv_range_sq: 0.0,
+        color: [0.0; 3],
+        code: 0.0,
+        direction: [0.0; 3],
+        cos_half_angle: 2.0,
+    };
+}
+
+/// The order the shader wants lights in (each group in scene order):
+/// directional; points that are plain (no range, no falloff), with falloff
+/// only, with a range; spots with a range, with falloff only, plain. Each
+/// group is a run with its own loop, the points but the plain ones are one
+/// run and so are the spots, and the ranged lights, which culling may take
+/// from a tile's list instead, are a run within each.
+pub fn kind_order(light: &Light) -> u8 {
+    let ranged = light.reach().is_some();
+    let plain = !ranged && light.falloff == Falloff::None;
+    match (light.kind, ranged, plain) {
+        (LightKind::Directional { .. }, _, _) => 0,
+        (LightKind::Point { .. }, _, true) => 1,
+        (LightKind::Point { .. }, false, false) => 2,
+        (LightKind::Point { .. }, true, _) => 3,
+        (LightKind::Spot { .. }, true, _) => 4,
+        (LightKind::Spot { .. }, false, false) => 5,
+        (LightKind::Spot { .. }, _, true) => 6,
+    }
+}
+
+/// The scene's lights in [`kind_order`]: one group per order, each in
+/// scene order.
+pub fn kind_groups(lights: &[Light]) -> [Vec<&Light>; 7] {
+    let orders: Vec<u8> = lights.iter().map(kind_order).collect();
+    let mut counts = [0usize; 7];
+    for &o in &orders {
+        counts[o as usize] += 1;
+    }
+    let mut groups = counts.map(Vec::with_capacity);
+    for (l, &o) in lights.iter().zip(&orders) {
+        groups[o as usize].push(l);
+    }
+    groups
+}
+
+/// A run of lights of one kind in the light buffer: `pairs` pairs of
+/// records from texel `texel` (the last record is padding when `lights`
+/// is odd).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Run {
+    pub texel: u32,
+    pub lights: u32,
+    pub pairs: u32,
+}
+
+/// The scene's lights as the shader reads them: records of texels in
+/// [`kind_order`], each of the seven groups in a run of its own padded to
+/// an even length, then one [`GpuSpot::PADDING`] record for the lists.
+#[derive(Debug, Clone, Default)]
+pub struct PackedLights {
+    pub texels: Vec<Texel>,
+    pub directional: Run,
+    pub plain_points: Run,
+    pub falloff_points: Run,
+    pub ranged_points: Run,
+    pub ranged_spots: Run,
+    pub falloff_spots: Run,
+    pub plain_spots: Run,
+    /// The record that pads odd tile lists.
+    pub padding_texel: u32,
+}
+
+/// The most texels [`PackedLights`] takes for lights of these kinds.
+pub fn light_texels(points: u64, spots: u64, directional: u64) -> u64 {
+    let record = |n: u64, texels: u32| n.saturating_mul(texels as u64);
+    // Per run at most one padding record, of at most three texels, and
+    // the list padding.
+    record(points, texels_of::<GpuPoint>())
+        .saturating_add(record(spots, texels_of::<GpuSpot>()))
+        .saturating_add(record(directional, texels_of::<GpuDirectional>()))
+        .saturating_add(8 * 3)
+}
+
+impl PackedLights {
+    pub fn pack(lights: &[Light]) -> PackedLights {
+        PackedLights::from_groups(&kind_groups(lights))
+    }
+
+    /// Packs lights already grouped by [`kind_groups`].
+    pub fn from_groups(groups: &[Vec<&Light>; 7]) -> PackedLights {
+        let n = [2, 2, 2, 2, 3, 3, 3];
+        let texels: usize = groups
+            .iter()
+            .zip(n)
+            .map(|(g, n)| (g.len() + 1) * n)
+            .sum::<usize>()
+            + 3;
+        let mut packed = PackedLights {
+            texels: Vec::with_capacity(texels),
+            ..PackedLights::default()
+        };
+        packed.directional =
+            packed.push_run(&groups[0], GpuDirectional::pack, GpuDirectional::PADDING);
+        packed.plain_points = packed.push_run(&groups[1], GpuPoint::pack, GpuPoint::PADDING);
+        packed.falloff_points = packed.push_run(&groups[2], GpuPoint::pack, GpuPoint::PADDING);
+        packed.ranged_points = packed.push_run(&groups[3], GpuPoint::pack, GpuPoint::PADDING);
+        packed.ranged_spots = packed.push_run(&groups[4], GpuSpot::pack, GpuSpot::PADDING);
+        packed.falloff_spots = packed.push_run(&groups[5], GpuSpot::pack, GpuSpot::PADDING);
+        packed.plain_spots = packed.push_run(&groups[6], GpuSpot::pack, GpuSpot::PADDING);
+        packed.padding_texel = packed.texels.len() as u32;
+        packed.push(&GpuSpot::PADDING);
+        packed
+    }
+
+    fn push<T: Pod>(&mut self, record: &T) {
+        self.texels
+            .extend_from_slice(bytemuck::cast_slice::<T, Texel>(std::slice::from_ref(
+                record,
+            )));
+    }
+
+    fn push_run<T: Pod>(&mut self, lights: &[&Light], pack: fn(&Light) -> T, padding: T) -> Run {
+        let texel = self.texels.len() as u32;
+        for l in lights {
+            self.push(&pack(l));
+        }
+        if lights.len() % 2 == 1 {
+            self.push(&padding);
+        }
+        Run {
+            texel,
+            lights: lights.len() as u32,
+            pairs: (lights.len() as u32).div_ceil(2),
+        }
+    }
+
+    /// The point lights that are not plain: with falloff, then ranged.
+    pub fn attenuated_points(&self) -> Run {
+        join(self.falloff_points, self.ranged_points)
+    }
+
+    /// The spot lights that are not plain: ranged, then with falloff.
+    pub fn attenuated_spots(&self) -> Run {
+        join(self.ranged_spots, self.falloff_spots)
+    }
+
+    /// The ranged lights' index in the scene's sorted lights.
+    pub fn ranged_begin(&self) -> u32 {
+        self.directional.lights + self.plain_points.lights + self.falloff_points.lights
+    }
+
+    /// Lights with a range, which culling may list per tile.
+    pub fn ranged(&self) -> u32 {
+        self.ranged_points.lights + self.ranged_spots.lights
+    }
+
+    /// The texel of ranged light `local`: the ranged points, then the
+    /// ranged spots, in [`kind_order`].
+    pub fn ranged_texel(&self, local: u32) -> u32 {
+        let p = self.ranged_points.lights;
+        if local < p {
+            self.ranged_points.texel + local * texels_of::<GpuPoint>()
+        } else {
+            self.ranged_spots.texel + (local - p) * texels_of::<GpuSpot>()
         }
     }
 }
 
-/// The order the shader wants lights in: directional, point without range,
-/// point with range, spot with range, spot without range (each group in
-/// scene order). Each kind is then one contiguous run with its own loop,
-/// and the ranged lights, which culling may skip, are one run too.
-pub fn kind_order(light: &Light) -> u8 {
-    match (light.kind, light.reach().is_some()) {
-        (LightKind::Directional { .. }, _) => 0,
-        (LightKind::Point { .. }, false) => 1,
-        (LightKind::Point { .. }, true) => 2,
-        (LightKind::Spot { .. }, true) => 3,
-        (LightKind::Spot { .. }, false) => 4,
+/// Two runs one after the other in the buffer, as one.
+fn join(a: Run, b: Run) -> Run {
+    Run {
+        texel: a.texel,
+        lights: a.lights + b.lights,
+        pairs: a.pairs + b.pairs,
     }
 }
 
-/// The scene's lights in [`kind_order`].
-pub fn sorted_lights(lights: &[Light]) -> Vec<&Light> {
-    let mut order: Vec<&Light> = lights.iter().collect();
-    order.sort_by_key(|l| kind_order(l));
-    order
-}
-
-/// The scene's lights packed in [`kind_order`].
-pub fn pack_lights(lights: &[Light]) -> Vec<GpuLight> {
-    sorted_lights(lights)
-        .into_iter()
-        .map(GpuLight::pack)
-        .collect()
-}
-
 impl GpuMaterial {
-    pub fn pack(m: &Material) -> GpuMaterial {
+    pub fn pack(m: &Material, scene_ambient: glam::DVec3) -> GpuMaterial {
         GpuMaterial {
-            diffuse: f3(m.diffuse),
+            kd_diffuse: f3(m.kd * m.diffuse),
             exponent: m.exponent as f32,
-            specular: f3(m.specular),
-            ka: m.ka as f32,
-            ambient: f3(m.ambient),
-            kd: m.kd as f32,
-            ks: m.ks as f32,
-            pad0: 0,
-            pad1: 0,
-            pad2: 0,
+            ks_specular: f3(m.ks * m.specular),
+            pad0: 0.0,
+            ka_ambient: f3(m.ka * (scene_ambient * m.ambient)),
+            pad1: 0.0,
         }
     }
 }
 
 impl GpuPixel {
-    /// Pixels `start..start + count` of a G-buffer.
-    pub fn pack_range(g: &GBuffer, start: usize, count: usize, out: &mut Vec<GpuPixel>) {
-        out.clear();
-        out.extend((start..start + count).map(|i| GpuPixel {
-            position: g.position[i],
-            material: g.material[i],
-            normal: g.normal[i],
-            pad0: 0,
-        }));
+    /// Pixels `start..start + out.len()` of a G-buffer, written into `out`.
+    pub fn pack_into(g: &GBuffer, start: usize, out: &mut [GpuPixel]) {
+        let end = start + out.len();
+        for (((o, p), n), m) in out
+            .iter_mut()
+            .zip(&g.position[start..end])
+            .zip(&g.normal[start..end])
+            .zip(&g.material[start..end])
+        {
+            *o = GpuPixel {
+                position: *p,
+                material: *m,
+                normal: *n,
+                pad0: 0,
+            };
+        }
     }
 }
 
 impl ShadeConstants {
-    /// Everything but the band: `rows` is set per dispatch.
-    pub fn for_scene(scene: &Scene, width: u32, aovs: bool) -> ShadeConstants {
-        let count =
-            |f: fn(&LightKind) -> bool| scene.lights.iter().filter(|l| f(&l.kind)).count() as u32;
-        let count_ranged = |f: fn(&LightKind) -> bool, ranged: bool| {
-            scene
-                .lights
-                .iter()
-                .filter(|l| f(&l.kind) && l.reach().is_some() == ranged)
-                .count() as u32
-        };
+    /// Everything but the band and the window, which are set per dispatch,
+    /// and the light runs, set from the frame's culling choice.
+    pub fn for_scene(scene: &Scene, width: u32) -> ShadeConstants {
         let (camera, camera_kind) = match scene.camera {
             Camera::Perspective { position } => (f3(position), CAMERA_PERSPECTIVE),
             Camera::Orthographic { direction } => (f3(-direction), CAMERA_ORTHOGRAPHIC),
@@ -298,30 +488,10 @@ impl ShadeConstants {
         ShadeConstants {
             camera,
             camera_kind,
-            ambient: f3(scene.ambient),
-            specular_model: match scene.specular_model {
-                SpecularModel::Phong => SPECULAR_PHONG,
-                SpecularModel::Blinn => SPECULAR_BLINN,
-            },
             background: f3(scene.background),
-            light_count: scene.lights.len() as u32,
             width,
-            rows: 0,
             material_count: scene.materials.len() as u32,
-            flags: if aovs { FLAG_AOVS } else { 0 },
-            directional_count: count(|k| matches!(k, LightKind::Directional { .. })),
-            point_count: count(|k| matches!(k, LightKind::Point { .. })),
-            tile_count: 0,
-            tile_stride: 0,
-            ranged_begin: count(|k| matches!(k, LightKind::Directional { .. }))
-                + count_ranged(|k| matches!(k, LightKind::Point { .. }), false),
-            ranged_points: count_ranged(|k| matches!(k, LightKind::Point { .. }), true),
-            ranged_spots: count_ranged(|k| matches!(k, LightKind::Spot { .. }), true),
-            tiles_x: 0,
-            window_begin: 0,
-            window_end: 0,
-            pad0: 0,
-            pad1: 0,
+            ..ShadeConstants::zeroed()
         }
     }
 }
@@ -434,30 +604,26 @@ mod tests {
     #[test]
     fn every_gpu_struct_matches_the_shader() {
         let l = reflect();
+        check_struct!(l, GpuDirectional, true, [direction, weight, color, pad0]);
+        check_struct!(l, GpuPoint, true, [position, inv_range_sq, color, code]);
         check_struct!(
             l,
-            GpuLight,
+            GpuSpot,
             true,
             [
                 position,
-                kind,
-                direction,
-                cos_half_angle,
-                color,
-                spot_exponent,
                 inv_range_sq,
-                falloff,
-                range,
-                pad0
+                color,
+                code,
+                direction,
+                cos_half_angle
             ]
         );
         check_struct!(
             l,
             GpuMaterial,
             true,
-            [
-                diffuse, exponent, specular, ka, ambient, kd, ks, pad0, pad1, pad2
-            ]
+            [kd_diffuse, exponent, ks_specular, pad0, ka_ambient, pad1]
         );
         check_struct!(l, GpuPixel, true, [position, material, normal, pad0]);
         check_struct!(
@@ -466,6 +632,13 @@ mod tests {
             true,
             [ambient, lightcount, diffuse, pad0, specular, pad1]
         );
+        check_struct!(l, GpuSums, true, [diffuse, count, specular, pad0]);
+        check_struct!(
+            l,
+            TileInfo,
+            true,
+            [first_pair, point_pairs, spot_pairs, pad0]
+        );
         check_struct!(
             l,
             ShadeConstants,
@@ -473,58 +646,148 @@ mod tests {
             [
                 camera,
                 camera_kind,
-                ambient,
-                specular_model,
                 background,
-                light_count,
+                flags,
                 width,
                 rows,
-                material_count,
-                flags,
-                directional_count,
-                point_count,
+                tiles_x,
                 tile_count,
                 tile_stride,
-                ranged_begin,
-                ranged_points,
-                ranged_spots,
-                tiles_x,
+                material_count,
                 window_begin,
                 window_end,
+                directional_texel,
+                directional_pairs,
+                plain_point_texel,
+                plain_point_pairs,
+                point_texel,
+                point_pairs,
+                plain_spot_texel,
+                plain_spot_pairs,
+                spot_texel,
+                spot_pairs,
                 pad0,
                 pad1
             ]
         );
     }
 
+    /// Every `const uint NAME = Nu;` of types.glsl against the Rust
+    /// constant of the same name.
     #[test]
-    fn cull_structs_match_the_shader() {
-        let l = reflect();
-        check_struct!(l, TileInfo, true, [offset, points, spots, fallback]);
-        check_struct!(l, GpuSums, true, [diffuse, count, specular, pad0]);
-        check_struct!(
-            l,
-            CullConstants,
-            true,
-            [
-                grid_origin,
-                cell_size,
-                grid_dims,
-                mode,
-                width,
-                rows,
-                tiles_x,
-                tile_count,
-                ranged_begin,
-                ranged_points,
-                ranged_spots,
-                large_count
-            ]
-        );
+    fn every_shared_constant_matches_the_shader() {
+        let rust: HashMap<&str, u32> = [
+            ("CAMERA_PERSPECTIVE", CAMERA_PERSPECTIVE),
+            ("CAMERA_ORTHOGRAPHIC", CAMERA_ORTHOGRAPHIC),
+            ("SPECULAR_PHONG", SPECULAR_PHONG),
+            ("SPECULAR_BLINN", SPECULAR_BLINN),
+            ("TILE", TILE),
+            ("INTERLEAVE", INTERLEAVE),
+            ("FLAG_FIRST_WINDOW", FLAG_FIRST_WINDOW),
+            ("FLAG_LAST_WINDOW", FLAG_LAST_WINDOW),
+            ("LOOP_DIRECTIONAL", LOOP_DIRECTIONAL),
+            ("LOOP_PLAIN_POINTS", LOOP_PLAIN_POINTS),
+            ("LOOP_POINTS", LOOP_POINTS),
+            ("LOOP_PLAIN_SPOTS", LOOP_PLAIN_SPOTS),
+            ("LOOP_SPOTS", LOOP_SPOTS),
+            ("LOOP_LISTED_POINTS", LOOP_LISTED_POINTS),
+            ("LOOP_LISTED_SPOTS", LOOP_LISTED_SPOTS),
+        ]
+        .into_iter()
+        .collect();
+        let glsl = include_str!("../../shaders/inc/types.glsl");
+        let mut seen = 0;
+        for line in glsl.lines() {
+            let Some(rest) = line.trim().strip_prefix("const uint ") else {
+                continue;
+            };
+            let (name, value) = rest
+                .split_once('=')
+                .unwrap_or_else(|| panic!("types.glsl: {line:?}"));
+            let (name, value) = (name.trim(), value.split(';').next().unwrap().trim());
+            let value: u32 = value
+                .trim_end_matches('u')
+                .parse()
+                .unwrap_or_else(|_| panic!("types.glsl: {name}: {value:?} is not a uint literal"));
+            let expected = rust
+                .get(name)
+                .unwrap_or_else(|| panic!("types.glsl's {name} has no Rust constant in the test"));
+            assert_eq!(value, *expected, "{name}: GLSL and Rust differ");
+            seen += 1;
+        }
+        assert_eq!(seen, rust.len(), "every Rust constant is in types.glsl");
     }
 
     #[test]
-    fn a_point_light_is_always_inside_its_cone() {
+    fn padding_adds_nothing_as_any_kind() {
+        let spot: [Texel; 3] = bytemuck::cast(GpuSpot::PADDING);
+        let as_point: GpuPoint = bytemuck::cast([spot[0], spot[1]]);
+        let as_directional: GpuDirectional = bytemuck::cast([spot[0], spot[1]]);
+        assert_eq!(as_point.code, 0.0, "a point with code 0 weighs nothing");
+        assert_eq!(as_directional.weight, 0.0);
+    }
+
+    #[test]
+    fn runs_are_padded_to_pairs_and_contiguous() {
+        use glam::DVec3;
+        let point = |range: Option<f64>| Light {
+            kind: LightKind::Point {
+                position: DVec3::ZERO,
+            },
+            color: DVec3::ONE,
+            range,
+            falloff: Falloff::InverseSquare,
+        };
+        let spot = |range: Option<f64>| Light {
+            kind: LightKind::Spot {
+                position: DVec3::ZERO,
+                direction: DVec3::NEG_Y,
+                cone_angle_deg: 60.0,
+                exponent: 3.0,
+            },
+            color: DVec3::ONE,
+            range,
+            falloff: Falloff::None,
+        };
+        let lights = vec![
+            spot(None),
+            point(Some(2.0)),
+            point(None),
+            point(Some(1.0)),
+            point(None),
+            point(None),
+            spot(Some(3.0)),
+        ];
+        let p = PackedLights::pack(&lights);
+        assert_eq!(p.directional, Run::default());
+        assert_eq!(p.plain_points, Run::default());
+        assert_eq!((p.falloff_points.lights, p.falloff_points.pairs), (3, 2));
+        assert_eq!((p.ranged_points.lights, p.ranged_points.pairs), (2, 1));
+        assert_eq!(p.ranged_points.texel, p.falloff_points.texel + 8);
+        assert_eq!(p.ranged_spots.texel, p.ranged_points.texel + 4);
+        assert_eq!(p.falloff_spots.texel, p.ranged_spots.texel + 6);
+        assert_eq!(p.plain_spots.texel, p.falloff_spots.texel);
+        assert_eq!(p.plain_spots.lights, 1);
+        assert_eq!(p.padding_texel, p.plain_spots.texel + 6);
+        assert_eq!(p.texels.len() as u32, p.padding_texel + 3);
+        assert_eq!(p.attenuated_points().pairs, 3);
+        assert_eq!(p.attenuated_spots().pairs, 1);
+        assert_eq!(p.ranged_begin(), 3);
+        assert!(p.texels.len() as u64 <= light_texels(5, 2, 0));
+        // The fourth falloff point record is padding.
+        let t = p.falloff_points.texel as usize + 6;
+        let pad: GpuPoint = bytemuck::cast([p.texels[t], p.texels[t + 1]]);
+        assert_eq!(pad, GpuPoint::PADDING);
+        // Ranged-local indices: points, then spots.
+        assert_eq!(p.ranged_texel(1), p.ranged_points.texel + 2);
+        assert_eq!(p.ranged_texel(2), p.ranged_spots.texel);
+        let at = p.ranged_texel(2) as usize;
+        let s: GpuSpot = bytemuck::cast([p.texels[at], p.texels[at + 1], p.texels[at + 2]]);
+        assert_eq!(s.code, 4.0, "1 + n_L, positive without falloff");
+    }
+
+    #[test]
+    fn a_point_light_packs_its_range_and_falloff() {
         let l = Light {
             kind: LightKind::Point {
                 position: glam::DVec3::ZERO,
@@ -533,9 +796,8 @@ mod tests {
             range: Some(2.0),
             falloff: Falloff::InverseSquare,
         };
-        let g = GpuLight::pack(&l);
-        assert!(g.cos_half_angle < -1.0);
+        let g = GpuPoint::pack(&l);
         assert_eq!(g.inv_range_sq, 0.25);
-        assert_eq!(g.falloff, FALLOFF_INVERSE_SQUARE);
+        assert_eq!(g.code, -1.0);
     }
 }
