@@ -371,6 +371,7 @@ impl GpuShader {
         rows.min(height)
     }
 
+    /// The pipeline for `key`, made when first needed.
     fn pipeline(&mut self, key: PipelineKey) -> Result<&ComputePipeline> {
         if !self.pipelines.contains_key(&key) {
             let push = std::mem::size_of::<ShadeConstants>() as u32;
@@ -395,20 +396,16 @@ impl GpuShader {
     }
 
     /// Makes the pipeline that `render` will need for `scene` (over a
-    /// G-buffer with covered pixels), so that its compilation is not part
-    /// of the first frame's time. Optional.
+    /// G-buffer with covered pixels) ahead of the first frame. Optional. (A
+    /// CPU driver such as lavapipe still compiles the shader to machine
+    /// code at the frame's first dispatch; see `record_warm_up`.)
     pub fn prepare(&mut self, scene: &Scene, options: &RenderOptions) -> Result<()> {
         let lights = PackedLights::pack(&scene.lights);
         let px = self.pixels_per_invocation(options)?;
         let culled = culls(options.culling, lights.ranged());
         let runs = every_pixel_runs(&lights, culled);
-        self.pipeline(pipeline_key(
-            scene,
-            options,
-            px,
-            &runs,
-            culled.then_some(&lights),
-        ))?;
+        let key = pipeline_key(scene, options, px, &runs, culled.then_some(&lights));
+        self.pipeline(key)?;
         Ok(())
     }
 
@@ -591,6 +588,7 @@ impl GpuShader {
                         vk::AccessFlags::SHADER_READ,
                     );
                 }
+                self.record_warm_up(key);
                 s.timestamp(0);
                 self.record_shade(key, &mut push, sequence, windows)?;
                 s.timestamp(1);
@@ -666,6 +664,16 @@ impl GpuShader {
             Binding::Texels(self.occupied.view()?),
         ]);
         Ok(())
+    }
+
+    /// Records a dispatch over no tile. A CPU driver such as lavapipe
+    /// compiles a shader (for the state it is bound with) when it first
+    /// runs, not when its pipeline is made: hundreds of milliseconds for
+    /// this one, which belong before the timestamps, not in the shading
+    /// time. Elsewhere it costs one empty workgroup.
+    fn record_warm_up(&self, key: PipelineKey) {
+        let push = ShadeConstants::zeroed(); // tile_count 0: returns at once
+        self.pipelines[&key].record_dispatch(self.submit.cmd, bytemuck::bytes_of(&push), [1, 1, 1]);
     }
 
     /// Records the shading of one band: the pixel's `sequence` of light
