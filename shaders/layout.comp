@@ -11,6 +11,7 @@ layout(local_size_x = 1) in;
 layout(std430, set = 0, binding = 0) buffer Directional { GpuDirectional directional[]; };
 layout(std430, set = 0, binding = 1) buffer Points { GpuPoint points[]; };
 layout(std430, set = 0, binding = 2) buffer Spots { GpuSpot spots[]; };
+layout(std430, set = 0, binding = 9) buffer PointPairs { GpuPointPair point_pairs[]; };
 layout(std430, set = 0, binding = 3) buffer Materials { GpuMaterial materials[]; };
 layout(std430, set = 0, binding = 4) buffer Pixels { GpuPixel pixels[]; };
 layout(std430, set = 0, binding = 5) buffer Aovs { GpuAov aovs[]; };
@@ -23,6 +24,7 @@ void main() {
     directional[i + 1u] = directional[i];
     points[i + 1u] = points[i];
     spots[i + 1u] = spots[i];
+    point_pairs[i + 1u] = point_pairs[i];
     materials[i + 1u] = materials[i];
     pixels[i + 1u] = pixels[i];
     aovs[i + 1u] = aovs[i];

@@ -53,6 +53,15 @@ GpuPoint fetch_point(uint t) {
     return GpuPoint(a.xyz, a.w, b.xyz, b.w);
 }
 
+// A plain pair record, as two point lights.
+void fetch_point_pair(uint t, out GpuPoint l0, out GpuPoint l1) {
+    vec4 a = texelFetch(light_texels, int(t));
+    vec4 b = texelFetch(light_texels, int(t + 1u));
+    vec4 c = texelFetch(light_texels, int(t + 2u));
+    l0 = GpuPoint(a.xyz, 0.0, vec3(a.w, b.xy), 1.0);
+    l1 = GpuPoint(vec3(b.zw, c.x), 0.0, c.yzw, 1.0);
+}
+
 GpuSpot fetch_spot(uint t) {
     vec4 a = texelFetch(light_texels, int(t));
     vec4 b = texelFetch(light_texels, int(t + 1u));
@@ -74,15 +83,18 @@ uvec2 window(uint slot, uint n) {
 // ADD adds a pair to each of the invocation's pixels. A do-while, since
 // lavapipe runs a top-tested loop's body once more, masked, at its end.
 #define APPLY_PAIRS(N, OFFSETS, LIGHT, FETCH, ADD)                \
+    APPLY(N, LIGHT, uvec2 o = OFFSETS; a = FETCH(o.x); b = FETCH(o.y), ADD)
+
+// The same for a run of pair records: FETCH_PAIR(q, a, b) reads pair q.
+#define APPLY(N, LIGHT, FETCH_PAIR, ADD)                          \
     {                                                             \
         uvec2 w = window(slot, N);                                \
         if (w.x < w.y) {                                          \
             uint q = w.x;                                         \
             do {                                                  \
-                uvec2 o = OFFSETS;                                \
-                LIGHT a = FETCH(o.x);                             \
-                LIGHT b = FETCH(o.y);                             \
-                [[unroll]] for (uint j = 0u; j < PX; ++j) {                  \
+                LIGHT a, b;                                       \
+                FETCH_PAIR;                                       \
+                [[unroll]] for (uint j = 0u; j < PX; ++j) {       \
                     ADD(a, b, s[j], sums[j]);                     \
                 }                                                 \
                 q += 1u;                                          \
@@ -147,8 +159,8 @@ void main() {
                         GpuDirectional, fetch_directional, add_directional_pair)
         }
         if ((LOOPS & LOOP_PLAIN_POINTS) != 0u) {
-            APPLY_PAIRS(pc.plain_point_pairs, pc.plain_point_texel + 4u * q + uvec2(0u, 2u),
-                        GpuPoint, fetch_point, add_plain_point_pair)
+            APPLY(pc.plain_point_pairs, GpuPoint,
+                  fetch_point_pair(pc.plain_point_texel + 3u * q, a, b), add_plain_point_pair)
         }
         if ((LOOPS & LOOP_POINTS) != 0u) {
             APPLY_PAIRS(pc.point_pairs, pc.point_texel + 4u * q + uvec2(0u, 2u),

@@ -54,6 +54,21 @@ struct GpuPoint {
     float code;
 };
 
+// Three texels: two plain point lights (no range, no falloff), which only
+// ever come in pairs, so need no padding and no code.
+struct GpuPointPair {
+    vec3 position0;
+    float color0_r;
+    float color0_g;
+    float color0_b;
+    float position1_x;
+    float position1_y;
+    float position1_z;
+    float color1_r;
+    float color1_g;
+    float color1_b;
+};
+
 // Three texels. `code` is (1 + n_L), negated for inverse-square falloff;
 // padding has cos_half_angle = 2, outside any cone.
 struct GpuSpot {

@@ -55,6 +55,23 @@ pub struct GpuPoint {
     pub code: f32,
 }
 
+/// Two plain point lights (no range, no falloff) in three texels. Plain
+/// points only come in pairs (see [`kind_groups`]), so they need no code.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuPointPair {
+    pub position0: [f32; 3],
+    pub color0_r: f32,
+    pub color0_g: f32,
+    pub color0_b: f32,
+    pub position1_x: f32,
+    pub position1_y: f32,
+    pub position1_z: f32,
+    pub color1_r: f32,
+    pub color1_g: f32,
+    pub color1_b: f32,
+}
+
 /// A spot light: three texels. `code` is `1 + n_L`, negated for
 /// inverse-square falloff; padding has `cos_half_angle` 2.
 #[repr(C)]
@@ -162,6 +179,7 @@ pub const TEXEL_BYTES: u64 = size_of::<Texel>() as u64;
 const _: () = assert!(size_of::<GpuDirectional>() == 2 * TEXEL_BYTES as usize);
 const _: () = assert!(size_of::<GpuPoint>() == 2 * TEXEL_BYTES as usize);
 const _: () = assert!(size_of::<GpuSpot>() == 3 * TEXEL_BYTES as usize);
+const _: () = assert!(size_of::<GpuPointPair>() == 3 * TEXEL_BYTES as usize);
 const _: () = assert!(size_of::<GpuMaterial>() == 3 * TEXEL_BYTES as usize);
 const _: () = assert!(size_of::<GpuPixel>() == 2 * TEXEL_BYTES as usize);
 const _: () = assert!(offset_of!(GpuSpot, direction) == 32);
@@ -243,6 +261,29 @@ impl GpuPoint {
     };
 }
 
+impl GpuPointPair {
+    pub fn pack(l0: &Light, l1: &Light) -> GpuPointPair {
+        let (LightKind::Point { position: p0 }, LightKind::Point { position: p1 }) =
+            (l0.kind, l1.kind)
+        else {
+            unreachable!("packed by kind")
+        };
+        let ([x1, y1, z1], [r0, g0, b0], [r1, g1, b1]) = (f3(p1), f3(l0.color), f3(l1.color));
+        GpuPointPair {
+            position0: f3(p0),
+            color0_r: r0,
+            color0_g: g0,
+            color0_b: b0,
+            position1_x: x1,
+            position1_y: y1,
+            position1_z: z1,
+            color1_r: r1,
+            color1_g: g1,
+            color1_b: b1,
+        }
+    }
+}
+
 impl GpuSpot {
     pub fn pack(l: &Light) -> GpuSpot {
         let LightKind::Spot {
@@ -298,7 +339,9 @@ pub fn kind_order(light: &Light) -> u8 {
 }
 
 /// The scene's lights in [`kind_order`]: one group per order, each in
-/// scene order.
+/// scene order, except that an odd plain point light out goes to the end
+/// of the points with falloff (where it is exact too, with F = W = 1), so
+/// that plain points always come in pairs.
 pub fn kind_groups(lights: &[Light]) -> [Vec<&Light>; 7] {
     let orders: Vec<u8> = lights.iter().map(kind_order).collect();
     let mut counts = [0usize; 7];
@@ -308,6 +351,10 @@ pub fn kind_groups(lights: &[Light]) -> [Vec<&Light>; 7] {
     let mut groups = counts.map(Vec::with_capacity);
     for (l, &o) in lights.iter().zip(&orders) {
         groups[o as usize].push(l);
+    }
+    if groups[1].len() % 2 == 1 {
+        let odd = groups[1].pop().expect("odd, so not empty");
+        groups[2].push(odd);
     }
     groups
 }
@@ -323,8 +370,9 @@ pub struct Run {
 }
 
 /// The scene's lights as the shader reads them: records of texels in
-/// [`kind_order`], each of the seven groups in a run of its own padded to
-/// an even length, then one [`GpuSpot::PADDING`] record for the lists.
+/// [`kind_order`], each of the seven groups of [`kind_groups`] in a run of
+/// its own padded to an even length (plain points are pair records, and
+/// even already), then one [`GpuSpot::PADDING`] record for the lists.
 #[derive(Debug, Clone, Default)]
 pub struct PackedLights {
     pub texels: Vec<Texel>,
@@ -357,7 +405,7 @@ impl PackedLights {
 
     /// Packs lights already grouped by [`kind_groups`].
     pub fn from_groups(groups: &[Vec<&Light>; 7]) -> PackedLights {
-        let n = [2, 2, 2, 2, 3, 3, 3];
+        let n = [2, 2, 2, 2, 3, 3, 3]; // texels a light, at most
         let texels: usize = groups
             .iter()
             .zip(n)
@@ -370,7 +418,7 @@ impl PackedLights {
         };
         packed.directional =
             packed.push_run(&groups[0], GpuDirectional::pack, GpuDirectional::PADDING);
-        packed.plain_points = packed.push_run(&groups[1], GpuPoint::pack, GpuPoint::PADDING);
+        packed.plain_points = packed.push_pairs(&groups[1]);
         packed.falloff_points = packed.push_run(&groups[2], GpuPoint::pack, GpuPoint::PADDING);
         packed.ranged_points = packed.push_run(&groups[3], GpuPoint::pack, GpuPoint::PADDING);
         packed.ranged_spots = packed.push_run(&groups[4], GpuSpot::pack, GpuSpot::PADDING);
@@ -386,6 +434,19 @@ impl PackedLights {
             .extend_from_slice(bytemuck::cast_slice::<T, Texel>(std::slice::from_ref(
                 record,
             )));
+    }
+
+    /// Plain points, two to a record.
+    fn push_pairs(&mut self, lights: &[&Light]) -> Run {
+        let texel = self.texels.len() as u32;
+        for pair in lights.chunks_exact(2) {
+            self.push(&GpuPointPair::pack(pair[0], pair[1]));
+        }
+        Run {
+            texel,
+            lights: lights.len() as u32,
+            pairs: lights.len() as u32 / 2,
+        }
     }
 
     fn push_run<T: Pod>(&mut self, lights: &[&Light], pack: fn(&Light) -> T, padding: T) -> Run {
@@ -608,6 +669,23 @@ mod tests {
         check_struct!(l, GpuPoint, true, [position, inv_range_sq, color, code]);
         check_struct!(
             l,
+            GpuPointPair,
+            true,
+            [
+                position0,
+                color0_r,
+                color0_g,
+                color0_b,
+                position1_x,
+                position1_y,
+                position1_z,
+                color1_r,
+                color1_g,
+                color1_b
+            ]
+        );
+        check_struct!(
+            l,
             GpuSpot,
             true,
             [
@@ -784,6 +862,39 @@ mod tests {
         let at = p.ranged_texel(2) as usize;
         let s: GpuSpot = bytemuck::cast([p.texels[at], p.texels[at + 1], p.texels[at + 2]]);
         assert_eq!(s.code, 4.0, "1 + n_L, positive without falloff");
+    }
+
+    /// Plain points pack two to a record; an odd one joins the points
+    /// with falloff, as a light whose falloff factor is 1.
+    #[test]
+    fn plain_points_come_in_pairs() {
+        use glam::DVec3;
+        let plain = |x: f64| Light {
+            kind: LightKind::Point {
+                position: DVec3::new(x, 1.0, 2.0),
+            },
+            color: DVec3::new(0.1, 0.2, x),
+            range: None,
+            falloff: Falloff::None,
+        };
+        let lights: Vec<Light> = (0..5).map(|i| plain(i as f64)).collect();
+        let groups = kind_groups(&lights);
+        assert_eq!((groups[1].len(), groups[2].len()), (4, 1));
+        let p = PackedLights::from_groups(&groups);
+        assert_eq!((p.plain_points.lights, p.plain_points.pairs), (4, 2));
+        assert_eq!(p.falloff_points.texel, p.plain_points.texel + 6);
+        let t = p.plain_points.texel as usize + 3;
+        let pair: GpuPointPair = bytemuck::cast([p.texels[t], p.texels[t + 1], p.texels[t + 2]]);
+        assert_eq!(pair.position0, [2.0, 1.0, 2.0]);
+        assert_eq!([pair.position1_x, pair.color1_b], [3.0, 3.0]);
+        let odd: GpuPoint = bytemuck::cast([
+            p.texels[p.falloff_points.texel as usize],
+            p.texels[p.falloff_points.texel as usize + 1],
+        ]);
+        assert_eq!(
+            (odd.position[0], odd.code, odd.inv_range_sq),
+            (4.0, 1.0, 0.0)
+        );
     }
 
     #[test]
