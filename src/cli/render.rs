@@ -132,13 +132,38 @@ struct Frame {
     shade_ms: f64,
 }
 
+/// The device, opened on another thread while the scene loads.
+struct Opening {
+    thread: Option<std::thread::JoinHandle<vkshade::Result<Arc<Context>>>>,
+    ctx: Option<Arc<Context>>,
+}
+
+impl Opening {
+    fn start(device: &DeviceArgs) -> Opening {
+        let options = device.options();
+        Opening {
+            thread: Some(std::thread::spawn(move || Context::new(&options))),
+            ctx: None,
+        }
+    }
+
+    /// The opened device; waits for it.
+    fn get(&mut self) -> vkshade::Result<Arc<Context>> {
+        if let Some(t) = self.thread.take() {
+            let ctx = t.join().unwrap_or_else(|p| std::panic::resume_unwind(p))?;
+            self.ctx = Some(ctx);
+        }
+        Ok(self.ctx.clone().expect("opened above"))
+    }
+}
+
 fn shade(
     scene: &Scene,
     g: &GBuffer,
     backend: Backend,
     device: &DeviceArgs,
     options: &RenderOptions,
-    opened: Option<Arc<Context>>,
+    opening: Option<Opening>,
 ) -> Result<Frame> {
     match backend {
         Backend::Cpu => {
@@ -155,8 +180,8 @@ fn shade(
         }
         Backend::Gpu => {
             let started = Instant::now();
-            let ctx = match opened {
-                Some(ctx) => ctx,
+            let ctx = match opening {
+                Some(mut o) => o.get()?,
                 None => Context::new(&device.options())?,
             };
             let mut shader = GpuShader::new(&ctx)?;
@@ -186,16 +211,16 @@ fn shade(
 const LIGHTS_THAT_ALWAYS_FIT: u64 = 65536 / 3 - 8;
 
 /// Counts the lights a scene file asks for (explicit and generated) and,
-/// past what every device holds, opens the device and checks them against
-/// its limits. A file that does not parse is left to `Scene::load`, which
-/// reports it.
-fn check_light_count_early(scene: &Path, device: &DeviceArgs) -> Result<Option<Arc<Context>>> {
+/// past what every device holds, waits for the device and checks them
+/// against its limits. A file that does not parse is left to
+/// `Scene::load`, which reports it.
+fn check_light_count_early(scene: &Path, opening: &mut Opening) -> Result<()> {
     let Ok(text) = std::fs::read_to_string(scene) else {
-        return Ok(None);
+        return Ok(());
     };
     let label = scene.display().to_string();
     let Ok(file) = vkshade::scene::parse_file(&text, &label) else {
-        return Ok(None);
+        return Ok(());
     };
     use vkshade::scene::format::{LightSetKind, LightType};
     let (mut points, mut spots, mut directional) = (0u64, 0u64, 0u64);
@@ -213,12 +238,12 @@ fn check_light_count_early(scene: &Path, device: &DeviceArgs) -> Result<Option<A
         } += s.count.min(vkshade::scene::MAX_SET_COUNT);
     }
     if points + spots + directional <= LIGHTS_THAT_ALWAYS_FIT {
-        return Ok(None);
+        return Ok(());
     }
-    let ctx = Context::new(&device.options())?;
+    let ctx = opening.get()?;
     vkshade::gpu::check_light_count(&ctx, points, spots, directional)
         .with_context(|| format!("{label}: lights and light_sets"))?;
-    Ok(Some(ctx))
+    Ok(())
 }
 
 /// How a frame is written.
@@ -243,12 +268,10 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
     } else {
         frame.image.aovs.take()
     };
-    image::write_exr_with(&frame.image, &info, &to.exr, to.output)?;
-    outputs.wrote(to.output);
-    if let Some(png) = &to.preview.preview {
-        let img = &frame.image;
+    let img = &frame.image;
+    let preview = |png: &Path| -> vkshade::Result<()> {
         match to.preview_aov {
-            None => image::write_preview(img, to.preview.exposure, to.preview.tonemap, png)?,
+            None => image::write_preview(img, to.preview.exposure, to.preview.tonemap, png),
             Some(PreviewAov::Lightcount) => {
                 let aovs =
                     img.aovs.as_ref().or(preview_only.as_ref()).ok_or_else(|| {
@@ -257,11 +280,32 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
                 heatmap::lightcount(img.width, img.height, &aovs.lightcount, |i| {
                     img.rgba[i][3] > 0.0
                 })
-                .write_png(png)?
+                .write_png(png)
             }
         }
-        outputs.wrote(png);
+    };
+    // The EXR and the preview are encoded at the same time: both are
+    // compression, and one alone leaves a core idle part of the time.
+    let (exr, png) = std::thread::scope(|scope| {
+        let png = to
+            .preview
+            .preview
+            .as_deref()
+            .map(|path| scope.spawn(move || preview(path)));
+        let exr = image::write_exr_with(img, &info, &to.exr, to.output);
+        let png = png.map(|t| t.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+        (exr, png)
+    });
+    // Whatever was written is recorded before an error returns, so that
+    // a failed render removes it.
+    if exr.is_ok() {
+        outputs.wrote(to.output);
     }
+    if let (Some(Ok(())), Some(path)) = (&png, &to.preview.preview) {
+        outputs.wrote(path);
+    }
+    exr?;
+    png.transpose()?;
     Ok(())
 }
 
@@ -284,12 +328,13 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         Some(path) => Some(image::read_exr(path)?),
         None => None,
     };
-    // A scene with millions of lights is checked against the device's
-    // limits before they are generated (seconds and gigabytes at 16M).
-    let opened = match args.backend {
-        Backend::Gpu => check_light_count_early(&args.scene, &args.device)?,
-        Backend::Cpu => None,
-    };
+    // The device opens meanwhile; a scene with millions of lights is
+    // checked against its limits before they are generated (seconds and
+    // gigabytes at 16M).
+    let mut opening = (args.backend == Backend::Gpu).then(|| Opening::start(&args.device));
+    if let Some(o) = opening.as_mut() {
+        check_light_count_early(&args.scene, o)?;
+    }
     let mut phases = Phases::default();
     let t = Instant::now();
     let scene = Scene::load(&args.scene)?;
@@ -297,7 +342,7 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     let t = Instant::now();
     let g = GBuffer::for_scene(&scene)?;
     phases.gbuffer = ms_since(t);
-    let mut frame = shade(&scene, &g, args.backend, &args.device, &options, opened)
+    let mut frame = shade(&scene, &g, args.backend, &args.device, &options, opening)
         .with_context(|| format!("rendering {}", args.scene.display()))?;
     (phases.setup, phases.shade) = (frame.setup_ms, frame.shade_ms);
     let mut outputs = Outputs::default();

@@ -133,10 +133,13 @@ impl LightGrid {
             ranged: ranged.len() as u32,
             ..LightGrid::default()
         };
-        let mut radii: Vec<f64> = spheres.iter().map(|s| s.1).collect();
-        if radii.is_empty() {
+        if spheres.is_empty() {
             return grid;
         }
+        // The median of at most 4096 radii, evenly spaced: it only sizes
+        // the levels.
+        let step = spheres.len().div_ceil(4096);
+        let mut radii: Vec<f64> = spheres.iter().step_by(step).map(|s| s.1).collect();
         let mid = radii.len() / 2;
         let median = *radii.select_nth_unstable_by(mid, f64::total_cmp).1;
         // Levels reach the median radius times 2^k, so that a set of equal

@@ -303,12 +303,20 @@ fn for_each_empty_tile_pixel(covered: &[u32], width: u32, rows: u32, mut f: impl
 
 /// The box around every covered pixel's position.
 fn covered_bounds(g: &GBuffer) -> Option<(DVec3, DVec3)> {
-    let mut bounds: Option<(DVec3, DVec3)> = None;
-    for i in (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i)) {
-        let p = DVec3::from(g.position[i].map(f64::from));
-        bounds = Some(bounds.map_or((p, p), |(lo, hi)| (lo.min(p), hi.max(p))));
-    }
-    bounds
+    use rayon::prelude::*;
+    let join = |a: Option<(DVec3, DVec3)>, b: Option<(DVec3, DVec3)>| match (a, b) {
+        (Some((l0, h0)), Some((l1, h1))) => Some((l0.min(l1), h0.max(h1))),
+        (a, b) => a.or(b),
+    };
+    (0..g.pixel_count())
+        .into_par_iter()
+        .with_min_len(1 << 14)
+        .filter(|&i| !g.is_empty_pixel(i))
+        .map(|i| {
+            let p = DVec3::from(g.position[i].map(f64::from));
+            Some((p, p))
+        })
+        .reduce(|| None, join)
 }
 
 fn covered_pixels(g: &GBuffer, start: usize, count: usize) -> u64 {
@@ -400,7 +408,7 @@ impl GpuShader {
     /// CPU driver such as lavapipe still compiles the shader to machine
     /// code at the frame's first dispatch; see `record_warm_up`.)
     pub fn prepare(&mut self, scene: &Scene, options: &RenderOptions) -> Result<()> {
-        let lights = PackedLights::pack(&scene.lights);
+        let lights = PackedLights::layout_of(&scene.lights);
         let px = self.pixels_per_invocation(options)?;
         let culled = culls(options.culling, lights.ranged());
         let runs = every_pixel_runs(&lights, culled);

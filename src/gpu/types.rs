@@ -398,70 +398,119 @@ pub fn light_texels(points: u64, spots: u64, directional: u64) -> u64 {
         .saturating_add(8 * 3)
 }
 
+/// The texels of one record of each group of [`kind_groups`] (a plain
+/// point record holds two lights).
+const RECORD_TEXELS: [u32; 7] = [
+    texels_of::<GpuDirectional>(),
+    texels_of::<GpuPointPair>(),
+    texels_of::<GpuPoint>(),
+    texels_of::<GpuPoint>(),
+    texels_of::<GpuSpot>(),
+    texels_of::<GpuSpot>(),
+    texels_of::<GpuSpot>(),
+];
+
 impl PackedLights {
     pub fn pack(lights: &[Light]) -> PackedLights {
         PackedLights::from_groups(&kind_groups(lights))
     }
 
-    /// Packs lights already grouped by [`kind_groups`].
-    pub fn from_groups(groups: &[Vec<&Light>; 7]) -> PackedLights {
-        let n = [2, 2, 2, 2, 3, 3, 3]; // texels a light, at most
-        let texels: usize = groups
-            .iter()
-            .zip(n)
-            .map(|(g, n)| (g.len() + 1) * n)
-            .sum::<usize>()
-            + 3;
-        let mut packed = PackedLights {
-            texels: Vec::with_capacity(texels),
-            ..PackedLights::default()
-        };
-        packed.directional =
-            packed.push_run(&groups[0], GpuDirectional::pack, GpuDirectional::PADDING);
-        packed.plain_points = packed.push_pairs(&groups[1]);
-        packed.falloff_points = packed.push_run(&groups[2], GpuPoint::pack, GpuPoint::PADDING);
-        packed.ranged_points = packed.push_run(&groups[3], GpuPoint::pack, GpuPoint::PADDING);
-        packed.ranged_spots = packed.push_run(&groups[4], GpuSpot::pack, GpuSpot::PADDING);
-        packed.falloff_spots = packed.push_run(&groups[5], GpuSpot::pack, GpuSpot::PADDING);
-        packed.plain_spots = packed.push_run(&groups[6], GpuSpot::pack, GpuSpot::PADDING);
-        packed.padding_texel = packed.texels.len() as u32;
-        packed.push(&GpuSpot::PADDING);
-        packed
-    }
-
-    fn push<T: Pod>(&mut self, record: &T) {
-        self.texels
-            .extend_from_slice(bytemuck::cast_slice::<T, Texel>(std::slice::from_ref(
-                record,
-            )));
-    }
-
-    /// Plain points, two to a record.
-    fn push_pairs(&mut self, lights: &[&Light]) -> Run {
-        let texel = self.texels.len() as u32;
-        for pair in lights.chunks_exact(2) {
-            self.push(&GpuPointPair::pack(pair[0], pair[1]));
+    /// Where every run lies for groups of these sizes, with no texels:
+    /// enough to plan a frame.
+    pub fn layout(sizes: [usize; 7]) -> PackedLights {
+        let mut runs = [Run::default(); 7];
+        let mut texel = 0u32;
+        for (g, run) in runs.iter_mut().enumerate() {
+            let lights = sizes[g] as u32;
+            // Plain points are pairs already; other odd runs end in padding.
+            let records = if g == 1 {
+                lights / 2
+            } else {
+                lights.div_ceil(2) * 2
+            };
+            *run = Run {
+                texel,
+                lights,
+                pairs: lights.div_ceil(2),
+            };
+            texel += records * RECORD_TEXELS[g];
         }
-        Run {
-            texel,
-            lights: lights.len() as u32,
-            pairs: lights.len() as u32 / 2,
+        let [
+            directional,
+            plain_points,
+            falloff_points,
+            ranged_points,
+            ranged_spots,
+            falloff_spots,
+            plain_spots,
+        ] = runs;
+        PackedLights {
+            texels: Vec::new(),
+            directional,
+            plain_points,
+            falloff_points,
+            ranged_points,
+            ranged_spots,
+            falloff_spots,
+            plain_spots,
+            padding_texel: texel,
         }
     }
 
-    fn push_run<T: Pod>(&mut self, lights: &[&Light], pack: fn(&Light) -> T, padding: T) -> Run {
-        let texel = self.texels.len() as u32;
+    /// The runs of `layout` for a scene's lights, without packing them.
+    pub fn layout_of(lights: &[Light]) -> PackedLights {
+        let mut sizes = [0usize; 7];
         for l in lights {
-            self.push(&pack(l));
+            sizes[kind_order(l) as usize] += 1;
         }
-        if lights.len() % 2 == 1 {
-            self.push(&padding);
+        if sizes[1] % 2 == 1 {
+            // As kind_groups moves it.
+            sizes[1] -= 1;
+            sizes[2] += 1;
         }
-        Run {
-            texel,
-            lights: lights.len() as u32,
-            pairs: (lights.len() as u32).div_ceil(2),
+        PackedLights::layout(sizes)
+    }
+
+    /// Packs lights already grouped by [`kind_groups`], each run in
+    /// parallel.
+    pub fn from_groups(groups: &[Vec<&Light>; 7]) -> PackedLights {
+        assert!(groups[1].len() % 2 == 0, "plain points come in pairs");
+        let mut packed = PackedLights::layout(groups.each_ref().map(|g| g.len()));
+        let total = packed.padding_texel as usize + texels_of::<GpuSpot>() as usize;
+        let mut texels = vec![[0.0f32; 4]; total];
+        let (runs, padding) = texels.split_at_mut(packed.padding_texel as usize);
+        padding.copy_from_slice(&bytemuck::cast::<GpuSpot, [Texel; 3]>(GpuSpot::PADDING));
+        // Split the texels at the runs' ends, then fill each run's records.
+        let ends = [
+            packed.plain_points.texel,
+            packed.falloff_points.texel,
+            packed.ranged_points.texel,
+            packed.ranged_spots.texel,
+            packed.falloff_spots.texel,
+            packed.plain_spots.texel,
+            packed.padding_texel,
+        ];
+        let mut slices = Vec::with_capacity(7);
+        let (mut rest, mut at) = (runs, 0u32);
+        for end in ends {
+            let (run, tail) = rest.split_at_mut((end - at) as usize);
+            slices.push(run);
+            (rest, at) = (tail, end);
         }
+        let [d, pp, fp, rp, rs, fs, ps]: [&mut [Texel]; 7] = slices.try_into().expect("seven runs");
+        fill(d, &groups[0], GpuDirectional::pack, GpuDirectional::PADDING);
+        for (out, pair) in pp.chunks_exact_mut(3).zip(groups[1].chunks_exact(2)) {
+            out.copy_from_slice(&bytemuck::cast::<GpuPointPair, [Texel; 3]>(
+                GpuPointPair::pack(pair[0], pair[1]),
+            ));
+        }
+        fill(fp, &groups[2], GpuPoint::pack, GpuPoint::PADDING);
+        fill(rp, &groups[3], GpuPoint::pack, GpuPoint::PADDING);
+        fill(rs, &groups[4], GpuSpot::pack, GpuSpot::PADDING);
+        fill(fs, &groups[5], GpuSpot::pack, GpuSpot::PADDING);
+        fill(ps, &groups[6], GpuSpot::pack, GpuSpot::PADDING);
+        packed.texels = texels;
+        packed
     }
 
     /// The point lights that are not plain: with falloff, then ranged.
@@ -496,6 +545,27 @@ impl PackedLights {
     }
 }
 
+/// Writes the records of `lights` into `out`, which has room for them and
+/// for a padding record after an odd count; in parallel.
+fn fill<T: Pod + Send + Sync>(
+    out: &mut [Texel],
+    lights: &[&Light],
+    pack: fn(&Light) -> T,
+    padding: T,
+) {
+    use rayon::prelude::*;
+    let n = std::mem::size_of::<T>() / std::mem::size_of::<Texel>();
+    let (records, tail) = out.split_at_mut(lights.len() * n);
+    records
+        .par_chunks_exact_mut(n)
+        .zip(lights.par_iter())
+        .with_min_len(4096)
+        .for_each(|(o, l)| o.copy_from_slice(bytemuck::cast_slice(std::slice::from_ref(&pack(l)))));
+    tail.copy_from_slice(bytemuck::cast_slice(
+        &std::slice::from_ref(&padding)[..tail.len() / n],
+    ));
+}
+
 /// Two runs one after the other in the buffer, as one.
 fn join(a: Run, b: Run) -> Run {
     Run {
@@ -519,22 +589,28 @@ impl GpuMaterial {
 }
 
 impl GpuPixel {
-    /// Pixels `start..start + out.len()` of a G-buffer, written into `out`.
+    /// Pixels `start..start + out.len()` of a G-buffer, written into `out`
+    /// (in parallel).
     pub fn pack_into(g: &GBuffer, start: usize, out: &mut [GpuPixel]) {
-        let end = start + out.len();
-        for (((o, p), n), m) in out
-            .iter_mut()
-            .zip(&g.position[start..end])
-            .zip(&g.normal[start..end])
-            .zip(&g.material[start..end])
-        {
-            *o = GpuPixel {
-                position: *p,
-                material: *m,
-                normal: *n,
-                pad0: 0,
-            };
-        }
+        use rayon::prelude::*;
+        const CHUNK: usize = 1 << 14;
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+            let from = start + c * CHUNK;
+            let to = from + out.len();
+            for (((o, p), n), m) in out
+                .iter_mut()
+                .zip(&g.position[from..to])
+                .zip(&g.normal[from..to])
+                .zip(&g.material[from..to])
+            {
+                *o = GpuPixel {
+                    position: *p,
+                    material: *m,
+                    normal: *n,
+                    pad0: 0,
+                };
+            }
+        });
     }
 }
 

@@ -131,56 +131,59 @@ impl Draw {
 
 /// The lights of one (already checked) set.
 pub fn generate(set: &LightSetFile) -> Vec<Light> {
+    lights_of(set).collect()
+}
+
+/// The lights of one (already checked) set, one at a time.
+pub(super) fn lights_of(set: &LightSetFile) -> impl Iterator<Item = Light> + '_ {
     let mut rng = Draw(Pcg32::new(set.seed, STREAM));
     let (min, max) = (DVec3::from(set.bounds.min), DVec3::from(set.bounds.max));
     let falloff = set.falloff.unwrap_or(Falloff::None);
     let cone = set.cone_angle.unwrap_or(DEFAULT_CONE_ANGLE);
     let spot_exponent = set.exponent.unwrap_or(DEFAULT_SPOT_EXPONENT);
-    (0..set.count)
-        .map(|_| {
-            let position = DVec3::new(
-                rng.between(min.x, max.x),
-                rng.between(min.y, max.y),
-                rng.between(min.z, max.z),
-            );
-            let luminance = rng.between(set.luminance[0], set.luminance[1]);
-            // Weights in [0.05, 1) keep every chroma's sum well away from zero.
-            let chroma = DVec3::new(
-                rng.between(0.05, 1.0),
-                rng.between(0.05, 1.0),
-                rng.between(0.05, 1.0),
-            );
-            let color = luminance * chroma / (chroma.x + chroma.y + chroma.z);
-            let range = set.range.map(|r| rng.between(r[0], r[1]));
-            let kind = match set.kind {
-                LightSetKind::Point => LightKind::Point { position },
-                LightSetKind::Spot => {
-                    // Aims are uniform over the downward hemisphere, where a
-                    // scene's surfaces usually are.
-                    let cos_down = rng.unit();
-                    let azimuth = rng.between(0.0, std::f64::consts::TAU);
-                    let sin_down = (1.0 - cos_down * cos_down).max(0.0).sqrt();
-                    let direction = DVec3::new(
-                        sin_down * azimuth.cos(),
-                        -cos_down,
-                        sin_down * azimuth.sin(),
-                    );
-                    LightKind::Spot {
-                        position,
-                        direction: direction.normalize(),
-                        cone_angle_deg: rng.between(cone[0], cone[1]),
-                        exponent: rng.between(spot_exponent[0], spot_exponent[1]),
-                    }
+    (0..set.count).map(move |_| {
+        let position = DVec3::new(
+            rng.between(min.x, max.x),
+            rng.between(min.y, max.y),
+            rng.between(min.z, max.z),
+        );
+        let luminance = rng.between(set.luminance[0], set.luminance[1]);
+        // Weights in [0.05, 1) keep every chroma's sum well away from zero.
+        let chroma = DVec3::new(
+            rng.between(0.05, 1.0),
+            rng.between(0.05, 1.0),
+            rng.between(0.05, 1.0),
+        );
+        let color = luminance * chroma / (chroma.x + chroma.y + chroma.z);
+        let range = set.range.map(|r| rng.between(r[0], r[1]));
+        let kind = match set.kind {
+            LightSetKind::Point => LightKind::Point { position },
+            LightSetKind::Spot => {
+                // Aims are uniform over the downward hemisphere, where a
+                // scene's surfaces usually are.
+                let cos_down = rng.unit();
+                let azimuth = rng.between(0.0, std::f64::consts::TAU);
+                let sin_down = (1.0 - cos_down * cos_down).max(0.0).sqrt();
+                let direction = DVec3::new(
+                    sin_down * azimuth.cos(),
+                    -cos_down,
+                    sin_down * azimuth.sin(),
+                );
+                LightKind::Spot {
+                    position,
+                    direction: direction.normalize(),
+                    cone_angle_deg: rng.between(cone[0], cone[1]),
+                    exponent: rng.between(spot_exponent[0], spot_exponent[1]),
                 }
-            };
-            Light {
-                kind,
-                color,
-                range,
-                falloff,
             }
-        })
-        .collect()
+        };
+        Light {
+            kind,
+            color,
+            range,
+            falloff,
+        }
+    })
 }
 
 #[cfg(test)]

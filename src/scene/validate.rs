@@ -146,7 +146,11 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
     for (i, set) in file.light_sets.iter().enumerate() {
         let place = format!("light_sets[{i}]");
         light_sets::check(&|p, m| c.err(p, m), &place, set)?;
-        lights.extend(light_sets::generate(set));
+    }
+    let generated: u64 = file.light_sets.iter().map(|s| s.count).sum();
+    lights.reserve(generated as usize);
+    for set in &file.light_sets {
+        lights.extend(light_sets::lights_of(set));
     }
 
     let gbuffer = gbuffer(&c, &file.gbuffer, base_dir, &camera)?;
