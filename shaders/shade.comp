@@ -27,10 +27,11 @@ layout(set = 0, binding = 1) uniform samplerBuffer light_texels;
 layout(set = 0, binding = 2) uniform samplerBuffer material_texels;
 layout(std430, set = 0, binding = 3) writeonly restrict buffer Color { vec4 color[]; };
 layout(std430, set = 0, binding = 4) writeonly restrict buffer Aovs { GpuAov aovs[]; };
-// Per tile (culled frames): the tile's TileInfo; the lists as pairs of
-// light texel offsets (src/gpu/cull.rs).
+// Per tile (culled frames): the tile's TileInfo; the lists, each light's
+// record copied, so that a tile's lights are read in order, with no index
+// to look up first (src/gpu/cull.rs).
 layout(set = 0, binding = 5) uniform usamplerBuffer tile_info;
-layout(set = 0, binding = 6) uniform usamplerBuffer tile_pairs;
+layout(set = 0, binding = 6) uniform samplerBuffer tile_lights;
 layout(std430, set = 0, binding = 7) restrict buffer Partial { GpuSums partial[]; };
 // The band's tiles that have a covered pixel; the host fills the others
 // with the background.
@@ -41,6 +42,19 @@ layout(push_constant) uniform Push { ShadeConstants pc; };
 // Everything is read through texel buffers: lavapipe loads storage-buffer
 // data one lane and one component at a time, while a texel fetch is one
 // gather per texel.
+GpuPoint fetch_listed_point(uint t) {
+    vec4 a = texelFetch(tile_lights, int(t));
+    vec4 b = texelFetch(tile_lights, int(t + 1u));
+    return GpuPoint(a.xyz, a.w, b.xyz, b.w);
+}
+
+GpuSpot fetch_listed_spot(uint t) {
+    vec4 a = texelFetch(tile_lights, int(t));
+    vec4 b = texelFetch(tile_lights, int(t + 1u));
+    vec4 c = texelFetch(tile_lights, int(t + 2u));
+    return GpuSpot(a.xyz, a.w, b.xyz, b.w, c.xyz, c.w);
+}
+
 GpuDirectional fetch_directional(uint t) {
     vec4 a = texelFetch(light_texels, int(t));
     vec4 b = texelFetch(light_texels, int(t + 1u));
@@ -175,12 +189,12 @@ void main() {
                         GpuSpot, fetch_spot, add_spot_pair)
         }
         if ((LOOPS & LOOP_LISTED_POINTS) != 0u) {
-            APPLY_PAIRS(info.y, texelFetch(tile_pairs, int(info.x + q)).xy,
-                        GpuPoint, fetch_point, add_point_pair)
+            APPLY_PAIRS(info.y, info.x + 4u * q + uvec2(0u, 2u),
+                        GpuPoint, fetch_listed_point, add_point_pair)
         }
         if ((LOOPS & LOOP_LISTED_SPOTS) != 0u) {
-            APPLY_PAIRS(info.z, texelFetch(tile_pairs, int(info.x + info.y + q)).xy,
-                        GpuSpot, fetch_spot, add_spot_pair)
+            APPLY_PAIRS(info.z, info.x + 4u * info.y + 6u * q + uvec2(0u, 3u),
+                        GpuSpot, fetch_listed_spot, add_spot_pair)
         }
     }
 

@@ -150,11 +150,11 @@ struct GpuSums {
     uint pad0;
 };
 
-// One tile's light list (src/gpu/cull.rs): `point_pairs` pairs of point
-// light texel offsets from `first_pair` in the list buffer, then
-// `spot_pairs` pairs of spot light offsets.
+// One tile's light list (src/gpu/cull.rs): from texel `first_texel` of
+// the list buffer, `point_pairs` pairs of point records (GpuPoint), then
+// `spot_pairs` pairs of spot records (GpuSpot), copies of the lights'.
 struct TileInfo {
-    uint first_pair;
+    uint first_texel;
     uint point_pairs;
     uint spot_pairs;
     uint pad0;

@@ -34,7 +34,7 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::types::{PackedLights, TILE, TileInfo};
+use super::types::{GpuPoint, GpuSpot, PackedLights, TILE, Texel, TileInfo, texels_of};
 use crate::gbuffer::GBuffer;
 use crate::scene::{Light, LightKind};
 
@@ -330,8 +330,16 @@ fn touches(sphere: [f32; 4], lo: [f32; 3], hi: [f32; 3]) -> bool {
 #[derive(Debug, Clone, Default)]
 pub struct TileLists {
     pub tiles: Vec<TileInfo>,
-    /// Pairs of light texel offsets.
-    pub pairs: Vec<[u32; 2]>,
+    /// The lists' rows of tiles, with the lights they found; their
+    /// records (each tile's point records, padded to pairs, then its spot
+    /// records, likewise) are written by [`TileLists::write_texels`].
+    rows: Vec<Row>,
+    /// Each row's texels.
+    row_texels: Vec<usize>,
+    /// The texels of the list of every ranged light, first, when a tile
+    /// falls back to it (else 0).
+    every_texels: usize,
+    texel_count: usize,
     /// Ranged lights listed, summed over covered pixels.
     pub listed_evaluations: u64,
     /// Covered pixels per tile.
@@ -342,11 +350,27 @@ pub struct TileLists {
     pub longest_pairs: u32,
 }
 
+/// One tile of a [`Row`].
+#[derive(Debug, Clone, Copy)]
+struct Found {
+    covered: u32,
+    points: u32,
+    spots: u32,
+}
+
+impl Found {
+    /// The list's length in texels, padding included.
+    fn texels(&self) -> u32 {
+        2 * self.points.div_ceil(2) * texels_of::<GpuPoint>()
+            + 2 * self.spots.div_ceil(2) * texels_of::<GpuSpot>()
+    }
+}
+
 /// What one row of tiles found: per tile its covered pixels and how many
 /// of `locals` are its points and its spots.
-#[derive(Default)]
+#[derive(Debug, Clone, Default)]
 struct Row {
-    tiles: Vec<(u32, u32, u32)>,
+    tiles: Vec<Found>,
     locals: Vec<u32>,
 }
 
@@ -360,22 +384,89 @@ struct Scratch {
     spots: Vec<u32>,
 }
 
+/// Writes the records of ranged lights `locals` (all points or all spots)
+/// at the start of `out`, padded to a whole pair; returns the texels.
+fn write_records(out: &mut [Texel], lights: &PackedLights, locals: &[u32], spots: bool) -> usize {
+    let mut at = 0;
+    for &l in locals {
+        let (from, len) = lights.ranged_record(l);
+        out[at..at + len].copy_from_slice(&lights.texels[from..from + len]);
+        at += len;
+    }
+    if locals.len() % 2 == 1 {
+        let spot: [Texel; 3] = bytemuck::cast(GpuSpot::PADDING);
+        let point: [Texel; 2] = bytemuck::cast(GpuPoint::PADDING);
+        let pad: &[Texel] = if spots { &spot } else { &point };
+        out[at..at + pad.len()].copy_from_slice(pad);
+        at += pad.len();
+    }
+    at
+}
+
 impl TileLists {
+    /// The texels of all lists.
+    pub fn texel_count(&self) -> usize {
+        self.texel_count
+    }
+
+    /// Writes the lists' records into `out`, [`TileLists::texel_count`]
+    /// long, copied from `lights` (as given to [`TileLists::build`]), in
+    /// parallel over rows of tiles.
+    pub fn write_texels(&self, lights: &PackedLights, out: &mut [Texel]) {
+        let ranged_points = lights.ranged_points.lights;
+        let (every, mut rest) = out.split_at_mut(self.every_texels);
+        if self.every_texels > 0 {
+            let points: Vec<u32> = (0..ranged_points).collect();
+            let spots: Vec<u32> = (ranged_points..lights.ranged()).collect();
+            let n = write_records(every, lights, &points, false);
+            write_records(&mut every[n..], lights, &spots, true);
+        }
+        let mut slices = Vec::with_capacity(self.rows.len());
+        for (row, &len) in self.rows.iter().zip(&self.row_texels) {
+            let (head, tail) = rest.split_at_mut(len);
+            slices.push((row, head));
+            rest = tail;
+        }
+        slices.into_par_iter().for_each(|(row, out)| {
+            let mut at = 0;
+            let mut locals = &row.locals[..];
+            for t in &row.tiles {
+                let (points, rest) = locals.split_at(t.points as usize);
+                let (spots, rest) = rest.split_at(t.spots as usize);
+                locals = rest;
+                if t.covered == u32::MAX {
+                    continue; // fell back: its lights are in the shared list
+                }
+                at += write_records(&mut out[at..], lights, points, false);
+                at += write_records(&mut out[at..], lights, spots, true);
+            }
+        });
+    }
+
+    /// The lists' texels in one vector.
+    pub fn texels(&self, lights: &PackedLights) -> Vec<Texel> {
+        let mut out = vec![[0.0; 4]; self.texel_count];
+        self.write_texels(lights, &mut out);
+        out
+    }
+
     /// The lists of the tiles of rows `y0..y0 + rows` of `g`. When the
-    /// tiles' own lists would need more than `capacity_pairs`, the tiles
-    /// with the longest fall back to one list of every ranged light.
+    /// tiles' own lists would need more than `capacity` lights (padding
+    /// included), the tiles with the longest fall back to one list of
+    /// every ranged light. The records are written by
+    /// [`TileLists::write_texels`].
     pub fn build(
         grid: &LightGrid,
         lights: &PackedLights,
         g: &GBuffer,
         y0: u32,
         rows: u32,
-        capacity_pairs: u64,
+        capacity: u64,
     ) -> TileLists {
         let tiles_x = g.width.div_ceil(TILE);
         let tile_rows = rows.div_ceil(TILE);
         let ranged_points = lights.ranged_points.lights;
-        let found: Vec<Row> = (0..tile_rows)
+        let mut found: Vec<Row> = (0..tile_rows)
             .into_par_iter()
             .map_init(
                 || Scratch {
@@ -391,11 +482,11 @@ impl TileLists {
                     for tx in 0..tiles_x {
                         let covered = tile_boxes(grid, g, top, y0 + rows, tx, &mut scratch.boxes);
                         find(grid, ranged_points, scratch);
-                        row.tiles.push((
+                        row.tiles.push(Found {
                             covered,
-                            scratch.points.len() as u32,
-                            scratch.spots.len() as u32,
-                        ));
+                            points: scratch.points.len() as u32,
+                            spots: scratch.spots.len() as u32,
+                        });
                         row.locals.extend_from_slice(&scratch.points);
                         row.locals.extend_from_slice(&scratch.spots);
                     }
@@ -404,16 +495,16 @@ impl TileLists {
             )
             .collect();
 
-        let pairs_of = |&(_, p, s): &(u32, u32, u32)| (p.div_ceil(2) + s.div_ceil(2)) as u64;
-        let all = || found.iter().flat_map(|r| r.tiles.iter());
-        let mut total: u64 = all().map(pairs_of).sum();
-        let mut fallback = vec![false; all().count()];
-        if total > capacity_pairs {
-            let lengths: Vec<u64> = all().map(pairs_of).collect();
+        // A list's length in lights, with its padding.
+        let length = |t: &Found| (2 * t.points.div_ceil(2) + 2 * t.spots.div_ceil(2)) as u64;
+        let mut total: u64 = found.iter().flat_map(|r| &r.tiles).map(length).sum();
+        let mut fallback = vec![false; found.iter().map(|r| r.tiles.len()).sum()];
+        if total > capacity {
+            let lengths: Vec<u64> = found.iter().flat_map(|r| &r.tiles).map(length).collect();
             let mut order: Vec<usize> = (0..lengths.len()).collect();
             order.sort_by_key(|&i| std::cmp::Reverse(lengths[i]));
             for i in order {
-                if total <= capacity_pairs {
+                if total <= capacity {
                     break;
                 }
                 total -= lengths[i];
@@ -421,64 +512,49 @@ impl TileLists {
             }
         }
 
-        let mut lists = TileLists {
-            tiles: Vec::with_capacity(fallback.len()),
-            pairs: Vec::with_capacity(total as usize),
-            covered: Vec::with_capacity(fallback.len()),
-            ..TileLists::default()
+        let mut lists = TileLists::default();
+        let info = |first_texel: u32, points: u32, spots: u32| TileInfo {
+            first_texel,
+            point_pairs: points.div_ceil(2),
+            spot_pairs: spots.div_ceil(2),
+            pad0: 0,
         };
-        let pad = lights.padding_texel;
-        let push = |pairs: &mut Vec<[u32; 2]>, locals: &mut dyn Iterator<Item = u32>| -> u32 {
-            let before = pairs.len();
-            while let Some(a) = locals.next() {
-                let b = locals.next().map_or(pad, |l| lights.ranged_texel(l));
-                pairs.push([lights.ranged_texel(a), b]);
-            }
-            (pairs.len() - before) as u32
+        // The list of every ranged light first, when a tile falls back.
+        let every = Found {
+            covered: 0,
+            points: ranged_points,
+            spots: lights.ranged() - ranged_points,
         };
-        // The shared list of every ranged light, for tiles that fall back.
-        let every = fallback.iter().any(|&f| f).then(|| {
-            let first_pair = lists.pairs.len() as u32;
-            let point_pairs = push(&mut lists.pairs, &mut (0..ranged_points));
-            let spot_pairs = push(&mut lists.pairs, &mut (ranged_points..lights.ranged()));
-            TileInfo {
-                first_pair,
-                point_pairs,
-                spot_pairs,
-                pad0: 0,
-            }
-        });
-        let mut fallback = fallback.into_iter();
-        for row in &found {
-            let mut locals = row.locals.iter().copied();
-            for &(covered, points, spots) in &row.tiles {
-                lists.covered.push(covered);
-                let mut mine = locals.by_ref().take((points + spots) as usize);
-                let info = match (&every, fallback.next() == Some(true)) {
-                    (Some(every), true) => {
-                        mine.for_each(drop);
-                        lists.fallback_tiles += 1;
-                        lists.listed_evaluations += covered as u64 * lights.ranged() as u64;
-                        *every
-                    }
-                    _ => {
-                        lists.listed_evaluations += covered as u64 * (points + spots) as u64;
-                        let first_pair = lists.pairs.len() as u32;
-                        let point_pairs =
-                            push(&mut lists.pairs, &mut mine.by_ref().take(points as usize));
-                        let spot_pairs = push(&mut lists.pairs, &mut mine);
-                        TileInfo {
-                            first_pair,
-                            point_pairs,
-                            spot_pairs,
-                            pad0: 0,
-                        }
-                    }
-                };
-                lists.longest_pairs = lists.longest_pairs.max(info.point_pairs + info.spot_pairs);
-                lists.tiles.push(info);
-            }
+        if fallback.contains(&true) {
+            lists.every_texels = every.texels() as usize;
         }
+        let mut offset = lists.every_texels as u32;
+        let mut fallback = fallback.into_iter();
+        for row in &mut found {
+            let start = offset;
+            for t in &mut row.tiles {
+                lists.covered.push(t.covered);
+                if fallback.next() == Some(true) {
+                    lists.fallback_tiles += 1;
+                    lists.listed_evaluations += t.covered as u64 * lights.ranged() as u64;
+                    lists.tiles.push(info(0, every.points, every.spots));
+                    t.covered = u32::MAX; // marks it for write_texels
+                    continue;
+                }
+                lists.listed_evaluations += t.covered as u64 * (t.points + t.spots) as u64;
+                lists.tiles.push(info(offset, t.points, t.spots));
+                offset += t.texels();
+            }
+            lists.row_texels.push((offset - start) as usize);
+        }
+        lists.texel_count = offset as usize;
+        lists.rows = found;
+        lists.longest_pairs = lists
+            .tiles
+            .iter()
+            .map(|t| t.point_pairs + t.spot_pairs)
+            .max()
+            .unwrap_or(0);
         lists
     }
 }
@@ -738,21 +814,31 @@ mod tests {
             !grid.large.is_empty(),
             "and some lights are larger than the grid"
         );
-        let texel_of: std::collections::HashMap<u32, u32> = (0..lights.len() as u32)
-            .map(|l| (packed.ranged_texel(l), l))
+        // Records are copies: a light is known by its position (all differ).
+        let light_at: std::collections::HashMap<[u32; 3], u32> = (0..lights.len() as u32)
+            .map(|l| {
+                let (at, _) = packed.ranged_record(l);
+                ([0, 1, 2].map(|k| packed.texels[at][k].to_bits()), l)
+            })
             .collect();
         for (y0, rows) in [(0, 29), (3, 17)] {
             let lists = TileLists::build(&grid, &packed, &g, y0, rows, u64::MAX);
+            let texels = lists.texels(&packed);
             let tiles_x = g.width.div_ceil(TILE);
             for (t, info) in lists.tiles.iter().enumerate() {
-                let pairs = &lists.pairs[info.first_pair as usize..]
-                    [..(info.point_pairs + info.spot_pairs) as usize];
-                let listed: Vec<u32> = pairs
-                    .iter()
-                    .flatten()
-                    .filter(|&&texel| texel != packed.padding_texel)
-                    .map(|texel| texel_of[texel])
+                let first = info.first_texel as usize;
+                let spots = first + 4 * info.point_pairs as usize;
+                let records = (first..spots)
+                    .step_by(2)
+                    .chain((spots..spots + 6 * info.spot_pairs as usize).step_by(3));
+                let listed: Vec<u32> = records
+                    .filter_map(|at| {
+                        let key: [u32; 3] = [0, 1, 2].map(|k| texels[at][k].to_bits());
+                        light_at.get(&key).copied()
+                    })
                     .collect();
+                let pads = 2 * (info.point_pairs + info.spot_pairs) as usize - listed.len();
+                assert!(pads <= 2, "tile {t}: at most one padding record a kind");
                 let mut unique = listed.clone();
                 unique.sort_unstable();
                 unique.dedup();
@@ -792,17 +878,17 @@ mod tests {
         );
         let roomy = TileLists::build(&grid, &packed, &g, 0, 29, u64::MAX);
         assert_eq!(roomy.fallback_tiles, 0);
-        let own = |t: &TileInfo| (t.point_pairs + t.spot_pairs) as u64;
+        let own = |t: &TileInfo| 2 * (t.point_pairs + t.spot_pairs) as u64;
         let total: u64 = roomy.tiles.iter().map(own).sum();
         let tight = TileLists::build(&grid, &packed, &g, 0, 29, total / 2);
         assert!(tight.fallback_tiles > 0);
-        let every = (lights.len() as u32).div_ceil(2) as u64 + 1;
-        assert!(tight.pairs.len() as u64 <= total / 2 + every);
+        let every = lights.len() as u64 + 2;
+        assert!(tight.texel_count() as u64 <= 3 * (total / 2 + every));
         let shortest_fallen = roomy
             .tiles
             .iter()
             .zip(&tight.tiles)
-            .filter(|(_, t)| t.first_pair == 0 && own(t) >= (lights.len() as u64) / 2)
+            .filter(|(_, t)| t.first_texel == 0 && own(t) >= lights.len() as u64)
             .map(|(r, _)| own(r))
             .min()
             .unwrap();
@@ -810,7 +896,7 @@ mod tests {
             .tiles
             .iter()
             .zip(&tight.tiles)
-            .filter(|(_, t)| t.first_pair != 0)
+            .filter(|(_, t)| t.first_texel != 0)
             .map(|(r, _)| own(r))
             .max()
             .unwrap();

@@ -219,7 +219,7 @@ pub struct GpuShader {
     lights: TexelBuffer,
     materials: TexelBuffer,
     tile_info: TexelBuffer,
-    tile_pairs: TexelBuffer,
+    tile_lights: TexelBuffer,
     occupied: TexelBuffer,
     color: Option<DeviceBuffer>,
     aovs: Option<DeviceBuffer>,
@@ -337,7 +337,7 @@ impl GpuShader {
                 vk::Format::R32G32B32A32_UINT,
                 std::mem::size_of::<TileInfo>() as u64,
             ),
-            tile_pairs: TexelBuffer::new("the tile light pairs", vk::Format::R32G32_UINT, 8),
+            tile_lights: TexelBuffer::new("the tile light lists", rgba32f, TEXEL_BYTES),
             occupied: TexelBuffer::new("the occupied tiles", vk::Format::R32_UINT, 4),
             color: None,
             aovs: None,
@@ -511,12 +511,15 @@ impl GpuShader {
         // Unculled, the shader reads no list, but the bindings need targets.
         if !culled {
             self.tile_info.fill(&ctx, &[TileInfo::default()])?;
-            self.tile_pairs.fill(&ctx, &[[0u32; 2]])?;
+            self.tile_lights.fill(&ctx, &[[0.0f32; 4]])?;
         }
-        let pair_capacity = options
+        // Lights the tiles' own lists may hold: at most three texels each,
+        // in one texel buffer that may also hold the list of every ranged
+        // light.
+        let list_capacity = options
             .max_list_entries
-            .map_or(u64::MAX, |e| e.div_ceil(2))
-            .min(ctx.info.max_texel_buffer_elements);
+            .unwrap_or(u64::MAX)
+            .min((ctx.info.max_texel_buffer_elements / 3).saturating_sub(ranged as u64 + 2));
 
         let n = g.pixel_count();
         let mut rgba = vec![[0.0f32; 4]; n];
@@ -537,9 +540,10 @@ impl GpuShader {
             let mut sequence = every_pixel_pairs;
             let covered = if culled {
                 let started = Instant::now();
-                let lists = TileLists::build(&grid, &lights, g, y0, rows, pair_capacity);
+                let lists = TileLists::build(&grid, &lights, g, y0, rows, list_capacity);
                 self.tile_info.fill(&ctx, &lists.tiles)?;
-                self.tile_pairs.fill(&ctx, &lists.pairs)?;
+                let texels = self.tile_lights.reserve(&ctx, lists.texel_count() as u64)?;
+                lists.write_texels(&lights, bytemuck::cast_slice_mut(texels));
                 stats.cull_time_ns += started.elapsed().as_nanos() as u64;
                 sequence += lists.longest_pairs;
                 let covered: u64 = lists.covered.iter().map(|&c| c as u64).sum();
@@ -585,7 +589,7 @@ impl GpuShader {
                 }
                 if culled || !uploaded {
                     staged |= self.tile_info.record_copy(d, cmd);
-                    staged |= self.tile_pairs.record_copy(d, cmd);
+                    staged |= self.tile_lights.record_copy(d, cmd);
                 }
                 uploaded = true;
                 if staged {
@@ -667,7 +671,7 @@ impl GpuShader {
             storage(&self.color, "the colour band")?,
             storage(&self.aovs, "the AOV band")?,
             Binding::Texels(self.tile_info.view()?),
-            Binding::Texels(self.tile_pairs.view()?),
+            Binding::Texels(self.tile_lights.view()?),
             storage(&self.partial, "the partial sums")?,
             Binding::Texels(self.occupied.view()?),
         ]);

@@ -161,12 +161,13 @@ pub struct GpuSums {
     pub pad0: u32,
 }
 
-/// One tile's light list: `point_pairs` pairs of point-light texel offsets
-/// from `first_pair` in the list buffer, then `spot_pairs` of spots.
+/// One tile's light list: from texel `first_texel` of the list buffer,
+/// `point_pairs` pairs of point records, then `spot_pairs` pairs of spot
+/// records.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Pod, Zeroable)]
 pub struct TileInfo {
-    pub first_pair: u32,
+    pub first_texel: u32,
     pub point_pairs: u32,
     pub spot_pairs: u32,
     pub pad0: u32,
@@ -536,11 +537,22 @@ impl PackedLights {
     /// The texel of ranged light `local`: the ranged points, then the
     /// ranged spots, in [`kind_order`].
     pub fn ranged_texel(&self, local: u32) -> u32 {
+        self.ranged_record(local).0 as u32
+    }
+
+    /// Where the record of ranged light `local` is in `texels`, and its
+    /// length.
+    pub fn ranged_record(&self, local: u32) -> (usize, usize) {
         let p = self.ranged_points.lights;
         if local < p {
-            self.ranged_points.texel + local * texels_of::<GpuPoint>()
+            let n = texels_of::<GpuPoint>();
+            ((self.ranged_points.texel + local * n) as usize, n as usize)
         } else {
-            self.ranged_spots.texel + (local - p) * texels_of::<GpuSpot>()
+            let n = texels_of::<GpuSpot>();
+            (
+                (self.ranged_spots.texel + (local - p) * n) as usize,
+                n as usize,
+            )
         }
     }
 }
@@ -791,7 +803,7 @@ mod tests {
             l,
             TileInfo,
             true,
-            [first_pair, point_pairs, spot_pairs, pad0]
+            [first_texel, point_pairs, spot_pairs, pad0]
         );
         check_struct!(
             l,
