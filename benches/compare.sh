@@ -74,6 +74,12 @@ for case in "${cases[@]}"; do
     IFS='|' read -r name scene flags what <<< "$case"
     [[ "$name" =~ ${CASES:-.} ]] || continue
     old_t=() new_t=() new_rate=() new_rate_cull=()
+    # One untimed round first: each binary's pipelines compiled once into
+    # Mesa's shader cache, as in any later run.
+    # shellcheck disable=SC2086
+    run "$old" "$scene" $flags > /dev/null
+    # shellcheck disable=SC2086
+    run "$new" "$scene" $flags > /dev/null
     for _ in $(seq "$rounds"); do
         # shellcheck disable=SC2086
         read -r d w e c <<< "$(run "$old" "$scene" $flags)"

@@ -150,7 +150,8 @@ void main() {
         s[j].p = t0.xyz;
         s[j].n = covered[j] ? normal / len : vec3(0.0, 0.0, 1.0);
         vec3 v = pc.camera_kind == CAMERA_PERSPECTIVE ? normalize(pc.camera - s[j].p) : pc.camera;
-        s[j].m = SPECULAR_MODEL == SPECULAR_BLINN ? v : v - 2.0 * dot(s[j].n, v) * s[j].n;
+        s[j].ndotv = dot(s[j].n, v);
+        s[j].m = SPECULAR_MODEL == SPECULAR_BLINN ? v : v - 2.0 * s[j].ndotv * s[j].n;
         s[j].exponent = texelFetch(material_texels, int(3u * material[j])).w;
         s[j].zero_pow = s[j].exponent == 0.0 ? 1.0 : 0.0;
         sums[j] = Sums(vec3(0.0), vec3(0.0), 0u);

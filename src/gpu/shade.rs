@@ -51,7 +51,7 @@ const PAIRS_PER_DISPATCH: u32 = 16384;
 /// Below this many ranged lights, [`Culling::Auto`] shades without lists:
 /// building and walking them costs more than the lights they skip
 /// (measured on lavapipe; see the README's performance section).
-pub const AUTO_CULLING_MIN_LIGHTS: u32 = 24;
+pub const AUTO_CULLING_MIN_LIGHTS: u32 = 16;
 
 /// Whether a frame's ranged lights are culled per tile.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
