@@ -543,3 +543,27 @@ fn the_renderer_chooses_culling_per_frame() {
         }
     }
 }
+
+/// A band's tiles are one dispatch's workgroups, so a wide frame is cut
+/// into bands of at most maxComputeWorkGroupCount[0] tiles (the 256 rows
+/// that fit 128 MiB of G-buffer would be 65,536 tiles of this frame, every
+/// one covered).
+#[test]
+fn a_wide_frame_stays_within_the_workgroup_count() {
+    let s = scene_with(
+        vec![point(ABOVE, [2.0, 1.5, 1.0])],
+        perspective(),
+        16384,
+        264,
+    );
+    let mut g = vkshade::gbuffer::GBuffer::empty(16384, 264);
+    for i in 0..g.pixel_count() {
+        let (x, y) = ((i % 16384) as f32, (i / 16384) as f32);
+        g.position[i] = [x * 4e-4 - 3.0, 0.0, y * 0.01 - 1.0];
+        g.normal[i] = [0.0, 1.0, 0.0];
+    }
+    let (img, stats) = render_gpu_stats(&s, &g, &vkshade::gpu::RenderOptions::default());
+    assert!(stats.bands >= 2, "{stats:?}");
+    let r = check(&img, &vkshade::oracle::render(&s, &g, false), &s);
+    assert!(r.matches, "{r:#?}");
+}

@@ -13,9 +13,20 @@ use vkshade::gpu::{Context, GpuShader, RenderOptions, Roofline};
 
 use super::{DeviceArgs, EXIT_OK, Exit};
 
-/// Arithmetic of one point-light evaluation in `shade.comp`, counted from
-/// the source (an FMA is two flops, `pow` as three operations).
-const FLOPS_PER_EVALUATION: f64 = 60.0;
+/// Arithmetic of one light evaluation in `shaders/inc/shading.glsl`,
+/// counted from the source (`pow` as four operations, `inversesqrt` as
+/// two, compares and selects as one), by the bench's kinds of light: a
+/// plain point (no range, no falloff) 47; with inverse-square falloff and
+/// a range, 9 more for the attenuation; a spot, 12 more for its cone.
+fn flops_per_evaluation(case: &BenchCase) -> f64 {
+    let attenuation = if case.ranged { 9.0 } else { 0.0 };
+    let cone = if case.kind == BenchKind::Spot {
+        12.0
+    } else {
+        0.0
+    };
+    47.0 + attenuation + cone
+}
 /// Bytes a pixel moves to and from memory once: G-buffer in, colour out.
 const BYTES_PER_PIXEL: f64 = 48.0;
 
@@ -265,7 +276,8 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                             effective_evaluations_per_s: stats.effective_evaluations as f64
                                 / seconds,
                             cpu_ms,
-                            kernel_gflops: stats.light_evaluations as f64 * FLOPS_PER_EVALUATION
+                            kernel_gflops: stats.light_evaluations as f64
+                                * flops_per_evaluation(&case)
                                 / seconds
                                 / 1e9,
                             kernel_gbytes_per_s: covered * BYTES_PER_PIXEL / seconds / 1e9,

@@ -375,6 +375,12 @@ impl GpuShader {
         } as u64;
         let cap = self.ctx.info.max_storage_buffer_range.min(BAND_BYTES_CAP);
         let rows = (cap / (per_pixel * width as u64)).max(1) as u32;
+        // A band's tiles, rounded up to whole INTERLEAVE runs, are one
+        // dispatch's workgroups: within maxComputeWorkGroupCount[0]
+        // (65535 on most devices: a 16384-wide band is at most 248 rows).
+        let groups = self.ctx.info.max_compute_workgroup_count[0] / INTERLEAVE * INTERLEAVE;
+        let tile_rows = (groups / width.div_ceil(TILE)).max(1);
+        let rows = rows.min(tile_rows * TILE);
         let rows = options.band_rows.map_or(rows, |r| r.clamp(1, rows));
         rows.min(height)
     }
