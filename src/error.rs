@@ -6,8 +6,6 @@
 
 use std::path::PathBuf;
 
-use ash::vk;
-
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A scene, G-buffer or option that is not acceptable, with its location:
@@ -23,12 +21,10 @@ pub enum Error {
     #[error("{0}")]
     NoVulkan(String),
 
-    /// A Vulkan call failed.
+    /// A Vulkan call failed for a reason other than device loss or lack
+    /// of memory; `result` is the Vulkan result code's name.
     #[error("Vulkan {call} failed: {result}")]
-    Vulkan {
-        call: &'static str,
-        result: vk::Result,
-    },
+    Vulkan { call: &'static str, result: String },
 
     /// The device was lost while working; its results are gone.
     #[error("the Vulkan device was lost during {0}")]
@@ -48,6 +44,15 @@ pub enum Error {
     /// Device memory could not be had.
     #[error("device memory: {0}")]
     Memory(String),
+
+    /// The work needs more than one of the device's limits allows: the
+    /// message names the limit; `needed` and `limit` are in its unit.
+    #[error("{message}")]
+    DeviceLimit {
+        message: String,
+        needed: u64,
+        limit: u64,
+    },
 
     /// The validation layer reported problems; its messages went to stderr.
     #[error("{0} Vulkan validation message(s) were reported (see stderr)")]
@@ -97,14 +102,28 @@ impl Error {
         }
     }
 
-    /// Maps a failed Vulkan call, keeping device loss distinct.
-    pub(crate) fn vk(call: &'static str) -> impl FnOnce(vk::Result) -> Error {
+    /// Maps a failed Vulkan call, keeping device loss and lack of memory
+    /// distinct.
+    pub(crate) fn vk(call: &'static str) -> impl FnOnce(ash::vk::Result) -> Error {
+        use ash::vk;
         move |result| match result {
             vk::Result::ERROR_DEVICE_LOST => Error::DeviceLost(call),
             vk::Result::ERROR_OUT_OF_DEVICE_MEMORY | vk::Result::ERROR_OUT_OF_HOST_MEMORY => {
                 Error::Memory(format!("{call} failed: {result}"))
             }
-            _ => Error::Vulkan { call, result },
+            _ => Error::Vulkan {
+                call,
+                result: format!("{result:?}"),
+            },
+        }
+    }
+
+    /// A device limit that the work goes past.
+    pub(crate) fn limit(message: String, needed: u64, limit: u64) -> Error {
+        Error::DeviceLimit {
+            message,
+            needed,
+            limit,
         }
     }
 }
@@ -112,6 +131,7 @@ impl Error {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ash::vk;
 
     #[test]
     fn a_lost_device_is_reported_as_such() {

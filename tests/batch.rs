@@ -135,6 +135,7 @@ fn device_memory_does_not_grow_with_frame_height() {
         device: std::env::var("VKSHADE_DEVICE").ok(),
         validation: true,
         force_staging: false,
+        ..ContextOptions::default()
     };
     let banded = RenderOptions {
         band_rows: Some(16),
@@ -166,6 +167,7 @@ fn one_shader_renders_frames_of_different_sizes_and_leaves_nothing_alive() {
         device: std::env::var("VKSHADE_DEVICE").ok(),
         validation: true,
         force_staging: false,
+        ..ContextOptions::default()
     };
     let ctx = Context::new(&options).unwrap();
     let mut shader = GpuShader::new(&ctx).unwrap();

@@ -353,6 +353,7 @@ fn the_staging_path_of_discrete_gpus_gives_the_same_image() {
         device: std::env::var("VKSHADE_DEVICE").ok(),
         validation: true,
         force_staging: true,
+        ..ContextOptions::default()
     };
     let ctx = Context::new(&options).unwrap();
     let mut staged = GpuShader::new(&ctx).unwrap();
@@ -385,6 +386,7 @@ fn every_vulkan_object_is_destroyed() {
         device: std::env::var("VKSHADE_DEVICE").ok(),
         validation: true,
         force_staging: true,
+        ..ContextOptions::default()
     };
     let ctx = Context::new(&options).unwrap();
     assert_eq!(ctx.live_objects(), 0);

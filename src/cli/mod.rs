@@ -93,6 +93,13 @@ impl DeviceArgs {
             device: self.device.clone().or(env.device),
             validation: self.validation || env.validation,
             force_staging: false,
+            on_message: Some(std::sync::Arc::new(|severity, text: &str| {
+                let what = match severity {
+                    vkshade::gpu::Severity::Error => "error",
+                    vkshade::gpu::Severity::Warning => "warning",
+                };
+                eprintln!("vulkan validation {what}: {text}");
+            })),
         }
     }
 }

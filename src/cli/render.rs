@@ -149,11 +149,27 @@ impl Opening {
 
     /// The opened device; waits for it.
     fn get(&mut self) -> vkshade::Result<Arc<Context>> {
+        self.wait()?;
+        Ok(self.ctx.clone().expect("opened by wait"))
+    }
+
+    fn wait(&mut self) -> vkshade::Result<()> {
         if let Some(t) = self.thread.take() {
             let ctx = t.join().unwrap_or_else(|p| std::panic::resume_unwind(p))?;
             self.ctx = Some(ctx);
         }
-        Ok(self.ctx.clone().expect("opened above"))
+        Ok(())
+    }
+}
+
+impl Drop for Opening {
+    fn drop(&mut self) {
+        // A command that fails before it needs the device still waits for
+        // it: the process must not exit while the driver is being loaded
+        // on another thread.
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
     }
 }
 

@@ -126,9 +126,14 @@ impl TexelView {
     ) -> Result<TexelView> {
         let limit = ctx.info.max_texel_buffer_elements;
         if texels > limit {
-            return Err(Error::Memory(format!(
-                "{texels} texels in one texel buffer, more than the device's maxTexelBufferElements of {limit}"
-            )));
+            return Err(Error::limit(
+                format!(
+                    "{texels} texels in one texel buffer, more than the device's \
+                     maxTexelBufferElements of {limit}"
+                ),
+                texels,
+                limit,
+            ));
         }
         let range = (texels.max(1) * texel_bytes).min(buffer.size);
         let info = vk::BufferViewCreateInfo::default()
@@ -306,11 +311,15 @@ impl TexelBuffer {
         let bytes = texels.max(1) * self.texel_bytes;
         let limit = ctx.info.max_texel_buffer_elements;
         if texels > limit {
-            return Err(Error::Memory(format!(
-                "{} needs {texels} texels in one texel buffer, more than the device's \
-                 maxTexelBufferElements of {limit}",
-                self.name
-            )));
+            return Err(Error::limit(
+                format!(
+                    "{} needs {texels} texels in one texel buffer, more than the device's \
+                     maxTexelBufferElements of {limit}",
+                    self.name
+                ),
+                texels,
+                limit,
+            ));
         }
         if self.buffer.as_ref().is_none_or(|b| b.size() < bytes) {
             self.view = None;
@@ -357,5 +366,64 @@ impl TexelBuffer {
             }
             _ => false,
         }
+    }
+}
+
+/// A storage buffer that grows when asked for more than it holds (never
+/// shrinks), within the device's `maxStorageBufferRange`.
+pub struct StorageBuffer {
+    buffer: Option<DeviceBuffer>,
+    name: &'static str,
+    direction: Direction,
+}
+
+impl StorageBuffer {
+    pub fn new(name: &'static str, direction: Direction) -> StorageBuffer {
+        StorageBuffer {
+            buffer: None,
+            name,
+            direction,
+        }
+    }
+
+    /// Makes the buffer hold at least `bytes` (64 at least). The device
+    /// must not be using it.
+    pub fn ensure(&mut self, ctx: &Arc<Context>, bytes: u64) -> Result<()> {
+        let limit = ctx.info.max_storage_buffer_range;
+        if bytes > limit {
+            return Err(Error::limit(
+                format!(
+                    "{} needs {} in one storage buffer, more than the device's \
+                     maxStorageBufferRange of {}",
+                    self.name,
+                    human_bytes(bytes),
+                    human_bytes(limit)
+                ),
+                bytes,
+                limit,
+            ));
+        }
+        if self.buffer.as_ref().is_some_and(|b| b.size() >= bytes) {
+            return Ok(());
+        }
+        self.buffer = None; // free the old one first
+        let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let b = DeviceBuffer::new(ctx, self.name, bytes.max(64), usage, self.direction)?;
+        self.buffer = Some(b);
+        Ok(())
+    }
+
+    /// The buffer, once made.
+    pub fn get(&self) -> Result<&DeviceBuffer> {
+        self.buffer
+            .as_ref()
+            .ok_or_else(|| Error::Internal(format!("{} was used before it was made", self.name)))
+    }
+
+    pub fn get_mut(&mut self) -> Result<&mut DeviceBuffer> {
+        let name = self.name;
+        self.buffer
+            .as_mut()
+            .ok_or_else(|| Error::Internal(format!("{name} was used before it was made")))
     }
 }

@@ -1,28 +1,35 @@
 //! The Vulkan compute path, on raw `ash`.
 //!
-//! `context` opens the instance, device and allocator; `buffer`, `pipeline`
-//! and `submit` each own one kind of Vulkan object; `types` defines the
-//! data that crosses to the GPU; `shade` puts them together to shade a
-//! frame. No `ash` type appears in the public API.
+//! One Vulkan concern a file: `instance` (loader, instance, validation
+//! messenger), `adapter` (the physical devices and the choice among them),
+//! `context` (logical device, queue, allocator), `buffer`, `pipeline` and
+//! `submit` (one kind of Vulkan object each), `bindings` (each pipeline's
+//! bindings, declared once). `types` defines the data that crosses to the
+//! GPU and packs it; `cull` builds the tile lists on the host; `plan`
+//! decides what a frame shades, `frame` holds the buffers it shades with,
+//! and `shade` shades it band by band. No `ash` type appears in the public
+//! API.
 
+mod adapter;
+mod bindings;
 mod buffer;
 mod context;
 mod cull;
+mod frame;
+mod instance;
 mod pipeline;
+mod plan;
 mod roofline;
 mod shade;
 mod shaders;
 mod submit;
 pub mod types;
 
+pub use adapter::{DeviceInfo, choose_device, list_devices};
 pub use buffer::human_bytes;
-pub use context::{
-    Context, ContextOptions, DeviceInfo, choose_device, device_abandoned, list_devices,
-    validation_from_env,
-};
+pub use context::{Context, ContextOptions, device_abandoned, validation_from_env};
 pub use cull::{LightGrid, TileLists, bounding_sphere};
+pub use instance::{LOADER_ENV, MessageHook, Severity};
+pub use plan::AUTO_CULLING_MIN_LIGHTS;
 pub use roofline::{Roofline, measure as measure_roofline};
-pub use shade::{
-    AUTO_CULLING_MIN_LIGHTS, BAND_BYTES_CAP, Culling, FrameStats, GpuShader, RenderOptions,
-    check_light_count,
-};
+pub use shade::{BAND_BYTES_CAP, Culling, FrameStats, GpuShader, RenderOptions, check_light_count};

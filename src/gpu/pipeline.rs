@@ -1,11 +1,13 @@
 //! A compute pipeline whose bindings are storage buffers or uniform texel
-//! buffers, with its descriptor set and push-constant range.
+//! buffers (declared by a [`Table`]), with its descriptor set and
+//! push-constant range.
 
 use std::io::Cursor;
 use std::sync::Arc;
 
 use ash::vk;
 
+use super::bindings::{Binding, Kind, Table};
 use super::context::Context;
 use crate::error::{Error, Result};
 
@@ -16,30 +18,20 @@ pub struct ComputePipeline {
     pipeline: vk::Pipeline,
     pool: vk::DescriptorPool,
     pub(crate) set: vk::DescriptorSet,
-    bindings: Vec<vk::DescriptorType>,
-}
-
-/// What a binding points at.
-#[derive(Debug, Clone, Copy)]
-pub enum Binding {
-    /// A whole storage buffer.
-    Storage(vk::Buffer, u64),
-    /// A uniform texel buffer, through its view.
-    Texels(vk::BufferView),
+    bindings: &'static [(&'static str, Kind)],
 }
 
 impl ComputePipeline {
-    /// Builds the pipeline for `spirv` with `bindings[i]` (storage or
-    /// uniform texel buffers) at binding `i` of set 0, `push_bytes` of push
-    /// constants, and
-    /// `constants[i]` as specialization constant `i`.
-    pub fn new(
+    /// Builds the pipeline for `spirv` with the bindings of table `T` in
+    /// set 0, `push_bytes` of push constants, and `constants[i]` as
+    /// specialization constant `i`.
+    pub fn new<T: Table>(
         ctx: &Arc<Context>,
         spirv: &[u8],
-        bindings: &[vk::DescriptorType],
         push_bytes: u32,
         constants: &[u32],
     ) -> Result<ComputePipeline> {
+        let bindings = T::DECLARED;
         let code = ash::util::read_spv(&mut Cursor::new(spirv))
             .map_err(|e| Error::Internal(format!("the embedded SPIR-V is malformed: {e}")))?;
         let device = &ctx.device;
@@ -50,16 +42,16 @@ impl ComputePipeline {
             pipeline: vk::Pipeline::null(),
             pool: vk::DescriptorPool::null(),
             set: vk::DescriptorSet::null(),
-            bindings: bindings.to_vec(),
+            bindings,
         };
 
         let binding_infos: Vec<_> = bindings
             .iter()
             .enumerate()
-            .map(|(b, &ty)| {
+            .map(|(b, &(_, kind))| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b as u32)
-                    .descriptor_type(ty)
+                    .descriptor_type(kind.descriptor_type())
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::COMPUTE)
             })
@@ -121,7 +113,10 @@ impl ComputePipeline {
                 vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             ]
             .into_iter()
-            .map(|ty| (ty, bindings.iter().filter(|&&b| b == ty).count() as u32))
+            .map(|ty| {
+                let n = bindings.iter().filter(|(_, k)| k.descriptor_type() == ty);
+                (ty, n.count() as u32)
+            })
             .filter(|&(_, n)| n > 0)
             .map(|(ty, n)| vk::DescriptorPoolSize::default().ty(ty).descriptor_count(n))
             .collect();
@@ -143,10 +138,21 @@ impl ComputePipeline {
         Ok(p)
     }
 
-    /// Points binding `i` at `targets[i]`, which must match the binding's
-    /// type. The set must not be in use by a pending submission.
-    pub fn bind(&self, targets: &[Binding]) {
-        assert_eq!(targets.len(), self.bindings.len(), "one target per binding");
+    /// Points the bindings at `table`'s targets, which must be of the
+    /// table this pipeline was made with. The set must not be in use by a
+    /// pending submission.
+    pub fn bind<T: Table>(&self, table: &T) -> Result<()> {
+        let targets = table.targets();
+        if T::DECLARED != self.bindings
+            || targets
+                .iter()
+                .zip(self.bindings)
+                .any(|(t, (_, k))| t.kind() != *k)
+        {
+            return Err(Error::Internal(
+                "bound with another pipeline's binding table".into(),
+            ));
+        }
         let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = targets
             .iter()
             .map(|t| match *t {
@@ -171,21 +177,17 @@ impl ComputePipeline {
                 let w = vk::WriteDescriptorSet::default()
                     .dst_set(self.set)
                     .dst_binding(i as u32)
-                    .descriptor_type(self.bindings[i]);
-                match (t, self.bindings[i]) {
-                    (Binding::Storage(..), vk::DescriptorType::STORAGE_BUFFER) => {
-                        w.buffer_info(&buffer_infos[i])
-                    }
-                    (Binding::Texels(_), vk::DescriptorType::UNIFORM_TEXEL_BUFFER) => {
-                        w.texel_buffer_view(&views[i])
-                    }
-                    _ => panic!("binding {i}: the target does not match the layout"),
+                    .descriptor_type(t.kind().descriptor_type());
+                match t {
+                    Binding::Storage(..) => w.buffer_info(&buffer_infos[i]),
+                    Binding::Texels(_) => w.texel_buffer_view(&views[i]),
                 }
             })
             .collect();
         // SAFETY: the set, buffers and views are live, and the caller
         // guarantees the set is not in use.
         unsafe { self.ctx.device.update_descriptor_sets(&writes, &[]) };
+        Ok(())
     }
 
     /// Records bind, push constants and dispatch.

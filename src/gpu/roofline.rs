@@ -7,9 +7,10 @@ use std::time::Duration;
 use ash::vk;
 use serde::Serialize;
 
+use super::bindings::{Binding, RooflineBandwidth, RooflineFma};
 use super::buffer::{DeviceBuffer, Direction, TexelView};
 use super::context::Context;
-use super::pipeline::{Binding, ComputePipeline};
+use super::pipeline::ComputePipeline;
 use super::shaders;
 use super::submit::Submitter;
 use crate::error::Result;
@@ -52,14 +53,10 @@ pub fn measure(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
         storage,
         Direction::DeviceOnly,
     )?;
-    let fma = ComputePipeline::new(
-        ctx,
-        shaders::ROOFLINE_FMA,
-        &[vk::DescriptorType::STORAGE_BUFFER],
-        8,
-        &[],
-    )?;
-    fma.bind(&[Binding::Storage(out.device.raw, out.size())]);
+    let fma = ComputePipeline::new::<RooflineFma>(ctx, shaders::ROOFLINE_FMA, 8, &[])?;
+    fma.bind(&RooflineFma {
+        result: Binding::storage(&out),
+    })?;
     let push: [u32; 2] = [1.0f32.to_bits(), FMA_ITERATIONS];
     let mut times = Vec::new();
     for _ in 0..=runs {
@@ -98,18 +95,17 @@ pub fn measure(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
     )?;
     let mut rates = [0.0; 2];
     for (mode, rate) in rates.iter_mut().enumerate() {
-        let kinds = [
-            vk::DescriptorType::STORAGE_BUFFER,
-            vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
-            vk::DescriptorType::STORAGE_BUFFER,
-        ];
-        let copy =
-            ComputePipeline::new(ctx, shaders::ROOFLINE_BANDWIDTH, &kinds, 4, &[mode as u32])?;
-        copy.bind(&[
-            Binding::Storage(src.device.raw, src.size()),
-            Binding::Texels(view.raw),
-            Binding::Storage(dst.device.raw, dst.size()),
-        ]);
+        let copy = ComputePipeline::new::<RooflineBandwidth>(
+            ctx,
+            shaders::ROOFLINE_BANDWIDTH,
+            4,
+            &[mode as u32],
+        )?;
+        copy.bind(&RooflineBandwidth {
+            src: Binding::storage(&src),
+            src_texels: Binding::view(&view),
+            dst: Binding::storage(&dst),
+        })?;
         let groups = COPY_ELEMENTS / 64;
         let (x, y) = (groups.min(65535), groups.div_ceil(65535));
         let mut times = Vec::new();

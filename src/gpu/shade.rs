@@ -1,17 +1,16 @@
-//! Shading a frame on the GPU.
+//! Shading a frame on the GPU, band by band.
 //!
 //! The frame is shaded in horizontal bands: each band's G-buffer, colour
 //! and AOV buffers fit in one binding (lavapipe allows 128 MiB of storage
 //! buffer, less than a 4K frame's AOVs) and under a fixed cap, so device
-//! memory stays bounded whatever the frame size. Lights and materials are
-//! uploaded once per frame; buffers are kept between frames and grow when
-//! a frame needs more.
+//! memory stays bounded whatever the frame size.
 //!
-//! Each band is one submission: its G-buffer (and, when the frame culls,
-//! its tile lists, built on the host by `cull.rs`) go up, `shade.comp`
-//! shades it, its colour comes back. The pipeline is specialised per frame
-//! for the light loops the frame needs and for the pixels an invocation
-//! shades (see `shade.comp`).
+//! A frame is planned first (`plan.rs`: its lights packed, whether it
+//! culls, its pipeline), its lights and materials go up once, then each
+//! band is one submission: its G-buffer, its tile lists (built on the host,
+//! `cull.rs`) and the list of its tiles with a covered pixel go up,
+//! `shade.comp` shades those tiles, the colour comes back, and the host
+//! fills the empty tiles with the background.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -19,24 +18,24 @@ use std::time::{Duration, Instant};
 
 use ash::vk;
 use bytemuck::Zeroable;
-use glam::DVec3;
 
-use super::buffer::{DeviceBuffer, Direction, TexelBuffer, human_bytes};
+use super::bindings;
+use super::buffer::{DeviceBuffer, human_bytes};
 use super::context::Context;
-use super::cull::{LightGrid, TileLists, covered_per_tile};
-use super::pipeline::{Binding, ComputePipeline};
+use super::cull::{TileLists, covered_per_tile};
+use super::frame::FrameBuffers;
+use super::pipeline::ComputePipeline;
+use super::plan::{FramePlan, PipelineKey};
 use super::shaders;
 use super::submit::Submitter;
 use super::types::{
     FLAG_FIRST_WINDOW, FLAG_LAST_WINDOW, GpuAov, GpuMaterial, GpuPixel, GpuSums, INTERLEAVE,
-    LOOP_DIRECTIONAL, LOOP_LISTED_POINTS, LOOP_LISTED_SPOTS, LOOP_PLAIN_POINTS, LOOP_PLAIN_SPOTS,
-    LOOP_POINTS, LOOP_SPOTS, PackedLights, Run, SPECULAR_BLINN, SPECULAR_PHONG, ShadeConstants,
-    TEXEL_BYTES, TILE, TileInfo, kind_groups, light_texels,
+    ShadeConstants, TEXEL_BYTES, TILE, light_texels,
 };
 use crate::error::{Error, Result};
 use crate::gbuffer::GBuffer;
 use crate::image::{Aovs, Rendered};
-use crate::scene::{Light, Scene, SpecularModel};
+use crate::scene::Scene;
 
 /// The most bytes one band's largest buffer may take.
 pub const BAND_BYTES_CAP: u64 = 128 << 20;
@@ -48,17 +47,13 @@ pub const BAND_BYTES_CAP: u64 = 128 << 20;
 /// the loops' own overhead is a handful more.
 const PAIRS_PER_DISPATCH: u32 = 16384;
 
-/// Below this many ranged lights, [`Culling::Auto`] shades without lists:
-/// building and walking them costs more than the lights they skip
-/// (measured on lavapipe; see the README's performance section).
-pub const AUTO_CULLING_MIN_LIGHTS: u32 = 16;
-
 /// Whether a frame's ranged lights are culled per tile.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Culling {
-    /// Cull when the frame has at least [`AUTO_CULLING_MIN_LIGHTS`]
-    /// ranged lights.
+    /// Cull when the frame has at least
+    /// [`AUTO_CULLING_MIN_LIGHTS`](super::AUTO_CULLING_MIN_LIGHTS) ranged
+    /// lights.
     #[default]
     Auto,
     /// Cull whenever the frame has a ranged light.
@@ -67,6 +62,7 @@ pub enum Culling {
     Off,
 }
 
+/// How [`GpuShader::render`] shades a frame.
 #[derive(Debug, Clone)]
 pub struct RenderOptions {
     /// Also produce the separated components.
@@ -128,102 +124,24 @@ pub fn check_light_count(ctx: &Context, points: u64, spots: u64, directional: u6
     let limit = ctx.info.max_texel_buffer_elements;
     if texels > limit {
         let count = points + spots + directional;
-        return Err(Error::Memory(format!(
-            "{count} lights need {texels} texels ({}) for the light buffer, more than the \
-             device's maxTexelBufferElements of {limit} (at most {} point lights)",
-            human_bytes(texels * TEXEL_BYTES),
-            limit.saturating_sub(light_texels(0, 0, 0)) / 2
-        )));
+        return Err(Error::limit(
+            format!(
+                "{count} lights need {texels} texels ({}) for the light buffer, more than the \
+                 device's maxTexelBufferElements of {limit} (at most {} point lights)",
+                human_bytes(texels * TEXEL_BYTES),
+                limit.saturating_sub(light_texels(0, 0, 0)) / 2
+            ),
+            texels,
+            limit,
+        ));
     }
     Ok(())
-}
-
-/// Whether a frame with `ranged` lights that have a range culls them.
-fn culls(culling: Culling, ranged: u32) -> bool {
-    match culling {
-        Culling::Auto => ranged >= AUTO_CULLING_MIN_LIGHTS,
-        Culling::On => ranged > 0,
-        Culling::Off => false,
-    }
-}
-
-/// The runs of lights that every pixel takes, in the order of the pixel's
-/// sequence and of `LOOP_*`: directional, plain points, other points (but
-/// the ranged ones when the frame culls), plain spots, other spots.
-fn every_pixel_runs(lights: &PackedLights, culled: bool) -> [Run; 5] {
-    let (points, spots) = if culled {
-        (lights.falloff_points, lights.falloff_spots)
-    } else {
-        (lights.attenuated_points(), lights.attenuated_spots())
-    };
-    [
-        lights.directional,
-        lights.plain_points,
-        points,
-        lights.plain_spots,
-        spots,
-    ]
-}
-
-/// The pipeline a frame needs: its loops are those with lights, the
-/// listed ones when it culls (`listed` then holds the lights).
-fn pipeline_key(
-    scene: &Scene,
-    options: &RenderOptions,
-    px: u32,
-    runs: &[Run; 5],
-    listed: Option<&PackedLights>,
-) -> PipelineKey {
-    let listed_pairs = |r: fn(&PackedLights) -> Run| listed.map_or(0, |l| r(l).pairs);
-    let pairs = runs.map(|r| r.pairs).into_iter().chain([
-        listed_pairs(|l| l.ranged_points),
-        listed_pairs(|l| l.ranged_spots),
-    ]);
-    let bits = [
-        LOOP_DIRECTIONAL,
-        LOOP_PLAIN_POINTS,
-        LOOP_POINTS,
-        LOOP_PLAIN_SPOTS,
-        LOOP_SPOTS,
-        LOOP_LISTED_POINTS,
-        LOOP_LISTED_SPOTS,
-    ];
-    let loops = pairs
-        .zip(bits)
-        .filter(|&(p, _)| p > 0)
-        .fold(0, |loops, (_, bit)| loops | bit);
-    PipelineKey {
-        specular_model: match scene.specular_model {
-            SpecularModel::Phong => SPECULAR_PHONG,
-            SpecularModel::Blinn => SPECULAR_BLINN,
-        },
-        pixels_per_invocation: px,
-        loops,
-        aovs: options.aovs,
-    }
-}
-
-/// Which specialisation of `shade.comp` a frame uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-struct PipelineKey {
-    specular_model: u32,
-    pixels_per_invocation: u32,
-    loops: u32,
-    aovs: bool,
 }
 
 /// A shading pipeline and its buffers, reusable across frames.
 pub struct GpuShader {
     // Fields drop in order: buffers and pipelines before the context.
-    pixels: TexelBuffer,
-    lights: TexelBuffer,
-    materials: TexelBuffer,
-    tile_info: TexelBuffer,
-    tile_lights: TexelBuffer,
-    occupied: TexelBuffer,
-    color: Option<DeviceBuffer>,
-    aovs: Option<DeviceBuffer>,
-    partial: Option<DeviceBuffer>,
+    frame: FrameBuffers,
     submit: Submitter,
     /// Made when a frame first needs them.
     pipelines: HashMap<PipelineKey, ComputePipeline>,
@@ -245,103 +163,25 @@ impl Drop for GpuShader {
     }
 }
 
-/// Makes `slot` hold a storage buffer of at least `bytes`, growing it if
-/// needed.
-fn ensure(
-    ctx: &Arc<Context>,
-    slot: &mut Option<DeviceBuffer>,
-    name: &str,
-    bytes: u64,
-    direction: Direction,
-) -> Result<()> {
-    let limit = ctx.info.max_storage_buffer_range;
-    if bytes > limit {
-        return Err(Error::Memory(format!(
-            "{name} needs {} in one storage buffer, more than the device's maxStorageBufferRange of {}",
-            human_bytes(bytes),
-            human_bytes(limit)
-        )));
+/// One band of a frame: rows `y0..y0 + rows`, and per tile its covered
+/// pixels.
+struct Band {
+    y0: u32,
+    rows: u32,
+    covered: Vec<u32>,
+}
+
+impl Band {
+    fn pixels(&self, width: u32) -> std::ops::Range<usize> {
+        let start = self.y0 as usize * width as usize;
+        start..start + self.rows as usize * width as usize
     }
-    if slot.as_ref().is_some_and(|b| b.size() >= bytes) {
-        return Ok(());
-    }
-    *slot = None; // free the old one first
-    let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    *slot = Some(DeviceBuffer::new(
-        ctx,
-        name,
-        bytes.max(64),
-        usage,
-        direction,
-    )?);
-    Ok(())
-}
-
-fn slot<'a>(slot: &'a Option<DeviceBuffer>, name: &str) -> Result<&'a DeviceBuffer> {
-    slot.as_ref()
-        .ok_or_else(|| Error::Internal(format!("{name} was used before it was made")))
-}
-
-fn slot_mut<'a>(slot: &'a mut Option<DeviceBuffer>, name: &str) -> Result<&'a mut DeviceBuffer> {
-    slot.as_mut()
-        .ok_or_else(|| Error::Internal(format!("{name} was used before it was made")))
-}
-
-/// Calls `f` with the index (in the band) of every pixel of the tiles
-/// with no covered pixel.
-fn for_each_empty_tile_pixel(covered: &[u32], width: u32, rows: u32, mut f: impl FnMut(usize)) {
-    let tiles_x = width.div_ceil(TILE);
-    for (t, _) in covered.iter().enumerate().filter(|(_, c)| **c == 0) {
-        let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
-        for y in ty * TILE..((ty + 1) * TILE).min(rows) {
-            for x in tx * TILE..((tx + 1) * TILE).min(width) {
-                f((y * width + x) as usize);
-            }
-        }
-    }
-}
-
-/// The box around every covered pixel's position.
-fn covered_bounds(g: &GBuffer) -> Option<(DVec3, DVec3)> {
-    use rayon::prelude::*;
-    let join = |a: Option<(DVec3, DVec3)>, b: Option<(DVec3, DVec3)>| match (a, b) {
-        (Some((l0, h0)), Some((l1, h1))) => Some((l0.min(l1), h0.max(h1))),
-        (a, b) => a.or(b),
-    };
-    (0..g.pixel_count())
-        .into_par_iter()
-        .with_min_len(1 << 14)
-        .filter(|&i| !g.is_empty_pixel(i))
-        .map(|i| {
-            let p = DVec3::from(g.position[i].map(f64::from));
-            Some((p, p))
-        })
-        .reduce(|| None, join)
-}
-
-fn covered_pixels(g: &GBuffer, start: usize, count: usize) -> u64 {
-    (start..start + count)
-        .filter(|&i| !g.is_empty_pixel(i))
-        .count() as u64
 }
 
 impl GpuShader {
     pub fn new(ctx: &Arc<Context>) -> Result<GpuShader> {
-        let rgba32f = vk::Format::R32G32B32A32_SFLOAT;
         Ok(GpuShader {
-            pixels: TexelBuffer::new("the G-buffer band", rgba32f, TEXEL_BYTES),
-            lights: TexelBuffer::new("the light buffer", rgba32f, TEXEL_BYTES),
-            materials: TexelBuffer::new("the material buffer", rgba32f, TEXEL_BYTES),
-            tile_info: TexelBuffer::new(
-                "the tile lists",
-                vk::Format::R32G32B32A32_UINT,
-                std::mem::size_of::<TileInfo>() as u64,
-            ),
-            tile_lights: TexelBuffer::new("the tile light lists", rgba32f, TEXEL_BYTES),
-            occupied: TexelBuffer::new("the occupied tiles", vk::Format::R32_UINT, 4),
-            color: None,
-            aovs: None,
-            partial: None,
+            frame: FrameBuffers::new(),
             submit: Submitter::new(ctx)?,
             pipelines: HashMap::new(),
             ctx: ctx.clone(),
@@ -354,7 +194,7 @@ impl GpuShader {
 
     /// The pixels an invocation shades on this device by default: 8 on a
     /// CPU device, where they share each light's fetch and the loop's
-    /// overhead (lavapipe: 2.0x over 1 on unculled points), 1 on a GPU,
+    /// overhead (lavapipe: 1.5x over 1 on unculled points), 1 on a GPU,
     /// where more pixels per invocation only add registers.
     pub fn default_pixels_per_invocation(&self) -> u32 {
         if self.ctx.info.device_type == "CPU" {
@@ -389,11 +229,6 @@ impl GpuShader {
     fn pipeline(&mut self, key: PipelineKey) -> Result<&ComputePipeline> {
         if !self.pipelines.contains_key(&key) {
             let push = std::mem::size_of::<ShadeConstants>() as u32;
-            let storage = vk::DescriptorType::STORAGE_BUFFER;
-            let texels = vk::DescriptorType::UNIFORM_TEXEL_BUFFER;
-            let bindings = [
-                texels, texels, texels, storage, storage, texels, texels, storage, texels,
-            ];
             // Specialisation constants 0 to 5 of shade.comp.
             let constants = [
                 key.specular_model,
@@ -403,7 +238,12 @@ impl GpuShader {
                 u32::from(key.aovs),
                 u32::from(key.aovs),
             ];
-            let p = ComputePipeline::new(&self.ctx, shaders::SHADE, &bindings, push, &constants)?;
+            let p = ComputePipeline::new::<bindings::Shade>(
+                &self.ctx,
+                shaders::SHADE,
+                push,
+                &constants,
+            )?;
             self.pipelines.insert(key, p);
         }
         Ok(&self.pipelines[&key])
@@ -414,12 +254,8 @@ impl GpuShader {
     /// CPU driver such as lavapipe still compiles the shader to machine
     /// code at the frame's first dispatch; see `record_warm_up`.)
     pub fn prepare(&mut self, scene: &Scene, options: &RenderOptions) -> Result<()> {
-        let lights = PackedLights::layout_of(&scene.lights);
         let px = self.pixels_per_invocation(options)?;
-        let culled = culls(options.culling, lights.ranged());
-        let runs = every_pixel_runs(&lights, culled);
-        let key = pipeline_key(scene, options, px, &runs, culled.then_some(&lights));
-        self.pipeline(key)?;
+        self.pipeline(FramePlan::key_for(scene, options, px))?;
         Ok(())
     }
 
@@ -444,243 +280,189 @@ impl GpuShader {
     ) -> Result<(Rendered, FrameStats)> {
         // After a timeout the buffers may still be read by the device.
         self.ctx.check_not_stalled()?;
-        let ctx = self.ctx.clone();
-        let (w, h) = (g.width, g.height);
-        let band = self.band_rows(w, h, options);
-        let band_pixels = band as u64 * w as u64;
+        check_inputs(scene, g)?;
         let px = self.pixels_per_invocation(options)?;
+        let mut plan = FramePlan::new(scene, g, options, px);
+        self.pipeline(plan.key)?;
+        self.upload_frame(scene, &plan)?;
+        let band_rows = self.band_rows(g.width, g.height, options);
+        let band_pixels = band_rows as u64 * g.width as u64;
+        self.frame
+            .size_outputs(&self.ctx, band_pixels, options.aovs)?;
 
-        // Per-frame data.
-        let groups = kind_groups(&scene.lights);
-        let lights = PackedLights::from_groups(&groups);
-        self.lights.fill(&ctx, &lights.texels)?;
-        let materials: Vec<GpuMaterial> = scene
-            .materials
-            .iter()
-            .map(|m| GpuMaterial::pack(m, scene.ambient))
-            .collect();
-        self.materials.fill(&ctx, &materials)?;
-
-        let ranged = lights.ranged();
-        let bounds = if ranged > 0 && options.culling != Culling::Off {
-            covered_bounds(g)
-        } else {
-            None
+        let mut image = Rendered {
+            width: g.width,
+            height: g.height,
+            rgba: vec![[0.0; 4]; g.pixel_count()],
+            aovs: None,
         };
-        let culled = bounds.is_some() && culls(options.culling, ranged);
-        let mut stats = FrameStats {
-            culled,
-            pixels_per_invocation: px,
-            ..FrameStats::default()
-        };
-        let started = Instant::now();
-        let grid = match bounds {
-            Some((lo, hi)) if culled => {
-                let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
-                LightGrid::build(&ranged, lo, hi)
-            }
-            _ => LightGrid::default(),
-        };
-        stats.cull_time_ns += started.elapsed().as_nanos() as u64;
-
-        let mut push = ShadeConstants::for_scene(scene, w);
-        let runs = every_pixel_runs(&lights, culled);
-        [
-            (push.directional_texel, push.directional_pairs),
-            (push.plain_point_texel, push.plain_point_pairs),
-            (push.point_texel, push.point_pairs),
-            (push.plain_spot_texel, push.plain_spot_pairs),
-            (push.spot_texel, push.spot_pairs),
-        ] = runs.map(|run| (run.texel, run.pairs));
-        let every_pixel_lights: u32 = runs.iter().map(|r| r.lights).sum();
-        let every_pixel_pairs: u32 = runs.iter().map(|r| r.pairs).sum();
-        let key = pipeline_key(scene, options, px, &runs, culled.then_some(&lights));
-        self.pipeline(key)?;
-
-        // Per-band buffers.
-        ensure(
-            &ctx,
-            &mut self.color,
-            "the colour band",
-            band_pixels * std::mem::size_of::<[f32; 4]>() as u64,
-            Direction::Download,
-        )?;
-        let aov_bytes =
-            std::mem::size_of::<GpuAov>() as u64 * if options.aovs { band_pixels } else { 1 };
-        ensure(
-            &ctx,
-            &mut self.aovs,
-            "the AOV band",
-            aov_bytes,
-            Direction::Download,
-        )?;
-        // Unculled, the shader reads no list, but the bindings need targets.
-        if !culled {
-            self.tile_info.fill(&ctx, &[TileInfo::default()])?;
-            self.tile_lights.fill(&ctx, &[[0.0f32; 4]])?;
-        }
-        // Lights the tiles' own lists may hold: at most three texels each,
-        // in one texel buffer that may also hold the list of every ranged
-        // light.
-        let list_capacity = options
-            .max_list_entries
-            .unwrap_or(u64::MAX)
-            .min((ctx.info.max_texel_buffer_elements / 3).saturating_sub(ranged as u64 + 2));
-
-        let n = g.pixel_count();
-        let mut rgba = vec![[0.0f32; 4]; n];
-        let mut aov_out = options.aovs.then(|| vec![GpuAov::zeroed(); n]);
-        let mut y0 = 0u32;
-        // Whether the frame's lights and materials were copied to the device.
-        let mut uploaded = false;
-        while y0 < h {
+        let mut aovs = options
+            .aovs
+            .then(|| vec![GpuAov::zeroed(); g.pixel_count()]);
+        let mut stats = plan.stats;
+        let mut y0 = 0;
+        while y0 < g.height {
             crate::cancel::check()?;
-            let rows = band.min(h - y0);
-            let start = y0 as usize * w as usize;
-            let count = rows as usize * w as usize;
-            let texels = self.pixels.reserve(&ctx, 2 * count as u64)?;
-            GpuPixel::pack_into(g, start, bytemuck::cast_slice_mut(texels));
-            push.rows = rows;
-            push.tiles_x = w.div_ceil(TILE);
-
-            let mut sequence = every_pixel_pairs;
-            let covered = if culled {
-                let started = Instant::now();
-                let lists = TileLists::build(&grid, &lights, g, y0, rows, list_capacity);
-                self.tile_info.fill(&ctx, &lists.tiles)?;
-                let texels = self.tile_lights.reserve(&ctx, lists.texel_count() as u64)?;
-                lists.write_texels(&lights, bytemuck::cast_slice_mut(texels));
-                stats.cull_time_ns += started.elapsed().as_nanos() as u64;
-                sequence += lists.longest_pairs;
-                let covered: u64 = lists.covered.iter().map(|&c| c as u64).sum();
-                stats.light_evaluations +=
-                    lists.listed_evaluations + covered * every_pixel_lights as u64;
-                stats.fallback_tiles += lists.fallback_tiles;
-                lists.covered
-            } else {
-                let covered = covered_per_tile(g, y0, rows);
-                let sum: u64 = covered.iter().map(|&c| c as u64).sum();
-                stats.light_evaluations += sum * scene.lights.len() as u64;
-                covered
-            };
-            // Only tiles with a covered pixel are shaded; the rest is
-            // background, filled here.
-            let occupied: Vec<u32> = (0..covered.len() as u32)
-                .filter(|&t| covered[t as usize] > 0)
-                .collect();
-            self.occupied.fill(&ctx, &occupied)?;
-            push.tile_count = occupied.len() as u32;
-            push.tile_stride = push.tile_count.div_ceil(INTERLEAVE);
-            let windows = sequence.div_ceil(PAIRS_PER_DISPATCH).max(1);
-            let sums_bytes =
-                std::mem::size_of::<GpuSums>() as u64 * if windows > 1 { count as u64 } else { 1 };
-            ensure(
-                &ctx,
-                &mut self.partial,
-                "the partial sums",
-                sums_bytes,
-                Direction::DeviceOnly,
-            )?;
-
-            if !occupied.is_empty() {
-                self.bind(key)?;
-                let s = &self.submit;
-                s.begin()?;
-                let (d, cmd) = (&ctx.device, s.cmd);
-                let mut staged = self.pixels.record_copy(d, cmd);
-                staged |= self.occupied.record_copy(d, cmd);
-                if !uploaded {
-                    staged |= self.lights.record_copy(d, cmd);
-                    staged |= self.materials.record_copy(d, cmd);
-                }
-                if culled || !uploaded {
-                    staged |= self.tile_info.record_copy(d, cmd);
-                    staged |= self.tile_lights.record_copy(d, cmd);
-                }
-                uploaded = true;
-                if staged {
-                    s.barrier(
-                        vk::PipelineStageFlags::TRANSFER,
-                        vk::AccessFlags::TRANSFER_WRITE,
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::AccessFlags::SHADER_READ,
-                    );
-                }
-                self.record_warm_up(key);
-                s.timestamp(0);
-                self.record_shade(key, &mut push, sequence, windows)?;
-                s.timestamp(1);
-                self.record_output(count as u64, options.aovs)?;
-                stats.device_time_ns +=
-                    s.submit_and_wait("the shading dispatch", options.timeout, 2)?[0];
-            }
-            stats.bands += 1;
-
-            let cb = slot_mut(&mut self.color, "the colour band")?;
-            let colors: &[[f32; 4]] = bytemuck::cast_slice(&cb.host_bytes()[..count * 16]);
-            let band_rgba = &mut rgba[start..start + count];
-            band_rgba.copy_from_slice(colors);
-            let background = [
-                scene.background.x as f32,
-                scene.background.y as f32,
-                scene.background.z as f32,
-                0.0,
-            ];
-            let mut band_aovs = match aov_out.as_mut() {
-                Some(out) => {
-                    let ab = slot_mut(&mut self.aovs, "the AOV band")?;
-                    let bytes = count * std::mem::size_of::<GpuAov>();
-                    let band = &mut out[start..start + count];
-                    band.copy_from_slice(bytemuck::cast_slice(&ab.host_bytes()[..bytes]));
-                    Some(band)
-                }
-                None => None,
-            };
-            for_each_empty_tile_pixel(&covered, w, rows, |i| {
-                band_rgba[i] = background;
-                if let Some(a) = band_aovs.as_mut() {
-                    a[i] = GpuAov::zeroed();
-                }
-            });
+            let rows = band_rows.min(g.height - y0);
+            let band = self.shade_band(g, &mut plan, options, y0, rows, &mut stats)?;
+            self.read_band(scene, g, &band, &mut image.rgba, aovs.as_deref_mut())?;
             y0 += rows;
         }
-        ctx.check_validation()?;
+        self.ctx.check_validation()?;
 
-        stats.effective_evaluations = covered_pixels(g, 0, n) * scene.lights.len() as u64;
-        let aovs = aov_out.map(|a| Aovs {
+        let covered = (0..g.pixel_count())
+            .filter(|&i| !g.is_empty_pixel(i))
+            .count() as u64;
+        stats.effective_evaluations = covered * scene.lights.len() as u64;
+        image.aovs = aovs.map(|a| Aovs {
             ambient: a.iter().map(|p| p.ambient).collect(),
             diffuse: a.iter().map(|p| p.diffuse).collect(),
             specular: a.iter().map(|p| p.specular).collect(),
             lightcount: a.iter().map(|p| p.lightcount).collect(),
         });
-        Ok((
-            Rendered {
-                width: w,
-                height: h,
-                rgba,
-                aovs,
-            },
-            stats,
-        ))
+        Ok((image, stats))
     }
 
-    /// Points the pipeline's bindings at this band's buffers.
-    fn bind(&self, key: PipelineKey) -> Result<()> {
-        let storage = |b: &Option<DeviceBuffer>, name: &str| -> Result<Binding> {
-            let b = slot(b, name)?;
-            Ok(Binding::Storage(b.device.raw, b.size()))
+    /// Fills the frame's light and material buffers (copied to the device
+    /// with the first band), and placeholders for lists it will not use.
+    fn upload_frame(&mut self, scene: &Scene, plan: &FramePlan) -> Result<()> {
+        let ctx = &self.ctx;
+        self.frame.lights.fill(ctx, &plan.lights.texels)?;
+        let materials: Vec<GpuMaterial> = scene
+            .materials
+            .iter()
+            .map(|m| GpuMaterial::pack(m, scene.ambient))
+            .collect();
+        self.frame.materials.fill(ctx, &materials)?;
+        if plan.grid.is_none() {
+            self.frame.no_lists(ctx)?;
+        }
+        Ok(())
+    }
+
+    /// Shades rows `y0..y0 + rows`: packs the band's G-buffer, builds its
+    /// lists when the frame culls, and shades its tiles with a covered
+    /// pixel in one submission.
+    fn shade_band(
+        &mut self,
+        g: &GBuffer,
+        plan: &mut FramePlan,
+        options: &RenderOptions,
+        y0: u32,
+        rows: u32,
+        stats: &mut FrameStats,
+    ) -> Result<Band> {
+        let ctx = self.ctx.clone();
+        let pixels = rows as u64 * g.width as u64;
+        let texels = self.frame.pixels.reserve(&ctx, 2 * pixels)?;
+        GpuPixel::pack_into(g, (y0 * g.width) as usize, bytemuck::cast_slice_mut(texels));
+
+        // Lights the tiles' own lists may hold: at most three texels each,
+        // in one texel buffer that may also hold the list of every ranged
+        // light.
+        let list_capacity = options.max_list_entries.unwrap_or(u64::MAX).min(
+            (ctx.info.max_texel_buffer_elements / 3)
+                .saturating_sub(plan.lights.ranged() as u64 + 2),
+        );
+        let mut sequence = plan.every_pixel_pairs;
+        let covered = match &plan.grid {
+            Some(grid) => {
+                let started = Instant::now();
+                let lists = TileLists::build(grid, &plan.lights, g, y0, rows, list_capacity);
+                self.frame.tile_info.fill(&ctx, &lists.tiles)?;
+                let texels = self
+                    .frame
+                    .tile_lights
+                    .reserve(&ctx, lists.texel_count() as u64)?;
+                lists.write_texels(&plan.lights, bytemuck::cast_slice_mut(texels));
+                stats.cull_time_ns += started.elapsed().as_nanos() as u64;
+                sequence += lists.longest_pairs;
+                let covered: u64 = lists.covered.iter().map(|&c| c as u64).sum();
+                stats.light_evaluations +=
+                    lists.listed_evaluations + covered * plan.every_pixel_lights as u64;
+                stats.fallback_tiles += lists.fallback_tiles;
+                lists.covered
+            }
+            None => {
+                let covered = covered_per_tile(g, y0, rows);
+                let sum: u64 = covered.iter().map(|&c| c as u64).sum();
+                stats.light_evaluations += sum * plan.every_pixel_lights as u64;
+                covered
+            }
         };
-        self.pipelines[&key].bind(&[
-            Binding::Texels(self.pixels.view()?),
-            Binding::Texels(self.lights.view()?),
-            Binding::Texels(self.materials.view()?),
-            storage(&self.color, "the colour band")?,
-            storage(&self.aovs, "the AOV band")?,
-            Binding::Texels(self.tile_info.view()?),
-            Binding::Texels(self.tile_lights.view()?),
-            storage(&self.partial, "the partial sums")?,
-            Binding::Texels(self.occupied.view()?),
-        ]);
+        // Only tiles with a covered pixel are shaded; `read_band` fills
+        // the rest with the background.
+        let occupied: Vec<u32> = (0..covered.len() as u32)
+            .filter(|&t| covered[t as usize] > 0)
+            .collect();
+        self.frame.occupied.fill(&ctx, &occupied)?;
+        let windows = sequence.div_ceil(PAIRS_PER_DISPATCH).max(1);
+        self.frame.size_partial(&ctx, pixels, windows)?;
+        stats.bands += 1;
+        if occupied.is_empty() {
+            return Ok(Band { y0, rows, covered });
+        }
+
+        let push = &mut plan.push;
+        push.rows = rows;
+        push.tiles_x = g.width.div_ceil(TILE);
+        push.tile_count = occupied.len() as u32;
+        push.tile_stride = push.tile_count.div_ceil(INTERLEAVE);
+        self.pipelines[&plan.key].bind(&self.frame.bindings()?)?;
+        let s = &self.submit;
+        s.begin()?;
+        let first = !plan.uploaded;
+        plan.uploaded = true;
+        let lists = plan.grid.is_some() || first;
+        if self.frame.record_uploads(&ctx.device, s.cmd, first, lists) {
+            s.barrier(
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::AccessFlags::SHADER_READ,
+            );
+        }
+        self.record_warm_up(plan.key);
+        s.timestamp(0);
+        self.record_shade(plan.key, push, sequence, windows);
+        s.timestamp(1);
+        for (buffer, bytes) in self.frame.outputs(pixels, options.aovs)? {
+            self.record_download(buffer, bytes);
+        }
+        stats.device_time_ns += s.submit_and_wait("the shading dispatch", options.timeout, 2)?[0];
+        Ok(Band { y0, rows, covered })
+    }
+
+    /// Copies a shaded band's colour (and AOVs) into the frame's, and fills
+    /// its empty tiles with the background.
+    fn read_band(
+        &mut self,
+        scene: &Scene,
+        g: &GBuffer,
+        band: &Band,
+        rgba: &mut [[f32; 4]],
+        aovs: Option<&mut [GpuAov]>,
+    ) -> Result<()> {
+        let range = band.pixels(g.width);
+        let count = range.len();
+        let band_rgba = &mut rgba[range.clone()];
+        band_rgba.copy_from_slice(self.frame.color(count)?);
+        let mut band_aovs = match aovs {
+            Some(out) => {
+                let band = &mut out[range];
+                band.copy_from_slice(self.frame.aovs(count)?);
+                Some(band)
+            }
+            None => None,
+        };
+        let bg = scene.background.as_vec3();
+        let background = [bg.x, bg.y, bg.z, 0.0];
+        for_each_empty_tile_pixel(&band.covered, g.width, band.rows, |i| {
+            band_rgba[i] = background;
+            if let Some(a) = band_aovs.as_mut() {
+                a[i] = GpuAov::zeroed();
+            }
+        });
         Ok(())
     }
 
@@ -703,7 +485,7 @@ impl GpuShader {
         push: &mut ShadeConstants,
         sequence: u32,
         windows: u32,
-    ) -> Result<()> {
+    ) {
         let pipeline = &self.pipelines[&key];
         let groups = [push.tile_stride * INTERLEAVE, 1, 1];
         let base_flags = push.flags & !(FLAG_FIRST_WINDOW | FLAG_LAST_WINDOW);
@@ -729,23 +511,20 @@ impl GpuShader {
             pipeline.record_dispatch(self.submit.cmd, bytemuck::bytes_of(&*push), groups);
         }
         push.flags = base_flags;
-        Ok(())
     }
 
-    /// Makes shader writes to `buffers` (their first `bytes`) visible to
-    /// the host, through their staging copies where they have them.
-    fn record_download(&self, buffers: &[&DeviceBuffer], bytes: u64) {
+    /// Makes shader writes to `buffer` (its first `bytes`) visible to the
+    /// host, through its staging copy where it has one.
+    fn record_download(&self, buffer: &DeviceBuffer, bytes: u64) {
         let s = &self.submit;
-        if buffers.iter().any(|b| b.is_staged()) {
+        if buffer.is_staged() {
             s.barrier(
                 vk::PipelineStageFlags::COMPUTE_SHADER,
                 vk::AccessFlags::SHADER_WRITE,
                 vk::PipelineStageFlags::TRANSFER,
                 vk::AccessFlags::TRANSFER_READ,
             );
-            for b in buffers {
-                b.record_copy(&self.ctx.device, s.cmd, bytes);
-            }
+            buffer.record_copy(&self.ctx.device, s.cmd, bytes);
             s.barrier(
                 vk::PipelineStageFlags::TRANSFER,
                 vk::AccessFlags::TRANSFER_WRITE,
@@ -761,16 +540,32 @@ impl GpuShader {
             );
         }
     }
+}
 
-    /// The band's colour (and AOVs) back to the host.
-    fn record_output(&self, pixels: u64, aovs: bool) -> Result<()> {
-        let color = slot(&self.color, "the colour band")?;
-        self.record_download(&[color], pixels * 16);
-        if aovs {
-            // Same barriers again are harmless; the copy is what matters.
-            let a = slot(&self.aovs, "the AOV band")?;
-            self.record_download(&[a], pixels * std::mem::size_of::<GpuAov>() as u64);
+/// What the shader relies on, checked: at least one material, G-buffer
+/// arrays of `width × height`, finite values, and a material for every
+/// covered pixel.
+fn check_inputs(scene: &Scene, g: &GBuffer) -> Result<()> {
+    if scene.materials.is_empty() {
+        return Err(Error::input(
+            &scene.label,
+            "materials",
+            "at least one material is needed",
+        ));
+    }
+    g.check("the G-buffer", scene.materials.len())
+}
+
+/// Calls `f` with the index (in the band) of every pixel of the tiles
+/// with no covered pixel.
+fn for_each_empty_tile_pixel(covered: &[u32], width: u32, rows: u32, mut f: impl FnMut(usize)) {
+    let tiles_x = width.div_ceil(TILE);
+    for (t, _) in covered.iter().enumerate().filter(|(_, c)| **c == 0) {
+        let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
+        for y in ty * TILE..((ty + 1) * TILE).min(rows) {
+            for x in tx * TILE..((tx + 1) * TILE).min(width) {
+                f((y * width + x) as usize);
+            }
         }
-        Ok(())
     }
 }

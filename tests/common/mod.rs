@@ -23,6 +23,7 @@ pub fn gpu() -> &'static Mutex<GpuShader> {
             device: std::env::var("VKSHADE_DEVICE").ok(),
             validation: true,
             force_staging: false,
+            ..ContextOptions::default()
         };
         let ctx: Arc<Context> =
             Context::new(&options).expect("a Vulkan device with the validation layer");
@@ -44,7 +45,8 @@ pub fn render_gpu_stats(
     assert_eq!(
         shader.context().validation_messages(),
         0,
-        "validation messages were reported"
+        "validation messages were reported: {:#?}",
+        shader.context().validation_log()
     );
     result
 }

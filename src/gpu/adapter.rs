@@ -1,0 +1,168 @@
+//! The physical devices: what each offers, and which one to use.
+
+use ash::vk;
+
+use super::instance::{Instance, no_device_message};
+use crate::error::{Error, Result};
+
+/// What `vkshade devices` shows about one physical device.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DeviceInfo {
+    pub index: usize,
+    pub name: String,
+    pub device_type: String,
+    pub api_version: String,
+    pub driver: String,
+    pub max_storage_buffer_range: u64,
+    pub max_texel_buffer_elements: u64,
+    pub max_compute_shared_memory: u32,
+    pub max_compute_workgroup_invocations: u32,
+    pub max_compute_workgroup_count: [u32; 3],
+    pub subgroup_size: u32,
+    pub timestamp_period_ns: f32,
+    /// The largest device-local heap, in bytes.
+    pub device_local_heap: u64,
+    /// Whether vkshade can use it (Vulkan 1.2 and a compute queue).
+    pub usable: bool,
+    /// Preference when no device is named: lower is better.
+    #[serde(skip)]
+    rank: u32,
+}
+
+fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> DeviceInfo {
+    let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default()
+        .push_next(&mut subgroup)
+        .push_next(&mut driver);
+    // SAFETY: `pd` came from this instance; the chained structs live on the stack.
+    unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
+    let p = props2.properties;
+    // SAFETY: as above.
+    let memory = unsafe { instance.get_physical_device_memory_properties(pd) };
+    // SAFETY: as above.
+    let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+    let heap = memory.memory_heaps[..memory.memory_heap_count as usize]
+        .iter()
+        .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+        .map(|h| h.size)
+        .max()
+        .unwrap_or(0);
+    let (device_type, rank) = match p.device_type {
+        vk::PhysicalDeviceType::DISCRETE_GPU => ("discrete GPU", 0),
+        vk::PhysicalDeviceType::INTEGRATED_GPU => ("integrated GPU", 1),
+        vk::PhysicalDeviceType::VIRTUAL_GPU => ("virtual GPU", 2),
+        vk::PhysicalDeviceType::CPU => ("CPU", 3),
+        _ => ("other", 4),
+    };
+    let v = p.api_version;
+    let usable = v >= vk::API_VERSION_1_2
+        && families
+            .iter()
+            .any(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE));
+    DeviceInfo {
+        index,
+        name: p
+            .device_name_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        device_type: device_type.into(),
+        api_version: format!(
+            "{}.{}.{}",
+            vk::api_version_major(v),
+            vk::api_version_minor(v),
+            vk::api_version_patch(v)
+        ),
+        driver: driver
+            .driver_info_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        max_storage_buffer_range: p.limits.max_storage_buffer_range as u64,
+        max_texel_buffer_elements: p.limits.max_texel_buffer_elements as u64,
+        max_compute_shared_memory: p.limits.max_compute_shared_memory_size,
+        max_compute_workgroup_invocations: p.limits.max_compute_work_group_invocations,
+        max_compute_workgroup_count: p.limits.max_compute_work_group_count,
+        subgroup_size: subgroup.subgroup_size,
+        timestamp_period_ns: p.limits.timestamp_period,
+        device_local_heap: heap,
+        usable,
+        rank,
+    }
+}
+
+pub(super) fn enumerate(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, DeviceInfo)>> {
+    // SAFETY: plain enumeration on a live instance.
+    let pds = unsafe { instance.enumerate_physical_devices() }.map_err(|e| match e {
+        vk::Result::ERROR_INITIALIZATION_FAILED => Error::NoVulkan(no_device_message()),
+        other => Error::vk("vkEnumeratePhysicalDevices")(other),
+    })?;
+    Ok(pds
+        .into_iter()
+        .enumerate()
+        .map(|(i, pd)| (pd, describe(instance, i, pd)))
+        .collect())
+}
+
+/// The device `selector` picks, or by default the most capable kind:
+/// discrete, then integrated, then virtual GPUs, then CPUs.
+pub fn choose_device(devices: &[DeviceInfo], selector: Option<&str>) -> Result<usize> {
+    let usable: Vec<&DeviceInfo> = devices.iter().filter(|d| d.usable).collect();
+    if usable.is_empty() {
+        return Err(Error::NoVulkan(if devices.is_empty() {
+            no_device_message()
+        } else {
+            "no Vulkan 1.2 device with a compute queue was found; update the driver \
+             (mesa-vulkan-drivers for lavapipe), or use --backend cpu"
+                .into()
+        }));
+    }
+    let names = || {
+        devices
+            .iter()
+            .map(|d| format!("{}: {}", d.index, d.name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match selector {
+        None => Ok(usable
+            .iter()
+            .min_by_key(|d| (d.rank, d.index))
+            .unwrap()
+            .index),
+        Some(sel) => {
+            if let Ok(i) = sel.parse::<usize>() {
+                return match devices.get(i) {
+                    Some(d) if d.usable => Ok(i),
+                    Some(d) => Err(Error::NoVulkan(format!(
+                        "device {i} ({}) is not usable: vkshade needs Vulkan 1.2",
+                        d.name
+                    ))),
+                    None => Err(Error::NoVulkan(format!(
+                        "there is no device {i}; the devices are {}",
+                        names()
+                    ))),
+                };
+            }
+            let want = sel.to_lowercase();
+            usable
+                .iter()
+                .find(|d| d.name.to_lowercase().contains(&want))
+                .map(|d| d.index)
+                .ok_or_else(|| {
+                    Error::NoVulkan(format!(
+                        "no device matches {sel:?}; the devices are {}",
+                        names()
+                    ))
+                })
+        }
+    }
+}
+
+/// Lists the Vulkan devices without opening any.
+pub fn list_devices() -> Result<Vec<DeviceInfo>> {
+    let instance = Instance::new(false, None)?;
+    Ok(enumerate(&instance.raw)?
+        .into_iter()
+        .map(|(_, d)| d)
+        .collect())
+}

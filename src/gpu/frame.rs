@@ -1,0 +1,136 @@
+//! The buffers a frame is shaded with: the frame's lights and materials,
+//! and one band's G-buffer, tile lists, occupied tiles, colour, AOVs and
+//! partial sums. They are kept between frames and grow when a frame needs
+//! more. Sizes come from the GPU structs, and every buffer the shader reads
+//! as texels owns its view ([`TexelBuffer`]).
+
+use std::sync::Arc;
+
+use ash::vk;
+use bytemuck::Zeroable;
+
+use super::bindings::{self, Binding};
+use super::buffer::{DeviceBuffer, Direction, StorageBuffer, TexelBuffer};
+use super::context::Context;
+use super::types::{GpuAov, GpuSums, TEXEL_BYTES, Texel, TileInfo};
+use crate::error::Result;
+
+/// A colour texel: RGBA in f32.
+const COLOR_BYTES: u64 = std::mem::size_of::<[f32; 4]>() as u64;
+const AOV_BYTES: u64 = std::mem::size_of::<GpuAov>() as u64;
+
+pub(super) struct FrameBuffers {
+    pub pixels: TexelBuffer,
+    pub lights: TexelBuffer,
+    pub materials: TexelBuffer,
+    pub tile_info: TexelBuffer,
+    pub tile_lights: TexelBuffer,
+    pub occupied: TexelBuffer,
+    color: StorageBuffer,
+    aovs: StorageBuffer,
+    partial: StorageBuffer,
+}
+
+impl FrameBuffers {
+    pub fn new() -> FrameBuffers {
+        let rgba32f = vk::Format::R32G32B32A32_SFLOAT;
+        FrameBuffers {
+            pixels: TexelBuffer::new("the G-buffer band", rgba32f, TEXEL_BYTES),
+            lights: TexelBuffer::new("the light buffer", rgba32f, TEXEL_BYTES),
+            materials: TexelBuffer::new("the material buffer", rgba32f, TEXEL_BYTES),
+            tile_info: TexelBuffer::new(
+                "the tile lists",
+                vk::Format::R32G32B32A32_UINT,
+                std::mem::size_of::<TileInfo>() as u64,
+            ),
+            tile_lights: TexelBuffer::new("the tile light lists", rgba32f, TEXEL_BYTES),
+            occupied: TexelBuffer::new("the occupied tiles", vk::Format::R32_UINT, 4),
+            color: StorageBuffer::new("the colour band", Direction::Download),
+            aovs: StorageBuffer::new("the AOV band", Direction::Download),
+            partial: StorageBuffer::new("the partial sums", Direction::DeviceOnly),
+        }
+    }
+
+    /// Sizes the output buffers for bands of `band_pixels`; without `aovs`,
+    /// the AOV buffer stays a placeholder.
+    pub fn size_outputs(&mut self, ctx: &Arc<Context>, band_pixels: u64, aovs: bool) -> Result<()> {
+        self.color.ensure(ctx, band_pixels * COLOR_BYTES)?;
+        let aov_pixels = if aovs { band_pixels } else { 1 };
+        self.aovs.ensure(ctx, aov_pixels * AOV_BYTES)
+    }
+
+    /// Sizes the partial sums for a band of `pixels` shaded in `windows`
+    /// dispatches (one needs none: a placeholder then).
+    pub fn size_partial(&mut self, ctx: &Arc<Context>, pixels: u64, windows: u32) -> Result<()> {
+        let sums = if windows > 1 { pixels } else { 1 };
+        self.partial
+            .ensure(ctx, sums * std::mem::size_of::<GpuSums>() as u64)
+    }
+
+    /// Placeholder lists for a frame that does not cull: the shader reads
+    /// none, but the bindings need targets.
+    pub fn no_lists(&mut self, ctx: &Arc<Context>) -> Result<()> {
+        self.tile_info.fill(ctx, &[TileInfo::zeroed()])?;
+        self.tile_lights.fill(ctx, &[Texel::default()])
+    }
+
+    /// The shading pipeline's bindings, to these buffers.
+    pub fn bindings(&self) -> Result<bindings::Shade> {
+        Ok(bindings::Shade {
+            pixel_texels: Binding::texels(&self.pixels)?,
+            light_texels: Binding::texels(&self.lights)?,
+            material_texels: Binding::texels(&self.materials)?,
+            color: Binding::storage(self.color.get()?),
+            aovs: Binding::storage(self.aovs.get()?),
+            tile_info: Binding::texels(&self.tile_info)?,
+            tile_lights: Binding::texels(&self.tile_lights)?,
+            partial: Binding::storage(self.partial.get()?),
+            occupied_tiles: Binding::texels(&self.occupied)?,
+        })
+    }
+
+    /// Records the staging copies of what the host wrote for this band
+    /// (and, with `frame`, for the frame: lights, materials) where the
+    /// device's memory is not the host's; returns whether it recorded any.
+    pub fn record_uploads(
+        &self,
+        device: &ash::Device,
+        cmd: vk::CommandBuffer,
+        frame: bool,
+        lists: bool,
+    ) -> bool {
+        let mut staged = self.pixels.record_copy(device, cmd);
+        staged |= self.occupied.record_copy(device, cmd);
+        if frame {
+            staged |= self.lights.record_copy(device, cmd);
+            staged |= self.materials.record_copy(device, cmd);
+        }
+        if lists {
+            staged |= self.tile_info.record_copy(device, cmd);
+            staged |= self.tile_lights.record_copy(device, cmd);
+        }
+        staged
+    }
+
+    /// The output buffers a band's results come back through, with the
+    /// bytes of `pixels` of each.
+    pub fn outputs(&self, pixels: u64, aovs: bool) -> Result<Vec<(&DeviceBuffer, u64)>> {
+        let mut out = vec![(self.color.get()?, pixels * COLOR_BYTES)];
+        if aovs {
+            out.push((self.aovs.get()?, pixels * AOV_BYTES));
+        }
+        Ok(out)
+    }
+
+    /// A band's colour, `pixels` of it, as the device left it.
+    pub fn color(&mut self, pixels: usize) -> Result<&[[f32; 4]]> {
+        let bytes = &self.color.get_mut()?.host_bytes()[..pixels * COLOR_BYTES as usize];
+        Ok(bytemuck::cast_slice(bytes))
+    }
+
+    /// A band's AOVs, `pixels` of them.
+    pub fn aovs(&mut self, pixels: usize) -> Result<&[GpuAov]> {
+        let bytes = &self.aovs.get_mut()?.host_bytes()[..pixels * AOV_BYTES as usize];
+        Ok(bytemuck::cast_slice(bytes))
+    }
+}
