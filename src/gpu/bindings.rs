@@ -128,35 +128,14 @@ mod tests {
     /// Each binding of set 0 in a shader's debug SPIR-V: its number, its
     /// name (a variable's, or its block's one member's) and its kind.
     fn bindings_of(spirv: &[u8]) -> Vec<(u32, String, Kind)> {
-        const OP_NAME: u32 = 5;
-        const OP_MEMBER_NAME: u32 = 6;
-        const OP_TYPE_IMAGE: u32 = 25;
-        const OP_TYPE_SAMPLED_IMAGE: u32 = 27;
-        const OP_TYPE_STRUCT: u32 = 30;
-        const OP_TYPE_POINTER: u32 = 32;
-        const OP_VARIABLE: u32 = 59;
-        const OP_DECORATE: u32 = 71;
-        const DECORATION_BINDING: u32 = 33;
-        let words: Vec<u32> = spirv
-            .chunks_exact(4)
-            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-            .collect();
-        assert_eq!(words[0], 0x0723_0203, "SPIR-V magic");
-        let string = |ws: &[u32]| {
-            let bytes: Vec<u8> = ws.iter().flat_map(|w| w.to_le_bytes()).collect();
-            let end = bytes.iter().position(|&b| b == 0).unwrap_or(bytes.len());
-            String::from_utf8_lossy(&bytes[..end]).into_owned()
-        };
+        use crate::gpu::spirv::*;
         let mut names = HashMap::new();
         let mut first_member = HashMap::new();
         let mut binding = HashMap::new();
         let mut pointee = HashMap::new();
         let mut var_type = HashMap::new();
         let mut kinds = HashMap::new();
-        let mut at = 5;
-        while at < words.len() {
-            let (count, op) = ((words[at] >> 16) as usize, words[at] & 0xffff);
-            let ins = &words[at + 1..at + count];
+        for (op, ins) in instructions(spirv) {
             match op {
                 OP_NAME => {
                     names.insert(ins[0], string(&ins[1..]));
@@ -176,15 +155,11 @@ mod tests {
                 OP_TYPE_STRUCT => {
                     kinds.insert(ins[0], Kind::Storage);
                 }
-                OP_TYPE_IMAGE => {
-                    kinds.insert(ins[0], Kind::Texels);
-                }
-                OP_TYPE_SAMPLED_IMAGE => {
+                OP_TYPE_IMAGE | OP_TYPE_SAMPLED_IMAGE => {
                     kinds.insert(ins[0], Kind::Texels);
                 }
                 _ => {}
             }
-            at += count.max(1);
         }
         let mut out: Vec<(u32, String, Kind)> = binding
             .iter()

@@ -22,6 +22,8 @@ mod plan;
 mod roofline;
 mod shade;
 mod shaders;
+#[cfg(test)]
+mod spirv;
 mod submit;
 pub mod types;
 

@@ -665,33 +665,12 @@ mod tests {
         strides: HashMap<String, u32>,
     }
 
-    fn string(words: &[u32]) -> String {
-        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-        let end = bytes.iter().position(|&b| b == 0).unwrap_or(bytes.len());
-        String::from_utf8_lossy(&bytes[..end]).into_owned()
-    }
-
     fn reflect() -> Layout {
-        const OP_NAME: u32 = 5;
-        const OP_MEMBER_NAME: u32 = 6;
-        const OP_TYPE_RUNTIME_ARRAY: u32 = 29;
-        const OP_DECORATE: u32 = 71;
-        const OP_MEMBER_DECORATE: u32 = 72;
-        const DECORATION_ARRAY_STRIDE: u32 = 6;
-        const DECORATION_OFFSET: u32 = 35;
-
-        let words: Vec<u32> = SPIRV
-            .chunks_exact(4)
-            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-            .collect();
-        assert_eq!(words[0], 0x0723_0203, "SPIR-V magic");
+        use crate::gpu::spirv::*;
         let (mut names, mut member_names, mut offsets) =
             (HashMap::new(), HashMap::new(), HashMap::new());
         let (mut strides, mut arrays) = (HashMap::new(), HashMap::new());
-        let mut at = 5;
-        while at < words.len() {
-            let (count, op) = ((words[at] >> 16) as usize, words[at] & 0xffff);
-            let ins = &words[at + 1..at + count];
+        for (op, ins) in instructions(SPIRV) {
             match op {
                 OP_NAME => {
                     names.insert(ins[0], string(&ins[1..]));
@@ -710,7 +689,6 @@ mod tests {
                 }
                 _ => {}
             }
-            at += count.max(1);
         }
         let mut layout = Layout::default();
         for ((ty, member), offset) in offsets {
