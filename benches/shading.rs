@@ -1,12 +1,12 @@
 //! `cargo bench`: the shading dispatch, the culling pass, the CPU oracle
-//! and EXR writing, on the benchmark scenes of `vkshade::bench`.
+//! and EXR writing, on the benchmark scenes of `vkshade::bench_scenes`.
 //!
 //! Criterion measures wall time around each call; the GPU cases also
 //! print the device time from timestamp queries. Sizes are small so a
 //! full run stays within minutes on lavapipe.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use vkshade::bench::{BenchCase, BenchKind};
+use vkshade::bench_scenes::{BenchCase, BenchKind};
 use vkshade::gpu::types::PackedLights;
 use vkshade::gpu::{
     Context, ContextOptions, Culling, GpuShader, LightGrid, RenderOptions, TileLists,

@@ -1,36 +1,26 @@
-//! Stopping cleanly on SIGINT and SIGTERM.
+//! Stopping long work cleanly.
 //!
-//! Three pieces, each usable alone by any command (render today, batch
-//! next):
+//! Two pieces:
 //!
-//! * a process-wide cancellation flag, set by a signal (or by
-//!   [`request`]) and polled by long work at safe points: between bands,
-//!   between frames, while waiting on a fence ([`check`]). The work then
-//!   returns [`Error::Cancelled`] and unwinds normally, so every
-//!   destructor runs: temporary files are deleted, written outputs are
-//!   removed, the device is idled before it is destroyed;
+//! * a process-wide cancellation flag, set by [`request`] (the command
+//!   line's SIGINT and SIGTERM handler calls it) and polled by long work
+//!   at safe points: between bands, between frames, while waiting on a
+//!   fence ([`check`]). The work then returns [`Error::Cancelled`] and
+//!   unwinds normally, so every destructor runs: temporary files are
+//!   deleted, written outputs are removed, the device is idled before it
+//!   is destroyed;
 //! * a registry of the temporary files that are being written
-//!   ([`TempGuard`], used by `output::write_atomic`);
-//! * a watchdog thread ([`install_handlers`]): if the process has not
-//!   exited [`GRACE`] after the first signal (a dispatch that will not
-//!   end, the CPU oracle in the middle of a frame), or at a second signal,
-//!   it deletes every registered temporary file itself and ends the
-//!   process at once with exit code 128 + the signal number.
+//!   ([`TempGuard`], used by `output::write_atomic`), which a handler that
+//!   cannot wait for the unwinding deletes ([`remove_temporaries`]).
 //!
-//! SIGKILL cannot be caught; what it leaves is at most a temporary file
-//! (`.NAME.XXXXXX.tmp`), never a file under the final name, because a
-//! final name only ever appears by an atomic rename of a complete file.
+//! The command line's watchdog, which ends the process when unwinding
+//! takes too long, is in `src/cli/signals.rs`.
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicI32, Ordering};
-use std::time::Duration;
 
 use crate::error::{Error, Result};
-
-/// How long cleanly unwinding work may take after a signal before the
-/// watchdog cleans up and exits on its own.
-pub const GRACE: Duration = Duration::from_millis(700);
 
 /// The signal that asked to stop, 0 while none has.
 static REQUESTED: AtomicI32 = AtomicI32::new(0);
@@ -61,15 +51,6 @@ pub fn check() -> Result<()> {
     }
 }
 
-/// The name of a signal vkshade stops on.
-pub fn signal_name(signal: i32) -> String {
-    match signal {
-        signal_hook::consts::SIGINT => "SIGINT".into(),
-        signal_hook::consts::SIGTERM => "SIGTERM".into(),
-        other => format!("signal {other}"),
-    }
-}
-
 /// Registers a temporary file for deletion by the watchdog while the
 /// guard lives; dropping it unregisters the path (it does not delete it).
 pub struct TempGuard(PathBuf);
@@ -94,69 +75,12 @@ fn lock() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     TEMPORARIES.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-/// Deletes every registered temporary file.
-fn remove_temporaries() {
+/// Deletes every registered temporary file: for a signal handler that
+/// ends the process without unwinding.
+pub fn remove_temporaries() {
     for p in lock().iter() {
         let _ = std::fs::remove_file(p);
     }
-}
-
-/// Turns SIGINT and SIGTERM into a cancellation request and starts the
-/// watchdog. Call once, early, from a program's `main`.
-pub fn install_handlers() -> Result<()> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
-        .map_err(|e| Error::Internal(format!("could not install signal handlers: {e}")))?;
-    std::thread::Builder::new()
-        .name("vkshade-signals".into())
-        .spawn(move || {
-            let Some(first) = signals.forever().next() else {
-                return;
-            };
-            request(first);
-            // A second signal, or the grace period running out, ends the
-            // process here; a clean exit of the main thread ends it first.
-            let deadline = std::time::Instant::now() + GRACE;
-            while std::time::Instant::now() < deadline {
-                if signals.pending().next().is_some() {
-                    break;
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            remove_temporaries();
-            // Straight to fd 2: the main thread may hold stderr's lock.
-            let message = format!(
-                "vkshade: stopped by {}; temporary files removed, no output written\n",
-                signal_name(first)
-            );
-            // SAFETY: fd 2 stays open for the life of the process, and the
-            // `File` is never dropped, so it is never closed here.
-            let mut stderr = std::mem::ManuallyDrop::new(unsafe {
-                <std::fs::File as std::os::fd::FromRawFd>::from_raw_fd(2)
-            });
-            let _ = std::io::Write::write_all(&mut *stderr, message.as_bytes());
-            // SAFETY: `_exit` ends the process without running atexit
-            // handlers or destructors, which may be mid-use on the main
-            // thread; every file that must go has been removed above.
-            unsafe { libc_exit(128 + first) }
-        })
-        .map_err(|e| Error::Internal(format!("could not start the signal thread: {e}")))?;
-    Ok(())
-}
-
-/// Ends the process at once with `status`, running no destructors and no
-/// `atexit` handlers: for a process whose device was abandoned with a
-/// submission still running on the driver's threads
-/// ([`crate::gpu::device_abandoned`]), where the driver's global teardown
-/// must not run under it. Flush what must be seen first.
-pub fn exit_now(status: u8) -> ! {
-    // SAFETY: see `libc_exit` below; the caller has flushed its output.
-    unsafe { libc_exit(i32::from(status)) }
-}
-
-unsafe extern "C" {
-    #[link_name = "_exit"]
-    fn libc_exit(status: i32) -> !;
 }
 
 #[cfg(test)]

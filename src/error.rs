@@ -60,7 +60,7 @@ pub enum Error {
 
     /// SIGINT or SIGTERM (the signal number) asked the work to stop
     /// (`cancel.rs`).
-    #[error("stopped by {}; no output written", crate::cancel::signal_name(*.0))]
+    #[error("stopped by {}; no output written", signal_name(*.0))]
     Cancelled(i32),
 
     /// A bug in vkshade rather than in its input.
@@ -81,6 +81,16 @@ pub enum Error {
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// The name of a signal vkshade stops on.
+pub fn signal_name(signal: i32) -> String {
+    // Linux's numbers, which every platform vkshade runs on shares for these.
+    match signal {
+        2 => "SIGINT".into(),
+        15 => "SIGTERM".into(),
+        other => format!("signal {other}"),
+    }
+}
 
 impl Error {
     pub(crate) fn input(

@@ -10,10 +10,10 @@
 #![warn(unsafe_op_in_unsafe_fn)]
 
 pub mod batch;
-pub mod bench;
+pub mod bench_scenes;
 pub mod cancel;
 pub mod error;
-mod exrfile;
+mod exr;
 pub mod gbuffer;
 pub mod gpu;
 pub mod image;
@@ -22,4 +22,4 @@ pub mod output;
 pub mod scene;
 
 pub use error::{Error, Result};
-pub use exrfile::{MAX_PIXELS, max_pixels, set_max_pixels};
+pub use exr::{MAX_PIXELS, max_pixels, set_max_pixels};

@@ -6,11 +6,13 @@
 //! cluster relies on (every frame rendered by exactly one shard, frame
 //! numbers that do not depend on the shard) can be tested on their own.
 
+mod gbuffers;
 mod in_flight;
 mod manifest;
 mod resident;
 mod shard;
 
+pub use gbuffers::GBufferCache;
 pub use in_flight::InFlight;
 pub use manifest::{FrameEntry, load_manifest};
 pub use resident::{Resident, resident};

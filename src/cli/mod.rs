@@ -8,9 +8,9 @@ mod batch;
 mod bench;
 mod compare;
 mod devices;
-mod plot;
 mod render;
 mod scene_tools;
+mod signals;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -225,7 +225,7 @@ pub fn main() -> ExitCode {
         }
     };
     vkshade::set_max_pixels(cli.max_pixels);
-    if let Err(e) = vkshade::cancel::install_handlers() {
+    if let Err(e) = signals::install_handlers() {
         eprintln!("vkshade: warning: {e}; SIGINT and SIGTERM will not clean up");
     }
     let result = match cli.command {
@@ -249,7 +249,7 @@ pub fn main() -> ExitCode {
         // A dispatch that ran past --timeout may still run on the driver's
         // threads: end without tearing the driver down under it.
         let _ = std::io::Write::flush(&mut std::io::stdout());
-        vkshade::cancel::exit_now(code);
+        signals::exit_now(code);
     }
     ExitCode::from(code)
 }

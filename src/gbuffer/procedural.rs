@@ -13,8 +13,6 @@ use rayon::prelude::*;
 use super::GBuffer;
 use crate::scene::{Camera, Procedural};
 
-pub const PRESETS: &[&str] = &["demo"];
-
 enum Shape {
     Sphere {
         center: DVec3,

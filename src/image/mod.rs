@@ -2,17 +2,17 @@
 //! the comparison of two images under SHADING.md's precision rule.
 
 mod compare;
-mod exr;
 mod font;
 pub mod heatmap;
 mod preview;
 
+pub use crate::exr::image::{
+    ATTR_DEVICE, ATTR_MAX_EXPONENT, ATTR_SCENE, ATTR_VERSION, ExrImage, ExrOutput, HeaderInfo,
+    OutputCompression, read_exr, write_exr, write_exr_with,
+};
 pub use compare::{
     CompareReport, Comparison, Incomparable, Tolerance, compare, compare_exr, difference,
     pixel_errors,
-};
-pub use exr::{
-    ExrImage, ExrOutput, HeaderInfo, OutputCompression, read_exr, write_exr, write_exr_with,
 };
 pub use preview::{Tonemap, write_preview};
 

@@ -150,10 +150,18 @@ pub struct GBufferFile {
     pub procedural: Option<ProceduralFile>,
 }
 
+/// The built-in analytic scenes a G-buffer can be ray-cast from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// Spheres and a box on a floor, one material each (the demo's).
+    Demo,
+}
+
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ProceduralFile {
-    pub preset: String,
+    pub preset: Preset,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub width: Option<u32>,
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -7,6 +7,7 @@
 //! are final (`c_L` with intensity applied) and generated light sets are
 //! expanded. Nothing downstream needs to know the file's spellings.
 
+mod expand;
 pub mod format;
 mod light_sets;
 mod validate;
@@ -120,7 +121,7 @@ pub enum GBufferSource {
 /// A built-in analytic scene, ray-cast on the host into a G-buffer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Procedural {
-    pub preset: String,
+    pub preset: format::Preset,
     pub width: u32,
     pub height: u32,
     pub look_at: DVec3,
@@ -158,7 +159,7 @@ impl Scene {
     /// The scene written out with every light explicit and every default
     /// filled in (`vkshade scene expand`).
     pub fn to_file(&self) -> format::SceneFile {
-        validate::to_file(self)
+        expand::to_file(self)
     }
 }
 

@@ -6,7 +6,7 @@ use std::path::Path;
 use glam::DVec3;
 
 use super::format::{
-    self, Falloff, GBufferFile, LightFile, LightType, MaterialFile, ProceduralFile, SceneFile,
+    Falloff, GBufferFile, LightFile, LightType, MaterialFile, ProceduralFile, SceneFile,
     SpecularModel,
 };
 use super::{Camera, GBufferSource, Light, LightKind, Material, Procedural, Scene, light_sets};
@@ -292,16 +292,6 @@ fn gbuffer(
 }
 
 fn procedural(c: &Checker, p: &ProceduralFile, camera: &Camera) -> Result<Procedural> {
-    if !crate::gbuffer::PRESETS.contains(&p.preset.as_str()) {
-        return Err(c.err(
-            "gbuffer.procedural.preset",
-            format!(
-                "unknown preset {:?}; the presets are {}",
-                p.preset,
-                crate::gbuffer::PRESETS.join(", ")
-            ),
-        ));
-    }
     let side = |name: &str, v: Option<u32>, default: u32| -> Result<u32> {
         let v = v.unwrap_or(default);
         if v == 0 || v > MAX_SIDE {
@@ -339,7 +329,7 @@ fn procedural(c: &Checker, p: &ProceduralFile, camera: &Camera) -> Result<Proced
         }
     }
     Ok(Procedural {
-        preset: p.preset.clone(),
+        preset: p.preset,
         width: side("width", p.width, 640)?,
         height: side("height", p.height, 360)?,
         look_at,
@@ -350,108 +340,6 @@ fn procedural(c: &Checker, p: &ProceduralFile, camera: &Camera) -> Result<Proced
             p.center.unwrap_or([0.0, 0.6, 0.0]),
         )?,
     })
-}
-
-/// The inverse of [`validate`], with every light explicit and every default
-/// written out.
-pub(super) fn to_file(s: &Scene) -> SceneFile {
-    let arr = |v: DVec3| v.to_array();
-    let camera = match s.camera {
-        Camera::Perspective { position } => format::CameraFile {
-            position: Some(arr(position)),
-            direction: None,
-        },
-        Camera::Orthographic { direction } => format::CameraFile {
-            position: None,
-            direction: Some(arr(direction)),
-        },
-    };
-    let materials = s
-        .materials
-        .iter()
-        .map(|m| MaterialFile {
-            diffuse: Some(arr(m.diffuse)),
-            specular: Some(arr(m.specular)),
-            exponent: Some(m.exponent),
-            ka: Some(m.ka),
-            kd: Some(m.kd),
-            ks: Some(m.ks),
-            ambient: Some(arr(m.ambient)),
-        })
-        .collect();
-    let lights = s
-        .lights
-        .iter()
-        .map(|l| {
-            let mut out = LightFile {
-                kind: LightType::Point,
-                position: None,
-                direction: None,
-                cone_angle: None,
-                exponent: None,
-                color: Some(arr(l.color)),
-                luminance: None,
-                chroma: None,
-                intensity: Some(1.0),
-                range: l.range,
-                falloff: None,
-            };
-            match l.kind {
-                LightKind::Point { position } => {
-                    out.position = Some(arr(position));
-                    out.falloff = Some(l.falloff);
-                }
-                LightKind::Directional { direction } => {
-                    out.kind = LightType::Directional;
-                    out.direction = Some(arr(direction));
-                }
-                LightKind::Spot {
-                    position,
-                    direction,
-                    cone_angle_deg,
-                    exponent,
-                } => {
-                    out.kind = LightType::Spot;
-                    out.position = Some(arr(position));
-                    out.direction = Some(arr(direction));
-                    out.cone_angle = Some(cone_angle_deg);
-                    out.exponent = Some(exponent);
-                    out.falloff = Some(l.falloff);
-                }
-            }
-            out
-        })
-        .collect();
-    let gbuffer = match &s.gbuffer {
-        GBufferSource::Exr { path, layer } => GBufferFile {
-            exr: Some(path.display().to_string()),
-            layer: layer.clone(),
-            procedural: None,
-        },
-        GBufferSource::Procedural(p) => GBufferFile {
-            exr: None,
-            layer: None,
-            procedural: Some(ProceduralFile {
-                preset: p.preset.clone(),
-                width: Some(p.width),
-                height: Some(p.height),
-                look_at: Some(arr(p.look_at)),
-                fov_deg: Some(p.fov_deg),
-                view_height: Some(p.view_height),
-                center: Some(arr(p.center)),
-            }),
-        },
-    };
-    SceneFile {
-        camera,
-        ambient: Some(arr(s.ambient)),
-        background: Some(arr(s.background)),
-        specular_model: Some(s.specular_model),
-        materials,
-        lights,
-        light_sets: Vec::new(),
-        gbuffer,
-    }
 }
 
 #[cfg(test)]

@@ -117,7 +117,7 @@ pub fn scene_with(lights: Vec<Light>, camera: Camera, w: u32, h: u32) -> Scene {
         ],
         lights,
         gbuffer: GBufferSource::Procedural(Procedural {
-            preset: "demo".into(),
+            preset: vkshade::scene::format::Preset::Demo,
             width: w,
             height: h,
             look_at: DVec3::new(0.0, 0.6, 0.0),

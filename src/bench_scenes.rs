@@ -21,7 +21,7 @@ pub const LIGHT_BOUNDS: ([f64; 3], [f64; 3]) = ([-6.0, 0.05, -6.0], [6.0, 2.5, 6
 /// `range · count^(1/3)` for about 32 lights per covered pixel.
 pub const DENSITY_RANGE_M: f64 = 17.5;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BenchKind {
     Point,

@@ -1,6 +1,8 @@
-//! What every EXR reader and writer in vkshade shares: the size limit
-//! checked before any pixel is allocated, the mapping of the `exr` crate's
-//! errors, and names and attributes as UTF-8.
+//! Every EXR file vkshade reads or writes: rendered images (`image.rs`)
+//! and G-buffers (`gbuffer.rs`), on the `exr` crate, and here what they
+//! share: the size limit checked before any pixel is allocated, the
+//! mapping of the `exr` crate's errors, names and attributes as UTF-8, and
+//! the atomic write of a finished image.
 //!
 //! OpenEXR stores names and text attributes as bytes; Blender and OpenEXR's
 //! own tools put UTF-8 there. The `exr` crate's `Text` conversions read
@@ -15,6 +17,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use ::exr::meta::attribute::Text;
 
 use crate::error::{Error, Result};
+use crate::output::write_atomic;
+
+pub mod gbuffer;
+pub mod image;
 
 /// The default largest image accepted, in pixels (16384 × 16384), for the
 /// display window and for every part's data window.
@@ -112,6 +118,20 @@ pub(crate) fn to_string(text: &Text) -> String {
 /// A string as EXR text, stored as its UTF-8 bytes.
 pub(crate) fn text(s: &str) -> Text {
     Text::from_bytes_unchecked(s.as_bytes().into())
+}
+
+/// Writes a finished image to `path` atomically (`output::write_atomic`).
+pub(crate) fn write_image<L>(path: &Path, image: &::exr::image::Image<L>) -> Result<()>
+where
+    L: for<'a> ::exr::image::write::layers::WritableLayers<'a>,
+{
+    use ::exr::image::write::WritableImage;
+    write_atomic(path, |w| {
+        image
+            .write()
+            .to_buffered(w)
+            .map_err(|e| write_error(path, e))
+    })
 }
 
 #[cfg(test)]

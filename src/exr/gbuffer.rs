@@ -12,10 +12,10 @@ use std::path::Path;
 use ::exr::prelude::*;
 use smallvec::SmallVec;
 
-use super::GBuffer;
+use super::{check_size, check_size_of, read_error};
 use crate::error::{Error, Result};
-use crate::exrfile::{self, check_size, check_size_of, read_error, write_error};
-use crate::output::write_atomic;
+use crate::exr as exrfile;
+use crate::gbuffer::GBuffer;
 
 /// Blender's default view layer name.
 pub const BLENDER_DEFAULT_LAYER: &str = "ViewLayer";
@@ -374,13 +374,7 @@ pub fn write_exr_with(g: &GBuffer, path: &Path, options: &WriteOptions) -> Resul
         Encoding::SMALL_LOSSLESS,
         AnyChannels::sort(list),
     );
-    let image = Image::from_layer(layer);
-    write_atomic(path, |w| {
-        image
-            .write()
-            .to_buffered(w)
-            .map_err(|e| write_error(path, e))
-    })
+    exrfile::write_image(path, &Image::from_layer(layer))
 }
 
 fn pixel_at(g: &GBuffer, i: usize, channel: &str) -> String {

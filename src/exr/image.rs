@@ -8,10 +8,10 @@ use std::path::Path;
 use ::exr::prelude::*;
 use smallvec::SmallVec;
 
-use super::{Aovs, Rendered};
+use super::{check_size, read_error};
 use crate::error::Result;
-use crate::exrfile::{self, check_size, read_error, write_error};
-use crate::output::write_atomic;
+use crate::exr as exrfile;
+use crate::image::{Aovs, Rendered};
 
 /// Header attribute names.
 pub const ATTR_VERSION: &str = "vkshadeVersion";
@@ -128,13 +128,7 @@ pub fn write_exr_with(
         },
         AnyChannels::sort(list),
     );
-    let image = Image::from_layer(layer);
-    write_atomic(path, |w| {
-        image
-            .write()
-            .to_buffered(w)
-            .map_err(|e| write_error(path, e))
-    })
+    exrfile::write_image(path, &Image::from_layer(layer))
 }
 
 fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs) {

@@ -8,10 +8,12 @@ use std::time::Instant;
 use anyhow::{Context as _, Result, bail};
 use clap::Args;
 use serde::Serialize;
-use vkshade::bench::{BenchCase, BenchKind};
+use vkshade::bench_scenes::{BenchCase, BenchKind};
 use vkshade::gpu::{Context, GpuShader, RenderOptions, Roofline};
 
 use super::{DeviceArgs, EXIT_OK, Exit};
+
+mod plot;
 
 /// Arithmetic of one light evaluation in `shaders/inc/shading.glsl`,
 /// counted from the source (`pow` as four operations, `inversesqrt` as
@@ -44,7 +46,7 @@ pub struct BenchArgs {
     pub resolution: Vec<String>,
     /// Light kinds.
     #[arg(long, value_delimiter = ',', value_enum, default_value = "point")]
-    pub kind: Vec<BenchKind>,
+    pub kind: Vec<KindArg>,
     /// Ranged (constant density) lights, unranged lights, or both.
     #[arg(long, value_delimiter = ',', default_value = "yes,no")]
     pub ranged: Vec<YesNo>,
@@ -83,6 +85,21 @@ pub struct BenchArgs {
     pub plot: Option<PathBuf>,
     #[command(flatten)]
     pub device: DeviceArgs,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KindArg {
+    Point,
+    Spot,
+}
+
+impl From<KindArg> for BenchKind {
+    fn from(k: KindArg) -> BenchKind {
+        match k {
+            KindArg::Point => BenchKind::Point,
+            KindArg::Spot => BenchKind::Spot,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -183,7 +200,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
     let mut skipped = Vec::new();
     for res in &args.resolution {
         let (width, height) = parse_resolution(res)?;
-        for &kind in &args.kind {
+        for kind in args.kind.iter().map(|&k| BenchKind::from(k)) {
             for &ranged in &args.ranged {
                 for &lights in &args.lights {
                     let case = BenchCase {
@@ -333,7 +350,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
         println!("wrote {}", path.display());
     }
     if let Some(path) = &args.plot {
-        super::plot::device_time_plot(&report.cases, &report.device, path)?;
+        plot::device_time_plot(&report.cases, &report.device, path)?;
         println!("wrote {}", path.display());
     }
     Ok(Exit(EXIT_OK))
