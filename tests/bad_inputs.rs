@@ -704,3 +704,90 @@ fn no_mangled_input_makes_the_binary_panic() {
     std::fs::write(d.join("scene.json"), bytes).unwrap();
     run(true, "random bytes as a scene");
 }
+
+/// What a program hands the library directly, not through a file: each
+/// is an error, never a panic or an out-of-bounds read on the device.
+#[test]
+fn the_library_checks_what_it_is_handed() {
+    use vkshade::gpu::RenderOptions;
+    let scene = common::small_scene(vec![common::point([0.5, 3.0, 2.0], [2.0, 1.5, 1.0])]);
+    let g = common::gbuffer_of(&scene);
+    let render = |s: &vkshade::scene::Scene, g: &GBuffer| {
+        let mut shader = common::gpu().lock().unwrap_or_else(|p| p.into_inner());
+        shader.render(s, g, &RenderOptions::default())
+    };
+    let fails = |result: vkshade::Result<_>, says: &[&str]| {
+        let e = match result {
+            Ok(_) => panic!("expected an error saying {says:?}"),
+            Err(e) => e.to_string(),
+        };
+        for s in says {
+            assert!(e.contains(s), "{e:?} should say {s:?}");
+        }
+    };
+
+    // No material: the shader would index materials[-1].
+    let mut none = scene.clone();
+    none.materials.clear();
+    fails(
+        render(&none, &g).map(|_| ()),
+        &["materials", "at least one material"],
+    );
+
+    // G-buffer arrays that do not match the size, or one another.
+    let mut short = g.clone();
+    short.normal.pop();
+    fails(
+        render(&scene, &short).map(|_| ()),
+        &["channel lengths do not match"],
+    );
+    let mut wide = g.clone();
+    wide.width += 1;
+    fails(
+        render(&scene, &wide).map(|_| ()),
+        &["channel lengths do not match"],
+    );
+
+    // A covered pixel whose material does not exist.
+    let mut bad_id = g.clone();
+    let i = (0..bad_id.pixel_count())
+        .find(|&i| !bad_id.is_empty_pixel(i))
+        .unwrap();
+    bad_id.material[i] = 7;
+    fails(
+        render(&scene, &bad_id).map(|_| ()),
+        &["material ID 7 has no material"],
+    );
+
+    // From arrays: lengths checked when the G-buffer is made.
+    fails(
+        GBuffer::from_arrays(4, 2, vec![[0.0; 3]; 8], vec![[0.0; 3]; 7], vec![0; 8]).map(|_| ()),
+        &["4x2", "normal"],
+    );
+
+    // A scene built in code, checked as a file of it would be.
+    let mut odd = scene.clone();
+    odd.materials[0].exponent = -1.0;
+    fails(odd.validated().map(|_| ()), &["materials[0].exponent"]);
+    let mut cone = scene.clone();
+    cone.lights.push(common::spot(
+        [0.0, 3.0, 0.0],
+        [0.0, -1.0, 0.0],
+        0.0,
+        1.0,
+        [1.0; 3],
+    ));
+    fails(cone.validated().map(|_| ()), &["lights[1].cone_angle"]);
+    let mut aim = scene.clone();
+    aim.lights
+        .push(common::directional([0.0, -2.0, 0.0], [1.0; 3]));
+    let v = aim.validated().expect("a valid scene");
+    assert_eq!(
+        v.lights[1].kind,
+        vkshade::scene::LightKind::Directional {
+            direction: glam::DVec3::NEG_Y
+        },
+        "validated directions are unit length"
+    );
+    assert!(render(&v, &g).is_ok());
+}

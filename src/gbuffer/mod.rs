@@ -47,6 +47,39 @@ impl GBuffer {
         }
     }
 
+    /// A G-buffer from arrays a program already has, row-major from the
+    /// top-left pixel; their lengths must be `width × height`. (Its values
+    /// are checked when it is rendered, or by [`GBuffer::check`].)
+    pub fn from_arrays(
+        width: u32,
+        height: u32,
+        position: Vec<[f32; 3]>,
+        normal: Vec<[f32; 3]>,
+        material: Vec<u32>,
+    ) -> Result<GBuffer> {
+        let n = width as usize * height as usize;
+        for (name, len) in [
+            ("position", position.len()),
+            ("normal", normal.len()),
+            ("material", material.len()),
+        ] {
+            if len != n {
+                return Err(Error::input(
+                    "the G-buffer",
+                    name,
+                    format!("{len} values, where {width}x{height} needs {n}"),
+                ));
+            }
+        }
+        Ok(GBuffer {
+            width,
+            height,
+            position,
+            normal,
+            material,
+        })
+    }
+
     pub fn pixel_count(&self) -> usize {
         self.width as usize * self.height as usize
     }
@@ -94,36 +127,43 @@ impl GBuffer {
                 i / self.width as usize
             )
         };
-        for i in 0..n {
-            if self.normal[i].iter().any(|v| !v.is_finite()) {
-                return Err(Error::input(
-                    label,
-                    at(i),
-                    format!("normal {:?} is not finite", self.normal[i]),
-                ));
-            }
-            if self.is_empty_pixel(i) {
-                continue;
-            }
-            if self.position[i].iter().any(|v| !v.is_finite()) {
-                return Err(Error::input(
-                    label,
-                    at(i),
-                    format!("position {:?} is not finite", self.position[i]),
-                ));
-            }
-            if self.material[i] as usize >= material_count {
-                return Err(Error::input(
-                    label,
-                    at(i),
-                    format!(
-                        "material ID {} has no material (the scene has {material_count})",
-                        self.material[i]
-                    ),
-                ));
-            }
-        }
-        Ok(())
+        let normal_bad = |i: usize| self.normal[i].iter().any(|v| !v.is_finite());
+        let covered_bad = |i: usize| {
+            !self.is_empty_pixel(i)
+                && (self.position[i].iter().any(|v| !v.is_finite())
+                    || self.material[i] as usize >= material_count)
+        };
+        // The first bad pixel, looked for in parallel.
+        use rayon::prelude::*;
+        let Some(i) = (0..n)
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .find_first(|&i| normal_bad(i) || covered_bad(i))
+        else {
+            return Ok(());
+        };
+        Err(if normal_bad(i) {
+            Error::input(
+                label,
+                at(i),
+                format!("normal {:?} is not finite", self.normal[i]),
+            )
+        } else if self.position[i].iter().any(|v| !v.is_finite()) {
+            Error::input(
+                label,
+                at(i),
+                format!("position {:?} is not finite", self.position[i]),
+            )
+        } else {
+            Error::input(
+                label,
+                at(i),
+                format!(
+                    "material ID {} has no material (the scene has {material_count})",
+                    self.material[i]
+                ),
+            )
+        })
     }
 
     /// Writes the G-buffer in the canonical channels.

@@ -145,6 +145,16 @@ impl Scene {
         validate::validate(&file, label, base_dir)
     }
 
+    /// The scene checked exactly as a file of it would be, for a scene
+    /// built in code: every rule of the format holds or the error names
+    /// the place as the file's JSON path would (`lights[3].cone_angle`),
+    /// and the result has the format's defaults and normalisations
+    /// (directions unit length). A scene from [`Scene::load`] or
+    /// [`Scene::parse`] comes back unchanged.
+    pub fn validated(&self) -> Result<Scene> {
+        validate::validate(&self.to_file(), &self.label, Path::new(""))
+    }
+
     /// `n_max` of SHADING.md's precision rule: the largest specular or spot
     /// exponent in the scene.
     pub fn max_exponent(&self) -> f64 {
