@@ -1,8 +1,8 @@
 //! README's table of bad inputs, one test per row: each exits 1 with a
 //! message that names the file and the place, and leaves no output file.
-//! And no input, however mangled, makes vkshade panic. (SCENE.md's scene
-//! errors and a missing output folder are rows too; their tests are in
-//! `cli.rs`.)
+//! SCENE.md's scene errors are rows too (`scene_files` below). No input,
+//! however mangled, makes vkshade panic; and the library checks what a
+//! program hands it directly.
 
 mod common;
 
@@ -462,6 +462,9 @@ fn lights_that_would_not_fit_the_device_give_the_memory_and_the_limit() {
 /// and with no validation error (nothing it uses is destroyed under it).
 #[test]
 fn a_dispatch_past_the_timeout_says_so() {
+    if !common::slow_enough_for("a_dispatch_past_the_timeout_says_so") {
+        return;
+    }
     let dir = setup(&flat_gbuffer());
     let d = dir.path();
     heavy_scene(d, 2000);
@@ -526,6 +529,9 @@ fn run_at_most(dir: &Path, args: &[&str], limit: std::time::Duration) -> std::pr
 /// message (nothing the dispatch uses is destroyed under it).
 #[test]
 fn a_dispatch_past_the_timeout_is_abandoned_not_waited_for() {
+    if !common::slow_enough_for("a_dispatch_past_the_timeout_is_abandoned_not_waited_for") {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     minute_long_scene(d);
@@ -550,6 +556,9 @@ fn a_dispatch_past_the_timeout_is_abandoned_not_waited_for() {
 /// frame after it, as abandoned, without waiting for the device.
 #[test]
 fn a_batch_after_a_timeout_fails_the_frames_left() {
+    if !common::slow_enough_for("a_batch_after_a_timeout_fails_the_frames_left") {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     minute_long_scene(d);
@@ -713,8 +722,7 @@ fn the_library_checks_what_it_is_handed() {
     let scene = common::small_scene(vec![common::point([0.5, 3.0, 2.0], [2.0, 1.5, 1.0])]);
     let g = common::gbuffer_of(&scene);
     let render = |s: &vkshade::scene::Scene, g: &GBuffer| {
-        let mut shader = common::gpu().lock().unwrap_or_else(|p| p.into_inner());
-        shader.render(s, g, &RenderOptions::default())
+        common::with_gpu(|shader| shader.render(s, g, &RenderOptions::default()))
     };
     let fails = |result: vkshade::Result<_>, says: &[&str]| {
         let e = match result {
@@ -790,4 +798,193 @@ fn the_library_checks_what_it_is_handed() {
         "validated directions are unit length"
     );
     assert!(render(&v, &g).is_ok());
+}
+
+/// SCENE.md's scene errors and unwritable outputs, through the command
+/// line: exit 1, the JSON path (or line and column) named, no output left.
+mod scene_files {
+    use super::common::{SCENE, code, run, text, write_scene};
+
+    #[test]
+    fn bad_scenes_name_the_json_path_and_leave_no_output() {
+        let base: serde_json::Value = serde_json::from_str(SCENE).unwrap();
+        type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+        let cases: Vec<(&str, Edit, &str)> = vec![
+            (
+                "negative colour",
+                Box::new(|s| s["lights"][0]["color"][1] = (-1.0).into()),
+                "lights[0].color[1]",
+            ),
+            (
+                "negative ambient",
+                Box::new(|s| s["ambient"][2] = (-0.5).into()),
+                "ambient[2]",
+            ),
+            (
+                "zero direction",
+                Box::new(|s| s["lights"][1]["direction"] = serde_json::json!([0, 0, 0])),
+                "lights[1].direction",
+            ),
+            (
+                "cone angle 0",
+                Box::new(|s| s["lights"][2]["cone_angle"] = 0.into()),
+                "lights[2].cone_angle",
+            ),
+            (
+                "cone angle 181",
+                Box::new(|s| s["lights"][2]["cone_angle"] = 181.into()),
+                "lights[2].cone_angle",
+            ),
+            (
+                "range 0",
+                Box::new(|s| s["lights"][2]["range"] = 0.into()),
+                "lights[2].range",
+            ),
+            (
+                "range -1",
+                Box::new(|s| s["lights"][0]["range"] = (-1.0).into()),
+                "lights[0].range",
+            ),
+            (
+                "camera with both",
+                Box::new(|s| s["camera"]["direction"] = serde_json::json!([0, 0, -1])),
+                "camera",
+            ),
+            (
+                "camera with neither",
+                Box::new(|s| s["camera"] = serde_json::json!({})),
+                "camera",
+            ),
+            (
+                "unknown field",
+                Box::new(|s| s["lights"][0]["colour"] = serde_json::json!([1, 1, 1])),
+                "lights[0]",
+            ),
+            (
+                "unknown top-level field",
+                Box::new(|s| s["lightz"] = serde_json::json!([])),
+                "lightz",
+            ),
+            (
+                "no materials",
+                Box::new(|s| s["materials"] = serde_json::json!([])),
+                "materials",
+            ),
+            (
+                "negative exponent",
+                Box::new(|s| s["materials"][1]["exponent"] = (-2).into()),
+                "materials[1].exponent",
+            ),
+            (
+                "wrong type",
+                Box::new(|s| s["lights"][0]["position"] = "up".into()),
+                "lights[0].position",
+            ),
+            (
+                "bad light type",
+                Box::new(|s| s["lights"][0]["type"] = "area".into()),
+                "lights[0].type",
+            ),
+            (
+                "light set bad range",
+                Box::new(|s| s["light_sets"][0]["range"] = serde_json::json!([0, 1])),
+                "light_sets[0].range",
+            ),
+            (
+                "cone on a point light",
+                Box::new(|s| s["lights"][0]["cone_angle"] = 30.into()),
+                "lights[0].cone_angle",
+            ),
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        for (what, edit, place) in &cases {
+            let mut s = base.clone();
+            edit(&mut s);
+            write_scene(d, "bad.json", &serde_json::to_string_pretty(&s).unwrap());
+            let o = run(d, "render bad.json -o out.exr --preview out.png");
+            let (_, err) = text(&o);
+            assert_eq!(code(&o), 1, "{what}: {err}");
+            assert!(
+                err.contains("bad.json"),
+                "{what}: the message names the file: {err}"
+            );
+            assert!(
+                err.contains(place),
+                "{what}: the message names {place}: {err}"
+            );
+            assert!(!err.contains("panicked"), "{what}: {err}");
+            assert!(
+                !d.join("out.exr").exists() && !d.join("out.png").exists(),
+                "{what}: an output was left"
+            );
+        }
+    }
+
+    #[test]
+    fn non_finite_numbers_and_syntax_errors_give_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        write_scene(
+            d,
+            "huge.json",
+            &SCENE.replace("\"color\": [4, 4, 4]", "\"color\": [4, 1e999, 4]"),
+        );
+        let o = run(d, "render huge.json -o out.exr");
+        assert_eq!(code(&o), 1);
+        assert!(text(&o).1.contains("lights[0].color"), "{:?}", text(&o));
+        write_scene(
+            d,
+            "broken.json",
+            "{\n  \"camera\": { \"position\": [0, 1, 2] \n",
+        );
+        let o = run(d, "render broken.json -o out.exr");
+        assert_eq!(code(&o), 1);
+        assert!(text(&o).1.contains("line 3 column"), "{:?}", text(&o));
+        assert!(!d.join("out.exr").exists());
+    }
+
+    #[test]
+    fn a_material_id_without_a_material_names_the_pixel() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let mut g = vkshade::gbuffer::GBuffer::empty(8, 4);
+        for i in 0..g.pixel_count() {
+            g.normal[i] = [0.0, 0.0, 1.0];
+            g.material[i] = if i == 13 { 7 } else { 0 };
+        }
+        vkshade::gbuffer::write_exr(&g, &d.join("gbuffer.exr")).unwrap();
+        let scene = SCENE.replace(
+            r#""procedural": { "preset": "demo", "width": 120, "height": 80 }"#,
+            r#""exr": "gbuffer.exr""#,
+        );
+        write_scene(d, "scene.json", &scene);
+        let o = run(d, "render scene.json -o out.exr");
+        let (_, err) = text(&o);
+        assert_eq!(code(&o), 1, "{err}");
+        assert!(
+            err.contains("pixel (5, 1)") && err.contains("material ID 7"),
+            "{err}"
+        );
+        assert!(!d.join("out.exr").exists());
+    }
+
+    #[test]
+    fn an_unwritable_output_fails_cleanly() {
+        let dir = tempfile::tempdir().unwrap();
+        write_scene(dir.path(), "scene.json", SCENE);
+        let o = run(
+            dir.path(),
+            "render scene.json -o no/such/folder/out.exr --backend cpu",
+        );
+        assert_eq!(code(&o), 1, "{:?}", text(&o));
+        assert!(text(&o).1.contains("no/such/folder/out.exr"));
+        // The EXR is written, then the preview fails: the EXR is removed again.
+        let o = run(
+            dir.path(),
+            "render scene.json -o out.exr --preview missing/p.png --backend cpu",
+        );
+        assert_eq!(code(&o), 1);
+        assert!(!dir.path().join("out.exr").exists());
+    }
 }

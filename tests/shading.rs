@@ -462,13 +462,7 @@ fn every_pixels_per_invocation_matches_the_oracle() {
     let s = every_light_group();
     let g = gbuffer_of(&s);
     let cpu = vkshade::oracle::render(&s, &g, true);
-    let llvmpipe = gpu()
-        .lock()
-        .unwrap_or_else(|p| p.into_inner())
-        .context()
-        .device_info()
-        .name
-        .contains("llvmpipe");
+    let llvmpipe = with_gpu(|s| s.context().device_info().name.contains("llvmpipe"));
     for culling in [Culling::On, Culling::Off] {
         let mut first = None;
         for px in [1, 2, 4, 8] {

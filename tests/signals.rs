@@ -85,11 +85,17 @@ fn stopped_by(signal: i32, name: &str) {
 
 #[test]
 fn sigint_during_a_render_stops_it_and_leaves_no_file() {
+    if !common::slow_enough_for("sigint_during_a_render_stops_it_and_leaves_no_file") {
+        return;
+    }
     stopped_by(libc::SIGINT, "SIGINT");
 }
 
 #[test]
 fn sigterm_during_a_render_stops_it_and_leaves_no_file() {
+    if !common::slow_enough_for("sigterm_during_a_render_stops_it_and_leaves_no_file") {
+        return;
+    }
     stopped_by(libc::SIGTERM, "SIGTERM");
 }
 
@@ -110,6 +116,9 @@ fn sigint_during_a_cpu_render_is_handled_by_the_watchdog() {
 
 #[test]
 fn sigkill_leaves_nothing_under_the_final_name() {
+    if !common::slow_enough_for("sigkill_leaves_nothing_under_the_final_name") {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mut child = spawn_render(d, "out.exr", &[]);

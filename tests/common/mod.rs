@@ -15,10 +15,13 @@ use vkshade::scene::{
     Camera, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpecularModel,
 };
 
+static SHADER: OnceLock<Mutex<Option<GpuShader>>> = OnceLock::new();
+
 /// The test binary's one shader, on the default device with validation.
-pub fn gpu() -> &'static Mutex<GpuShader> {
-    static SHADER: OnceLock<Mutex<GpuShader>> = OnceLock::new();
-    SHADER.get_or_init(|| {
+/// It is dropped when the binary exits, and the teardown is checked too:
+/// no validation message, no Vulkan object left alive.
+pub fn with_gpu<R>(f: impl FnOnce(&mut GpuShader) -> R) -> R {
+    let shader = SHADER.get_or_init(|| {
         let options = ContextOptions {
             device: std::env::var("VKSHADE_DEVICE").ok(),
             validation: true,
@@ -27,8 +30,33 @@ pub fn gpu() -> &'static Mutex<GpuShader> {
         };
         let ctx: Arc<Context> =
             Context::new(&options).expect("a Vulkan device with the validation layer");
-        Mutex::new(GpuShader::new(&ctx).expect("the shading pipeline"))
-    })
+        let shader = GpuShader::new(&ctx).expect("the shading pipeline");
+        // SAFETY: registering a plain `extern "C"` function.
+        unsafe { libc::atexit(teardown) };
+        Mutex::new(Some(shader))
+    });
+    let mut guard = shader.lock().unwrap_or_else(|p| p.into_inner());
+    f(guard.as_mut().expect("the shader lives until exit"))
+}
+
+extern "C" fn teardown() {
+    let Some(slot) = SHADER.get() else { return };
+    let Some(shader) = slot.lock().unwrap_or_else(|p| p.into_inner()).take() else {
+        return;
+    };
+    let ctx = shader.context().clone();
+    drop(shader);
+    let (live, messages) = (ctx.live_objects(), ctx.validation_messages());
+    let log = ctx.validation_log();
+    drop(ctx);
+    if live != 0 || messages != 0 {
+        eprintln!(
+            "teardown of the test shader: {live} Vulkan objects left alive, \
+             {messages} validation messages: {log:#?}"
+        );
+        // SAFETY: ends the process with a failing status, as a failed test.
+        unsafe { libc::_exit(101) };
+    }
 }
 
 pub fn render_gpu_with(scene: &Scene, g: &GBuffer, options: &RenderOptions) -> Rendered {
@@ -40,15 +68,16 @@ pub fn render_gpu_stats(
     g: &GBuffer,
     options: &RenderOptions,
 ) -> (Rendered, vkshade::gpu::FrameStats) {
-    let mut shader = gpu().lock().unwrap_or_else(|p| p.into_inner());
-    let result = shader.render(scene, g, options).expect("GPU render");
-    assert_eq!(
-        shader.context().validation_messages(),
-        0,
-        "validation messages were reported: {:#?}",
-        shader.context().validation_log()
-    );
-    result
+    with_gpu(|shader| {
+        let result = shader.render(scene, g, options).expect("GPU render");
+        assert_eq!(
+            shader.context().validation_messages(),
+            0,
+            "validation messages were reported: {:#?}",
+            shader.context().validation_log()
+        );
+        result
+    })
 }
 
 pub fn render_gpu(scene: &Scene, g: &GBuffer) -> Rendered {
@@ -339,4 +368,50 @@ pub fn wait_at_most(
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     child.wait_with_output().unwrap()
+}
+
+/// Runs `vkshade` in `dir` with a command line written as one string,
+/// split at spaces (use [`vkshade`] for arguments with spaces).
+pub fn run(dir: &Path, line: &str) -> Output {
+    vkshade(dir, &line.split_whitespace().collect::<Vec<_>>())
+}
+
+/// A scene with lights of every kind over a small demo G-buffer, for
+/// command-line tests.
+pub const SCENE: &str = r#"{
+  "camera": { "position": [0, 2.6, 7.8] },
+  "ambient": [0.02, 0.02, 0.02],
+  "background": [0.1, 0.1, 0.1],
+  "materials": [ { "diffuse": [0.8, 0.2, 0.2], "exponent": 64, "ks": 0.5 }, { "exponent": 500 } ],
+  "lights": [
+    { "type": "point", "position": [1, 3, 2], "color": [4, 4, 4], "falloff": "inverse_square" },
+    { "type": "parallel", "direction": [-0.3, -1, -0.2], "luminance": 0.6, "chroma": [0.4, 0.35, 0.25] },
+    { "type": "spot", "position": [0, 4, 0], "direction": [0, -1, 0], "cone_angle": 40, "exponent": 8,
+      "color": [10, 9, 8], "range": 12, "falloff": "inverse_square", "intensity": 2 }
+  ],
+  "light_sets": [ { "kind": "point", "count": 200, "seed": 7, "bounds": { "min": [-5, 0.2, -5], "max": [5, 2, 5] },
+                    "range": [0.5, 1.5], "luminance": [0.2, 0.6] } ],
+  "gbuffer": { "procedural": { "preset": "demo", "width": 120, "height": 80 } }
+}"#;
+
+/// Writes `json` as `dir/name` and returns its path.
+pub fn write_scene(dir: &Path, name: &str, json: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+/// Whether the tests' device is a CPU one (lavapipe or alike). Tests that
+/// rely on a CPU device's speed (a frame that takes seconds, so that a
+/// signal or a timeout lands while it shades) call this and skip, saying
+/// so, on any other device: a GPU finishes their frames in milliseconds.
+pub fn slow_enough_for(test: &str) -> bool {
+    let devices = vkshade::gpu::list_devices().unwrap_or_default();
+    let chosen =
+        vkshade::gpu::choose_device(&devices, std::env::var("VKSHADE_DEVICE").ok().as_deref());
+    let cpu = chosen.is_ok_and(|i| devices[i].device_type == "CPU");
+    if !cpu {
+        eprintln!("skipped {test}: it relies on a CPU Vulkan device's speed");
+    }
+    cpu
 }

@@ -1,0 +1,38 @@
+//! `devices`, and choosing one.
+
+use super::{SCENE, code, run, text, write_scene};
+
+#[test]
+fn devices_lists_the_default_device() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(dir.path(), "devices");
+    assert_eq!(code(&o), 0);
+    let (out, _) = text(&o);
+    assert!(
+        out.contains("(default)") && out.contains("max storage buffer range"),
+        "{out}"
+    );
+    let o = run(dir.path(), "devices --json");
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(!doc["devices"].as_array().unwrap().is_empty());
+    assert!(doc["devices"][0]["subgroup_size"].as_u64().unwrap() > 0);
+    let o = run(dir.path(), "render x.json -o y.exr --device no-such-gpu");
+    assert_eq!(
+        code(&o),
+        1,
+        "a missing scene is reported before the device is opened"
+    );
+}
+
+#[test]
+fn a_device_that_does_not_exist_exits_4() {
+    let dir = tempfile::tempdir().unwrap();
+    write_scene(dir.path(), "scene.json", SCENE);
+    let o = run(
+        dir.path(),
+        "render scene.json -o out.exr --device no-such-gpu",
+    );
+    assert_eq!(code(&o), 4, "{:?}", text(&o));
+    assert!(text(&o).1.contains("no-such-gpu"));
+    assert!(!dir.path().join("out.exr").exists());
+}

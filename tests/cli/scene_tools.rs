@@ -1,0 +1,160 @@
+//! `scene expand` and `gbuffer`: files that reproduce a render bit for bit, Blender layouts.
+
+use vkshade::image;
+
+use super::{SCENE, code, run, text, vkshade, write_scene};
+
+#[test]
+fn expand_and_gbuffer_reproduce_the_render_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(d, "scene.json", SCENE);
+    assert_eq!(code(&run(d, "scene expand scene.json -o expanded.json")), 0);
+    assert_eq!(code(&run(d, "gbuffer scene.json -o g.exr")), 0);
+    let expanded: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("expanded.json")).unwrap()).unwrap();
+    assert_eq!(expanded["lights"].as_array().unwrap().len(), 203);
+    assert!(expanded.get("light_sets").is_none());
+    let mut e = expanded.clone();
+    e["gbuffer"] = serde_json::json!({"exr": "g.exr"});
+    write_scene(d, "explicit.json", &serde_json::to_string(&e).unwrap());
+    for backend in ["gpu", "cpu"] {
+        assert_eq!(
+            code(&vkshade(
+                d,
+                &["render", "scene.json", "-o", "a.exr", "--backend", backend]
+            )),
+            0
+        );
+        assert_eq!(
+            code(&vkshade(
+                d,
+                &[
+                    "render",
+                    "explicit.json",
+                    "-o",
+                    "b.exr",
+                    "--backend",
+                    backend
+                ]
+            )),
+            0
+        );
+        let (a, b) = (
+            image::read_exr(&d.join("a.exr")).unwrap(),
+            image::read_exr(&d.join("b.exr")).unwrap(),
+        );
+        assert_eq!(a.rgba().unwrap(), b.rgba().unwrap(), "{backend}");
+    }
+}
+
+#[test]
+fn blender_gbuffers_written_and_read_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(d, "scene.json", SCENE);
+    let ok = |args: &[&str]| {
+        let o = vkshade(d, args);
+        assert_eq!(code(&o), 0, "{args:?}: {:?}", text(&o));
+    };
+    ok(&["gbuffer", "scene.json", "-o", "canonical.exr"]);
+    ok(&[
+        "gbuffer",
+        "scene.json",
+        "-o",
+        "blender.exr",
+        "--layout",
+        "blender",
+        "--layer",
+        "View Layer",
+    ]);
+    ok(&[
+        "gbuffer",
+        "scene.json",
+        "-o",
+        "blender-half.exr",
+        "--layout",
+        "blender",
+        "--half",
+    ]);
+    let names = |f: &str| {
+        let img = image::read_exr(&d.join(f)).unwrap();
+        img.channels.keys().cloned().collect::<Vec<_>>().join(" ")
+    };
+    assert!(names("blender.exr").contains("View Layer.IndexMA.X"));
+    assert!(
+        names("blender-half.exr").contains("ViewLayer.Position.Z"),
+        "Blender's default layer name"
+    );
+
+    let with_gbuffer = |name: &str, gbuffer: &str| {
+        let scene = SCENE.replace(
+            r#"{ "procedural": { "preset": "demo", "width": 120, "height": 80 } }"#,
+            gbuffer,
+        );
+        assert_ne!(scene, SCENE);
+        write_scene(d, name, &scene);
+    };
+    with_gbuffer("canonical.json", r#"{ "exr": "canonical.exr" }"#);
+    with_gbuffer(
+        "blender.json",
+        r#"{ "exr": "blender.exr", "layer": "View Layer" }"#,
+    );
+    with_gbuffer("half.json", r#"{ "exr": "blender-half.exr" }"#);
+    with_gbuffer(
+        "wrong.json",
+        r#"{ "exr": "blender.exr", "layer": "Other" }"#,
+    );
+    for backend in ["gpu", "cpu"] {
+        ok(&[
+            "render",
+            "canonical.json",
+            "-o",
+            "a.exr",
+            "--backend",
+            backend,
+        ]);
+        ok(&[
+            "render",
+            "blender.json",
+            "-o",
+            "b.exr",
+            "--backend",
+            backend,
+        ]);
+        let (a, b) = (
+            image::read_exr(&d.join("a.exr")).unwrap(),
+            image::read_exr(&d.join("b.exr")).unwrap(),
+        );
+        assert_eq!(a.rgba().unwrap(), b.rgba().unwrap(), "{backend}");
+    }
+    // HALF positions shade a little differently, within the tolerance of
+    // a comparison made for it.
+    ok(&["render", "half.json", "-o", "h.exr", "--backend", "cpu"]);
+    ok(&[
+        "compare",
+        "h.exr",
+        "a.exr",
+        "--rtol",
+        "0.05",
+        "--fail-percent",
+        "1",
+    ]);
+
+    let o = run(d, "render wrong.json -o w.exr");
+    let (_, err) = text(&o);
+    assert_eq!(code(&o), 1, "{err}");
+    assert!(
+        err.contains("blender.exr") && err.contains("Other.Position"),
+        "{err}"
+    );
+    assert!(
+        err.contains("\"View Layer\"") && err.contains("View Layer.Normal.X"),
+        "the layers and channels it has: {err}"
+    );
+    assert!(!d.join("w.exr").exists());
+
+    let o = run(d, "gbuffer scene.json -o x.exr --layer L");
+    assert_eq!(code(&o), 64, "--layer without --layout blender");
+    assert!(!d.join("x.exr").exists());
+}
