@@ -1,17 +1,15 @@
-//! `cargo bench`: the shading dispatch, the culling pass, the CPU oracle
-//! and EXR writing, on the benchmark scenes of `vkshade::bench_scenes`.
+//! `cargo bench`: the shading dispatch, culled frames, the CPU oracle and
+//! EXR writing, on the benchmark scenes of [`vkshade::BenchCase`].
 //!
 //! Criterion measures wall time around each call; the GPU cases also
 //! print the device time from timestamp queries. Sizes are small so a
 //! full run stays within minutes on lavapipe.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use vkshade::bench_scenes::{BenchCase, BenchKind};
-use vkshade::gpu::types::PackedLights;
-use vkshade::gpu::{
-    Context, ContextOptions, Culling, GpuShader, LightGrid, RenderOptions, TileLists,
+use vkshade::{
+    BenchCase, BenchKind, Context, ContextOptions, Culling, ExrOutput, GpuShader, HeaderInfo,
+    RenderOptions,
 };
-use vkshade::image::{HeaderInfo, write_exr};
 
 fn case(lights: u32, ranged: bool) -> BenchCase {
     BenchCase {
@@ -54,9 +52,16 @@ fn gpu(c: &mut Criterion) {
 }
 
 fn culling(c: &mut Criterion) {
-    // Culling, on the host: the light grid, then one 1920x1080 band's lists.
+    // Culled 1920x1080 frames: the light grid and the tile lists are built
+    // on the host each frame; the stats give their share.
+    let ctx = Context::new(&ContextOptions::from_env()).expect("a Vulkan device");
+    let mut shader = GpuShader::new(&ctx).expect("the shading pipeline");
     let mut group = c.benchmark_group("culling");
     group.sample_size(10);
+    let options = RenderOptions {
+        culling: Culling::On,
+        ..RenderOptions::default()
+    };
     for lights in [4096, 65_536, 1_048_576] {
         let (scene, g) = BenchCase {
             width: 1920,
@@ -65,19 +70,14 @@ fn culling(c: &mut Criterion) {
         }
         .build()
         .expect("bench scene");
-        let ranged: Vec<&vkshade::scene::Light> = scene.lights.iter().collect();
-        let (mut lo, mut hi) = (glam::DVec3::splat(f64::MAX), glam::DVec3::splat(f64::MIN));
-        for i in (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i)) {
-            let p = glam::DVec3::from(g.position[i].map(f64::from));
-            (lo, hi) = (lo.min(p), hi.max(p));
-        }
-        let packed = PackedLights::pack(&scene.lights);
-        group.bench_function(format!("light grid {lights}"), |b| {
-            b.iter(|| LightGrid::build(&ranged, lo, hi))
-        });
-        let grid = LightGrid::build(&ranged, lo, hi);
-        group.bench_function(format!("tile lists {lights} 1920x1080"), |b| {
-            b.iter(|| TileLists::build(&grid, &packed, &g, 0, g.height, u64::MAX))
+        let (_, stats) = shader.render(&scene, &g, &options).expect("render");
+        eprintln!(
+            "culled {lights} 1920x1080: host culling {:.2} ms, device {:.2} ms",
+            stats.cull_time_ns as f64 / 1e6,
+            stats.device_time_ns as f64 / 1e6,
+        );
+        group.bench_function(format!("culled frame {lights} 1920x1080"), |b| {
+            b.iter(|| shader.render(&scene, &g, &options).expect("render"))
         });
     }
     group.finish();
@@ -88,26 +88,45 @@ fn oracle(c: &mut Criterion) {
     let mut group = c.benchmark_group("oracle");
     group.sample_size(10);
     group.bench_function("oracle 64 unranged 480x270", |b| {
-        b.iter(|| vkshade::oracle::render(&scene, &g, false))
+        b.iter(|| vkshade::render_oracle(&scene, &g, false))
     });
     group.finish();
 }
 
 fn exr(c: &mut Criterion) {
     let (scene, g) = case(16, false).build().expect("bench scene");
-    let img = vkshade::oracle::render(&scene, &g, true);
+    let img = vkshade::render_oracle(&scene, &g, true);
     let dir = tempfile::tempdir().expect("a temporary folder");
     let info = HeaderInfo::default();
     let mut group = c.benchmark_group("exr");
     group.sample_size(10);
     group.bench_function("write 480x270 float + aovs", |b| {
-        b.iter(|| write_exr(&img, &info, false, &dir.path().join("bench.exr")).expect("write"))
+        b.iter(|| {
+            img.write_exr(
+                &dir.path().join("bench.exr"),
+                &info,
+                &ExrOutput {
+                    half: false,
+                    ..Default::default()
+                },
+            )
+            .expect("write")
+        })
     });
     group.bench_function("write 480x270 half", |b| {
         let mut plain = img.clone();
         plain.aovs = None;
         b.iter(|| {
-            write_exr(&plain, &info, true, &dir.path().join("bench-half.exr")).expect("write")
+            plain
+                .write_exr(
+                    &dir.path().join("bench-half.exr"),
+                    &info,
+                    &ExrOutput {
+                        half: true,
+                        ..Default::default()
+                    },
+                )
+                .expect("write")
         })
     });
     group.finish();

@@ -1,14 +1,13 @@
 //! The bodies of the fuzz targets, shared with `tests/fuzz_corpus.rs`,
 //! which replays the committed corpora through them on every
 //! `cargo test`: the same entry points the commands use
-//! (`vkshade::scene::Scene::parse`, `vkshade::gbuffer::read_exr_bytes`
+//! (`Scene::parse`, `GBuffer::read_exr_bytes`
 //! and `GBuffer::check`), with only the limits a fuzzer needs to stay
 //! fast (few generated lights, small images).
 
 use std::path::Path;
 
-use vkshade::gbuffer::GBuffer;
-use vkshade::scene::{GBufferSource, Scene};
+use vkshade::{GBuffer, GBufferSource, Scene};
 
 /// What a target made of its input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,13 +33,15 @@ pub fn scene(data: &[u8]) -> Outcome {
     let Ok(text) = std::str::from_utf8(data) else {
         return Outcome::Rejected;
     };
-    let Ok(file) = vkshade::scene::parse_file(text, "fuzz.json") else {
+    // The lights its sets would generate, read before validation does.
+    let Ok(json) = serde_json::from_str::<serde_json::Value>(text) else {
         return Outcome::Rejected;
     };
-    let lights = file
-        .light_sets
-        .iter()
-        .map(|s| s.count)
+    let lights = json["light_sets"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|s| s["count"].as_u64())
         .fold(0u64, u64::saturating_add);
     if lights > MAX_LIGHTS {
         return Outcome::Skipped;
@@ -65,7 +66,7 @@ const MAX_FUZZ_PIXELS: u64 = 1 << 20;
 /// EXR bytes: read as a G-buffer, then checked against four materials.
 pub fn gbuffer(data: &[u8]) -> Outcome {
     vkshade::set_max_pixels(MAX_FUZZ_PIXELS);
-    match vkshade::gbuffer::read_exr_bytes(data, "fuzz.exr", None) {
+    match vkshade::GBuffer::read_exr_bytes(data, "fuzz.exr", None) {
         Ok(g) => match g.check("fuzz.exr", 4) {
             Ok(()) => Outcome::Accepted,
             Err(_) => Outcome::Rejected,

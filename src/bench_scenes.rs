@@ -21,20 +21,29 @@ pub const LIGHT_BOUNDS: ([f64; 3], [f64; 3]) = ([-6.0, 0.05, -6.0], [6.0, 2.5, 6
 /// `range · count^(1/3)` for about 32 lights per covered pixel.
 pub const DENSITY_RANGE_M: f64 = 17.5;
 
+/// The kind of light a benchmark scene is lit by.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BenchKind {
+    /// Point lights.
     Point,
+    /// Spot lights (a wide cone, so that most pixels see most of them).
     Spot,
 }
 
 /// One benchmark configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct BenchCase {
+    /// How many lights.
     pub lights: u32,
+    /// The G-buffer's width.
     pub width: u32,
+    /// The G-buffer's height.
     pub height: u32,
+    /// Their kind.
     pub kind: BenchKind,
+    /// Ranged at constant density (about 32 lights per covered pixel), or
+    /// reaching every pixel.
     pub ranged: bool,
 }
 

@@ -1,19 +1,23 @@
 //! The library's error type.
 //!
 //! Failures a caller cannot anticipate get their own variant, so that the
-//! command line can map them to its exit codes (CLI.md): bad input is 1, no
+//! command line can map them to its exit codes (docs/cli.md): bad input is 1, no
 //! usable Vulkan is 4. Every variant's message says what went wrong and where.
 
 use std::path::PathBuf;
 
+/// Everything that can go wrong, by what a caller would do about it.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A scene, G-buffer or option that is not acceptable, with its location:
     /// the file, then a JSON path, a pixel or a channel.
     #[error("{file}: {place}: {message}")]
     Input {
+        /// The file (or a label such as `<demo>` or `the G-buffer`).
         file: String,
+        /// Where in it: `lights[3].cone_angle`, `pixel (12, 4)`, `P.X`.
         place: String,
+        /// What is wrong there.
         message: String,
     },
 
@@ -24,7 +28,12 @@ pub enum Error {
     /// A Vulkan call failed for a reason other than device loss or lack
     /// of memory; `result` is the Vulkan result code's name.
     #[error("Vulkan {call} failed: {result}")]
-    Vulkan { call: &'static str, result: String },
+    Vulkan {
+        /// The Vulkan function, such as `vkCreateComputePipelines`.
+        call: &'static str,
+        /// The result code's name, such as `ERROR_INITIALIZATION_FAILED`.
+        result: String,
+    },
 
     /// The device was lost while working; its results are gone.
     #[error("the Vulkan device was lost during {0}")]
@@ -35,7 +44,12 @@ pub enum Error {
         "the device did not finish {what} within {timeout_ms} ms (--timeout); \
          it was abandoned, still running"
     )]
-    Timeout { what: &'static str, timeout_ms: u64 },
+    Timeout {
+        /// The work that ran past it, such as `the shading dispatch`.
+        what: &'static str,
+        /// The timeout, in milliseconds.
+        timeout_ms: u64,
+    },
 
     /// The device was given up on after an earlier timeout.
     #[error("the device was abandoned after an earlier dispatch ran past --timeout")]
@@ -49,8 +63,11 @@ pub enum Error {
     /// message names the limit; `needed` and `limit` are in its unit.
     #[error("{message}")]
     DeviceLimit {
+        /// What needed what, naming the limit.
         message: String,
+        /// What the work needs, in the limit's unit.
         needed: u64,
+        /// The device's limit.
         limit: u64,
     },
 
@@ -70,16 +87,24 @@ pub enum Error {
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {
+        /// The file or folder.
         path: PathBuf,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },
 
     /// An EXR file that could not be read or written.
     #[error("{path}: {message}")]
-    Exr { path: PathBuf, message: String },
+    Exr {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
 }
 
+/// A result with vkshade's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// The name of a signal vkshade stops on.
@@ -105,6 +130,7 @@ impl Error {
         }
     }
 
+    /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),

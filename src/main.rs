@@ -1,9 +1,7 @@
-//! The `vkshade` command line (CLI.md).
+//! The `vkshade` command line (docs/cli.md); it lives in the library,
+//! behind the `cli` feature, so that it can use what the library keeps
+//! private.
 
-mod cli;
-
-use std::process::ExitCode;
-
-fn main() -> ExitCode {
-    cli::main()
+fn main() -> std::process::ExitCode {
+    vkshade::cli_main()
 }

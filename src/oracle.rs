@@ -1,4 +1,4 @@
-//! The CPU oracle: SHADING.md written out plainly in f64.
+//! The CPU oracle: docs/model.md written out plainly in f64.
 //!
 //! It shares nothing with the GPU path but the validated scene types, so a
 //! mistake in the shader or in the GPU data layout cannot hide in both. It
@@ -13,7 +13,7 @@ use crate::gbuffer::GBuffer;
 use crate::image::{Aovs, Rendered};
 use crate::scene::{Camera, Falloff, Light, LightKind, Material, Scene, SpecularModel};
 
-/// One pixel's result, split as SHADING.md's AOVs.
+/// One pixel's result, split as docs/model.md's AOVs.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PixelShade {
     pub ambient: DVec3,

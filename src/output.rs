@@ -1,7 +1,7 @@
 //! Atomic output files: every file vkshade writes goes to a temporary name
 //! in the destination folder and is renamed into place once complete, so a
 //! crash, a kill or a full disk never leaves a truncated file under the
-//! final name (CLI.md).
+//! final name (docs/cli.md).
 //!
 //! An output path that already exists and is not a regular file (a
 //! character device such as `/dev/null` or `/dev/full`, a FIFO, a

@@ -1,6 +1,6 @@
 //! README's table of bad inputs, one test per row: each exits 1 with a
 //! message that names the file and the place, and leaves no output file.
-//! SCENE.md's scene errors are rows too (`scene_files` below). No input,
+//! docs/scene-format.md's scene errors are rows too (`scene_files` below). No input,
 //! however mangled, makes vkshade panic; and the library checks what a
 //! program hands it directly.
 
@@ -11,7 +11,7 @@ use std::path::Path;
 
 use common::{code, names, text, vkshade};
 use exr::prelude::*;
-use vkshade::gbuffer::{self, GBuffer};
+use vkshade::GBuffer;
 
 const SCENE: &str = r#"{
   "camera": { "position": [0, 2.6, 7.8] },
@@ -48,7 +48,8 @@ fn larger_gbuffer() -> GBuffer {
 fn setup(g: &GBuffer) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("scene.json"), SCENE).unwrap();
-    gbuffer::write_exr(g, &dir.path().join("g.exr")).unwrap();
+    g.write_exr(&dir.path().join("g.exr"), &Default::default())
+        .unwrap();
     dir
 }
 
@@ -438,7 +439,7 @@ fn lights_that_would_not_fit_the_device_give_the_memory_and_the_limit() {
         &format!("\"light_sets\": [{set}, {set}, {set}, "),
     );
     std::fs::write(d.join("scene.json"), json).unwrap();
-    let limit = vkshade::gpu::list_devices()
+    let limit = vkshade::list_devices()
         .ok()
         .and_then(|d| d.into_iter().find(|d| d.usable))
         .map(|d| d.max_texel_buffer_elements);
@@ -634,7 +635,9 @@ fn no_mangled_input_makes_the_library_panic() {
     let (mut ok, mut err) = (0, 0);
     for (k, bytes) in inputs.iter().enumerate() {
         std::fs::write(&p, bytes).unwrap();
-        let r = std::panic::catch_unwind(|| gbuffer::read_exr(&p, None).map(|g| g.check("g", 2)));
+        let r = std::panic::catch_unwind(|| {
+            vkshade::GBuffer::read_exr(&p, None).map(|g| g.check("g", 2))
+        });
         match r {
             Ok(Ok(Ok(()))) => ok += 1,
             Ok(_) => err += 1,
@@ -663,7 +666,7 @@ fn no_mangled_input_makes_the_library_panic() {
         texts.push(c.into_iter().collect());
     }
     for (k, t) in texts.iter().enumerate() {
-        let r = std::panic::catch_unwind(|| vkshade::scene::Scene::parse(t, "s.json", dir.path()));
+        let r = std::panic::catch_unwind(|| vkshade::Scene::parse(t, "s.json", dir.path()));
         assert!(r.is_ok(), "scene text {k} panicked: {t}");
     }
 }
@@ -718,10 +721,10 @@ fn no_mangled_input_makes_the_binary_panic() {
 /// is an error, never a panic or an out-of-bounds read on the device.
 #[test]
 fn the_library_checks_what_it_is_handed() {
-    use vkshade::gpu::RenderOptions;
+    use vkshade::RenderOptions;
     let scene = common::small_scene(vec![common::point([0.5, 3.0, 2.0], [2.0, 1.5, 1.0])]);
     let g = common::gbuffer_of(&scene);
-    let render = |s: &vkshade::scene::Scene, g: &GBuffer| {
+    let render = |s: &vkshade::Scene, g: &GBuffer| {
         common::with_gpu(|shader| shader.render(s, g, &RenderOptions::default()))
     };
     let fails = |result: vkshade::Result<_>, says: &[&str]| {
@@ -792,15 +795,52 @@ fn the_library_checks_what_it_is_handed() {
     let v = aim.validated().expect("a valid scene");
     assert_eq!(
         v.lights[1].kind,
-        vkshade::scene::LightKind::Directional {
+        vkshade::LightKind::Directional {
             direction: glam::DVec3::NEG_Y
         },
         "validated directions are unit length"
     );
     assert!(render(&v, &g).is_ok());
+
+    // Images: compared only when their sizes agree and hold their pixels.
+    let img = vkshade::render_oracle(&scene, &g, false);
+    let tolerance = vkshade::Tolerance::for_scene(&scene);
+    let mut smaller = img.clone();
+    smaller.height -= 1;
+    smaller.rgba.truncate(smaller.pixel_count());
+    fails(
+        vkshade::compare_images(&smaller, &img, &tolerance).map(|_| ()),
+        &["test image", "where the reference is"],
+    );
+    let mut torn = img.clone();
+    torn.rgba.pop();
+    fails(
+        vkshade::compare_images(&img, &torn, &tolerance).map(|_| ()),
+        &["reference image", "rgba"],
+    );
+    let same = vkshade::compare_images(&img, &img, &tolerance).expect("same size");
+    assert!(same.matches && same.failing_pixels == 0);
+
+    // Reading: a file that is missing, not an EXR, or has no colour.
+    let dir = tempfile::tempdir().unwrap();
+    fails(
+        vkshade::Rendered::read_exr(&dir.path().join("missing.exr")).map(|_| ()),
+        &["missing.exr"],
+    );
+    let junk = dir.path().join("junk.exr");
+    std::fs::write(&junk, b"not an image").unwrap();
+    fails(
+        vkshade::Rendered::read_exr(&junk).map(|_| ()),
+        &["junk.exr"],
+    );
+    let gbuffer_file = common::exr_gbuffer(&g, "library-checks.exr");
+    fails(
+        vkshade::Rendered::read_exr(&gbuffer_file).map(|_| ()),
+        &["no R, G and B channels"],
+    );
 }
 
-/// SCENE.md's scene errors and unwritable outputs, through the command
+/// docs/scene-format.md's scene errors and unwritable outputs, through the command
 /// line: exit 1, the JSON path (or line and column) named, no output left.
 mod scene_files {
     use super::common::{SCENE, code, run, text, write_scene};
@@ -948,12 +988,13 @@ mod scene_files {
     fn a_material_id_without_a_material_names_the_pixel() {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
-        let mut g = vkshade::gbuffer::GBuffer::empty(8, 4);
+        let mut g = vkshade::GBuffer::empty(8, 4);
         for i in 0..g.pixel_count() {
             g.normal[i] = [0.0, 0.0, 1.0];
             g.material[i] = if i == 13 { 7 } else { 0 };
         }
-        vkshade::gbuffer::write_exr(&g, &d.join("gbuffer.exr")).unwrap();
+        g.write_exr(&d.join("gbuffer.exr"), &Default::default())
+            .unwrap();
         let scene = SCENE.replace(
             r#""procedural": { "preset": "demo", "width": 120, "height": 80 }"#,
             r#""exr": "gbuffer.exr""#,

@@ -1,4 +1,4 @@
-//! `vkshade batch` (CLI.md) and the pieces it stands on: banded shading
+//! `vkshade batch` (docs/cli.md) and the pieces it stands on: banded shading
 //! equal to unbanded, shards that split a batch exactly, resuming a killed
 //! batch with `--skip-existing`, a bad frame that fails alone, and no
 //! Vulkan object or device memory left behind.
@@ -11,8 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use common::{code, gbuffer_of, light_set, perspective, point, scene_with, spot, text, vkshade};
-use vkshade::gpu::{Context, ContextOptions, GpuShader, RenderOptions};
-use vkshade::image;
+use vkshade::{Context, ContextOptions, GpuShader, RenderOptions};
 
 /// A scene over the demo preset with `count` ranged point lights.
 fn scene_json(w: u32, h: u32, count: u32, seed: u32) -> String {
@@ -125,7 +124,7 @@ fn banded_rendering_equals_unbanded() {
         assert_eq!(a.lightcount, b.lightcount, "{rows} rows a band");
     }
     // And the banded image is right, not merely consistent.
-    let cpu = vkshade::oracle::render(&scene, &g, false);
+    let cpu = vkshade::render_oracle(&scene, &g, false);
     assert!(common::check(&reference, &cpu, &scene).matches);
 }
 
@@ -183,7 +182,7 @@ fn one_shader_renders_frames_of_different_sizes_and_leaves_nothing_alive() {
         let (gpu, _) = shader
             .render(&scene, &g, &RenderOptions::default())
             .unwrap();
-        let cpu = vkshade::oracle::render(&scene, &g, false);
+        let cpu = vkshade::render_oracle(&scene, &g, false);
         assert!(common::check(&gpu, &cpu, &scene).matches, "frame {k}");
     }
     assert!(ctx.live_objects() > 0);
@@ -244,8 +243,8 @@ fn a_batch_renders_what_separate_renders_do() {
             ],
         );
         assert_eq!(code(&o), 0, "{}", text(&o).1);
-        let a = image::read_exr(&d.join(format!("out/f{k}.exr"))).unwrap();
-        let b = image::read_exr(&single).unwrap();
+        let a = vkshade::ExrImage::read(&d.join(format!("out/f{k}.exr"))).unwrap();
+        let b = vkshade::ExrImage::read(&single).unwrap();
         assert_eq!((a.width, a.height), (b.width, b.height));
         // Bit for bit: reused, grown buffers leak nothing between frames.
         assert_eq!(a.rgba(), b.rgba(), "frame {k}");
@@ -295,8 +294,8 @@ fn frames_that_share_a_gbuffer_load_it_once() {
     for k in 0..scenes.len() {
         let o = vkshade(d, &["render", &format!("f{k}.json"), "-o", "single.exr"]);
         assert_eq!(code(&o), 0, "{}", text(&o).1);
-        let a = image::read_exr(&d.join(format!("out/f{k}.exr"))).unwrap();
-        let b = image::read_exr(&d.join("single.exr")).unwrap();
+        let a = vkshade::ExrImage::read(&d.join(format!("out/f{k}.exr"))).unwrap();
+        let b = vkshade::ExrImage::read(&d.join("single.exr")).unwrap();
         assert_eq!(a.rgba(), b.rgba(), "frame {k}");
     }
 }
@@ -324,8 +323,8 @@ fn a_folder_is_a_manifest_and_takes_the_exr_options() {
             meta.headers[0].compression,
             exr::compression::Compression::PIZ
         );
-        let img = image::read_exr(&d.join(name)).unwrap();
-        assert_eq!(img.sample_types["R"], exr::prelude::SampleType::F16);
+        let img = vkshade::ExrImage::read(&d.join(name)).unwrap();
+        assert_eq!(img.sample_types["R"], vkshade::SampleType::F16);
     }
 }
 
@@ -379,7 +378,9 @@ fn shards_cover_every_frame_exactly_once() {
         assert!(d.join(format!("out/f{k}.exr")).is_file());
     }
 
-    for bad in [vec!["--shard", "3/3"], vec!["--shard", "auto"]] {
+    // A malformed shard is a usage error; `auto` without an array's
+    // variables is a failure of the environment.
+    for (bad, exit) in [(vec!["--shard", "3/3"], 64), (vec!["--shard", "auto"], 1)] {
         let o = Command::new(env!("CARGO_BIN_EXE_vkshade"))
             .args(["batch", m])
             .args(&bad)
@@ -388,7 +389,7 @@ fn shards_cover_every_frame_exactly_once() {
             .env_remove("JOB_COMPLETION_INDEX")
             .output()
             .unwrap();
-        assert_eq!(code(&o), 1, "{bad:?}");
+        assert_eq!(code(&o), exit, "{bad:?}");
         assert!(text(&o).1.contains("--shard"), "{}", text(&o).1);
     }
 }
@@ -442,7 +443,7 @@ fn skip_existing_after_a_kill_renders_each_frame_once() {
     );
     assert_eq!(summary["skipped"], existing.len());
     for k in 0..20 {
-        let img = image::read_exr(&d.join(format!("out/f{k}.exr"))).unwrap();
+        let img = vkshade::ExrImage::read(&d.join(format!("out/f{k}.exr"))).unwrap();
         assert_eq!((img.width, img.height), (160, 100), "frame {k}");
     }
     // What the killed write left under a temporary name is gone too.
@@ -506,7 +507,7 @@ fn sigterm_stops_a_batch_between_frames() {
     assert!(left.iter().all(|n| n.ends_with(".exr")), "{left:?}");
     assert!(left.len() < 40, "the batch finished before the signal");
     for n in &left {
-        let img = image::read_exr(&d.join("out").join(n)).expect("a complete EXR");
+        let img = vkshade::ExrImage::read(&d.join("out").join(n)).expect("a complete EXR");
         assert_eq!((img.width, img.height), (320, 200), "{n}");
     }
 }
@@ -559,8 +560,19 @@ fn bad_manifests_and_flags() {
     let o = vkshade(d, &["batch", "nothing.json"]);
     assert_eq!(code(&o), 1);
     assert!(text(&o).1.contains("nothing.json"));
-    let o = vkshade(d, &["batch", "m.json", "--band-rows", "0"]);
-    assert_eq!(code(&o), 1);
+    // Values out of range and flags that do not go together are usage
+    // errors, as clap's own are.
+    for flags in [
+        &["--band-rows", "0"][..],
+        &["--timeout", "0"],
+        &["--timeout", "nan"],
+        &["--shard", "3/3"],
+        &["--shard", "2"],
+        &["--shard", "0/2", "--shard-count", "2"],
+    ] {
+        let o = vkshade(d, &[&["batch", "m.json"][..], flags].concat());
+        assert_eq!(code(&o), 64, "{flags:?}: {:?}", text(&o));
+    }
     let o = vkshade(d, &["batch"]);
     assert_eq!(code(&o), 64);
 }

@@ -1,14 +1,14 @@
 //! Light culling is exact: culled, unculled and oracle renders agree under
-//! SHADING.md's rule on scenes built to break it, and culling does skip
+//! docs/model.md's rule on scenes built to break it, and culling does skip
 //! work where it can.
 
 mod common;
 
 use common::*;
 use glam::DVec3;
-use vkshade::gbuffer::GBuffer;
-use vkshade::gpu::{Culling, FrameStats, RenderOptions};
-use vkshade::scene::{Camera, Falloff, Light, Scene};
+use vkshade::GBuffer;
+use vkshade::{Camera, Falloff, Light, Scene};
+use vkshade::{Culling, FrameStats, RenderOptions};
 
 /// Culling forced on or off.
 fn opts(culling: bool) -> RenderOptions {
@@ -29,7 +29,7 @@ fn ranged(mut l: Light, r: f64) -> Light {
 fn assert_exact(name: &str, s: &Scene, g: &GBuffer, culled_options: RenderOptions) -> FrameStats {
     let (culled, stats) = render_gpu_stats(s, g, &culled_options);
     let unculled = render_gpu_with(s, g, &opts(false));
-    let cpu = vkshade::oracle::render(s, g, true);
+    let cpu = vkshade::render_oracle(s, g, true);
     for (what, img) in [("culled", &culled), ("unculled", &unculled)] {
         let r = check(img, &cpu, s);
         assert!(r.matches, "{name}: {what} differs from the oracle: {r:#?}");
@@ -207,7 +207,7 @@ fn culling_with_bands_orthographic_views_and_blinn() {
     let s0 = scene_with(vec![], camera, 90, 70);
     let g = gbuffer_of(&s0);
     let mut s = scene_with(lights_on_pixels(&g, 13, 0.6, 0.1), camera, 90, 70);
-    s.specular_model = vkshade::scene::SpecularModel::Blinn;
+    s.specular_model = vkshade::SpecularModel::Blinn;
     s.lights.push(ranged(
         spot(
             [0.0, 3.0, 0.0],
@@ -249,13 +249,7 @@ fn culling_with_bands_orthographic_views_and_blinn() {
 fn constant_density_light_sets_are_culled_hard() {
     let json = r#"{"kind": "point", "count": 4096, "seed": 5, "bounds": {"min": [-6, 0.05, -6], "max": [6, 2.5, 6]},
                    "range": [1.0, 1.2], "luminance": [0.02, 0.05], "falloff": "inverse_square"}"#;
-    let set: vkshade::scene::format::LightSetFile = serde_json::from_str(json).unwrap();
-    let s = scene_with(
-        vkshade::scene::generate_light_set(&set),
-        perspective(),
-        120,
-        72,
-    );
+    let s = scene_with(common::generated_lights(json), perspective(), 120, 72);
     let g = gbuffer_of(&s);
     let stats = assert_exact("density", &s, &g, opts(true));
     assert!(
@@ -281,7 +275,7 @@ fn more_lights_per_pixel_than_one_dispatch_may_loop_over() {
         .collect();
     let s = scene_with(lights, perspective(), 24, 16);
     let g = gbuffer_of(&s);
-    let cpu = vkshade::oracle::render(&s, &g, true);
+    let cpu = vkshade::render_oracle(&s, &g, true);
     // The loop budget is per group of 8 invocations: 8 pixels with one
     // pixel an invocation, 64 with eight.
     for (culling, px) in [(false, 1), (false, 8), (true, 1), (true, 8)] {

@@ -8,9 +8,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use common::*;
-use vkshade::gbuffer;
-use vkshade::image;
-use vkshade::scene::{GBufferSource, Scene};
+use vkshade::{GBufferSource, Scene};
 
 fn examples() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")
@@ -61,7 +59,7 @@ fn the_many_light_example_uses_light_sets_and_sees_many_lights_per_pixel() {
         (p.width, p.height) = (96, 54);
     }
     let g = gbuffer_of(&s);
-    let img = vkshade::oracle::render(&s, &g, true);
+    let img = vkshade::render_oracle(&s, &g, true);
     let counts = &img.aovs.unwrap().lightcount;
     assert!(counts.iter().copied().max().unwrap() >= 10);
 }
@@ -70,7 +68,7 @@ fn the_many_light_example_uses_light_sets_and_sees_many_lights_per_pixel() {
 fn the_blender_example_is_what_the_gbuffer_command_writes() {
     let folder = examples().join("blender");
     let committed = folder.join("gbuffer.exr");
-    let raw = image::read_exr(&committed).unwrap();
+    let raw = vkshade::ExrImage::read(&committed).unwrap();
     let names: Vec<&str> = raw.channels.keys().map(String::as_str).collect();
     assert_eq!(
         names,
@@ -80,7 +78,7 @@ fn the_blender_example_is_what_the_gbuffer_command_writes() {
     assert!(
         raw.sample_types
             .values()
-            .all(|t| *t == exr::prelude::SampleType::F16)
+            .all(|t| *t == vkshade::SampleType::F16)
     );
 
     let dir = tempfile::tempdir().unwrap();
@@ -100,8 +98,9 @@ fn the_blender_example_is_what_the_gbuffer_command_writes() {
         ],
     );
     assert_eq!(code(&o), 0, "{:?}", text(&o));
-    let again = gbuffer::read_exr(&dir.path().join("again.exr"), Some("ViewLayer")).unwrap();
-    let ours = gbuffer::read_exr(&committed, Some("ViewLayer")).unwrap();
+    let again =
+        vkshade::GBuffer::read_exr(&dir.path().join("again.exr"), Some("ViewLayer")).unwrap();
+    let ours = vkshade::GBuffer::read_exr(&committed, Some("ViewLayer")).unwrap();
     assert!(ours == again, "examples/blender/gbuffer.exr is out of date");
 
     // The scene reads it through the layer name, with the source's camera.
@@ -130,4 +129,42 @@ fn the_readme_shows_each_example_and_its_pictures_exist() {
         let rel = scene.strip_prefix(root).unwrap().display().to_string();
         assert!(readme.contains(&rel), "the README does not show {rel}");
     }
+}
+
+/// `cargo test` builds the examples beside the test binaries
+/// (`target/<profile>/examples/`); the relight program must run there,
+/// match the oracle and write its two files.
+#[test]
+fn the_relight_example_runs_and_matches_the_oracle() {
+    let deps = std::env::current_exe().unwrap();
+    let binary = deps
+        .parent()
+        .and_then(Path::parent)
+        .unwrap()
+        .join("examples")
+        .join(format!("relight{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        binary.exists(),
+        "{} is missing: `cargo test` builds it, `cargo test --test examples` alone does not",
+        binary.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("relit.exr");
+    let o = std::process::Command::new(&binary)
+        .arg(examples().join("blender/gbuffer.exr"))
+        .arg(&out)
+        .env("VKSHADE_VALIDATION", "1")
+        .output()
+        .unwrap();
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    let (stdout, _) = text(&o);
+    assert!(stdout.contains("lit by 25 lights"), "{stdout}");
+    assert!(stdout.contains(": match"), "{stdout}");
+    let image = vkshade::Rendered::read_exr(&out).unwrap();
+    let gbuffer =
+        vkshade::GBuffer::read_exr(&examples().join("blender/gbuffer.exr"), Some("ViewLayer"))
+            .unwrap();
+    assert_eq!((image.width, image.height), (gbuffer.width, gbuffer.height));
+    assert!(peak(&image) > 0.05, "the ring lights the scene");
+    assert!(dir.path().join("relit.png").exists());
 }

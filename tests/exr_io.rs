@@ -4,18 +4,17 @@
 mod common;
 
 use common::*;
-use exr::prelude::SampleType;
-use vkshade::gbuffer::{self, GBuffer};
-use vkshade::image::{self, HeaderInfo};
-use vkshade::oracle;
+use vkshade::GBuffer;
+use vkshade::HeaderInfo;
+use vkshade::SampleType;
 
-fn rendered() -> (vkshade::scene::Scene, vkshade::image::Rendered) {
+fn rendered() -> (vkshade::Scene, vkshade::Rendered) {
     let s = small_scene(vec![
         point([0.5, 3.0, 2.0], [2.0, 1.5, 1.0]),
         directional([-0.3, -1.0, -0.2], [0.5, 0.5, 0.5]),
     ]);
     let g = gbuffer_of(&s);
-    let img = oracle::render(&s, &g, true);
+    let img = vkshade::render_oracle(&s, &g, true);
     (s, img)
 }
 
@@ -27,13 +26,27 @@ fn info() -> HeaderInfo {
     }
 }
 
+/// `img` written (FLOAT or HALF) to `out.exr` in a scratch folder, and
+/// read back: the folder (kept alive), the path and the file's contents.
+fn write_and_read(
+    img: &vkshade::Rendered,
+    half: bool,
+) -> (tempfile::TempDir, std::path::PathBuf, vkshade::ExrImage) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("out.exr");
+    let output = vkshade::ExrOutput {
+        half,
+        ..Default::default()
+    };
+    img.write_exr(&path, &info(), &output).unwrap();
+    let back = vkshade::ExrImage::read(&path).unwrap();
+    (dir, path, back)
+}
+
 #[test]
 fn a_float_exr_reads_back_bit_for_bit_with_its_aovs() {
     let (_, img) = rendered();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("out.exr");
-    image::write_exr(&img, &info(), false, &path).unwrap();
-    let back = image::read_exr(&path).unwrap();
+    let (_dir, _, back) = write_and_read(&img, false);
     assert_eq!((back.width, back.height), (img.width, img.height));
     assert_eq!(back.rgba().unwrap(), img.rgba);
     let aovs = img.aovs.as_ref().unwrap();
@@ -59,10 +72,7 @@ fn a_float_exr_reads_back_bit_for_bit_with_its_aovs() {
 #[test]
 fn the_header_records_version_device_scene_and_exponent() {
     let (_, img) = rendered();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("out.exr");
-    image::write_exr(&img, &info(), false, &path).unwrap();
-    let back = image::read_exr(&path).unwrap();
+    let (_dir, _, back) = write_and_read(&img, false);
     assert_eq!(
         back.attributes["vkshadeVersion"],
         concat!("vkshade ", env!("CARGO_PKG_VERSION"))
@@ -75,10 +85,7 @@ fn the_header_records_version_device_scene_and_exponent() {
 #[test]
 fn half_output_stores_half_samples() {
     let (_, img) = rendered();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("half.exr");
-    image::write_exr(&img, &info(), true, &path).unwrap();
-    let back = image::read_exr(&path).unwrap();
+    let (dir, path, back) = write_and_read(&img, true);
     for c in ["R", "G", "B", "A"] {
         assert_eq!(back.sample_types[c], SampleType::F16, "{c}");
     }
@@ -89,7 +96,15 @@ fn half_output_stores_half_samples() {
         .collect();
     assert_eq!(back.rgba().unwrap(), want);
     let float = dir.path().join("float.exr");
-    image::write_exr(&img, &info(), false, &float).unwrap();
+    img.write_exr(
+        &float,
+        &info(),
+        &vkshade::ExrOutput {
+            half: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert!(std::fs::metadata(&path).unwrap().len() < std::fs::metadata(&float).unwrap().len());
 }
 
@@ -98,12 +113,12 @@ fn a_gbuffer_written_and_read_back_is_identical_and_shades_identically() {
     let (s, img) = rendered();
     let g = gbuffer_of(&s);
     let path = exr_gbuffer(&g, "roundtrip-gbuffer.exr");
-    let back: GBuffer = gbuffer::read_exr(&path, None).unwrap();
+    let back: GBuffer = vkshade::GBuffer::read_exr(&path, None).unwrap();
     assert_eq!(back, g);
-    let raw = image::read_exr(&path).unwrap();
+    let raw = vkshade::ExrImage::read(&path).unwrap();
     assert_eq!(raw.sample_types["materialID"], SampleType::U32);
     assert_eq!(raw.sample_types["P.X"], SampleType::F32);
-    assert_eq!(oracle::render(&s, &back, true), img);
+    assert_eq!(vkshade::render_oracle(&s, &back, true), img);
     assert_eq!(render_gpu(&s, &back), render_gpu(&s, &g));
 }
 
@@ -112,8 +127,18 @@ fn a_gbuffer_without_the_channels_names_the_ones_it_has() {
     let (_, img) = rendered();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("color.exr");
-    image::write_exr(&img, &info(), false, &path).unwrap();
-    let err = gbuffer::read_exr(&path, None).unwrap_err().to_string();
+    img.write_exr(
+        &path,
+        &info(),
+        &vkshade::ExrOutput {
+            half: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let err = vkshade::GBuffer::read_exr(&path, None)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("missing G-buffer channels"), "{err}");
     assert!(err.contains("R, ") && err.contains("lightcount.Y"), "{err}");
 }
@@ -122,13 +147,21 @@ fn a_gbuffer_without_the_channels_names_the_ones_it_has() {
 /// as the ZIP default does, and the header names the compression.
 #[test]
 fn every_output_compression_reads_back_bit_for_bit() {
-    use vkshade::image::{ExrOutput, OutputCompression};
+    use vkshade::{ExrOutput, OutputCompression};
     let (_, img) = rendered();
     let dir = tempfile::tempdir().unwrap();
     for half in [false, true] {
         let zip = dir.path().join("zip.exr");
-        image::write_exr(&img, &info(), half, &zip).unwrap();
-        let want = image::read_exr(&zip).unwrap();
+        img.write_exr(
+            &zip,
+            &info(),
+            &vkshade::ExrOutput {
+                half,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let want = vkshade::ExrImage::read(&zip).unwrap();
         for (compression, name) in [
             (OutputCompression::Zip, exr::compression::Compression::ZIP16),
             (OutputCompression::Zips, exr::compression::Compression::ZIP1),
@@ -141,8 +174,8 @@ fn every_output_compression_reads_back_bit_for_bit() {
         ] {
             let path = dir.path().join(format!("{compression:?}-{half}.exr"));
             let output = ExrOutput { half, compression };
-            image::write_exr_with(&img, &info(), &output, &path).unwrap();
-            let back = image::read_exr(&path).unwrap();
+            img.write_exr(&path, &info(), &output).unwrap();
+            let back = vkshade::ExrImage::read(&path).unwrap();
             assert_eq!(back.channels, want.channels, "{compression:?}, half {half}");
             assert_eq!(back.sample_types, want.sample_types);
             let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();

@@ -11,10 +11,8 @@ use std::path::{Path, PathBuf};
 
 use common::*;
 use exr::prelude::*;
-use vkshade::gbuffer::{self, GBuffer, Layout, WriteOptions};
-use vkshade::image;
-use vkshade::oracle;
-use vkshade::scene::{Camera, Scene};
+use vkshade::{Camera, Scene};
+use vkshade::{GBuffer, GBufferLayout, GBufferWriteOptions, SampleType};
 
 fn scene() -> Scene {
     small_scene(vec![
@@ -48,7 +46,10 @@ fn assert_shades_identically(s: &Scene, a: &GBuffer, b: &GBuffer) {
         (0..a.pixel_count()).any(|i| !a.is_empty_pixel(i)),
         "nothing covered: the test would prove nothing"
     );
-    assert_eq!(oracle::render(s, a, true), oracle::render(s, b, true));
+    assert_eq!(
+        vkshade::render_oracle(s, a, true),
+        vkshade::render_oracle(s, b, true)
+    );
     assert_eq!(render_gpu(s, a), render_gpu(s, b));
 }
 
@@ -62,9 +63,9 @@ fn rounded_to_half(g: &GBuffer) -> GBuffer {
     }
 }
 
-fn blender(layer: &str, half: bool) -> WriteOptions {
-    WriteOptions {
-        layout: Layout::Blender {
+fn blender(layer: &str, half: bool) -> GBufferWriteOptions {
+    GBufferWriteOptions {
+        layout: GBufferLayout::Blender {
             layer: layer.into(),
         },
         half,
@@ -78,8 +79,8 @@ fn path(dir: &Path, name: &str) -> PathBuf {
 /// Reads back what a canonical FLOAT file of `g` holds.
 fn canonical_read_back(dir: &Path, g: &GBuffer) -> GBuffer {
     let p = path(dir, "canonical.exr");
-    gbuffer::write_exr(g, &p).unwrap();
-    gbuffer::read_exr(&p, None).unwrap()
+    g.write_exr(&p, &Default::default()).unwrap();
+    vkshade::GBuffer::read_exr(&p, None).unwrap()
 }
 
 #[test]
@@ -88,8 +89,8 @@ fn a_blender_float_file_shades_like_the_canonical_one() {
     let g = gbuffer_of(&s);
     let dir = tempfile::tempdir().unwrap();
     let p = path(dir.path(), "blender.exr");
-    gbuffer::write_exr_with(&g, &p, &blender("ViewLayer", false)).unwrap();
-    let raw = image::read_exr(&p).unwrap();
+    g.write_exr(&p, &blender("ViewLayer", false)).unwrap();
+    let raw = vkshade::ExrImage::read(&p).unwrap();
     let names: Vec<&str> = raw.channels.keys().map(String::as_str).collect();
     assert_eq!(names, blender_names("ViewLayer"));
     assert!(raw.sample_types.values().all(|t| *t == SampleType::F32));
@@ -103,7 +104,7 @@ fn a_blender_float_file_shades_like_the_canonical_one() {
             assert_eq!(c[i], 0.0);
         }
     }
-    let back = gbuffer::read_exr(&p, None).unwrap();
+    let back = vkshade::GBuffer::read_exr(&p, None).unwrap();
     assert_shades_identically(&s, &back, &canonical_read_back(dir.path(), &g));
 }
 
@@ -116,23 +117,23 @@ fn half_files_blender_and_canonical_hold_the_half_rounded_gbuffer() {
     let dir = tempfile::tempdir().unwrap();
 
     let b = path(dir.path(), "blender-half.exr");
-    gbuffer::write_exr_with(&g, &b, &blender("ViewLayer", true)).unwrap();
-    let raw = image::read_exr(&b).unwrap();
+    g.write_exr(&b, &blender("ViewLayer", true)).unwrap();
+    let raw = vkshade::ExrImage::read(&b).unwrap();
     assert!(raw.sample_types.values().all(|t| *t == SampleType::F16));
 
     let c = path(dir.path(), "canonical-half.exr");
-    let half_canonical = WriteOptions {
-        layout: Layout::Canonical,
+    let half_canonical = GBufferWriteOptions {
+        layout: GBufferLayout::Canonical,
         half: true,
     };
-    gbuffer::write_exr_with(&g, &c, &half_canonical).unwrap();
-    let raw = image::read_exr(&c).unwrap();
+    g.write_exr(&c, &half_canonical).unwrap();
+    let raw = vkshade::ExrImage::read(&c).unwrap();
     assert_eq!(raw.sample_types["P.X"], SampleType::F16);
     assert_eq!(raw.sample_types["N.Z"], SampleType::F16);
     assert_eq!(raw.sample_types["materialID"], SampleType::U32);
 
-    let from_blender = gbuffer::read_exr(&b, None).unwrap();
-    let from_canonical = gbuffer::read_exr(&c, None).unwrap();
+    let from_blender = vkshade::GBuffer::read_exr(&b, None).unwrap();
+    let from_canonical = vkshade::GBuffer::read_exr(&c, None).unwrap();
     assert!(from_blender == want, "Blender HALF reads back as HALF(g)");
     assert_shades_identically(&s, &from_blender, &from_canonical);
     assert_shades_identically(&s, &from_blender, &canonical_read_back(dir.path(), &want));
@@ -246,16 +247,18 @@ fn two_view_layers_in_one_part_are_picked_by_name() {
         let expect = |g: &GBuffer| {
             if half { rounded_to_half(g) } else { g.clone() }
         };
-        let first = gbuffer::read_exr(&p, Some("ViewLayer")).unwrap();
-        let second = gbuffer::read_exr(&p, Some("View Layer.001")).unwrap();
+        let first = vkshade::GBuffer::read_exr(&p, Some("ViewLayer")).unwrap();
+        let second = vkshade::GBuffer::read_exr(&p, Some("View Layer.001")).unwrap();
         assert_shades_identically(&s, &first, &canonical_read_back(dir, &expect(&g1)));
         assert_shades_identically(&s, &second, &canonical_read_back(dir, &expect(&g2)));
         // Without a name: the first layer in the file's channel order
         // (' ' sorts before 'L').
-        let default = gbuffer::read_exr(&p, None).unwrap();
+        let default = vkshade::GBuffer::read_exr(&p, None).unwrap();
         assert!(default == second);
 
-        let err = gbuffer::read_exr(&p, Some("Nope")).unwrap_err().to_string();
+        let err = vkshade::GBuffer::read_exr(&p, Some("Nope"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("missing G-buffer channels"), "{err}");
         assert!(
             err.contains("\"View Layer.001\", \"ViewLayer\""),
@@ -319,7 +322,7 @@ fn a_data_window_smaller_than_the_display_window_leaves_the_rest_empty() {
                 }
             }
             assert!(kept > 100, "window {k} holds geometry");
-            let back = gbuffer::read_exr(&p, None).unwrap();
+            let back = vkshade::GBuffer::read_exr(&p, None).unwrap();
             assert_eq!((back.width, back.height), (g.width, g.height));
             assert_shades_identically(&s, &back, &canonical_read_back(dir, &want));
         }
@@ -344,7 +347,7 @@ fn tiled_files_read_like_scanline_files() {
         let meta = exr::meta::MetaData::read_from_file(&p, false).unwrap();
         assert!(meta.headers[0].blocks.has_tiles());
         let want = if half { rounded_to_half(&g) } else { g.clone() };
-        let back = gbuffer::read_exr(&p, None).unwrap();
+        let back = vkshade::GBuffer::read_exr(&p, None).unwrap();
         assert_shades_identically(&s, &back, &canonical_read_back(dir.path(), &want));
     }
 }
@@ -373,7 +376,7 @@ fn in_a_multi_part_file_the_first_part_with_the_channels_is_read() {
             ),
         ],
     );
-    let back = gbuffer::read_exr(&p, None).unwrap();
+    let back = vkshade::GBuffer::read_exr(&p, None).unwrap();
     assert_shades_identically(&s, &back, &canonical_read_back(dir.path(), &g));
 }
 
@@ -391,7 +394,9 @@ fn bad_blender_files_say_what_is_wrong_and_where() {
         frame(&g),
         vec![part(channels, frame(&g), None, Encoding::SMALL_LOSSLESS)],
     );
-    let err = gbuffer::read_exr(&p, None).unwrap_err().to_string();
+    let err = vkshade::GBuffer::read_exr(&p, None)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("bad.exr") && err.contains("missing G-buffer channels"));
     assert!(
         err.contains("ViewLayer.Normal.X, ViewLayer.Normal.Y"),
@@ -414,7 +419,9 @@ fn bad_blender_files_say_what_is_wrong_and_where() {
         frame(&g),
         vec![part(channels, window, None, Encoding::SMALL_LOSSLESS)],
     );
-    let err = gbuffer::read_exr(&p, None).unwrap_err().to_string();
+    let err = vkshade::GBuffer::read_exr(&p, None)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("pixel (9, 5) channel ViewLayer.IndexMA.X") && err.contains("1.5"),
         "{err}"
@@ -432,7 +439,9 @@ fn bad_blender_files_say_what_is_wrong_and_where() {
         frame(&g),
         vec![part(channels, frame(&g), None, Encoding::SMALL_LOSSLESS)],
     );
-    let err = gbuffer::read_exr(&p, None).unwrap_err().to_string();
+    let err = vkshade::GBuffer::read_exr(&p, None)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("channel ViewLayer.Position.Y") && err.contains("UINT"),
         "{err}"
@@ -450,7 +459,8 @@ fn the_writer_refuses_what_half_cannot_hold() {
 
     let mut far = g.clone();
     far.position[9] = [0.0, 70000.0, 0.0];
-    let err = gbuffer::write_exr_with(&far, &p, &blender("ViewLayer", true))
+    let err = far
+        .write_exr(&p, &blender("ViewLayer", true))
         .unwrap_err()
         .to_string();
     assert!(
@@ -460,7 +470,8 @@ fn the_writer_refuses_what_half_cannot_hold() {
 
     let mut many = g.clone();
     many.material[30] = 2049;
-    let err = gbuffer::write_exr_with(&many, &p, &blender("ViewLayer", true))
+    let err = many
+        .write_exr(&p, &blender("ViewLayer", true))
         .unwrap_err()
         .to_string();
     assert!(
@@ -468,20 +479,25 @@ fn the_writer_refuses_what_half_cannot_hold() {
         "{err}"
     );
     // FLOAT holds it, and UINT in the canonical layout anything.
-    gbuffer::write_exr_with(&many, &p, &blender("ViewLayer", false)).unwrap();
-    assert_eq!(gbuffer::read_exr(&p, None).unwrap().material[30], 2049);
+    many.write_exr(&p, &blender("ViewLayer", false)).unwrap();
+    assert_eq!(
+        vkshade::GBuffer::read_exr(&p, None).unwrap().material[30],
+        2049
+    );
 
     let refused = path(dir.path(), "refused.exr");
     for bad in ["", "a\0b"] {
-        assert!(gbuffer::write_exr_with(&g, &refused, &blender(bad, false)).is_err());
+        assert!(g.write_exr(&refused, &blender(bad, false)).is_err());
     }
     let long = "x".repeat(250);
-    let err = gbuffer::write_exr_with(&g, &refused, &blender(&long, false))
+    let err = g
+        .write_exr(&refused, &blender(&long, false))
         .unwrap_err()
         .to_string();
     assert!(err.contains("255"), "{err}");
     assert!(
-        gbuffer::write_exr_with(&far, &refused, &blender("ViewLayer", true)).is_err(),
+        far.write_exr(&refused, &blender("ViewLayer", true))
+            .is_err(),
         "as above"
     );
     let left: Vec<_> = std::fs::read_dir(dir.path())
@@ -497,10 +513,10 @@ fn a_non_ascii_layer_name_round_trips_as_utf8() {
     let g = gbuffer_of(&s);
     let dir = tempfile::tempdir().unwrap();
     let p = path(dir.path(), "utf8.exr");
-    gbuffer::write_exr_with(&g, &p, &blender("Vue_é 場景", false)).unwrap();
-    let back = gbuffer::read_exr(&p, Some("Vue_é 場景")).unwrap();
+    g.write_exr(&p, &blender("Vue_é 場景", false)).unwrap();
+    let back = vkshade::GBuffer::read_exr(&p, Some("Vue_é 場景")).unwrap();
     assert!(back == g);
-    let raw = image::read_exr(&p).unwrap();
+    let raw = vkshade::ExrImage::read(&p).unwrap();
     assert!(raw.channels.contains_key("Vue_é 場景.Normal.X"));
 }
 
@@ -551,7 +567,7 @@ fn without_a_layer_name_the_first_is_used_with_a_note() {
     let (_, err) = text(&o);
     assert_eq!(code(&o), 0, "{err}");
     assert!(!err.contains("note"), "a chosen layer needs no note: {err}");
-    let read = |f: &str| image::read_exr(&d.join(f)).unwrap().rgba().unwrap();
+    let read = |f: &str| vkshade::ExrImage::read(&d.join(f)).unwrap().rgba().unwrap();
     assert_eq!(read("default.exr"), read("picked.exr"));
 }
 
@@ -562,7 +578,7 @@ fn a_named_layer_wins_over_canonical_channels_in_the_same_file() {
     let dir = tempfile::tempdir().unwrap();
     let p = path(dir.path(), "both.exr");
     let canonical = path(dir.path(), "canonical-only.exr");
-    gbuffer::write_exr(&g1, &canonical).unwrap();
+    g1.write_exr(&canonical, &Default::default()).unwrap();
     let mut channels: Vec<AnyChannel<FlatSamples>> =
         exr::prelude::read_all_flat_layers_from_file(&canonical)
             .unwrap()
@@ -578,14 +594,14 @@ fn a_named_layer_wins_over_canonical_channels_in_the_same_file() {
         vec![part(channels, frame(&g1), None, Encoding::SMALL_LOSSLESS)],
     );
     assert!(
-        gbuffer::read_exr(&p, None).unwrap() == g1,
+        vkshade::GBuffer::read_exr(&p, None).unwrap() == g1,
         "canonical first"
     );
     assert!(
-        gbuffer::read_exr(&p, Some("ViewLayer")).unwrap() == g2,
+        vkshade::GBuffer::read_exr(&p, Some("ViewLayer")).unwrap() == g2,
         "unless a layer is named"
     );
-    let err = gbuffer::read_exr(&canonical, Some("ViewLayer"))
+    let err = vkshade::GBuffer::read_exr(&canonical, Some("ViewLayer"))
         .unwrap_err()
         .to_string();
     assert!(

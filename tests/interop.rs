@@ -10,8 +10,7 @@ use std::path::Path;
 use std::process::Command;
 
 use common::{blender_names, code, text, vkshade};
-use vkshade::gbuffer::{self, GBuffer};
-use vkshade::image;
+use vkshade::GBuffer;
 
 /// Prints, for each file named on the command line, its windows, header
 /// text attributes and every channel's type and samples (row-major), as
@@ -137,7 +136,7 @@ fn openexr_reads_rendered_images_as_vkshade_wrote_them() {
     assert_eq!(float.max_exponent, [300.0]);
 
     // Every sample, as vkshade reads it back.
-    let ours = image::read_exr(&d.join("float.exr")).unwrap();
+    let ours = vkshade::ExrImage::read(&d.join("float.exr")).unwrap();
     for (name, c) in &float.channels {
         assert_eq!(f32s(c), ours.channels[name], "{name}");
     }
@@ -150,7 +149,7 @@ fn openexr_reads_rendered_images_as_vkshade_wrote_them() {
     let names: Vec<&str> = half.channels.keys().map(String::as_str).collect();
     assert_eq!(names, ["A", "B", "G", "R"]);
     assert!(half.channels.values().all(|c| c.kind == "HALF"));
-    let ours = image::read_exr(&d.join("half.exr")).unwrap();
+    let ours = vkshade::ExrImage::read(&d.join("half.exr")).unwrap();
     for (name, c) in &half.channels {
         assert_eq!(f32s(c), ours.channels[name], "{name}");
     }
@@ -186,8 +185,8 @@ fn openexr_reads_every_output_compression() {
     }
     let files = read_with_openexr(d, &names.iter().map(String::as_str).collect::<Vec<_>>());
     let reference = [
-        image::read_exr(&d.join("zip.exr")).unwrap(),
-        image::read_exr(&d.join("zip-half.exr")).unwrap(),
+        vkshade::ExrImage::read(&d.join("zip.exr")).unwrap(),
+        vkshade::ExrImage::read(&d.join("zip-half.exr")).unwrap(),
     ];
     for (flag, compression) in kinds {
         for (half, ours) in [false, true].into_iter().zip(&reference) {
@@ -235,7 +234,7 @@ fn openexr_reads_gbuffers_in_both_layouts() {
         assert_eq!(code(&o), 0, "{:?}", text(&o));
     }
     let files = read_with_openexr(d, &["canonical.exr", "blender.exr"]);
-    let g: GBuffer = gbuffer::read_exr(&d.join("canonical.exr"), None).unwrap();
+    let g: GBuffer = vkshade::GBuffer::read_exr(&d.join("canonical.exr"), None).unwrap();
     assert!((0..g.pixel_count()).any(|i| !g.is_empty_pixel(i)));
 
     let canonical = &files["canonical.exr"];

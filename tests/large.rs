@@ -9,10 +9,9 @@ mod common;
 use std::path::Path;
 
 use common::{code, gbuffer_of, light_set, perspective, scene_with, text, vkshade};
-use vkshade::gbuffer::GBuffer;
-use vkshade::image::{self, Rendered, Tolerance};
-use vkshade::oracle;
-use vkshade::scene::Scene;
+use vkshade::GBuffer;
+use vkshade::Scene;
+use vkshade::{Rendered, Tolerance};
 
 /// `rows` of the whole-frame image `img`.
 fn rows_of(img: &[[f32; 4]], width: u32, rows: std::ops::Range<u32>) -> Vec<[f32; 4]> {
@@ -20,13 +19,15 @@ fn rows_of(img: &[[f32; 4]], width: u32, rows: std::ops::Range<u32>) -> Vec<[f32
 }
 
 fn assert_rows_match(scene: &Scene, g: &GBuffer, gpu: &[[f32; 4]], rows: std::ops::Range<u32>) {
-    let cpu = oracle::render_rows(scene, g, rows.clone(), false);
+    let cpu = vkshade::render_oracle_rows(scene, g, rows.clone(), false);
     let part = rows_of(gpu, g.width, rows.clone());
-    let tol = Tolerance {
-        max_exponent: scene.max_exponent(),
-        ..Tolerance::default()
+    let part = Rendered {
+        width: g.width,
+        height: cpu.height,
+        rgba: part,
+        aovs: None,
     };
-    let report = image::compare(&part, &cpu.rgba, g.width, cpu.height, tol);
+    let report = vkshade::compare_images(&part, &cpu, &Tolerance::for_scene(scene)).unwrap();
     assert!(report.matches, "rows {rows:?}: {report:#?}");
 }
 
@@ -35,8 +36,8 @@ fn oracle_rows_are_the_rows_of_the_whole_frame() {
     let lights = light_set("point", 40, 2, 0.2, r#", "range": [0.5, 2.5]"#);
     let s = scene_with(lights, perspective(), 50, 30);
     let g = gbuffer_of(&s);
-    let whole: Rendered = oracle::render(&s, &g, true);
-    let part = oracle::render_rows(&s, &g, 7..19, true);
+    let whole: Rendered = vkshade::render_oracle(&s, &g, true);
+    let part = vkshade::render_oracle_rows(&s, &g, 7..19, true);
     assert_eq!((part.width, part.height), (50, 12));
     assert_eq!(part.rgba, rows_of(&whole.rgba, 50, 7..19));
     let a = part.aovs.unwrap();
@@ -45,7 +46,7 @@ fn oracle_rows_are_the_rows_of_the_whole_frame() {
         whole.aovs.unwrap().lightcount[7 * 50..19 * 50]
     );
     // Rows past the end are clipped, not a panic.
-    assert_eq!(oracle::render_rows(&s, &g, 25..40, false).height, 5);
+    assert_eq!(vkshade::render_oracle_rows(&s, &g, 25..40, false).height, 5);
 }
 
 /// Renders a `w`×`h` frame lit by `light_sets` (JSON) with `vkshade batch`,
@@ -89,7 +90,7 @@ fn check_large_frame(w: u32, h: u32, light_sets: &str, lights: usize) {
     let scene = Scene::load(&d.join("big.json")).unwrap();
     assert_eq!(scene.lights.len(), lights);
     let g = gbuffer_of(&scene);
-    let gpu = image::read_exr(Path::new(&d.join("big.exr"))).unwrap();
+    let gpu = vkshade::ExrImage::read(Path::new(&d.join("big.exr"))).unwrap();
     let rgba = gpu.rgba().unwrap();
     let band = frame["band_rows"].as_u64().unwrap() as u32;
     let bands = frame["bands"].as_u64().unwrap() as u32;

@@ -1,19 +1,18 @@
-//! Properties of the model (SHADING.md), checked on the oracle and on the
+//! Properties of the model (docs/model.md), checked on the oracle and on the
 //! GPU: physics-style statements rather than pixel references.
 
 mod common;
 
 use common::*;
 use glam::DVec3;
-use vkshade::gbuffer::GBuffer;
-use vkshade::image::Rendered;
-use vkshade::oracle;
-use vkshade::scene::{Falloff, LightKind, Scene};
+use vkshade::GBuffer;
+use vkshade::Rendered;
+use vkshade::{Falloff, LightKind, Scene};
 
 /// Both renders of a scene, with AOVs.
 fn both(s: &Scene) -> [Rendered; 2] {
     let g = gbuffer_of(s);
-    [oracle::render(s, &g, true), render_gpu(s, &g)]
+    [vkshade::render_oracle(s, &g, true), render_gpu(s, &g)]
 }
 
 fn position(g: &GBuffer, i: usize) -> Option<DVec3> {
@@ -253,13 +252,13 @@ fn luminance_and_chroma_mean_the_same_as_rgb() {
     assert!(check(&a, &b, &rgb).matches);
 }
 
-/// Whether light `l` sits within f32's reach of one of SHADING.md's
+/// Whether light `l` sits within f32's reach of one of docs/model.md's
 /// cutoffs at `p` (unit normal `n`), where an f32 shader and the f64 oracle
 /// may legitimately decide differently: the back-face test, the cone's
 /// edge, the range's end, a spot or attenuation factor that underflows, a
 /// light at the surface point itself. The margin grows as the light comes
 /// close, where f32's error in `p - x_L` weighs more in the direction.
-fn near_a_cutoff(l: &vkshade::scene::Light, p: DVec3, n: DVec3) -> Option<&'static str> {
+fn near_a_cutoff(l: &vkshade::Light, p: DVec3, n: DVec3) -> Option<&'static str> {
     let (u, dist) = match l.kind {
         LightKind::Directional { direction } => (direction, f64::INFINITY),
         LightKind::Point { position } | LightKind::Spot { position, .. } => {
@@ -345,6 +344,19 @@ fn lightcount_equals_the_oracles_exactly_away_from_cutoffs() {
         &gpu.aovs.as_ref().unwrap().lightcount,
     );
 
+    // The oracle's count is its own per-light rule, summed: a scene lit by
+    // one light counts 1 exactly where that light contributes.
+    let mut direct = vec![0u32; g.pixel_count()];
+    for l in &s.lights {
+        let alone = Scene {
+            lights: vec![*l],
+            ..s.clone()
+        };
+        let one = vkshade::render_oracle(&alone, &g, true);
+        for (d, c) in direct.iter_mut().zip(&one.aovs.unwrap().lightcount) {
+            *d += c;
+        }
+    }
     let (mut exact, mut ambiguous, mut differing_ambiguous) = (0, 0, 0);
     let mut mismatches = Vec::new();
     let mut reasons = std::collections::BTreeMap::new();
@@ -354,15 +366,7 @@ fn lightcount_equals_the_oracles_exactly_away_from_cutoffs() {
             continue;
         };
         let n = DVec3::from(g.normal[i].map(f64::from)).normalize();
-        // The oracle's count is its own per-light rule, summed.
-        let m = &s.materials[g.material[i] as usize];
-        let v = oracle::view_vector(&s.camera, p);
-        let direct = s
-            .lights
-            .iter()
-            .filter(|l| oracle::light_contribution(l, m, s.specular_model, p, n, v).is_some())
-            .count();
-        assert_eq!(cc[i] as usize, direct, "pixel {i}");
+        assert_eq!(cc[i], direct[i], "pixel {i}");
         if let Some(why) = s.lights.iter().find_map(|l| near_a_cutoff(l, p, n)) {
             *reasons.entry(why).or_insert(0) += 1;
             ambiguous += 1;

@@ -1,4 +1,4 @@
-//! The GPU path against the f64 oracle, under SHADING.md's precision rule,
+//! The GPU path against the f64 oracle, under docs/model.md's precision rule,
 //! for each part of the model on its own and for a mixed scene of many
 //! lights. Every render runs with the validation layer on.
 
@@ -6,7 +6,7 @@ mod common;
 
 use common::*;
 use glam::DVec3;
-use vkshade::scene::{Camera, Falloff, LightKind, Scene, SpecularModel};
+use vkshade::{Camera, Falloff, LightKind, Scene, SpecularModel};
 
 const ABOVE: [f64; 3] = [0.5, 3.0, 2.0];
 
@@ -309,8 +309,8 @@ fn a_mixed_scene_of_many_lights() {
 
 #[test]
 fn the_demo_scene_matches_at_small_size() {
-    let mut s = vkshade::scene::Scene::demo().unwrap();
-    if let vkshade::scene::GBufferSource::Procedural(p) = &mut s.gbuffer {
+    let mut s = vkshade::Scene::demo().unwrap();
+    if let vkshade::GBufferSource::Procedural(p) = &mut s.gbuffer {
         p.width = 160;
         p.height = 90;
     }
@@ -333,7 +333,7 @@ fn banded_rendering_equals_one_band() {
     let g = gbuffer_of(&s);
     let whole = render_gpu(&s, &g);
     for rows in [1, 7, 13, 64] {
-        let options = vkshade::gpu::RenderOptions {
+        let options = vkshade::RenderOptions {
             aovs: true,
             band_rows: Some(rows),
             ..Default::default()
@@ -348,7 +348,7 @@ fn banded_rendering_equals_one_band() {
 
 #[test]
 fn the_staging_path_of_discrete_gpus_gives_the_same_image() {
-    use vkshade::gpu::{Context, ContextOptions, GpuShader, RenderOptions};
+    use vkshade::{Context, ContextOptions, GpuShader, RenderOptions};
     let options = ContextOptions {
         device: std::env::var("VKSHADE_DEVICE").ok(),
         validation: true,
@@ -381,7 +381,7 @@ fn the_staging_path_of_discrete_gpus_gives_the_same_image() {
 
 #[test]
 fn every_vulkan_object_is_destroyed() {
-    use vkshade::gpu::{Context, ContextOptions, GpuShader, RenderOptions};
+    use vkshade::{Context, ContextOptions, GpuShader, RenderOptions};
     let options = ContextOptions {
         device: std::env::var("VKSHADE_DEVICE").ok(),
         validation: true,
@@ -458,10 +458,10 @@ fn every_light_group() -> Scene {
 /// operations) every choice gives the same bits.
 #[test]
 fn every_pixels_per_invocation_matches_the_oracle() {
-    use vkshade::gpu::{Culling, RenderOptions};
+    use vkshade::{Culling, RenderOptions};
     let s = every_light_group();
     let g = gbuffer_of(&s);
-    let cpu = vkshade::oracle::render(&s, &g, true);
+    let cpu = vkshade::render_oracle(&s, &g, true);
     let llvmpipe = with_gpu(|s| s.context().device_info().name.contains("llvmpipe"));
     for culling in [Culling::On, Culling::Off] {
         let mut first = None;
@@ -493,8 +493,8 @@ fn every_pixels_per_invocation_matches_the_oracle() {
 #[test]
 fn a_frame_with_no_covered_pixel() {
     let s = small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0])]);
-    let g = vkshade::gbuffer::GBuffer::empty(37, 21);
-    let (img, stats) = render_gpu_stats(&s, &g, &vkshade::gpu::RenderOptions::default());
+    let g = vkshade::GBuffer::empty(37, 21);
+    let (img, stats) = render_gpu_stats(&s, &g, &vkshade::RenderOptions::default());
     let bg = s.background.as_vec3().to_array();
     assert!(img.rgba.iter().all(|p| p[..3] == bg && p[3] == 0.0));
     assert_eq!(stats.device_time_ns, 0, "nothing was dispatched");
@@ -505,7 +505,7 @@ fn a_frame_with_no_covered_pixel() {
 /// with a few; `On` and `Off` force it.
 #[test]
 fn the_renderer_chooses_culling_per_frame() {
-    use vkshade::gpu::{AUTO_CULLING_MIN_LIGHTS, Culling, RenderOptions};
+    use vkshade::{AUTO_CULLING_MIN_LIGHTS, Culling, RenderOptions};
     let ranged = |n: u64| {
         light_set(
             "point",
@@ -535,7 +535,7 @@ fn the_renderer_chooses_culling_per_frame() {
             };
             let (img, stats) = render_gpu_stats(s, &g, &options);
             assert_eq!(stats.culled, expected, "{name}, {culling:?}");
-            assert!(check(&img, &vkshade::oracle::render(s, &g, false), s).matches);
+            assert!(check(&img, &vkshade::render_oracle(s, &g, false), s).matches);
         }
     }
 }
@@ -552,14 +552,14 @@ fn a_wide_frame_stays_within_the_workgroup_count() {
         16384,
         264,
     );
-    let mut g = vkshade::gbuffer::GBuffer::empty(16384, 264);
+    let mut g = vkshade::GBuffer::empty(16384, 264);
     for i in 0..g.pixel_count() {
         let (x, y) = ((i % 16384) as f32, (i / 16384) as f32);
         g.position[i] = [x * 4e-4 - 3.0, 0.0, y * 0.01 - 1.0];
         g.normal[i] = [0.0, 1.0, 0.0];
     }
-    let (img, stats) = render_gpu_stats(&s, &g, &vkshade::gpu::RenderOptions::default());
+    let (img, stats) = render_gpu_stats(&s, &g, &vkshade::RenderOptions::default());
     assert!(stats.bands >= 2, "{stats:?}");
-    let r = check(&img, &vkshade::oracle::render(&s, &g, false), &s);
+    let r = check(&img, &vkshade::render_oracle(&s, &g, false), &s);
     assert!(r.matches, "{r:#?}");
 }

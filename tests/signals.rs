@@ -1,4 +1,4 @@
-//! Outputs are atomic (CLI.md): a real `vkshade render` process, stopped by
+//! Outputs are atomic (docs/cli.md): a real `vkshade render` process, stopped by
 //! a real signal, leaves neither its output nor a temporary file; SIGKILL
 //! leaves nothing under the final name; two processes writing one path at
 //! once leave one complete EXR.
@@ -168,7 +168,7 @@ fn two_renders_to_one_path_leave_one_complete_exr() {
             let o = child.wait_with_output().unwrap();
             assert_eq!(o.status.code(), Some(0), "round {round}: {:?}", text(&o));
         }
-        let img = vkshade::image::read_exr(&d.join("same.exr")).expect("a complete EXR");
+        let img = vkshade::ExrImage::read(&d.join("same.exr")).expect("a complete EXR");
         assert_eq!((img.width, img.height), (1024, 1024));
         let red = &img.channels["R"];
         let alpha = &img.channels["A"];

@@ -1,4 +1,4 @@
-// SHADING.md in GLSL, arranged for SIMD throughput on a CPU driver.
+// docs/model.md in GLSL, arranged for SIMD throughput on a CPU driver.
 //
 // Lights arrive grouped by kind, so each kind has its own loop with no
 // per-light branch on the kind, and two at a time, so a loop iteration
@@ -117,7 +117,7 @@ void directional_weights(GpuDirectional l, Surface s, bool plain, out float wd, 
 PAIR_ADDER(add_directional_pair, GpuDirectional, directional_weights, true)
 
 // The direction u from a light at `position`, and r = 1 / dist. At the
-// light itself u = 0, so ndotl = 0 and it adds nothing, as SHADING.md's
+// light itself u = 0, so ndotl = 0 and it adds nothing, as docs/model.md's
 // undefined direction requires.
 vec3 direction_from(vec3 position, Surface s, out float dist_sq, out float r) {
     vec3 d = s.p - position;

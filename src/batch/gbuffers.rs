@@ -86,7 +86,6 @@ mod tests {
     use std::path::Path;
 
     use super::*;
-    use crate::gbuffer::write_exr;
 
     fn scene_over(dir: &Path, gbuffer: &str, materials: usize) -> Scene {
         let text = format!(
@@ -101,7 +100,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         let path = d.join("g.exr");
-        write_exr(&GBuffer::empty(8, 4), &path).unwrap();
+        GBuffer::empty(8, 4)
+            .write_exr(&path, &Default::default())
+            .unwrap();
         let exr = r#"{ "exr": "g.exr" }"#;
         let mut cache = GBufferCache::default();
         let (a, reused) = cache.load(&scene_over(d, exr, 1)).unwrap();
@@ -111,7 +112,9 @@ mod tests {
         // Another material count checks differently: loaded again.
         assert!(!cache.load(&scene_over(d, exr, 2)).unwrap().1);
         // The file rewritten: read again, with its new size.
-        write_exr(&GBuffer::empty(6, 3), &path).unwrap();
+        GBuffer::empty(6, 3)
+            .write_exr(&path, &Default::default())
+            .unwrap();
         let (c, reused) = cache.load(&scene_over(d, exr, 2)).unwrap();
         assert!(!reused);
         assert_eq!((c.width, c.height), (6, 3));
@@ -130,7 +133,7 @@ mod tests {
             normal: vec![[0.0, 0.0, 1.0]; 8 * 4],
             ..GBuffer::empty(8, 4)
         };
-        write_exr(&bad, &path).unwrap();
+        bad.write_exr(&path, &Default::default()).unwrap();
         assert!(cache.load(&scene_over(d, exr, 1)).is_err());
         assert!(cache.load(&scene_over(d, exr, 1)).is_err());
     }

@@ -55,6 +55,7 @@ impl InFlight {
     }
 
     /// Pixels held now.
+    #[cfg(test)]
     pub fn held(&self) -> u64 {
         self.held.lock().unwrap_or_else(|p| p.into_inner()).0
     }

@@ -18,16 +18,16 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::time::{Duration, Instant};
 
+use crate::batch::GBufferCache;
+use crate::batch::{FrameEntry, InFlight, Resident, Shard, load_manifest, resident};
+use crate::gbuffer::GBuffer;
+use crate::gpu::{Context, GpuShader, RenderOptions};
+use crate::image::{self, ExrOutput, HeaderInfo, Rendered};
+use crate::scene::Scene;
 use anyhow::{Context as _, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use vkshade::batch::GBufferCache;
-use vkshade::batch::{FrameEntry, InFlight, Resident, Shard, load_manifest, resident};
-use vkshade::gbuffer::GBuffer;
-use vkshade::gpu::{Context, GpuShader, RenderOptions};
-use vkshade::image::{self, ExrOutput, HeaderInfo, Rendered};
-use vkshade::scene::Scene;
 
 use super::{DeviceArgs, EXIT_FAILED, EXIT_OK, Exit, ExrArgs, ShadeArgs};
 
@@ -47,7 +47,7 @@ pub struct BatchArgs {
     /// from a Slurm job array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN,
     /// SLURM_ARRAY_TASK_COUNT) or a Kubernetes Indexed Job
     /// (JOB_COMPLETION_INDEX, with --shard-count or VKSHADE_SHARD_COUNT).
-    #[arg(long, value_name = "I/N|auto")]
+    #[arg(long, value_name = "I/N|auto", value_parser = shard_arg)]
     pub shard: Option<String>,
     /// The shard count N for `--shard auto` (overrides the environment's).
     #[arg(long, value_name = "N", requires = "shard")]
@@ -223,13 +223,26 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
+/// `--shard`'s value, for clap: `auto` or a well-formed `I/N`.
+fn shard_arg(text: &str) -> std::result::Result<String, String> {
+    match text {
+        "auto" => Ok(text.into()),
+        _ => Shard::parse(text)
+            .map(|_| text.into())
+            .map_err(|e| e.to_string()),
+    }
+}
+
 fn shard_of(args: &BatchArgs) -> Result<Shard> {
     Ok(match args.shard.as_deref() {
         None => Shard::default(),
         Some("auto") => Shard::from_env(|k| std::env::var(k).ok(), args.shard_count)?,
         Some(text) => {
             if args.shard_count.is_some() {
-                anyhow::bail!("--shard-count goes with --shard auto, not --shard {text}");
+                return Err(super::Usage(format!(
+                    "--shard-count goes with --shard auto, not --shard {text}"
+                ))
+                .into());
             }
             Shard::parse(text)?
         }
@@ -238,7 +251,7 @@ fn shard_of(args: &BatchArgs) -> Result<Shard> {
 
 pub fn run(args: BatchArgs) -> Result<Exit> {
     let started = Instant::now();
-    let options = args.shade.options(args.aovs)?;
+    let options = args.shade.options(args.aovs);
     let shard = shard_of(&args)?;
     let frames = load_manifest(&args.manifest)?;
     let mine: Vec<FrameEntry> = frames
@@ -249,7 +262,7 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     let (existing, todo): (Vec<FrameEntry>, Vec<FrameEntry>) = if args.skip_existing {
         // A resumed run owns its frames: what a killed write left is stale.
         for f in &mine {
-            vkshade::output::remove_stale_temporaries(&f.output)?;
+            crate::output::remove_stale_temporaries(&f.output)?;
         }
         mine.iter().cloned().partition(|f| f.output.is_file())
     } else {
@@ -292,7 +305,7 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     let loader_ok = loader.join().is_ok();
     // After a SIGINT or SIGTERM every stage has stopped at its next frame;
     // what was written is complete, what was being written is deleted.
-    let stopped = vkshade::cancel::check();
+    let stopped = crate::cancel::check();
     let (tally, reporter) = writer
         .join()
         .map_err(|_| anyhow::anyhow!("internal error: the writer thread panicked"))?;
@@ -363,8 +376,8 @@ fn print_summary(s: &Summary) {
     );
     println!(
         "memory: {} resident at peak, {} of device memory at peak",
-        vkshade::gpu::human_bytes(s.resident.peak_rss_bytes),
-        vkshade::gpu::human_bytes(s.peak_device_bytes)
+        crate::gpu::human_bytes(s.resident.peak_rss_bytes),
+        crate::gpu::human_bytes(s.peak_device_bytes)
     );
 }
 
@@ -373,7 +386,7 @@ type LoadResult = Result<Loaded, (FrameEntry, Instant, String)>;
 fn load_stage(frames: Vec<FrameEntry>, to_shader: SyncSender<LoadResult>, in_flight: &InFlight) {
     let mut gbuffers = GBufferCache::default();
     for entry in frames {
-        if vkshade::cancel::requested().is_some() {
+        if crate::cancel::requested().is_some() {
             return; // a signal: the frames not begun are left for a re-run
         }
         in_flight.admit();
@@ -409,7 +422,7 @@ fn shade_stage(
     to_writer: SyncSender<Shaded>,
 ) {
     for loaded in from_loader {
-        if vkshade::cancel::requested().is_some() {
+        if crate::cancel::requested().is_some() {
             return;
         }
         let message = match loaded {
@@ -465,7 +478,7 @@ fn write_frame(
     exr: &ExrOutput,
 ) -> Result<()> {
     if let Some(dir) = entry.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| vkshade::Error::io(dir, e))?;
+        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
     }
     image::write_exr_with(image, info, exr, &entry.output)?;
     Ok(())
@@ -480,7 +493,7 @@ fn write_stage(
 ) -> (Tally, Reporter) {
     let mut tally = Tally::default();
     for shaded in from_shader {
-        if vkshade::cancel::requested().is_some() {
+        if crate::cancel::requested().is_some() {
             break;
         }
         match shaded {

@@ -7,9 +7,9 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use crate::image::{self, CompareReport, ExrImage, HeaderInfo, Incomparable, Tolerance, heatmap};
 use anyhow::Result;
 use clap::Args;
-use vkshade::image::{self, CompareReport, ExrImage, HeaderInfo, Incomparable, Tolerance, heatmap};
 
 use super::{EXIT_DIFFERENT, EXIT_MISMATCH, EXIT_OK, Exit, Outputs};
 
@@ -17,37 +17,25 @@ use super::{EXIT_DIFFERENT, EXIT_MISMATCH, EXIT_OK, Exit, Outputs};
 #[derive(Args, Debug, Clone, Default)]
 pub struct ToleranceArgs {
     /// Relative tolerance (default 1e-4 + 2e-6 · n_max, n_max from the headers).
-    #[arg(long)]
+    #[arg(long, value_parser = super::non_negative)]
     pub rtol: Option<f64>,
     /// Absolute tolerance (default 1e-5 · (1 + the reference's largest value)).
-    #[arg(long)]
+    #[arg(long, value_parser = super::non_negative)]
     pub atol: Option<f64>,
     /// Percentage of covered pixels allowed to fail (default 0.01%, at least one pixel).
-    #[arg(long, value_name = "PERCENT")]
+    #[arg(long, value_name = "PERCENT", value_parser = super::non_negative)]
     pub fail_percent: Option<f64>,
 }
 
 impl ToleranceArgs {
-    /// The tolerance, once every value given is a number ≥ 0.
-    pub fn tolerance(&self) -> Result<Tolerance> {
-        for (name, v) in [
-            ("--rtol", self.rtol),
-            ("--atol", self.atol),
-            ("--fail-percent", self.fail_percent),
-        ] {
-            if let Some(v) = v {
-                anyhow::ensure!(
-                    v.is_finite() && v >= 0.0,
-                    "{name} must be a number ≥ 0, got {v}"
-                );
-            }
-        }
-        Ok(Tolerance {
+    /// The tolerance (clap has checked every value is a number ≥ 0).
+    pub fn tolerance(&self) -> Tolerance {
+        Tolerance {
             rtol: self.rtol,
             atol: self.atol,
             fail_percent: self.fail_percent,
             max_exponent: 0.0,
-        })
+        }
     }
 }
 
@@ -71,7 +59,7 @@ pub struct CompareArgs {
     pub json: bool,
 }
 
-/// How a comparison came out, and the exit code it gives (CLI.md).
+/// How a comparison came out, and the exit code it gives (docs/cli.md).
 pub enum Verdict {
     Compared(Box<image::Comparison>),
     /// Why the images could not be compared, in words.
@@ -119,7 +107,7 @@ pub fn judge(a: &ExrImage, a_path: &Path, b: &ExrImage, b_path: &Path, tol: Tole
 }
 
 pub fn run(args: CompareArgs) -> Result<Exit> {
-    let tol = args.tolerance.tolerance()?;
+    let tol = args.tolerance.tolerance();
     let a = image::read_exr(&args.a)?;
     let b = image::read_exr(&args.b)?;
     let verdict = judge(&a, &args.a, &b, &args.b, tol);

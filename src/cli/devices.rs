@@ -1,8 +1,8 @@
 //! `vkshade devices`.
 
+use crate::gpu::{self, human_bytes};
 use anyhow::Result;
 use clap::Args;
-use vkshade::gpu::{self, human_bytes};
 
 use super::{EXIT_OK, Exit};
 

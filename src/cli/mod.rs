@@ -1,7 +1,7 @@
 //! Command-line parsing and the mapping from failures to exit codes.
 //!
 //! Each command lives in its own module and returns `anyhow::Result<Exit>`;
-//! a library error inside the chain picks the exit code (CLI.md): bad
+//! a library error inside the chain picks the exit code (docs/cli.md): bad
 //! input 1, no usable Vulkan 4, usage 64.
 
 mod batch;
@@ -15,9 +15,9 @@ mod signals;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use crate::Error;
+use crate::image::Tonemap;
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use vkshade::Error;
-use vkshade::image::Tonemap;
 
 pub const EXIT_OK: u8 = 0;
 pub const EXIT_FAILED: u8 = 1;
@@ -39,7 +39,7 @@ pub const EXIT_USAGE: u8 = 64;
 struct Cli {
     /// Refuse any EXR input (G-buffer, image to compare, --check reference)
     /// whose header claims more pixels than this, before reading pixels.
-    #[arg(long, global = true, value_name = "PIXELS", default_value_t = vkshade::MAX_PIXELS)]
+    #[arg(long, global = true, value_name = "PIXELS", default_value_t = crate::exr::MAX_PIXELS)]
     max_pixels: u64,
     #[command(subcommand)]
     command: Option<Command>,
@@ -54,7 +54,7 @@ enum Command {
     /// Render every frame a manifest lists on one device, with loading,
     /// shading and writing overlapped; `--shard` splits it over a cluster.
     Batch(batch::BatchArgs),
-    /// Compare two EXR images under SHADING.md's precision rule.
+    /// Compare two EXR images under docs/model.md's precision rule.
     Compare(compare::CompareArgs),
     /// List the Vulkan devices and the limits that matter.
     Devices(devices::DevicesArgs),
@@ -87,16 +87,16 @@ pub struct DeviceArgs {
 }
 
 impl DeviceArgs {
-    pub fn options(&self) -> vkshade::gpu::ContextOptions {
-        let env = vkshade::gpu::ContextOptions::from_env();
-        vkshade::gpu::ContextOptions {
+    pub fn options(&self) -> crate::gpu::ContextOptions {
+        let env = crate::gpu::ContextOptions::from_env();
+        crate::gpu::ContextOptions {
             device: self.device.clone().or(env.device),
             validation: self.validation || env.validation,
             force_staging: false,
             on_message: Some(std::sync::Arc::new(|severity, text: &str| {
                 let what = match severity {
-                    vkshade::gpu::Severity::Error => "error",
-                    vkshade::gpu::Severity::Warning => "warning",
+                    crate::gpu::Severity::Error => "error",
+                    crate::gpu::Severity::Warning => "warning",
                 };
                 eprintln!("vulkan validation {what}: {text}");
             })),
@@ -112,13 +112,13 @@ pub struct ExrArgs {
     pub half: bool,
     /// Lossless compression: zip (16 scanlines a block), zips (one),
     /// piz, rle (fastest to write) or none.
-    #[arg(long, value_enum, default_value_t = vkshade::image::OutputCompression::Zip)]
-    pub compression: vkshade::image::OutputCompression,
+    #[arg(long, value_enum, default_value_t = crate::image::OutputCompression::Zip)]
+    pub compression: crate::image::OutputCompression,
 }
 
 impl ExrArgs {
-    pub fn output(&self) -> vkshade::image::ExrOutput {
-        vkshade::image::ExrOutput {
+    pub fn output(&self) -> crate::image::ExrOutput {
+        crate::image::ExrOutput {
             half: self.half,
             compression: self.compression,
         }
@@ -130,7 +130,7 @@ impl ExrArgs {
 pub struct ShadeArgs {
     /// Shade at most this many rows per dispatch (the default fits the
     /// device's storage-buffer limit).
-    #[arg(long, value_name = "ROWS")]
+    #[arg(long, value_name = "ROWS", value_parser = clap::value_parser!(u32).range(1..))]
     pub band_rows: Option<u32>,
     /// Cull lights that have a range per 8x8 tile: auto (when the frame
     /// has enough of them to pay), on, or off (every light on every pixel).
@@ -141,35 +141,48 @@ pub struct ShadeArgs {
     #[arg(long, conflicts_with = "culling")]
     pub no_culling: bool,
     /// Fail if one dispatch takes longer than this.
-    #[arg(long, default_value_t = 600.0, value_name = "SECONDS")]
+    #[arg(long, default_value_t = 600.0, value_name = "SECONDS", value_parser = positive)]
     pub timeout: f64,
 }
 
 impl ShadeArgs {
-    pub fn options(&self, aovs: bool) -> anyhow::Result<vkshade::gpu::RenderOptions> {
-        if !(self.timeout > 0.0 && self.timeout.is_finite()) {
-            anyhow::bail!(
-                "--timeout must be a positive number of seconds, got {}",
-                self.timeout
-            );
-        }
-        if self.band_rows == Some(0) {
-            anyhow::bail!("--band-rows must be at least 1");
-        }
-        Ok(vkshade::gpu::RenderOptions {
+    pub fn options(&self, aovs: bool) -> crate::gpu::RenderOptions {
+        crate::gpu::RenderOptions {
             aovs,
             band_rows: self.band_rows,
             timeout: std::time::Duration::from_secs_f64(self.timeout),
             culling: if self.no_culling {
-                vkshade::gpu::Culling::Off
+                crate::gpu::Culling::Off
             } else {
                 self.culling.into()
             },
             max_list_entries: None,
             pixels_per_invocation: None,
-        })
+        }
     }
 }
+
+/// A finite number > 0, for clap: anything else is a usage error.
+pub fn positive(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("a positive number is needed, got {text:?}")),
+    }
+}
+
+/// A finite number ≥ 0, for clap: anything else is a usage error.
+pub fn non_negative(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("a number ≥ 0 is needed, got {text:?}")),
+    }
+}
+
+/// A command line that parses but does not make sense (flags that do not
+/// go together): exit 64, as for clap's own errors.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Usage(pub String);
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum CullingArg {
@@ -178,12 +191,12 @@ pub enum CullingArg {
     Off,
 }
 
-impl From<CullingArg> for vkshade::gpu::Culling {
+impl From<CullingArg> for crate::gpu::Culling {
     fn from(c: CullingArg) -> Self {
         match c {
-            CullingArg::Auto => vkshade::gpu::Culling::Auto,
-            CullingArg::On => vkshade::gpu::Culling::On,
-            CullingArg::Off => vkshade::gpu::Culling::Off,
+            CullingArg::Auto => crate::gpu::Culling::Auto,
+            CullingArg::On => crate::gpu::Culling::On,
+            CullingArg::Off => crate::gpu::Culling::Off,
         }
     }
 }
@@ -224,7 +237,7 @@ pub fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    vkshade::set_max_pixels(cli.max_pixels);
+    crate::exr::set_max_pixels(cli.max_pixels);
     if let Err(e) = signals::install_handlers() {
         eprintln!("vkshade: warning: {e}; SIGINT and SIGTERM will not clean up");
     }
@@ -245,7 +258,7 @@ pub fn main() -> ExitCode {
             exit_code(&e)
         }
     };
-    if vkshade::gpu::device_abandoned() {
+    if crate::gpu::device_abandoned() {
         // A dispatch that ran past --timeout may still run on the driver's
         // threads: end without tearing the driver down under it.
         let _ = std::io::Write::flush(&mut std::io::stdout());
@@ -272,6 +285,9 @@ fn message(e: &anyhow::Error) -> String {
 }
 
 fn exit_code(e: &anyhow::Error) -> u8 {
+    if e.chain().any(|c| c.is::<Usage>()) {
+        return EXIT_USAGE;
+    }
     match e.chain().find_map(|c| c.downcast_ref::<Error>()) {
         Some(Error::NoVulkan(_)) => EXIT_NO_VULKAN,
         // The shells' convention for a process ended by a signal.
@@ -281,7 +297,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
 }
 
 /// Files a command has written, removed again if the command fails, so a
-/// failure leaves no output behind (CLI.md's exit code 1).
+/// failure leaves no output behind (docs/cli.md's exit code 1).
 #[derive(Default)]
 pub struct Outputs(Vec<PathBuf>);
 
@@ -302,7 +318,7 @@ impl Drop for Outputs {
         // stream (`-o /dev/null`), nor another process's complete file
         // renamed onto the same path since.
         for p in &self.0 {
-            vkshade::output::remove_if_ours(p);
+            crate::output::remove_if_ours(p);
         }
     }
 }

@@ -5,13 +5,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use crate::gbuffer::GBuffer;
+use crate::gpu::{Context, GpuShader, RenderOptions};
+use crate::image::{self, CompareReport, HeaderInfo, Rendered, Tonemap, heatmap};
+use crate::scene::Scene;
 use anyhow::{Context as _, Result};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
-use vkshade::gbuffer::GBuffer;
-use vkshade::gpu::{Context, GpuShader, RenderOptions};
-use vkshade::image::{self, CompareReport, HeaderInfo, Rendered, Tonemap, heatmap};
-use vkshade::scene::Scene;
 
 use super::compare::{ToleranceArgs, Verdict, judge, print_report};
 use super::{
@@ -21,7 +21,7 @@ use super::{
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// The scene file (SCENE.md).
+    /// The scene file (docs/scene-format.md).
     pub scene: PathBuf,
     /// The EXR to write.
     #[arg(short, long, value_name = "OUT.exr")]
@@ -62,7 +62,7 @@ pub struct RenderArgs {
 /// The AOVs `--preview-aov` can show.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PreviewAov {
-    /// Lights per pixel (SHADING.md's `lightcount`), linear from 0 to the
+    /// Lights per pixel (docs/model.md's `lightcount`), linear from 0 to the
     /// largest count; empty pixels black.
     Lightcount,
 }
@@ -83,7 +83,7 @@ struct Summary {
     phases_ms: Phases,
     /// The GPU frame's counts and choices (culling, evaluations).
     #[serde(skip_serializing_if = "Option::is_none")]
-    stats: Option<vkshade::gpu::FrameStats>,
+    stats: Option<crate::gpu::FrameStats>,
     #[serde(skip_serializing_if = "Option::is_none")]
     check: Option<CheckSummary>,
 }
@@ -126,7 +126,7 @@ struct Frame {
     image: Rendered,
     device: String,
     device_time: Option<Duration>,
-    stats: Option<vkshade::gpu::FrameStats>,
+    stats: Option<crate::gpu::FrameStats>,
     /// Wall time opening the device, and shading.
     setup_ms: f64,
     shade_ms: f64,
@@ -134,7 +134,7 @@ struct Frame {
 
 /// The device, opened on another thread while the scene loads.
 struct Opening {
-    thread: Option<std::thread::JoinHandle<vkshade::Result<Arc<Context>>>>,
+    thread: Option<std::thread::JoinHandle<crate::Result<Arc<Context>>>>,
     ctx: Option<Arc<Context>>,
 }
 
@@ -148,12 +148,12 @@ impl Opening {
     }
 
     /// The opened device; waits for it.
-    fn get(&mut self) -> vkshade::Result<Arc<Context>> {
+    fn get(&mut self) -> crate::Result<Arc<Context>> {
         self.wait()?;
         Ok(self.ctx.clone().expect("opened by wait"))
     }
 
-    fn wait(&mut self) -> vkshade::Result<()> {
+    fn wait(&mut self) -> crate::Result<()> {
         if let Some(t) = self.thread.take() {
             let ctx = t.join().unwrap_or_else(|p| std::panic::resume_unwind(p))?;
             self.ctx = Some(ctx);
@@ -184,7 +184,7 @@ fn shade(
     match backend {
         Backend::Cpu => {
             let started = Instant::now();
-            let image = vkshade::oracle::render(scene, g, options.aovs);
+            let image = crate::oracle::render(scene, g, options.aovs);
             Ok(Frame {
                 image,
                 device: "CPU oracle (f64)".into(),
@@ -235,10 +235,10 @@ fn check_light_count_early(scene: &Path, opening: &mut Opening) -> Result<()> {
         return Ok(());
     };
     let label = scene.display().to_string();
-    let Ok(file) = vkshade::scene::parse_file(&text, &label) else {
+    let Ok(file) = crate::scene::parse_file(&text, &label) else {
         return Ok(());
     };
-    use vkshade::scene::format::{LightSetKind, LightType};
+    use crate::scene::format::{LightSetKind, LightType};
     let (mut points, mut spots, mut directional) = (0u64, 0u64, 0u64);
     for l in &file.lights {
         *match l.kind {
@@ -251,13 +251,13 @@ fn check_light_count_early(scene: &Path, opening: &mut Opening) -> Result<()> {
         *match s.kind {
             LightSetKind::Point => &mut points,
             LightSetKind::Spot => &mut spots,
-        } += s.count.min(vkshade::scene::MAX_SET_COUNT);
+        } += s.count.min(crate::scene::MAX_SET_COUNT);
     }
     if points + spots + directional <= LIGHTS_THAT_ALWAYS_FIT {
         return Ok(());
     }
     let ctx = opening.get()?;
-    vkshade::gpu::check_light_count(&ctx, points, spots, directional)
+    crate::gpu::check_light_count(&ctx, points, spots, directional)
         .with_context(|| format!("{label}: lights and light_sets"))?;
     Ok(())
 }
@@ -265,7 +265,7 @@ fn check_light_count_early(scene: &Path, opening: &mut Opening) -> Result<()> {
 /// How a frame is written.
 struct WriteArgs<'a> {
     output: &'a Path,
-    exr: vkshade::image::ExrOutput,
+    exr: crate::image::ExrOutput,
     /// Whether the EXR gets the AOV channels (they may have been computed
     /// only for the preview).
     aov_channels: bool,
@@ -285,13 +285,13 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
         frame.image.aovs.take()
     };
     let img = &frame.image;
-    let preview = |png: &Path| -> vkshade::Result<()> {
+    let preview = |png: &Path| -> crate::Result<()> {
         match to.preview_aov {
             None => image::write_preview(img, to.preview.exposure, to.preview.tonemap, png),
             Some(PreviewAov::Lightcount) => {
                 let aovs =
                     img.aovs.as_ref().or(preview_only.as_ref()).ok_or_else(|| {
-                        vkshade::Error::Internal("the AOVs were not computed".into())
+                        crate::Error::Internal("the AOVs were not computed".into())
                     })?;
                 heatmap::lightcount(img.width, img.height, &aovs.lightcount, |i| {
                     img.rgba[i][3] > 0.0
@@ -327,10 +327,8 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
 
 pub fn run(args: RenderArgs) -> Result<Exit> {
     let started = Instant::now();
-    let options = args
-        .shade
-        .options(args.aovs || args.preview_aov.is_some())?;
-    let tolerance = args.tolerance.tolerance()?;
+    let options = args.shade.options(args.aovs || args.preview_aov.is_some());
+    let tolerance = args.tolerance.tolerance();
     let given = &args.tolerance;
     if args.check.is_none()
         && (given.rtol.is_some() || given.atol.is_some() || given.fail_percent.is_some())
@@ -489,7 +487,7 @@ pub fn demo() -> Result<Exit> {
     let mut outputs = Outputs::default();
     let to = WriteArgs {
         output: &exr,
-        exr: vkshade::image::ExrOutput::default(),
+        exr: crate::image::ExrOutput::default(),
         aov_channels: false,
         preview: &preview,
         preview_aov: None,

@@ -1,18 +1,18 @@
 //! `vkshade gbuffer` and `vkshade scene expand`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
+use crate::gbuffer::{BLENDER_DEFAULT_LAYER, GBuffer, Layout, WriteOptions, write_exr_with};
+use crate::output::write_atomic;
+use crate::scene::Scene;
 use anyhow::Result;
 use clap::{Args, Subcommand, ValueEnum};
-use vkshade::gbuffer::{BLENDER_DEFAULT_LAYER, GBuffer, Layout, WriteOptions, write_exr_with};
-use vkshade::output::write_atomic;
-use vkshade::scene::Scene;
 
 use super::{EXIT_OK, EXIT_USAGE, Exit};
 
 #[derive(Args, Debug)]
 pub struct GbufferArgs {
-    /// The scene file (SCENE.md) whose G-buffer to write.
+    /// The scene file (docs/scene-format.md) whose G-buffer to write.
     pub scene: PathBuf,
     /// The EXR to write.
     #[arg(short, long, value_name = "OUT.exr")]
@@ -73,15 +73,39 @@ pub fn gbuffer(args: GbufferArgs) -> Result<Exit> {
 pub fn run(cmd: SceneCommand) -> Result<Exit> {
     match cmd {
         SceneCommand::Expand { scene, output } => {
-            let s = Scene::load(&scene)?;
+            let mut s = Scene::load(&scene)?;
+            // The G-buffer path was resolved against the scene's folder;
+            // the expanded file may live elsewhere.
+            if let crate::GBufferSource::Exr { path, .. } = &mut s.gbuffer {
+                *path = path_from(&output, path);
+            }
             let text = serde_json::to_string_pretty(&s.to_file())?;
             write_atomic(&output, |w| {
                 use std::io::Write;
                 w.write_all(text.as_bytes())
-                    .map_err(|e| vkshade::Error::io(&output, e))
+                    .map_err(|e| crate::Error::io(&output, e))
             })?;
             println!("wrote {} ({} lights)", output.display(), s.lights.len());
             Ok(Exit(EXIT_OK))
         }
     }
+}
+
+/// `target` as a scene written to `file` should name it: relative to the
+/// file's folder where both resolve (so that a folder of scenes and
+/// G-buffers can move as one), absolute otherwise.
+fn path_from(file: &Path, target: &Path) -> PathBuf {
+    let folder = file.parent().filter(|p| !p.as_os_str().is_empty());
+    let folder = folder.unwrap_or(Path::new("."));
+    let (Ok(from), Ok(to)) = (folder.canonicalize(), target.canonicalize()) else {
+        return std::path::absolute(target).unwrap_or_else(|_| target.to_path_buf());
+    };
+    let common = from
+        .components()
+        .zip(to.components())
+        .take_while(|(a, b)| a == b)
+        .count();
+    let mut relative: PathBuf = from.components().skip(common).map(|_| "..").collect();
+    relative.extend(to.components().skip(common));
+    relative
 }

@@ -1,7 +1,7 @@
 //! SIGINT and SIGTERM: the library's cancellation flag, and a watchdog.
 //!
 //! The first signal asks every cancellable loop to stop
-//! (`vkshade::cancel::request`); the work unwinds, removing what it wrote.
+//! (`crate::cancel::request`); the work unwinds, removing what it wrote.
 //! If the process has not exited [`GRACE`] after that signal (a dispatch
 //! that will not end, the CPU oracle in the middle of a frame), or at a
 //! second signal, the watchdog deletes every registered temporary file
@@ -14,9 +14,9 @@
 
 use std::time::Duration;
 
-use vkshade::cancel::{remove_temporaries, request};
-use vkshade::error::signal_name;
-use vkshade::{Error, Result};
+use crate::cancel::{remove_temporaries, request};
+use crate::error::signal_name;
+use crate::{Error, Result};
 
 /// How long cleanly unwinding work may take after a signal before the
 /// watchdog cleans up and exits on its own.
@@ -68,7 +68,7 @@ pub fn install_handlers() -> Result<()> {
 /// Ends the process at once with `status`, running no destructors and no
 /// `atexit` handlers: for a process whose device was abandoned with a
 /// submission still running on the driver's threads
-/// (`vkshade::gpu::device_abandoned`), where the driver's global teardown
+/// (`crate::gpu::device_abandoned`), where the driver's global teardown
 /// must not run under it. Flush what must be seen first.
 pub fn exit_now(status: u8) -> ! {
     // SAFETY: see `libc_exit` below; the caller has flushed its output.

@@ -265,12 +265,16 @@ pub enum Layout {
     /// Blender's view-layer passes `<layer>.Position.*`, `<layer>.Normal.*`
     /// and `<layer>.IndexMA.X` (a float), as Cycles and EEVEE write them:
     /// empty pixels hold zeros in every pass.
-    Blender { layer: String },
+    Blender {
+        /// The view layer's name (`ViewLayer` in a new Blender file).
+        layer: String,
+    },
 }
 
-/// What `write_exr_with` writes.
+/// How a G-buffer EXR is written.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct WriteOptions {
+    /// Which channel names.
     pub layout: Layout,
     /// Positions and normals (and Blender's material index) as HALF rather
     /// than FLOAT, with zeros in empty pixels; the canonical `materialID`
@@ -285,12 +289,6 @@ impl Default for WriteOptions {
             half: false,
         }
     }
-}
-
-/// Writes the canonical channels: `P.*` and `N.*` as FLOAT, `materialID` as
-/// UINT, ZIP-compressed.
-pub fn write_exr(g: &GBuffer, path: &Path) -> Result<()> {
-    write_exr_with(g, path, &WriteOptions::default())
 }
 
 /// The largest whole number that HALF holds exactly, and every one below it.

@@ -17,19 +17,24 @@ use crate::image::{Aovs, Rendered};
 pub const ATTR_VERSION: &str = "vkshadeVersion";
 pub const ATTR_DEVICE: &str = "vkshadeDevice";
 pub const ATTR_SCENE: &str = "vkshadeScene";
-/// `n_max` of the scene, so that `compare` can apply SHADING.md's rule.
+/// `n_max` of the scene, so that `compare` can apply docs/model.md's rule.
 pub const ATTR_MAX_EXPONENT: &str = "vkshadeMaxExponent";
 
-/// What the header records about a render.
+/// What the header of a rendered EXR records about the render.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct HeaderInfo {
+    /// The device that shaded it (`vkshadeDevice`), or `cpu oracle`.
     pub device: String,
+    /// The scene file or label (`vkshadeScene`).
     pub scene: String,
+    /// `n_max`, the scene's largest exponent (`vkshadeMaxExponent`), from
+    /// which a later comparison takes its tolerance.
     pub max_exponent: f64,
 }
 
 /// The lossless compressions a rendered EXR can be written with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum OutputCompression {
     /// ZIP over blocks of 16 scanlines: small files, what Blender and most
     /// tools write by default.
@@ -65,6 +70,7 @@ impl OutputCompression {
 pub struct ExrOutput {
     /// `R,G,B,A` as HALF instead of FLOAT (AOVs stay FLOAT).
     pub half: bool,
+    /// The lossless compression.
     pub compression: OutputCompression,
 }
 
@@ -146,18 +152,42 @@ fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs) {
     list.push(AnyChannel::new("lightcount.Y", count));
 }
 
+/// How an EXR channel stores its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SampleType {
+    /// 16-bit float (OpenEXR HALF).
+    F16,
+    /// 32-bit float (OpenEXR FLOAT).
+    F32,
+    /// 32-bit unsigned integer (OpenEXR UINT).
+    U32,
+}
+
 /// An EXR read back: its size, every channel of its first part as f32, the
 /// sample type of each, and its text and number attributes.
 #[derive(Debug, Clone)]
 pub struct ExrImage {
+    /// Width of the data window, in pixels.
     pub width: u32,
+    /// Height of the data window, in pixels.
     pub height: u32,
+    /// Every channel by its full name (`R`, `diffuse.G`, `lightcount.Y`),
+    /// row-major from the top-left pixel, converted to f32.
     pub channels: BTreeMap<String, Vec<f32>>,
+    /// How the file stores each channel.
     pub sample_types: BTreeMap<String, SampleType>,
+    /// Text and number attributes of the header, as text
+    /// (`vkshadeDevice`, `vkshadeMaxExponent`, ...).
     pub attributes: BTreeMap<String, String>,
 }
 
 impl ExrImage {
+    /// Reads the first part of any flat EXR file, refusing before any
+    /// pixel is read a header that claims more than 16384 × 16384 pixels.
+    pub fn read(path: &Path) -> Result<ExrImage> {
+        read_exr(path)
+    }
+
     /// RGBA pixels from `R,G,B` and `A` (1 where the file has no alpha),
     /// or `None` if a colour channel is missing.
     pub fn rgba(&self) -> Option<Vec<[f32; 4]>> {

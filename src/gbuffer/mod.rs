@@ -11,26 +11,31 @@ mod procedural;
 use std::path::Path;
 
 pub use crate::exr::gbuffer::{
-    BLENDER_DEFAULT_LAYER, Layout, WriteOptions, read_exr, read_exr_bytes, write_exr,
-    write_exr_with,
+    BLENDER_DEFAULT_LAYER, Layout, WriteOptions, read_exr, read_exr_bytes, write_exr_with,
 };
 pub use procedural::render as render_procedural;
 
 use crate::error::{Error, Result};
 use crate::scene::{GBufferSource, Scene};
 
-/// Normals shorter than this mark an empty pixel (SHADING.md).
+/// Normals shorter than this mark an empty pixel (docs/model.md).
 pub const EMPTY_NORMAL_LENGTH: f32 = 1e-6;
 
+/// A G-buffer: per pixel, the world-space position, normal and material ID
+/// of the surface seen there. Build one with [`GBuffer::for_scene`],
+/// [`GBuffer::read_exr`] or [`GBuffer::from_arrays`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GBuffer {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
     /// World-space positions, row-major from the top-left pixel.
     pub position: Vec<[f32; 3]>,
     /// World-space normals, not necessarily unit length; (near) zero marks
     /// an empty pixel.
     pub normal: Vec<[f32; 3]>,
+    /// Indices into the scene's materials (ignored on empty pixels).
     pub material: Vec<u32>,
 }
 
@@ -80,6 +85,7 @@ impl GBuffer {
         })
     }
 
+    /// `width × height`.
     pub fn pixel_count(&self) -> usize {
         self.width as usize * self.height as usize
     }
@@ -166,8 +172,28 @@ impl GBuffer {
         })
     }
 
-    /// Writes the G-buffer in the canonical channels.
-    pub fn save(&self, path: &Path) -> Result<()> {
-        write_exr(self, path)
+    /// Reads a G-buffer EXR file: vkshade's canonical channels, or, with
+    /// `blender_layer`, that view layer's passes as Blender writes them
+    /// (`docs/scene-format.md`). Its values are checked when it is rendered,
+    /// or by [`GBuffer::check`].
+    pub fn read_exr(path: &Path, blender_layer: Option<&str>) -> Result<GBuffer> {
+        read_exr(path, blender_layer)
+    }
+
+    /// [`GBuffer::read_exr`] for a file held in memory; `label` names it in
+    /// messages. The same checks run in the same order.
+    pub fn read_exr_bytes(
+        bytes: &[u8],
+        label: &str,
+        blender_layer: Option<&str>,
+    ) -> Result<GBuffer> {
+        read_exr_bytes(bytes, label, blender_layer)
+    }
+
+    /// Writes the G-buffer as an EXR file, in the canonical channels or
+    /// Blender's, in FLOAT or HALF. The file appears complete under `path`
+    /// or not at all.
+    pub fn write_exr(&self, path: &Path, options: &WriteOptions) -> Result<()> {
+        write_exr_with(self, path, options)
     }
 }

@@ -8,17 +8,31 @@ use crate::error::{Error, Result};
 /// What `vkshade devices` shows about one physical device.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct DeviceInfo {
+    /// The index `--device` and [`ContextOptions::device`] accept.
+    ///
+    /// [`ContextOptions::device`]: crate::ContextOptions::device
     pub index: usize,
+    /// The device's name, such as `llvmpipe (LLVM 15.0.6, 256 bits)`.
     pub name: String,
+    /// `discrete GPU`, `integrated GPU`, `virtual GPU`, `CPU` or `other`.
     pub device_type: String,
+    /// The Vulkan version it supports, `major.minor.patch`.
     pub api_version: String,
+    /// The driver's name and version.
     pub driver: String,
+    /// `maxStorageBufferRange`, in bytes: bounds a band's output buffer.
     pub max_storage_buffer_range: u64,
+    /// `maxTexelBufferElements`: bounds the light buffer (lights × texels).
     pub max_texel_buffer_elements: u64,
+    /// `maxComputeSharedMemorySize`, in bytes.
     pub max_compute_shared_memory: u32,
+    /// `maxComputeWorkGroupInvocations`.
     pub max_compute_workgroup_invocations: u32,
+    /// `maxComputeWorkGroupCount`: bounds a band's tiles.
     pub max_compute_workgroup_count: [u32; 3],
+    /// The subgroup size (8 on lavapipe, 32 or 64 on GPUs).
     pub subgroup_size: u32,
+    /// Nanoseconds a timestamp tick lasts.
     pub timestamp_period_ns: f32,
     /// The largest device-local heap, in bytes.
     pub device_local_heap: u64,

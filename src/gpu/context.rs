@@ -66,6 +66,10 @@ pub fn validation_from_env() -> bool {
     )
 }
 
+/// An open Vulkan device: its queue, its memory allocator and, with
+/// validation on, the messages the layer reported. Shared (an `Arc`) by the
+/// shaders that use it; dropped last, it checks that every object it made
+/// was destroyed.
 pub struct Context {
     allocator: ManuallyDrop<Mutex<Allocator>>,
     pub(crate) device: ash::Device,
@@ -86,6 +90,10 @@ pub struct Context {
 }
 
 impl Context {
+    /// Opens the device `options` name (or the most capable one: a discrete
+    /// GPU before an integrated one, GPUs before CPU devices such as
+    /// lavapipe). Fails with [`Error::NoVulkan`] when there is no loader,
+    /// no usable device, or none that matches.
     pub fn new(options: &ContextOptions) -> Result<Arc<Context>> {
         let instance = Instance::new(options.validation, options.on_message.clone())?;
         let devices = enumerate(&instance.raw)?;

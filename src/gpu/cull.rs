@@ -1,6 +1,6 @@
 //! Exact light culling, on the host.
 //!
-//! Only lights with a range are culled; SHADING.md makes their contribution
+//! Only lights with a range are culled; docs/model.md makes their contribution
 //! exactly zero at `dist ≥ r`, so a light whose bounding sphere misses a
 //! tile's surface points cannot change any of its pixels. Each frame:
 //!
@@ -444,6 +444,7 @@ impl TileLists {
     }
 
     /// The lists' texels in one vector.
+    #[cfg(test)]
     pub fn texels(&self, lights: &PackedLights) -> Vec<Texel> {
         let mut out = vec![[0.0; 4]; self.texel_count];
         self.write_texels(lights, &mut out);

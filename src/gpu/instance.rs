@@ -20,7 +20,9 @@ pub const LOADER_ENV: &str = "VKSHADE_VULKAN_LOADER";
 /// How serious a validation message is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Severity {
+    /// A use of Vulkan that the specification forbids.
     Error,
+    /// A use that is legal but probably wrong.
     Warning,
 }
 

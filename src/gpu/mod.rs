@@ -25,13 +25,12 @@ mod shaders;
 #[cfg(test)]
 mod spirv;
 mod submit;
-pub mod types;
+mod types;
 
 pub use adapter::{DeviceInfo, choose_device, list_devices};
 pub use buffer::human_bytes;
-pub use context::{Context, ContextOptions, device_abandoned, validation_from_env};
-pub use cull::{LightGrid, TileLists, bounding_sphere};
-pub use instance::{LOADER_ENV, MessageHook, Severity};
+pub use context::{Context, ContextOptions, device_abandoned};
+pub use instance::{MessageHook, Severity};
 pub use plan::AUTO_CULLING_MIN_LIGHTS;
 pub use roofline::{Roofline, measure as measure_roofline};
-pub use shade::{BAND_BYTES_CAP, Culling, FrameStats, GpuShader, RenderOptions, check_light_count};
+pub use shade::{Culling, FrameStats, GpuShader, RenderOptions, check_light_count};

@@ -102,6 +102,8 @@ pub struct FrameStats {
     pub device_time_ns: u64,
     /// Host time spent building the light grid and the tile lists.
     pub cull_time_ns: u64,
+    /// Dispatches the frame was cut into, to stay within the device's
+    /// limits.
     pub bands: u32,
     /// Whether the frame culled its ranged lights.
     pub culled: bool,
@@ -179,6 +181,8 @@ impl Band {
 }
 
 impl GpuShader {
+    /// The shading pipelines on `ctx`'s device (compiled by the driver at
+    /// the first frame that needs each).
     pub fn new(ctx: &Arc<Context>) -> Result<GpuShader> {
         Ok(GpuShader {
             frame: FrameBuffers::new(),
@@ -188,6 +192,7 @@ impl GpuShader {
         })
     }
 
+    /// The device it shades on.
     pub fn context(&self) -> &Arc<Context> {
         &self.ctx
     }

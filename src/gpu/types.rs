@@ -412,6 +412,8 @@ const RECORD_TEXELS: [u32; 7] = [
 ];
 
 impl PackedLights {
+    /// The lights packed into records, in kind order.
+    #[cfg(test)]
     pub fn pack(lights: &[Light]) -> PackedLights {
         PackedLights::from_groups(&kind_groups(lights))
     }
@@ -525,6 +527,7 @@ impl PackedLights {
     }
 
     /// The ranged lights' index in the scene's sorted lights.
+    #[cfg(test)]
     pub fn ranged_begin(&self) -> u32 {
         self.directional.lights + self.plain_points.lights + self.falloff_points.lights
     }
@@ -536,6 +539,7 @@ impl PackedLights {
 
     /// The texel of ranged light `local`: the ranged points, then the
     /// ranged spots, in [`kind_order`].
+    #[cfg(test)]
     pub fn ranged_texel(&self, local: u32) -> u32 {
         self.ranged_record(local).0 as u32
     }

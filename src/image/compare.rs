@@ -1,4 +1,4 @@
-//! Comparing a test image against a reference under SHADING.md's precision
+//! Comparing a test image against a reference under docs/model.md's precision
 //! rule.
 //!
 //! A pixel passes when every colour channel obeys
@@ -11,10 +11,14 @@ use serde::Serialize;
 
 use super::{ExrImage, Rendered};
 
-/// Overrides of the rule's defaults; `None` takes SHADING.md's value.
+/// The precision rule's parameters for one comparison: `None` takes the
+/// rule's default (`docs/model.md`).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Tolerance {
+    /// The relative tolerance; by default `1e-4 + 2e-6 · n_max`.
     pub rtol: Option<f64>,
+    /// The absolute tolerance; by default `1e-5 · (1 + peak)`, with `peak`
+    /// the reference's largest colour value.
     pub atol: Option<f64>,
     /// The percentage of covered pixels allowed to fail.
     pub fail_percent: Option<f64>,
@@ -22,32 +26,58 @@ pub struct Tolerance {
     pub max_exponent: f64,
 }
 
+impl Tolerance {
+    /// The rule's defaults for images of `scene`.
+    pub fn for_scene(scene: &crate::scene::Scene) -> Tolerance {
+        Tolerance {
+            max_exponent: scene.max_exponent(),
+            ..Tolerance::default()
+        }
+    }
+}
+
+/// The outcome of a comparison: the error statistics and the verdict.
 #[derive(Debug, Clone, Serialize)]
 pub struct CompareReport {
+    /// Width of both images.
     pub width: u32,
+    /// Height of both images.
     pub height: u32,
+    /// The relative tolerance applied.
     pub rtol: f64,
+    /// The absolute tolerance applied.
     pub atol: f64,
     /// `n_max`, from which the default `rtol` follows.
     pub max_exponent: f64,
+    /// Mean absolute error over every colour sample.
     pub mean_abs_error: f64,
+    /// Root-mean-square error over every colour sample.
     pub rms_error: f64,
     /// Against the reference's largest colour value; infinite if equal.
     pub psnr_db: f64,
+    /// The largest absolute error of any colour sample.
     pub max_abs_error: f64,
     /// `(x, y, channel)` of the largest error.
     pub max_error_at: (u32, u32, char),
+    /// Pixels the reference covers (alpha > 0).
     pub covered_pixels: usize,
+    /// Pixels with a colour channel outside the tolerance, or not finite.
     pub failing_pixels: usize,
+    /// How many may fail: `max(1, 0.0001 · covered)` by default.
     pub allowed_failing_pixels: usize,
+    /// Pixels of the test image with a NaN or infinite value.
     pub nonfinite_test: usize,
+    /// Pixels of the reference with a NaN or infinite value.
     pub nonfinite_reference: usize,
     /// Pixels empty in one image and covered in the other.
     pub emptiness_mismatches: usize,
+    /// The verdict: both finite, the same empty pixels, and no more
+    /// failing pixels than allowed.
     pub matches: bool,
 }
 
 impl CompareReport {
+    /// Failing pixels as a percentage of covered ones.
     pub fn failing_percent(&self) -> f64 {
         100.0 * self.failing_pixels as f64 / self.covered_pixels.max(1) as f64
     }
@@ -261,7 +291,7 @@ mod tests {
         let r = compare(&test, &reference, 10, 10, Tolerance::default());
         assert!(
             r.matches,
-            "SHADING.md allows max(1, 0.0001 * covered) failing pixels"
+            "the precision rule allows max(1, 0.0001 * covered) failing pixels"
         );
         assert_eq!(r.failing_pixels, 1);
         assert_eq!(r.max_error_at, (7, 0, 'G'));

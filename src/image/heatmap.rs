@@ -16,8 +16,7 @@
 use std::path::Path;
 
 use super::font;
-use crate::error::{Error, Result};
-use crate::output::write_atomic;
+use crate::error::Result;
 
 /// Google's Turbo colormap (Anton Mikhailov, 2019), in the polynomial
 /// approximation of Ruofei Du (Google, 2019, Apache-2.0: "Polynomial
@@ -148,12 +147,7 @@ impl HeatMap {
 
     /// Writes the PNG atomically.
     pub fn write_png(&self, path: &Path) -> Result<()> {
-        let canvas = self.draw();
-        write_atomic(path, |w| {
-            canvas
-                .write_to(w, image::ImageFormat::Png)
-                .map_err(|e| Error::io(path, std::io::Error::other(e)))
-        })
+        super::write_rgb_png(path, &self.draw())
     }
 }
 

@@ -1,14 +1,17 @@
 //! Rendered images: the shaded result in memory, its EXR and PNG files, and
-//! the comparison of two images under SHADING.md's precision rule.
+//! the comparison of two images under docs/model.md's precision rule.
 
 mod compare;
 mod font;
 pub mod heatmap;
 mod preview;
 
+use std::path::Path;
+
+use crate::error::{Error, Result};
 pub use crate::exr::image::{
-    ATTR_DEVICE, ATTR_MAX_EXPONENT, ATTR_SCENE, ATTR_VERSION, ExrImage, ExrOutput, HeaderInfo,
-    OutputCompression, read_exr, write_exr, write_exr_with,
+    ExrImage, ExrOutput, HeaderInfo, OutputCompression, SampleType, read_exr, write_exr,
+    write_exr_with,
 };
 pub use compare::{
     CompareReport, Comparison, Incomparable, Tolerance, compare, compare_exr, difference,
@@ -20,22 +23,33 @@ pub use preview::{Tonemap, write_preview};
 /// pixels, and optionally the separated components.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rendered {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// Linear HDR colour and coverage, row-major from the top-left pixel.
     pub rgba: Vec<[f32; 4]>,
+    /// The separated components, when the render was asked for them.
     pub aovs: Option<Aovs>,
 }
 
-/// SHADING.md's separated components, per pixel.
+/// The separated components of a frame, per pixel (`docs/model.md`):
+/// `ambient + diffuse + specular` is the pixel's colour.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Aovs {
+    /// The ambient term.
     pub ambient: Vec<[f32; 3]>,
+    /// The sum of the lights' diffuse terms.
     pub diffuse: Vec<[f32; 3]>,
+    /// The sum of the lights' specular terms.
     pub specular: Vec<[f32; 3]>,
+    /// How many lights add light at the pixel (in range, in the spot's
+    /// cone, facing the surface).
     pub lightcount: Vec<u32>,
 }
 
 impl Rendered {
+    /// `width × height`.
     pub fn pixel_count(&self) -> usize {
         self.width as usize * self.height as usize
     }
@@ -44,4 +58,84 @@ impl Rendered {
     pub fn covered_pixels(&self) -> usize {
         self.rgba.iter().filter(|p| p[3] > 0.0).count()
     }
+
+    /// Writes the frame as an OpenEXR file (`docs/scene-format.md`): `R,G,B,A`,
+    /// the AOVs when present, and `info` in the header. The file appears
+    /// complete under `path` or not at all.
+    pub fn write_exr(&self, path: &Path, info: &HeaderInfo, output: &ExrOutput) -> Result<()> {
+        crate::exr::image::write_exr_with(self, info, output, path)
+    }
+
+    /// Reads the colour of an EXR file written by vkshade or any other
+    /// tool: `R,G,B` and `A` (1 where it has none), without AOVs.
+    pub fn read_exr(path: &Path) -> Result<Rendered> {
+        let image = ExrImage::read(path)?;
+        let rgba = image.rgba().ok_or_else(|| Error::Exr {
+            path: path.to_path_buf(),
+            message: "has no R, G and B channels".into(),
+        })?;
+        Ok(Rendered {
+            width: image.width,
+            height: image.height,
+            rgba,
+            aovs: None,
+        })
+    }
+
+    /// Writes an 8-bit sRGB PNG preview: scaled by `2^exposure_ev`, then
+    /// tone-mapped.
+    pub fn write_png(&self, path: &Path, exposure_ev: f32, tonemap: Tonemap) -> Result<()> {
+        write_preview(self, exposure_ev, tonemap, path)
+    }
+}
+
+/// Writes an 8-bit RGB picture as a PNG file, atomically.
+pub(crate) fn write_rgb_png(path: &Path, picture: &::image::RgbImage) -> Result<()> {
+    crate::output::write_atomic(path, |w| {
+        picture
+            .write_to(w, ::image::ImageFormat::Png)
+            .map_err(|e| Error::io(path, std::io::Error::other(e)))
+    })
+}
+
+/// Compares `test` against `reference` under the precision rule of
+/// `docs/model.md` (`tolerance` overrides its defaults). Images of
+/// different sizes are an error, not a report.
+pub fn compare_images(
+    test: &Rendered,
+    reference: &Rendered,
+    tolerance: &Tolerance,
+) -> Result<CompareReport> {
+    for (what, img) in [("test", test), ("reference", reference)] {
+        if img.rgba.len() != img.pixel_count() {
+            return Err(Error::input(
+                format!("the {what} image"),
+                "rgba",
+                format!(
+                    "{} pixels, where {}x{} needs {}",
+                    img.rgba.len(),
+                    img.width,
+                    img.height,
+                    img.pixel_count()
+                ),
+            ));
+        }
+    }
+    if (test.width, test.height) != (reference.width, reference.height) {
+        return Err(Error::input(
+            "the test image",
+            "size",
+            format!(
+                "{}x{}, where the reference is {}x{}",
+                test.width, test.height, reference.width, reference.height
+            ),
+        ));
+    }
+    Ok(compare(
+        &test.rgba,
+        &reference.rgba,
+        test.width,
+        test.height,
+        *tolerance,
+    ))
 }

@@ -7,13 +7,12 @@
 
 use std::path::Path;
 
-use clap::ValueEnum;
-
 use super::Rendered;
 use crate::error::{Error, Result};
-use crate::output::write_atomic;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum)]
+/// How a preview maps HDR values into [0, 1] before sRGB encoding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Tonemap {
     /// Clip to [0, 1].
     Clamp,
@@ -25,6 +24,7 @@ pub enum Tonemap {
 }
 
 impl Tonemap {
+    /// The curve applied to one channel value (negative values give 0).
     pub fn apply(self, x: f32) -> f32 {
         let x = x.max(0.0);
         let y = match self {
@@ -72,9 +72,5 @@ pub fn write_preview(
             img.rgba.len()
         ))
     })?;
-    write_atomic(path, |w| {
-        buffer
-            .write_to(w, image::ImageFormat::Png)
-            .map_err(|e| Error::io(path, std::io::Error::other(e)))
-    })
+    super::write_rgb_png(path, &buffer)
 }

@@ -1,4 +1,4 @@
-//! The scene file as it is written (SCENE.md), before validation.
+//! The scene file as it is written (docs/scene-format.md), before validation.
 //!
 //! Every struct rejects unknown fields so that a typo never passes silently.
 //! Lights are one flat struct rather than a tagged enum: serde buffers
@@ -38,10 +38,13 @@ pub struct CameraFile {
     pub direction: Option<Vec3>,
 }
 
+/// The specular lobe (`docs/model.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SpecularModel {
+    /// Phong: `(r·v)^n` with `r` the light direction mirrored about `n`.
     Phong,
+    /// Blinn-Phong: `(n·h)^n` with `h` halfway between light and view.
     Blinn,
 }
 
@@ -73,10 +76,13 @@ pub enum LightType {
     Spot,
 }
 
+/// How a light's intensity falls off with distance (`docs/model.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Falloff {
+    /// No falloff: full intensity up to the light's range.
     None,
+    /// `1 / d²` (with the distance floored), as physical point lights.
     InverseSquare,
 }
 

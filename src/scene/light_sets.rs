@@ -1,4 +1,4 @@
-//! Generated light sets (`light_sets` in SCENE.md).
+//! Generated light sets (`light_sets` in docs/scene-format.md).
 //!
 //! The generator is PCG32 (`rand_pcg::Pcg32`, O'Neill's XSH-RR 64/32) seeded
 //! with `Pcg32::new(seed, STREAM)`, and every number it draws is

@@ -1,9 +1,9 @@
-//! Scenes: the JSON format of SCENE.md, its validation, and the validated
+//! Scenes: the JSON format of docs/scene-format.md, its validation, and the validated
 //! model that the oracle and the GPU path both read.
 //!
 //! Loading is two steps. `format` mirrors the file exactly (serde, unknown
 //! fields rejected); `validate` turns it into [`Scene`], where every default
-//! of SHADING.md is filled in, every direction is unit length, light colours
+//! of docs/model.md is filled in, every direction is unit length, light colours
 //! are final (`c_L` with intensity applied) and generated light sets are
 //! expanded. Nothing downstream needs to know the file's spellings.
 
@@ -20,42 +20,70 @@ use crate::error::{Error, Result};
 pub use format::{Falloff, SpecularModel};
 pub use light_sets::{MAX_SET_COUNT, generate as generate_light_set};
 
-/// A validated scene.
+/// A scene: the camera, the materials, the lights and where the G-buffer
+/// comes from (`docs/scene-format.md`). One from [`Scene::load`] or
+/// [`Scene::parse`] is valid, with every default filled in and light sets
+/// expanded into `lights`; check one built in code with
+/// [`Scene::validated`].
 #[derive(Debug, Clone)]
 pub struct Scene {
+    /// Where the view vector comes from.
     pub camera: Camera,
+    /// The ambient light `I_a`, linear RGB.
     pub ambient: DVec3,
+    /// The colour of empty pixels (their alpha is 0).
     pub background: DVec3,
+    /// Phong or Blinn-Phong, for every material.
     pub specular_model: SpecularModel,
+    /// The materials a G-buffer's material IDs index; at least one.
     pub materials: Vec<Material>,
+    /// Every light, generated sets included.
     pub lights: Vec<Light>,
+    /// Where the G-buffer comes from ([`GBuffer::for_scene`] loads it).
+    ///
+    /// [`GBuffer::for_scene`]: crate::GBuffer::for_scene
     pub gbuffer: GBufferSource,
     /// The file it came from (or a label such as `<demo>`), for messages and
     /// the EXR header.
     pub label: String,
 }
 
+/// The camera, which fixes the view vector `v` at every pixel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Camera {
-    /// The eye position `e`; `v = normalize(e - p)`.
-    Perspective { position: DVec3 },
-    /// Where the camera looks, unit length; `v = -direction`.
-    Orthographic { direction: DVec3 },
+    /// A perspective camera: `v = normalize(e - p)`.
+    Perspective {
+        /// The eye position `e`.
+        position: DVec3,
+    },
+    /// An orthographic camera: `v = -direction` everywhere.
+    Orthographic {
+        /// Where the camera looks, unit length.
+        direction: DVec3,
+    },
 }
 
+/// A material (`docs/model.md`): its colours, weights and exponent.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Material {
+    /// The diffuse colour `C_d`, linear RGB.
     pub diffuse: DVec3,
+    /// The specular colour `C_s`, linear RGB.
     pub specular: DVec3,
+    /// The specular exponent `n ≥ 0`.
     pub exponent: f64,
+    /// The ambient weight `k_a`.
     pub ka: f64,
+    /// The diffuse weight `k_d`.
     pub kd: f64,
+    /// The specular weight `k_s`.
     pub ks: f64,
+    /// The ambient colour `C_a`, linear RGB.
     pub ambient: DVec3,
 }
 
 impl Default for Material {
-    /// SHADING.md's defaults.
+    /// The model's defaults (`docs/model.md`).
     fn default() -> Self {
         Material {
             diffuse: DVec3::splat(0.8),
@@ -69,26 +97,36 @@ impl Default for Material {
     }
 }
 
+/// A light: where it is and how it shines.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Light {
+    /// Point, directional or spot, with its geometry.
     pub kind: LightKind,
     /// `c_L` with `intensity` applied.
     pub color: DVec3,
     /// `r`; `None` means the light reaches every pixel.
     pub range: Option<f64>,
+    /// How its intensity falls off with distance (directional lights have
+    /// none).
     pub falloff: Falloff,
 }
 
+/// A light's kind and geometry.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LightKind {
+    /// A point light, shining in every direction.
     Point {
+        /// Where it is.
         position: DVec3,
     },
-    /// `direction` is where the rays travel, unit length.
+    /// A parallel light, as from the sun: the same direction everywhere.
     Directional {
+        /// Where the rays travel, unit length.
         direction: DVec3,
     },
+    /// A spot light: a point light within a cone.
     Spot {
+        /// Where it is.
         position: DVec3,
         /// The aim `u_L`, unit length.
         direction: DVec3,
@@ -109,24 +147,37 @@ impl Light {
     }
 }
 
+/// Where a scene's G-buffer comes from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum GBufferSource {
+    /// An EXR file.
     Exr {
+        /// The file (resolved against the scene file's folder).
         path: PathBuf,
+        /// Blender's view layer to read, or `None` for vkshade's canonical
+        /// channels.
         layer: Option<String>,
     },
+    /// A built-in scene ray-cast on the host.
     Procedural(Procedural),
 }
 
 /// A built-in analytic scene, ray-cast on the host into a G-buffer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Procedural {
+    /// Which scene.
     pub preset: format::Preset,
+    /// The G-buffer's width.
     pub width: u32,
+    /// The G-buffer's height.
     pub height: u32,
+    /// The point a perspective camera looks at.
     pub look_at: DVec3,
+    /// A perspective camera's vertical field of view, in degrees.
     pub fov_deg: f64,
+    /// The height of an orthographic camera's view, in scene units.
     pub view_height: f64,
+    /// The point at the centre of an orthographic camera's view.
     pub center: DVec3,
 }
 
@@ -155,7 +206,7 @@ impl Scene {
         validate::validate(&self.to_file(), &self.label, Path::new(""))
     }
 
-    /// `n_max` of SHADING.md's precision rule: the largest specular or spot
+    /// `n_max` of docs/model.md's precision rule: the largest specular or spot
     /// exponent in the scene.
     pub fn max_exponent(&self) -> f64 {
         let materials = self.materials.iter().map(|m| m.exponent);

@@ -12,7 +12,7 @@ use super::format::{
 use super::{Camera, GBufferSource, Light, LightKind, Material, Procedural, Scene, light_sets};
 use crate::error::{Error, Result};
 
-/// The largest procedural G-buffer side, as for any frame (CLI.md).
+/// The largest procedural G-buffer side, as for any frame (docs/cli.md).
 pub const MAX_SIDE: u32 = 16384;
 
 struct Checker<'a> {

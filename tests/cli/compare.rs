@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use vkshade::image::{self, HeaderInfo, Rendered};
+use vkshade::{HeaderInfo, Rendered};
 
 use super::{code, run, text, vkshade};
 
@@ -12,7 +12,15 @@ fn save(dir: &Path, name: &str, img: &Rendered) {
         scene: "test".into(),
         max_exponent: 0.0,
     };
-    image::write_exr(img, &info, false, &dir.join(name)).unwrap();
+    img.write_exr(
+        &dir.join(name),
+        &info,
+        &vkshade::ExrOutput {
+            half: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
 }
 
 fn flat(w: u32, h: u32, v: f32) -> Rendered {
@@ -69,7 +77,7 @@ fn compare_exit_codes() {
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(report["failing_pixels"], 200);
     assert_eq!(report["matches"], false);
-    let diff = image::read_exr(&d.join("diff.exr")).unwrap();
+    let diff = vkshade::ExrImage::read(&d.join("diff.exr")).unwrap();
     assert!((diff.channels["R"][0] - 0.01).abs() < 1e-6);
 }
 
@@ -145,7 +153,7 @@ fn compare_counts_nan_and_infinity_in_each_image_and_never_matches_them() {
         text(&o)
     );
     let png = ::image::open(d.join("diff.png")).unwrap().to_rgb8();
-    use vkshade::image::heatmap::{NON_FINITE, turbo};
+    use crate::common::heatmap::{NON_FINITE, turbo};
     for i in [1, 2, 6] {
         assert_eq!(png.get_pixel(i % 4, i / 4).0, NON_FINITE, "pixel {i}");
     }
@@ -154,7 +162,7 @@ fn compare_counts_nan_and_infinity_in_each_image_and_never_matches_them() {
 
 #[test]
 fn compare_diff_png_shows_the_error_on_a_log_scale() {
-    use vkshade::image::heatmap::{EMPTY, strip_height, turbo};
+    use crate::common::heatmap::{EMPTY, turbo};
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let reference = image_with(&[(7, [0.0, 0.0, 0.0, 0.0])]);
@@ -167,7 +175,7 @@ fn compare_diff_png_shows_the_error_on_a_log_scale() {
     let o = run(d, "compare test.exr ref.exr --diff-png d.png --diff d.exr");
     assert_eq!(code(&o), 2, "{:?}", text(&o));
     let png = ::image::open(d.join("d.png")).unwrap().to_rgb8();
-    assert_eq!(png.height(), 2 + strip_height(1));
+    assert!(png.height() > 2 + 20, "the image, then the legend");
     // The largest error, 0.1 (a little more in f32), puts the top of the
     // scale at 1e0 and the bottom at 1e-6.
     let at = |e: f64| turbo(((e.log10() + 6.0) / 6.0) as f32);
@@ -177,7 +185,7 @@ fn compare_diff_png_shows_the_error_on_a_log_scale() {
     assert_eq!(png.get_pixel(0, 0).0, turbo(0.0));
     assert_eq!(png.get_pixel(3, 1).0, EMPTY);
     assert!(at(err(2)) != at(err(5)));
-    let diff = image::read_exr(&d.join("d.exr")).unwrap();
+    let diff = vkshade::ExrImage::read(&d.join("d.exr")).unwrap();
     assert_eq!(diff.channels["G"][5], err(5) as f32);
 
     // A failed write of the PNG leaves neither output.

@@ -1,7 +1,5 @@
 //! `scene expand` and `gbuffer`: files that reproduce a render bit for bit, Blender layouts.
 
-use vkshade::image;
-
 use super::{SCENE, code, run, text, vkshade, write_scene};
 
 #[test]
@@ -41,8 +39,8 @@ fn expand_and_gbuffer_reproduce_the_render_bit_for_bit() {
             0
         );
         let (a, b) = (
-            image::read_exr(&d.join("a.exr")).unwrap(),
-            image::read_exr(&d.join("b.exr")).unwrap(),
+            vkshade::ExrImage::read(&d.join("a.exr")).unwrap(),
+            vkshade::ExrImage::read(&d.join("b.exr")).unwrap(),
         );
         assert_eq!(a.rgba().unwrap(), b.rgba().unwrap(), "{backend}");
     }
@@ -78,7 +76,7 @@ fn blender_gbuffers_written_and_read_from_the_command_line() {
         "--half",
     ]);
     let names = |f: &str| {
-        let img = image::read_exr(&d.join(f)).unwrap();
+        let img = vkshade::ExrImage::read(&d.join(f)).unwrap();
         img.channels.keys().cloned().collect::<Vec<_>>().join(" ")
     };
     assert!(names("blender.exr").contains("View Layer.IndexMA.X"));
@@ -123,8 +121,8 @@ fn blender_gbuffers_written_and_read_from_the_command_line() {
             backend,
         ]);
         let (a, b) = (
-            image::read_exr(&d.join("a.exr")).unwrap(),
-            image::read_exr(&d.join("b.exr")).unwrap(),
+            vkshade::ExrImage::read(&d.join("a.exr")).unwrap(),
+            vkshade::ExrImage::read(&d.join("b.exr")).unwrap(),
         );
         assert_eq!(a.rgba().unwrap(), b.rgba().unwrap(), "{backend}");
     }
@@ -157,4 +155,52 @@ fn blender_gbuffers_written_and_read_from_the_command_line() {
     let o = run(d, "gbuffer scene.json -o x.exr --layer L");
     assert_eq!(code(&o), 64, "--layer without --layout blender");
     assert!(!d.join("x.exr").exists());
+}
+
+/// An expanded scene names its G-buffer file from where it is written, so
+/// that it still finds it in another folder (and a moved pair of folders).
+#[test]
+fn an_expanded_scene_finds_its_gbuffer_from_another_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir_all(d.join("scenes/shot")).unwrap();
+    std::fs::create_dir_all(d.join("plates")).unwrap();
+    write_scene(&d.join("plates"), "source.json", SCENE);
+    assert_eq!(
+        code(&run(d, "gbuffer plates/source.json -o plates/g.exr")),
+        0
+    );
+    let mut source: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("plates/source.json")).unwrap())
+            .unwrap();
+    source["gbuffer"] = serde_json::json!({"exr": "g.exr"});
+    write_scene(
+        &d.join("plates"),
+        "scene.json",
+        &serde_json::to_string(&source).unwrap(),
+    );
+
+    let o = run(
+        d,
+        "scene expand plates/scene.json -o scenes/shot/expanded.json",
+    );
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    let expanded: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("scenes/shot/expanded.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(expanded["gbuffer"]["exr"], "../../plates/g.exr");
+    let o = run(
+        &d.join("scenes"),
+        "render shot/expanded.json -o a.exr --backend cpu",
+    );
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    let o = run(d, "render plates/scene.json -o b.exr --backend cpu");
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    let a = vkshade::Rendered::read_exr(&d.join("scenes/a.exr")).unwrap();
+    let b = vkshade::Rendered::read_exr(&d.join("b.exr")).unwrap();
+    assert!(
+        a.rgba == b.rgba,
+        "the expanded scene renders the same frame"
+    );
 }

@@ -7,13 +7,12 @@ use std::process::{Command, Output};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use glam::DVec3;
-use vkshade::gbuffer::{self, GBuffer};
-use vkshade::gpu::{Context, ContextOptions, GpuShader, RenderOptions};
-use vkshade::image::{self, CompareReport, HeaderInfo, Rendered, Tolerance};
-use vkshade::oracle;
-use vkshade::scene::{
+use vkshade::GBuffer;
+use vkshade::{
     Camera, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpecularModel,
 };
+use vkshade::{CompareReport, HeaderInfo, Rendered, Tolerance};
+use vkshade::{Context, ContextOptions, GpuShader, RenderOptions};
 
 static SHADER: OnceLock<Mutex<Option<GpuShader>>> = OnceLock::new();
 
@@ -67,7 +66,7 @@ pub fn render_gpu_stats(
     scene: &Scene,
     g: &GBuffer,
     options: &RenderOptions,
-) -> (Rendered, vkshade::gpu::FrameStats) {
+) -> (Rendered, vkshade::FrameStats) {
     with_gpu(|shader| {
         let result = shader.render(scene, g, options).expect("GPU render");
         assert_eq!(
@@ -146,7 +145,7 @@ pub fn scene_with(lights: Vec<Light>, camera: Camera, w: u32, h: u32) -> Scene {
         ],
         lights,
         gbuffer: GBufferSource::Procedural(Procedural {
-            preset: vkshade::scene::format::Preset::Demo,
+            preset: vkshade::Preset::Demo,
             width: w,
             height: h,
             look_at: DVec3::new(0.0, 0.6, 0.0),
@@ -214,7 +213,7 @@ pub fn out_dir() -> PathBuf {
     dir
 }
 
-/// Renders on the GPU and the oracle and asserts SHADING.md's precision
+/// Renders on the GPU and the oracle and asserts docs/model.md's precision
 /// rule, and that the image is not trivially empty or black. On failure
 /// the actual, expected and diff images are written for inspection.
 pub fn assert_gpu_matches_oracle(name: &str, scene: &Scene) -> (Rendered, Rendered) {
@@ -228,7 +227,7 @@ pub fn assert_gpu_matches_oracle_on(
     g: &GBuffer,
 ) -> (Rendered, Rendered) {
     let gpu = render_gpu(scene, g);
-    let cpu = oracle::render(scene, g, true);
+    let cpu = vkshade::render_oracle(scene, g, true);
     let report = check(&gpu, &cpu, scene);
     if !report.matches {
         let dir = out_dir();
@@ -237,16 +236,34 @@ pub fn assert_gpu_matches_oracle_on(
             scene: name.into(),
             max_exponent: scene.max_exponent(),
         };
-        image::write_exr(&gpu, &info, false, &dir.join(format!("{name}-actual.exr"))).unwrap();
-        image::write_exr(
-            &cpu,
+        gpu.write_exr(
+            &dir.join(format!("{name}-actual.exr")),
             &info,
-            false,
-            &dir.join(format!("{name}-expected.exr")),
+            &vkshade::ExrOutput {
+                half: false,
+                ..Default::default()
+            },
         )
         .unwrap();
-        let diff = image::difference(&gpu.rgba, &cpu.rgba, gpu.width, gpu.height);
-        image::write_exr(&diff, &info, false, &dir.join(format!("{name}-diff.exr"))).unwrap();
+        cpu.write_exr(
+            &dir.join(format!("{name}-expected.exr")),
+            &info,
+            &vkshade::ExrOutput {
+                half: false,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let diff = difference(&gpu, &cpu);
+        diff.write_exr(
+            &dir.join(format!("{name}-diff.exr")),
+            &info,
+            &vkshade::ExrOutput {
+                half: false,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         panic!(
             "{name}: GPU differs from the oracle: {report:#?}\nimages in {}",
             dir.display()
@@ -260,13 +277,31 @@ pub fn assert_gpu_matches_oracle_on(
     (gpu, cpu)
 }
 
+/// `gpu` against `cpu` under the precision rule for `scene`.
 pub fn check(gpu: &Rendered, cpu: &Rendered, scene: &Scene) -> CompareReport {
-    assert_eq!((gpu.width, gpu.height), (cpu.width, cpu.height));
-    let tol = Tolerance {
-        max_exponent: scene.max_exponent(),
-        ..Tolerance::default()
-    };
-    image::compare(&gpu.rgba, &cpu.rgba, gpu.width, gpu.height, tol)
+    vkshade::compare_images(gpu, cpu, &Tolerance::for_scene(scene)).expect("images of one size")
+}
+
+/// `|a - b|` per channel, alpha 1, for looking at where two images differ.
+pub fn difference(a: &Rendered, b: &Rendered) -> Rendered {
+    let rgba = a
+        .rgba
+        .iter()
+        .zip(&b.rgba)
+        .map(|(p, q)| {
+            [
+                (p[0] - q[0]).abs(),
+                (p[1] - q[1]).abs(),
+                (p[2] - q[2]).abs(),
+                1.0,
+            ]
+        })
+        .collect();
+    Rendered {
+        rgba,
+        aovs: None,
+        ..a.clone()
+    }
 }
 
 /// The largest colour channel of the covered pixels.
@@ -286,7 +321,7 @@ pub fn lit(img: &Rendered, i: usize) -> [f32; 3] {
 
 pub fn exr_gbuffer(g: &GBuffer, name: &str) -> PathBuf {
     let path = out_dir().join(name);
-    gbuffer::write_exr(g, &path).unwrap();
+    g.write_exr(&path, &Default::default()).unwrap();
     path
 }
 
@@ -329,13 +364,23 @@ pub fn light_set(kind: &str, count: u64, seed: u64, bottom: f64, extra: &str) ->
         r#"{{"kind": "{kind}", "count": {count}, "seed": {seed},
             "bounds": {{"min": [-5, {bottom}, -5], "max": [5, 3, 5]}}, "luminance": [0.01, 0.05] {extra}}}"#
     );
-    let file: vkshade::scene::format::LightSetFile =
-        serde_json::from_str(&json).expect("a light set");
-    vkshade::scene::generate_light_set(&file)
+    generated_lights(&json)
+}
+
+/// The lights the light set `json` (a scene file's `light_sets` entry)
+/// generates.
+pub fn generated_lights(json: &str) -> Vec<Light> {
+    let scene = format!(
+        r#"{{"camera": {{"position": [0, 2.6, 7.8]}}, "materials": [{{}}], "light_sets": [{json}],
+            "gbuffer": {{"procedural": {{"preset": "demo", "width": 1, "height": 1}}}}}}"#
+    );
+    Scene::parse(&scene, "light set", Path::new("."))
+        .expect("a light set")
+        .lights
 }
 
 /// The channels of a Blender-layout G-buffer for view layer `layer`, in
-/// the file's (alphabetical) order, spelled out as SCENE.md names them.
+/// the file's (alphabetical) order, spelled out as docs/scene-format.md names them.
 pub fn blender_names(layer: &str) -> Vec<String> {
     [
         "IndexMA.X",
@@ -406,12 +451,57 @@ pub fn write_scene(dir: &Path, name: &str, json: &str) -> PathBuf {
 /// signal or a timeout lands while it shades) call this and skip, saying
 /// so, on any other device: a GPU finishes their frames in milliseconds.
 pub fn slow_enough_for(test: &str) -> bool {
-    let devices = vkshade::gpu::list_devices().unwrap_or_default();
-    let chosen =
-        vkshade::gpu::choose_device(&devices, std::env::var("VKSHADE_DEVICE").ok().as_deref());
+    let devices = vkshade::list_devices().unwrap_or_default();
+    let chosen = vkshade::choose_device(&devices, std::env::var("VKSHADE_DEVICE").ok().as_deref());
     let cpu = chosen.is_ok_and(|i| devices[i].device_type == "CPU");
     if !cpu {
         eprintln!("skipped {test}: it relies on a CPU Vulkan device's speed");
     }
     cpu
+}
+
+/// The heat maps' colours as docs/cli.md states them, written out here
+/// rather than taken from vkshade, so that the PNGs are checked against
+/// the published colormap.
+pub mod heatmap {
+    /// Empty pixels are black.
+    pub const EMPTY: [u8; 3] = [0, 0, 0];
+    /// Pixels that are not finite are white, which Turbo never is.
+    pub const NON_FINITE: [u8; 3] = [255, 255, 255];
+
+    /// Google's Turbo colormap in its published degree-6 polynomial fit
+    /// (Ruofei Du, 2019), `t` in [0, 1], rounded to 8 bits.
+    pub fn turbo(t: f32) -> [u8; 3] {
+        let x = f64::from(t.clamp(0.0, 1.0));
+        let channel = |c: [f64; 6]| {
+            let v = c.iter().rev().fold(0.0, |acc, k| acc * x + k);
+            (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+        };
+        [
+            channel([
+                0.13572138,
+                4.61539260,
+                -42.66032258,
+                132.13108234,
+                -152.94239396,
+                59.28637943,
+            ]),
+            channel([
+                0.09140261,
+                2.19418839,
+                4.84296658,
+                -14.18503333,
+                4.27729857,
+                2.82956604,
+            ]),
+            channel([
+                0.10667330,
+                12.64194608,
+                -60.58204836,
+                110.36276771,
+                -89.90310912,
+                27.34824973,
+            ]),
+        ]
+    }
 }

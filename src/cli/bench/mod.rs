@@ -5,11 +5,11 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use crate::bench_scenes::{BenchCase, BenchKind};
+use crate::gpu::{Context, GpuShader, RenderOptions, Roofline};
 use anyhow::{Context as _, Result, bail};
 use clap::Args;
 use serde::Serialize;
-use vkshade::bench_scenes::{BenchCase, BenchKind};
-use vkshade::gpu::{Context, GpuShader, RenderOptions, Roofline};
 
 use super::{DeviceArgs, EXIT_OK, Exit};
 
@@ -55,10 +55,11 @@ pub struct BenchArgs {
     pub culling: Vec<OnOff>,
     /// Pixels an invocation shades (1, 2, 4, 8), comma-separated; by
     /// default the device's choice.
-    #[arg(long, value_delimiter = ',', value_name = "N")]
+    #[arg(long, value_delimiter = ',', value_name = "N", value_parser = pixels_per_invocation)]
     pub pixels_per_invocation: Vec<u32>,
     /// Timed runs per case (the median is reported).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub runs: usize,
     /// Untimed runs before them.
     #[arg(long, default_value_t = 1)]
@@ -160,17 +161,22 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-pub fn run(args: BenchArgs) -> Result<Exit> {
-    if args.runs == 0 {
-        bail!("--runs must be at least 1");
+/// `--pixels-per-invocation`'s values, for clap.
+fn pixels_per_invocation(text: &str) -> std::result::Result<u32, String> {
+    match text.parse::<u32>() {
+        Ok(px @ (1 | 2 | 4 | 8)) => Ok(px),
+        _ => Err(format!("1, 2, 4 or 8, not {text:?}")),
     }
+}
+
+pub fn run(args: BenchArgs) -> Result<Exit> {
     let ctx = Context::new(&args.device.options())?;
     let mut shader = GpuShader::new(&ctx)?;
     let device = ctx.device_info().name.clone();
     eprintln!("device: {device}");
 
     let roofline = if args.roofline {
-        let r = vkshade::gpu::measure_roofline(&ctx, args.runs)?;
+        let r = crate::gpu::measure_roofline(&ctx, args.runs)?;
         println!(
             "roofline: {:.1} GFLOP/s FMA, {:.1} GB/s storage-buffer copy, {:.1} GB/s texel-buffer copy",
             r.fma_gflops, r.storage_gbytes_per_s, r.texel_gbytes_per_s
@@ -251,9 +257,9 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                         }
                         let options = RenderOptions {
                             culling: if culled {
-                                vkshade::gpu::Culling::On
+                                crate::gpu::Culling::On
                             } else {
-                                vkshade::gpu::Culling::Off
+                                crate::gpu::Culling::Off
                             },
                             pixels_per_invocation: px,
                             ..RenderOptions::default()
@@ -274,7 +280,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                         let cpu_ms = (!args.no_cpu && lights as f64 * covered <= args.cpu_budget)
                             .then(|| {
                                 let started = Instant::now();
-                                let _ = vkshade::oracle::render(&scene, &g, false);
+                                let _ = crate::oracle::render(&scene, &g, false);
                                 started.elapsed().as_secs_f64() * 1e3
                             });
                         let device_ms = median(device_t);
@@ -342,10 +348,10 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
     };
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report)?;
-        vkshade::output::write_atomic(path, |w| {
+        crate::output::write_atomic(path, |w| {
             use std::io::Write;
             w.write_all(text.as_bytes())
-                .map_err(|e| vkshade::Error::io(path, e))
+                .map_err(|e| crate::Error::io(path, e))
         })?;
         println!("wrote {}", path.display());
     }

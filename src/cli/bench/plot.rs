@@ -64,9 +64,10 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
     let decade_below = |v: f64| 10f64.powf(v.log10().floor());
     let decade_above = |v: f64| 10f64.powf(v.log10().ceil());
     let (y_lo, y_hi) = (decade_below(y_min), decade_above(y_max * 1.01));
-    let tmp = path.with_extension("tmp.png");
+    let (width, height) = (1100, 700);
+    let mut pixels = vec![0u8; width as usize * height as usize * 3];
     {
-        let root = BitMapBackend::new(&tmp, (1100, 700)).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(
@@ -112,6 +113,9 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
             .draw()?;
         root.present()?;
     }
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    let picture =
+        ::image::RgbImage::from_raw(width, height, pixels).context("the plot's pixels")?;
+    crate::image::write_rgb_png(path, &picture)
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }

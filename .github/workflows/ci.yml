@@ -1,0 +1,60 @@
+# What .ci/run does, on a hosted Ubuntu runner with lavapipe (Mesa's CPU
+# Vulkan driver): the packages, then the README's test command with the
+# validation layer on; plus clippy, rustfmt, the library without the
+# command line, the docs, the package, and the container image.
+name: CI
+
+on:
+  push:
+    branches: [main]
+  pull_request:
+
+env:
+  CARGO_TERM_COLOR: always
+
+jobs:
+  test:
+    runs-on: ubuntu-24.04
+    timeout-minutes: 90
+    steps:
+      - uses: actions/checkout@v4
+      - uses: dtolnay/rust-toolchain@stable
+        with:
+          components: clippy, rustfmt
+      - name: Cache the target folder (glslang takes about 10 minutes to build)
+        uses: actions/cache@v4
+        with:
+          path: |
+            ~/.cargo/registry
+            ~/.cargo/git
+            target
+          key: target-${{ runner.os }}-${{ hashFiles('Cargo.lock') }}
+          restore-keys: target-${{ runner.os }}-
+      - name: Packages
+        run: bash scripts/setup.sh
+      - name: Format
+        run: cargo fmt --check
+      - name: Clippy
+        run: cargo clippy --release --all-targets -- -D warnings
+      - name: The library without the command line
+        run: cargo build --release --no-default-features --features build-from-source
+      - name: Tests (lavapipe, validation on)
+        run: VKSHADE_VALIDATION=1 cargo test --release
+      - name: Docs
+        run: RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps
+      - name: Package
+        run: cargo package --locked
+
+  container:
+    runs-on: ubuntu-24.04
+    timeout-minutes: 60
+    steps:
+      - uses: actions/checkout@v4
+      - name: Build the image
+        run: docker build -t vkshade .
+      - name: Render the demo in it
+        run: |
+          mkdir -p out
+          docker run --rm -v "$PWD/out:/work" vkshade
+          test -s out/vkshade-demo.exr && test -s out/vkshade-demo.png
+          docker run --rm vkshade devices
