@@ -72,6 +72,8 @@ mod image;
 mod oracle;
 mod output;
 mod scene;
+#[cfg(feature = "cli")]
+mod selftest;
 
 /// The vector types scenes are made of (`glam::DVec3`), for programs that
 /// do not depend on `glam` themselves.

@@ -45,6 +45,20 @@ pub fn view_vector(camera: &Camera, p: DVec3) -> DVec3 {
     }
 }
 
+/// The direction `u` in which light `light` arrives at `p`, and its
+/// distance (infinite for a directional light); `None` at the light itself,
+/// where the direction is undefined.
+fn incidence(light: &Light, p: DVec3) -> Option<(DVec3, f64)> {
+    match light.kind {
+        LightKind::Directional { direction } => Some((direction, f64::INFINITY)),
+        LightKind::Point { position } | LightKind::Spot { position, .. } => {
+            let d = p - position;
+            let dist = d.length();
+            (dist != 0.0).then(|| (d / dist, dist))
+        }
+    }
+}
+
 /// One light's `(k_d·I_d, k_s·I_s)` at a surface point, or `None` where it
 /// adds nothing (`s·a = 0` or `ndotl ≤ 0`).
 pub fn light_contribution(
@@ -55,18 +69,7 @@ pub fn light_contribution(
     n: DVec3,
     v: DVec3,
 ) -> Option<(DVec3, DVec3)> {
-    let (u, dist) = match light.kind {
-        LightKind::Directional { direction } => (direction, f64::INFINITY),
-        LightKind::Point { position } | LightKind::Spot { position, .. } => {
-            let d = p - position;
-            let dist = d.length();
-            if dist == 0.0 {
-                // The direction is undefined at the light itself.
-                return None;
-            }
-            (d / dist, dist)
-        }
-    };
+    let (u, dist) = incidence(light, p)?;
 
     let s = match light.kind {
         LightKind::Spot {
@@ -204,4 +207,62 @@ pub fn render_rows(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> 
         rgba,
         aovs,
     }
+}
+
+/// How far f32 may legitimately take a pixel from the oracle's answer
+/// (docs/model.md, "The failing pixels"), for `vkshade selftest`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Uncertainty {
+    /// A light sits within [`STEP_MARGIN`] of one of the model's two step
+    /// functions (the cone edge, the back-face test), so a whole light may
+    /// be in one answer and not in the other.
+    pub at_a_step: bool,
+    /// Lights that one path may count and the other not: those at a
+    /// step, at the very end of their range, or so faint that f32 flushes
+    /// them to zero.
+    pub uncertain_lights: u32,
+}
+
+/// How close to a step function, in cosine, counts as at it: about 170 f32
+/// roundings, far more than a direction computed in f32 is off by.
+pub const STEP_MARGIN: f64 = 1e-5;
+
+/// The [`Uncertainty`] of one covered pixel.
+pub fn uncertainty(scene: &Scene, p: DVec3, n_raw: DVec3) -> Uncertainty {
+    let n = n_raw.normalize();
+    let mut out = Uncertainty::default();
+    for light in &scene.lights {
+        let Some((u, dist)) = incidence(light, p) else {
+            continue;
+        };
+        let mut s = 1.0;
+        let mut step = false;
+        // Whether the light may reach the point at all: only then does the
+        // back-face test decide anything.
+        let mut reaches = light
+            .range
+            .is_none_or(|r| !dist.is_finite() || dist <= r * (1.0 + STEP_MARGIN));
+        if let LightKind::Spot {
+            direction,
+            cone_angle_deg,
+            exponent,
+            ..
+        } = light.kind
+        {
+            let cos_phi = u.dot(direction);
+            let edge = (cone_angle_deg.to_radians() / 2.0).cos();
+            step |= reaches && (cos_phi - edge).abs() <= STEP_MARGIN;
+            reaches &= cos_phi >= edge - STEP_MARGIN;
+            s = pow0(cos_phi.max(0.0), exponent);
+        }
+        let ndotl = -u.dot(n);
+        step |= reaches && ndotl.abs() <= STEP_MARGIN;
+        let range_end = light
+            .range
+            .is_some_and(|r| dist.is_finite() && (1.0 - dist / r).abs() <= STEP_MARGIN);
+        let faint = s < 1e-30;
+        out.at_a_step |= step;
+        out.uncertain_lights += u32::from(step || range_end || faint);
+    }
+    out
 }

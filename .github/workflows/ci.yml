@@ -40,6 +40,17 @@ jobs:
         run: cargo build --release --no-default-features --features build-from-source
       - name: Tests (lavapipe, validation on)
         run: VKSHADE_VALIDATION=1 cargo test --release
+      - name: Selftest of the runner's lavapipe, as a JUnit report
+        run: cargo run --release -- selftest --validation --random 100 --seed ${{ github.run_number }} --junit selftest.xml --keep-failures selftest-failures
+      - name: Keep the selftest's report and failures
+        if: always()
+        uses: actions/upload-artifact@v4
+        with:
+          name: selftest
+          path: |
+            selftest.xml
+            selftest-failures/
+          if-no-files-found: ignore
       - name: Docs
         run: RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps
       - name: Package
@@ -58,3 +69,4 @@ jobs:
           docker run --rm -v "$PWD/out:/work" vkshade
           test -s out/vkshade-demo.exr && test -s out/vkshade-demo.png
           docker run --rm vkshade devices
+          docker run --rm vkshade selftest

@@ -12,8 +12,8 @@
 //   sum(k_d ndotl (c_in o c_m)) = k_d c_m o sum(ndotl c_in), and likewise
 //   for specular, so a light adds two scalar-times-colour products;
 // * Phong's r.v, with r = u - 2 (u.n) n, is u.m with m = v - 2 (n.v) n;
-//   Blinn-Phong's n.h, with h = normalize(v - u), is
-//   (n.v + ndotl) / sqrt(2 - 2 u.v);
+//   Blinn-Phong's n.h is n.(v - u) / |v - u| with v - u formed explicitly
+//   (|h|^2 as 2 - 2 u.v cancels where u ~ v);
 // * x^n at x <= 0 is the pixel's `zero_pow`;
 // * a point light's inverse-square factor 1 / max(d^2, 1e-4) is
 //   min(r^2, 1e4) with r = inversesqrt(d^2), which the direction needs
@@ -39,7 +39,7 @@ struct Surface {
     vec3 p;
     vec3 n;          // unit normal
     vec3 m;          // Phong: v - 2 (n.v) n; Blinn-Phong: v (unit view vector)
-    float ndotv;     // Blinn-Phong only
+    float ndotv;     // n.v, for Phong's m
     float exponent;  // n_s
     float zero_pow;  // x^n_s at x <= 0: 1 for n_s = 0 (x^0 = 1), else 0
 };
@@ -66,10 +66,11 @@ void weights(Surface s, vec3 u, float a, out float wd, out float ws, out uint li
     float ndotl = -dot(u, s.n);
     float x;
     if (SPECULAR_MODEL == SPECULAR_BLINN) {
-        // With h = v - u for unit u and v: n.h = n.v + ndotl and
-        // |h|^2 = 2 - 2 u.v. (Where |h| is small, u ~ v, the light is
-        // behind the surface and adds nothing whatever x is.)
-        x = (s.ndotv + ndotl) * inversesqrt(max(2.0 - 2.0 * dot(u, s.m), TINY));
+        // x = n.h / |h| with h = v - u, formed explicitly: where u ~ v (a
+        // light behind a back-facing point, on the view ray) |h| is small,
+        // and 2 - 2 u.v would lose all but a few bits of |h|^2.
+        vec3 h = s.m - u;
+        x = dot(s.n, h) * inversesqrt(max(dot(h, h), TINY));
     } else {
         x = dot(u, s.m);
     }

@@ -10,6 +10,7 @@ mod compare;
 mod devices;
 mod render;
 mod scene_tools;
+mod selftest;
 mod signals;
 
 use std::path::PathBuf;
@@ -63,6 +64,9 @@ enum Command {
     /// Scene file tools.
     #[command(subcommand)]
     Scene(scene_tools::SceneCommand),
+    /// Check a device: shade fixed and random cases on it and with the
+    /// oracle, and compare them under the precision rule.
+    Selftest(selftest::SelftestArgs),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -250,6 +254,7 @@ pub fn main() -> ExitCode {
         Some(Command::Devices(args)) => devices::run(args),
         Some(Command::Gbuffer(args)) => scene_tools::gbuffer(args),
         Some(Command::Scene(cmd)) => scene_tools::run(cmd),
+        Some(Command::Selftest(args)) => selftest::run(args),
     };
     let code = match result {
         Ok(Exit(code)) => code,

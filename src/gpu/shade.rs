@@ -116,6 +116,9 @@ pub struct FrameStats {
     pub effective_evaluations: u64,
     /// Tiles whose list did not fit and that applied every ranged light.
     pub fallback_tiles: u64,
+    /// The most dispatches one band's light loop was split into (past
+    /// the shader's loop budget of 16,384 light pairs a dispatch).
+    pub light_windows: u32,
 }
 
 /// Checks, before any light is generated or uploaded, that `points` point
@@ -402,6 +405,7 @@ impl GpuShader {
             .collect();
         self.frame.occupied.fill(&ctx, &occupied)?;
         let windows = sequence.div_ceil(PAIRS_PER_DISPATCH).max(1);
+        stats.light_windows = stats.light_windows.max(windows);
         self.frame.size_partial(&ctx, pixels, windows)?;
         stats.bands += 1;
         if occupied.is_empty() {

@@ -117,14 +117,18 @@ pub(super) fn check(
     Ok(())
 }
 
-struct Draw(Pcg32);
+/// Uniform draws from PCG32, as the format defines them: `next_u32() / 2^32`
+/// mapped linearly (the selftest's random cases draw the same way).
+pub(crate) struct Draw(pub(crate) Pcg32);
 
 impl Draw {
-    fn unit(&mut self) -> f64 {
+    /// In `[0, 1)`.
+    pub(crate) fn unit(&mut self) -> f64 {
         self.0.next_u32() as f64 * (1.0 / 4_294_967_296.0)
     }
 
-    fn between(&mut self, lo: f64, hi: f64) -> f64 {
+    /// In `[lo, hi)` for `lo < hi`.
+    pub(crate) fn between(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.unit()
     }
 }

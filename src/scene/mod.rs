@@ -9,7 +9,7 @@
 
 mod expand;
 pub mod format;
-mod light_sets;
+pub(crate) mod light_sets;
 mod validate;
 
 use std::path::{Path, PathBuf};

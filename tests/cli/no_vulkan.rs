@@ -1,4 +1,4 @@
-//! Without a Vulkan loader or driver: GPU commands exit 4, the CPU backend works.
+//! Without a Vulkan loader or driver: GPU commands (selftest too) exit 4, the CPU backend works.
 
 use super::common;
 use super::{SCENE, code, text, write_scene};
@@ -28,6 +28,8 @@ fn gpu_commands_exit_4_without_vulkan(env: &[(&str, &str)], says: &[&str]) {
         &["batch", "frames.json"],
         &["devices"],
         &["bench", "--lights", "1", "--runs", "1"],
+        &["selftest", "--junit", "selftest.xml"],
+        &["selftest", "--device", "all"],
         &[],
     ] {
         let o = run(args);
