@@ -10,7 +10,9 @@ use std::io::{BufRead as _, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use common::{code, gbuffer_of, light_set, perspective, point, scene_with, spot, text, vkshade};
+use common::{
+    code, gbuffer_of, light_set, names, perspective, point, scene_with, spot, text, vkshade,
+};
 use vkshade::{Context, ContextOptions, GpuShader, RenderOptions};
 
 /// A scene over the demo preset with `count` ranged point lights.
@@ -510,6 +512,20 @@ fn sigterm_stops_a_batch_between_frames() {
         let img = vkshade::ExrImage::read(&d.join("out").join(n)).expect("a complete EXR");
         assert_eq!((img.width, img.height), (320, 200), "{n}");
     }
+    // It says what it wrote and what it did not, not "no output written".
+    let said = format!(
+        "stopped by SIGTERM: {} of this run's 40 frames were written (each listed above), {} were not",
+        left.len(),
+        40 - left.len()
+    );
+    assert!(err.contains(&said), "{err}");
+    assert!(!err.contains("no output written"), "{err}");
+    assert!(err.contains("--skip-existing"), "{err}");
+    let listed = (line + &rest)
+        .lines()
+        .filter(|l| l.contains("\"status\":\"rendered\""))
+        .count();
+    assert_eq!(listed, left.len(), "each written frame has its line");
 }
 
 #[test]
@@ -575,4 +591,106 @@ fn bad_manifests_and_flags() {
     }
     let o = vkshade(d, &["batch"]);
     assert_eq!(code(&o), 64);
+}
+
+/// `--shard auto` as a Slurm task sees it, through the command line: the
+/// environment of each array form, no Slurm needed (tests/slurm.rs runs a
+/// real one).
+#[test]
+fn slurm_array_forms_through_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scenes: Vec<String> = (0..5).map(|k| scene_json(24, 16, 4, k)).collect();
+    let manifest = batch_dir(d, &scenes);
+    let m = manifest.to_str().unwrap();
+    let task = |vars: &[(&str, &str)], extra: &[&str]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_vkshade"));
+        c.args(["batch", m, "--shard", "auto", "--skip-existing", "--json"])
+            .args(extra)
+            .current_dir(d)
+            .env("VKSHADE_VALIDATION", "1");
+        for v in [
+            "SLURM_ARRAY_TASK_ID",
+            "SLURM_ARRAY_TASK_MIN",
+            "SLURM_ARRAY_TASK_MAX",
+            "SLURM_ARRAY_TASK_STEP",
+            "SLURM_ARRAY_TASK_COUNT",
+            "JOB_COMPLETION_INDEX",
+            "VKSHADE_SHARD_COUNT",
+        ] {
+            c.env_remove(v);
+        }
+        c.envs(vars.iter().copied()).output().unwrap()
+    };
+    let summary = |o: &std::process::Output| -> serde_json::Value {
+        let (out, err) = text(o);
+        let last = out.lines().last().unwrap_or_else(|| panic!("{err}"));
+        serde_json::from_str::<serde_json::Value>(last).unwrap()["summary"].clone()
+    };
+    // --array=1-5:2, task 3: shard 1 of 3 (frames 1 and 4).
+    let o = task(
+        &[
+            ("SLURM_ARRAY_TASK_ID", "3"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+            ("SLURM_ARRAY_TASK_MAX", "5"),
+            ("SLURM_ARRAY_TASK_STEP", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "3"),
+        ],
+        &[],
+    );
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    assert_eq!(summary(&o)["shard"], "1/3");
+    assert_eq!(names(&d.join("out")), ["f1.exr", "f4.exr"]);
+
+    // --array=0,1,5: every task fails before rendering, saying what to do.
+    let o = task(
+        &[
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+            ("SLURM_ARRAY_TASK_MAX", "5"),
+            ("SLURM_ARRAY_TASK_STEP", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "3"),
+        ],
+        &[],
+    );
+    assert_eq!(code(&o), 1);
+    let (_, err) = text(&o);
+    assert!(
+        err.contains("not a regular range") && err.contains("--array=0-7"),
+        "{err}"
+    );
+    assert_eq!(
+        names(&d.join("out")),
+        ["f1.exr", "f4.exr"],
+        "nothing rendered"
+    );
+
+    // `sbatch --array=2` alone: a note without the count; with it, shard 2/3.
+    let alone = [
+        ("SLURM_ARRAY_TASK_ID", "2"),
+        ("SLURM_ARRAY_TASK_MIN", "2"),
+        ("SLURM_ARRAY_TASK_MAX", "2"),
+        ("SLURM_ARRAY_TASK_STEP", "1"),
+        ("SLURM_ARRAY_TASK_COUNT", "1"),
+    ];
+    let mut counted = alone.to_vec();
+    counted.push(("VKSHADE_SHARD_COUNT", "3"));
+    let o = task(&counted, &[]);
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    assert_eq!(summary(&o)["shard"], "2/3");
+    assert!(!text(&o).1.contains("one-task Slurm array"));
+    assert_eq!(names(&d.join("out")), ["f1.exr", "f2.exr", "f4.exr"]);
+    let o = task(&alone, &["--shard-count", "3"]);
+    assert_eq!(summary(&o)["shard"], "2/3");
+    assert_eq!(summary(&o)["rendered"], 0, "its frame exists");
+    let o = task(&alone, &[]);
+    assert_eq!(code(&o), 0);
+    assert_eq!(summary(&o)["shard"], "0/1");
+    assert!(
+        text(&o)
+            .1
+            .contains("one-task Slurm array takes every frame"),
+        "{:?}",
+        text(&o)
+    );
 }

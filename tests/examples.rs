@@ -168,3 +168,56 @@ fn the_relight_example_runs_and_matches_the_oracle() {
     assert!(peak(&image) > 0.05, "the ring lights the scene");
     assert!(dir.path().join("relit.png").exists());
 }
+
+/// The cluster recipes the docs show: the Slurm script is what
+/// tests/slurm.rs submits; the Kubernetes Job is checked for what
+/// `--shard auto` relies on (JOB_COMPLETION_INDEX comes with
+/// `completionMode: Indexed`, the count must equal `completions`).
+#[test]
+fn the_cluster_recipes_give_vkshade_what_it_reads() {
+    let slurm = std::fs::read_to_string(examples().join("slurm/frames.sbatch")).unwrap();
+    for needed in [
+        "#SBATCH --array=",
+        "#SBATCH --requeue",
+        "#SBATCH --open-mode=append",
+        "--shard auto --skip-existing",
+    ] {
+        assert!(slurm.contains(needed), "frames.sbatch lacks {needed:?}");
+    }
+    let k8s = std::fs::read_to_string(examples().join("kubernetes/indexed-job.yaml")).unwrap();
+    let value = |key: &str| -> String {
+        let line = k8s
+            .lines()
+            .find(|l| l.trim_start().starts_with(key))
+            .unwrap_or_else(|| panic!("indexed-job.yaml has no {key}"));
+        line.split_once(':')
+            .unwrap()
+            .1
+            .trim()
+            .trim_matches('"')
+            .to_string()
+    };
+    assert_eq!(value("completionMode:"), "Indexed");
+    let completions = value("completions:");
+    let count_line = k8s
+        .lines()
+        .position(|l| l.contains("name: VKSHADE_SHARD_COUNT"))
+        .expect("VKSHADE_SHARD_COUNT is set");
+    let count = k8s.lines().nth(count_line + 1).unwrap();
+    assert_eq!(
+        count.split_once(':').unwrap().1.trim().trim_matches('"'),
+        completions,
+        "VKSHADE_SHARD_COUNT equals completions"
+    );
+    let args = value("args:");
+    for needed in [r#""--shard", "auto""#, r#""--skip-existing""#] {
+        assert!(args.contains(needed), "{args}");
+    }
+    let readme = std::fs::read_to_string(examples().join("../README.md")).unwrap();
+    for recipe in [
+        "examples/slurm/frames.sbatch",
+        "examples/kubernetes/indexed-job.yaml",
+    ] {
+        assert!(readme.contains(recipe), "the README shows {recipe}");
+    }
+}

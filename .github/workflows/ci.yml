@@ -31,7 +31,9 @@ jobs:
           key: target-${{ runner.os }}-${{ hashFiles('Cargo.lock') }}
           restore-keys: target-${{ runner.os }}-
       - name: Packages
-        run: bash scripts/setup.sh
+        run: |
+          bash scripts/setup.sh
+          sudo apt-get install -y slurm-wlm munge
       - name: Format
         run: cargo fmt --check
       - name: Clippy
@@ -39,7 +41,8 @@ jobs:
       - name: The library without the command line
         run: cargo build --release --no-default-features --features build-from-source
       - name: Tests (lavapipe, validation on)
-        run: VKSHADE_VALIDATION=1 cargo test --release
+        # The real-Slurm test needs root: it runs last, under sudo.
+        run: VKSHADE_VALIDATION=1 cargo test --release -- --skip batch_arrays_on_a_real_slurm
       - name: Selftest of the runner's lavapipe, as a JUnit report
         run: cargo run --release -- selftest --validation --random 100 --seed ${{ github.run_number }} --junit selftest.xml --keep-failures selftest-failures
       - name: Keep the selftest's report and failures
@@ -55,6 +58,8 @@ jobs:
         run: RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps
       - name: Package
         run: cargo package --locked
+      - name: Batch arrays on a real single-node Slurm (root)
+        run: sudo -E env "PATH=$PATH" VKSHADE_VALIDATION=1 cargo test --release --test slurm
 
   container:
     runs-on: ubuntu-24.04

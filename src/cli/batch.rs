@@ -44,12 +44,15 @@ pub struct BatchArgs {
     /// written to NAME.exr beside it). Frame k is the k-th entry, from 0.
     pub manifest: PathBuf,
     /// Render only the frames k with k mod N == I; `auto` reads I and N
-    /// from a Slurm job array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN,
-    /// SLURM_ARRAY_TASK_COUNT) or a Kubernetes Indexed Job
-    /// (JOB_COMPLETION_INDEX, with --shard-count or VKSHADE_SHARD_COUNT).
+    /// from a Slurm job array (task (ID - MIN) / STEP of COUNT, from the
+    /// SLURM_ARRAY_TASK_* variables; any array that is not a regular range
+    /// fails) or a Kubernetes Indexed Job (JOB_COMPLETION_INDEX, with
+    /// --shard-count or VKSHADE_SHARD_COUNT).
     #[arg(long, value_name = "I/N|auto", value_parser = shard_arg)]
     pub shard: Option<String>,
-    /// The shard count N for `--shard auto` (overrides the environment's).
+    /// The shard count N for `--shard auto` (also VKSHADE_SHARD_COUNT).
+    /// With it a Slurm task's ID is its shard index, 0 to N-1, so any part
+    /// of the array can be resubmitted alone.
     #[arg(long, value_name = "N", requires = "shard")]
     pub shard_count: Option<u32>,
     /// Skip frames whose output exists (outputs are written atomically, so
@@ -236,7 +239,22 @@ fn shard_arg(text: &str) -> std::result::Result<String, String> {
 fn shard_of(args: &BatchArgs) -> Result<Shard> {
     Ok(match args.shard.as_deref() {
         None => Shard::default(),
-        Some("auto") => Shard::from_env(|k| std::env::var(k).ok(), args.shard_count)?,
+        Some("auto") => {
+            let env = |k: &str| std::env::var(k).ok().filter(|v| !v.trim().is_empty());
+            let shard = Shard::from_env(env, args.shard_count)?;
+            let counted = args.shard_count.is_some() || env("VKSHADE_SHARD_COUNT").is_some();
+            if env("SLURM_ARRAY_TASK_ID").is_some()
+                && !counted
+                && env("SLURM_ARRAY_TASK_COUNT").as_deref() == Some("1")
+            {
+                eprintln!(
+                    "vkshade: note: a one-task Slurm array takes every frame; to re-run one \
+                     shard of a larger array, give its count (--shard-count N or \
+                     VKSHADE_SHARD_COUNT=N), and the task ID is the shard index"
+                );
+            }
+            shard
+        }
         Some(text) => {
             if args.shard_count.is_some() {
                 return Err(super::Usage(format!(
@@ -272,6 +290,7 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     let ctx = Context::new(&args.device.options())?;
     let device = ctx.device_info().name.clone();
     let reporter = Reporter::new(todo.len(), args.json);
+    super::signals::batch_started(todo.len());
     for f in &existing {
         reporter.line(&FrameLine::new(f, "skipped"), None);
     }
@@ -313,6 +332,12 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
         anyhow::bail!("internal error: the loader thread panicked");
     }
     reporter.finish();
+    if let Err(crate::Error::Cancelled(signal)) = stopped {
+        // Frames written before the signal are complete and stay; only
+        // the ones in progress (and those not started) are missing.
+        eprintln!("vkshade: {}", super::signals::stop_message(signal));
+        return Ok(Exit(u8::try_from(128 + signal).unwrap_or(EXIT_FAILED)));
+    }
     stopped?;
     ctx.check_validation()?;
     // After a timeout the device's objects are left alive on purpose.
@@ -561,6 +586,9 @@ fn write_stage(
                     }
                 }
                 reporter.line(&line, Some(&entry));
+                if line.status == "rendered" {
+                    super::signals::batch_wrote_frame();
+                }
             }
         }
     }

@@ -12,6 +12,7 @@
 //! (`.NAME.XXXXXX.tmp`), never a file under the final name, because a
 //! final name only ever appears by an atomic rename of a complete file.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use crate::cancel::{remove_temporaries, request};
@@ -21,6 +22,41 @@ use crate::{Error, Result};
 /// How long cleanly unwinding work may take after a signal before the
 /// watchdog cleans up and exits on its own.
 pub const GRACE: Duration = Duration::from_millis(700);
+
+/// A batch's frames written so far and the frames it set out to render,
+/// for the message a stop prints (a total of 0: not a batch).
+static BATCH_WRITTEN: AtomicUsize = AtomicUsize::new(0);
+static BATCH_TOTAL: AtomicUsize = AtomicUsize::new(0);
+
+/// A batch is about to render `total` frames.
+pub fn batch_started(total: usize) {
+    BATCH_TOTAL.store(total, Ordering::SeqCst);
+}
+
+/// A batch has written a frame and printed its line.
+pub fn batch_wrote_frame() {
+    BATCH_WRITTEN.fetch_add(1, Ordering::SeqCst);
+}
+
+/// What a stop by `signal` left: for a batch, the frames written (kept)
+/// and those that were not; for anything else, that nothing was.
+pub fn stop_message(signal: i32) -> String {
+    let total = BATCH_TOTAL.load(Ordering::SeqCst);
+    let written = BATCH_WRITTEN.load(Ordering::SeqCst);
+    if total == 0 {
+        return format!(
+            "stopped by {}; temporary files removed: the outputs in progress were not written",
+            signal_name(signal)
+        );
+    }
+    format!(
+        "stopped by {}: {written} of this run's {total} frames were written (each listed \
+         above), {} were not (the one in progress among them; its temporary file was \
+         removed); run again with --skip-existing to render only those",
+        signal_name(signal),
+        total.saturating_sub(written)
+    )
+}
 
 /// Turns SIGINT and SIGTERM into a cancellation request and starts the
 /// watchdog. Call once, early, from `main`.
@@ -46,10 +82,7 @@ pub fn install_handlers() -> Result<()> {
             }
             remove_temporaries();
             // Straight to fd 2: the main thread may hold stderr's lock.
-            let message = format!(
-                "vkshade: stopped by {}; temporary files removed, no output written\n",
-                signal_name(first)
-            );
+            let message = format!("vkshade: {}\n", stop_message(first));
             // SAFETY: fd 2 stays open for the life of the process, and the
             // `File` is never dropped, so it is never closed here.
             let mut stderr = std::mem::ManuallyDrop::new(unsafe {
