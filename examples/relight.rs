@@ -17,9 +17,9 @@ use std::process::ExitCode;
 
 use vkshade::glam::DVec3;
 use vkshade::{
-    Camera, Context, ContextOptions, ExrOutput, Falloff, GBuffer, GBufferSource, GpuShader,
-    HeaderInfo, Light, LightKind, Material, RenderOptions, Scene, SpecularModel, Tolerance,
-    Tonemap,
+    Camera, ColorUse, Context, ContextOptions, ExrOutput, Falloff, GBuffer, GBufferSource,
+    GpuShader, HeaderInfo, Light, LightKind, Material, RenderOptions, Scene, SpecularModel,
+    Tolerance, Tonemap,
 };
 
 fn main() -> ExitCode {
@@ -126,6 +126,7 @@ fn ring_of_lights(gbuffer: &GBuffer, path: PathBuf) -> Scene {
         gbuffer: GBufferSource::Exr {
             path,
             layer: Some("ViewLayer".into()),
+            colors: ColorUse::Auto,
         },
         label: "examples/relight.rs".into(),
     }

@@ -36,6 +36,10 @@ layout(std430, set = 0, binding = 7) restrict buffer Partial { GpuSums partial[]
 // The band's tiles that have a covered pixel; the host fills the others
 // with the background.
 layout(set = 0, binding = 8) uniform usamplerBuffer occupied_tiles;
+// Per pixel, where the G-buffer has them (FLAG_ALBEDO, FLAG_GLOSS): the
+// diffuse colour, then the specular colour, in place of the material's.
+// Read once a pixel, after the lights.
+layout(set = 0, binding = 9) uniform samplerBuffer pixel_colors;
 
 layout(push_constant) uniform Push { ShadeConstants pc; };
 
@@ -214,9 +218,19 @@ void main() {
             }
         } else {
             uint m = 3u * material[j];
-            vec3 ambient = texelFetch(material_texels, int(m + 2u)).xyz;
-            vec3 diffuse = texelFetch(material_texels, int(m)).xyz * sums[j].diffuse;
-            vec3 specular = texelFetch(material_texels, int(m + 1u)).xyz * sums[j].specular;
+            vec4 m1 = texelFetch(material_texels, int(m + 1u));
+            vec4 m2 = texelFetch(material_texels, int(m + 2u));
+            vec3 ambient = m2.xyz;
+            vec3 kd_diffuse = texelFetch(material_texels, int(m)).xyz;
+            vec3 ks_specular = m1.xyz;
+            if ((pc.flags & FLAG_ALBEDO) != 0u) {
+                kd_diffuse = m1.w * texelFetch(pixel_colors, int(2u * i)).xyz;
+            }
+            if ((pc.flags & FLAG_GLOSS) != 0u) {
+                ks_specular = m2.w * texelFetch(pixel_colors, int(2u * i + 1u)).xyz;
+            }
+            vec3 diffuse = kd_diffuse * sums[j].diffuse;
+            vec3 specular = ks_specular * sums[j].specular;
             color[i] = vec4(ambient + diffuse + specular, 1.0);
             if (AOVS) {
                 aovs[i] = GpuAov(ambient, sums[j].count, diffuse, 0u, specular, 0u);

@@ -97,7 +97,8 @@ pub use image::{
 pub use oracle::{render as render_oracle, render_rows as render_oracle_rows};
 pub use scene::format::Preset;
 pub use scene::{
-    Camera, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpecularModel,
+    Camera, ColorUse, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene,
+    SpecularModel,
 };
 
 /// The `vkshade` command line, for `src/main.rs`: not part of the library.

@@ -127,10 +127,38 @@ pub fn light_contribution(
     Some((material.kd * i_d, material.ks * i_s))
 }
 
+/// The per-pixel colours of a G-buffer pixel, where it has them: they take
+/// the place of the material's `diffuse` and `specular`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PixelColors {
+    pub diffuse: Option<DVec3>,
+    pub specular: Option<DVec3>,
+}
+
+impl PixelColors {
+    /// Pixel `i`'s colours in `g`.
+    pub fn of(g: &GBuffer, i: usize) -> PixelColors {
+        let at = |c: &Option<Vec<[f32; 3]>>| c.as_ref().map(|c| DVec3::from(c[i].map(f64::from)));
+        PixelColors {
+            diffuse: at(&g.albedo),
+            specular: at(&g.gloss),
+        }
+    }
+}
+
 /// Shades one covered pixel.
-pub fn shade_pixel(scene: &Scene, p: DVec3, n_raw: DVec3, material_id: u32) -> PixelShade {
+pub fn shade_pixel(
+    scene: &Scene,
+    p: DVec3,
+    n_raw: DVec3,
+    material_id: u32,
+    colors: PixelColors,
+) -> PixelShade {
     let n = n_raw.normalize();
-    let m = &scene.materials[material_id as usize];
+    let mut material = scene.materials[material_id as usize];
+    material.diffuse = colors.diffuse.unwrap_or(material.diffuse);
+    material.specular = colors.specular.unwrap_or(material.specular);
+    let m = &material;
     let v = view_vector(&scene.camera, p);
     let mut out = PixelShade {
         ambient: m.ka * (scene.ambient * m.ambient),
@@ -168,7 +196,13 @@ pub fn render_rows(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> 
                 }
                 let p = DVec3::from(g.position[i].map(f64::from));
                 let n = DVec3::from(g.normal[i].map(f64::from));
-                Some(shade_pixel(scene, p, n, g.material[i]))
+                Some(shade_pixel(
+                    scene,
+                    p,
+                    n,
+                    g.material[i],
+                    PixelColors::of(g, i),
+                ))
             })
         })
         .collect();

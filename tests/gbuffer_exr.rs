@@ -28,13 +28,24 @@ fn scene() -> Scene {
     ])
 }
 
+/// The scene's G-buffer without the demo's painted colours: the files this
+/// module builds by hand hold the three geometric quantities only
+/// (`tests/colors.rs` covers the colour channels).
+fn plain_gbuffer_of(s: &Scene) -> GBuffer {
+    GBuffer {
+        albedo: None,
+        gloss: None,
+        ..gbuffer_of(s)
+    }
+}
+
 /// The same scene seen by an orthographic camera, for a second view layer.
 fn other_view() -> GBuffer {
     let mut s = scene();
     s.camera = Camera::Orthographic {
         direction: glam::DVec3::new(0.3, -0.6, -1.0).normalize(),
     };
-    gbuffer_of(&s)
+    plain_gbuffer_of(&s)
 }
 
 /// `a` and `b` are the same G-buffer and shade to the same images, bit for
@@ -86,13 +97,17 @@ fn canonical_read_back(dir: &Path, g: &GBuffer) -> GBuffer {
 #[test]
 fn a_blender_float_file_shades_like_the_canonical_one() {
     let s = scene();
-    let g = gbuffer_of(&s);
+    let g = plain_gbuffer_of(&s);
     let dir = tempfile::tempdir().unwrap();
     let p = path(dir.path(), "blender.exr");
     g.write_exr(&p, &blender("ViewLayer", false)).unwrap();
     let raw = vkshade::ExrImage::read(&p).unwrap();
     let names: Vec<&str> = raw.channels.keys().map(String::as_str).collect();
-    assert_eq!(names, blender_names("ViewLayer"));
+    let geometry: Vec<String> = blender_names("ViewLayer")
+        .into_iter()
+        .filter(|n| !n.contains("Col."))
+        .collect();
+    assert_eq!(names, geometry);
     assert!(raw.sample_types.values().all(|t| *t == SampleType::F32));
     // Empty pixels hold zeros in every pass, as Blender writes them.
     let empty: Vec<usize> = (0..g.pixel_count())
@@ -111,7 +126,7 @@ fn a_blender_float_file_shades_like_the_canonical_one() {
 #[test]
 fn half_files_blender_and_canonical_hold_the_half_rounded_gbuffer() {
     let s = scene();
-    let g = gbuffer_of(&s);
+    let g = plain_gbuffer_of(&s);
     let want = rounded_to_half(&g);
     assert!(want != g, "HALF must round something, or the test is empty");
     let dir = tempfile::tempdir().unwrap();
@@ -230,7 +245,7 @@ fn combined(layer: &str, g: &GBuffer) -> Vec<AnyChannel<FlatSamples>> {
 #[test]
 fn two_view_layers_in_one_part_are_picked_by_name() {
     let s = scene();
-    let (g1, g2) = (gbuffer_of(&s), other_view());
+    let (g1, g2) = (plain_gbuffer_of(&s), other_view());
     assert!(g1 != g2);
     let dir = tempfile::tempdir().unwrap();
     let dir = dir.path();
@@ -271,7 +286,7 @@ fn two_view_layers_in_one_part_are_picked_by_name() {
 #[test]
 fn a_data_window_smaller_than_the_display_window_leaves_the_rest_empty() {
     let s = scene();
-    let g = gbuffer_of(&s);
+    let g = plain_gbuffer_of(&s);
     let dir = tempfile::tempdir().unwrap();
     let dir = dir.path();
     // Inside, sticking out at the top left, and sticking out at the bottom right.
@@ -333,7 +348,7 @@ fn a_data_window_smaller_than_the_display_window_leaves_the_rest_empty() {
 fn tiled_files_read_like_scanline_files() {
     // A size that is no multiple of the tile size.
     let s = scene_with(scene().lights, perspective(), 90, 61);
-    let g = gbuffer_of(&s);
+    let g = plain_gbuffer_of(&s);
     let dir = tempfile::tempdir().unwrap();
     for (compression, half) in [(Compression::ZIP16, false), (Compression::PIZ, true)] {
         let p = path(dir.path(), "tiled.exr");
@@ -355,7 +370,7 @@ fn tiled_files_read_like_scanline_files() {
 #[test]
 fn in_a_multi_part_file_the_first_part_with_the_channels_is_read() {
     let s = scene();
-    let g = gbuffer_of(&s);
+    let g = plain_gbuffer_of(&s);
     let dir = tempfile::tempdir().unwrap();
     let p = path(dir.path(), "parts.exr");
     write_parts(
@@ -382,7 +397,7 @@ fn in_a_multi_part_file_the_first_part_with_the_channels_is_read() {
 
 #[test]
 fn bad_blender_files_say_what_is_wrong_and_where() {
-    let g = gbuffer_of(&scene());
+    let g = plain_gbuffer_of(&scene());
     let dir = tempfile::tempdir().unwrap();
     let p = path(dir.path(), "bad.exr");
 
@@ -510,7 +525,7 @@ fn the_writer_refuses_what_half_cannot_hold() {
 #[test]
 fn a_non_ascii_layer_name_round_trips_as_utf8() {
     let s = scene();
-    let g = gbuffer_of(&s);
+    let g = plain_gbuffer_of(&s);
     let dir = tempfile::tempdir().unwrap();
     let p = path(dir.path(), "utf8.exr");
     g.write_exr(&p, &blender("Vue_é 場景", false)).unwrap();
@@ -533,7 +548,7 @@ fn scene_json(gbuffer: &str) -> String {
 #[test]
 fn without_a_layer_name_the_first_is_used_with_a_note() {
     let s = scene();
-    let (g1, g2) = (gbuffer_of(&s), other_view());
+    let (g1, g2) = (plain_gbuffer_of(&s), other_view());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mut channels = blender_channels("ViewLayer", &g1, frame(&g1), false);
@@ -574,7 +589,7 @@ fn without_a_layer_name_the_first_is_used_with_a_note() {
 #[test]
 fn a_named_layer_wins_over_canonical_channels_in_the_same_file() {
     let s = scene();
-    let (g1, g2) = (gbuffer_of(&s), other_view());
+    let (g1, g2) = (plain_gbuffer_of(&s), other_view());
     let dir = tempfile::tempdir().unwrap();
     let p = path(dir.path(), "both.exr");
     let canonical = path(dir.path(), "canonical-only.exr");

@@ -120,6 +120,7 @@ fn openexr_reads_rendered_images_as_vkshade_wrote_them() {
             "diffuse.G",
             "diffuse.R",
             "lightcount.Y",
+            "luminance.Y",
             "specular.B",
             "specular.G",
             "specular.R"
@@ -197,7 +198,7 @@ fn openexr_reads_every_output_compression() {
                 format!("Compression.{compression}"),
                 "{name}"
             );
-            assert_eq!(file.channels.len(), 14, "{name}");
+            assert_eq!(file.channels.len(), 15, "{name}");
             for (channel, c) in &file.channels {
                 let want = if half && channel.len() == 1 {
                     "HALF"
@@ -252,9 +253,32 @@ fn openexr_reads_gbuffers_in_both_layouts() {
             ("P.X", "FLOAT"),
             ("P.Y", "FLOAT"),
             ("P.Z", "FLOAT"),
+            ("albedo.B", "FLOAT"),
+            ("albedo.G", "FLOAT"),
+            ("albedo.R", "FLOAT"),
+            ("gloss.B", "FLOAT"),
+            ("gloss.G", "FLOAT"),
+            ("gloss.R", "FLOAT"),
             ("materialID", "UINT")
         ]
     );
+    let rgb = |v: &Option<Vec<[f32; 3]>>, c: usize| {
+        v.as_ref()
+            .unwrap()
+            .iter()
+            .map(|p| p[c])
+            .collect::<Vec<f32>>()
+    };
+    for (c, ch) in ["R", "G", "B"].iter().enumerate() {
+        assert_eq!(
+            f32s(&canonical.channels[&format!("albedo.{ch}")]),
+            rgb(&g.albedo, c)
+        );
+        assert_eq!(
+            f32s(&canonical.channels[&format!("gloss.{ch}")]),
+            rgb(&g.gloss, c)
+        );
+    }
     let axis = |v: &[[f32; 3]], a: usize| v.iter().map(|p| p[a]).collect::<Vec<f32>>();
     for (a, x) in ["X", "Y", "Z"].iter().enumerate() {
         assert_eq!(

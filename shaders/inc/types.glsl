@@ -21,6 +21,8 @@ const uint INTERLEAVE = 64u;
 // ShadeConstants.flags
 const uint FLAG_FIRST_WINDOW = 1u;  // start the sums from zero
 const uint FLAG_LAST_WINDOW = 2u;   // write the pixel, not the sums
+const uint FLAG_ALBEDO = 4u;        // pixel_colors holds diffuse colours
+const uint FLAG_GLOSS = 8u;         // pixel_colors holds specular colours
 
 // The light loops a pipeline has (its LOOPS specialization constant).
 // "Plain" lights have no range and no falloff (the seed's model).
@@ -87,9 +89,9 @@ struct GpuMaterial {
     vec3 kd_diffuse;
     float exponent;       // n_s
     vec3 ks_specular;
-    float pad0;
+    float kd;             // k_d, for a pixel with its own diffuse colour
     vec3 ka_ambient;
-    float pad1;
+    float ks;             // k_s, for a pixel with its own specular colour
 };
 
 // Two texels.

@@ -6,7 +6,9 @@ use std::time::SystemTime;
 
 use crate::error::Result;
 use crate::gbuffer::GBuffer;
-use crate::scene::{Camera, GBufferSource, Procedural, Scene};
+use glam::DVec3;
+
+use crate::scene::{Camera, ColorUse, GBufferSource, Procedural, Scene};
 
 /// What a scene's G-buffer is made from, as far as it decides the result:
 /// equal keys give equal checked G-buffers.
@@ -18,12 +20,15 @@ enum SourceKey {
         /// The file as it is now: a rewritten file is read again.
         len: u64,
         modified: Option<SystemTime>,
+        colors: ColorUse,
         materials: usize,
     },
     Procedural {
         procedural: Procedural,
         camera: Camera,
-        materials: usize,
+        /// The materials' colours, which a preset paints its unpatterned
+        /// objects with.
+        materials: Vec<(DVec3, DVec3)>,
     },
 }
 
@@ -32,20 +37,29 @@ impl SourceKey {
     fn of(scene: &Scene) -> Option<SourceKey> {
         let materials = scene.materials.len();
         Some(match &scene.gbuffer {
-            GBufferSource::Exr { path, layer } => {
+            GBufferSource::Exr {
+                path,
+                layer,
+                colors,
+            } => {
                 let meta = std::fs::metadata(path).ok()?;
                 SourceKey::Exr {
                     path: std::fs::canonicalize(path).unwrap_or_else(|_| path.clone()),
                     layer: layer.clone(),
                     len: meta.len(),
                     modified: meta.modified().ok(),
+                    colors: *colors,
                     materials,
                 }
             }
             GBufferSource::Procedural(p) => SourceKey::Procedural {
                 procedural: p.clone(),
                 camera: scene.camera,
-                materials,
+                materials: scene
+                    .materials
+                    .iter()
+                    .map(|m| (m.diffuse, m.specular))
+                    .collect(),
             },
         })
     }

@@ -60,7 +60,8 @@ pub struct BatchArgs {
     /// renders only the missing frames.
     #[arg(long)]
     pub skip_existing: bool,
-    /// Also write ambient.RGB, diffuse.RGB, specular.RGB and lightcount.Y.
+    /// Also write ambient.RGB, diffuse.RGB, specular.RGB, lightcount.Y and
+    /// luminance.Y.
     #[arg(long)]
     pub aovs: bool,
     #[command(flatten)]

@@ -36,7 +36,8 @@ pub struct RenderArgs {
     /// without --aovs).
     #[arg(long, value_enum, value_name = "AOV", requires = "preview")]
     pub preview_aov: Option<PreviewAov>,
-    /// Also write ambient.RGB, diffuse.RGB, specular.RGB and lightcount.Y.
+    /// Also write ambient.RGB, diffuse.RGB, specular.RGB, lightcount.Y and
+    /// luminance.Y.
     #[arg(long)]
     pub aovs: bool,
     #[command(flatten)]
@@ -65,6 +66,13 @@ pub enum PreviewAov {
     /// Lights per pixel (docs/model.md's `lightcount`), linear from 0 to the
     /// largest count; empty pixels black.
     Lightcount,
+    /// The diffuse colour each pixel is shaded with: the G-buffer's own
+    /// (albedo, Blender's DiffCol) or its material's, as sRGB; empty pixels
+    /// black.
+    Albedo,
+    /// The Rec. 709 luminance of the shaded colour, linear from 0 to the
+    /// largest; empty pixels black.
+    Luminance,
 }
 
 /// What `--json` prints.
@@ -262,6 +270,30 @@ fn check_light_count_early(scene: &Path, opening: &mut Opening) -> Result<()> {
     Ok(())
 }
 
+/// The diffuse colour each covered pixel is shaded with, as an sRGB PNG
+/// (clamped to 1, not tone-mapped: it is a reflectance).
+fn albedo_preview(scene: &Scene, g: &GBuffer, png: &Path) -> crate::Result<()> {
+    let bytes: Vec<u8> = (0..g.pixel_count())
+        .flat_map(|i| {
+            let rgb = if g.is_empty_pixel(i) {
+                [0.0; 3]
+            } else {
+                match &g.albedo {
+                    Some(a) => a[i],
+                    None => scene.materials[g.material[i] as usize]
+                        .diffuse
+                        .as_vec3()
+                        .to_array(),
+                }
+            };
+            rgb.map(|v| (image::srgb_encode(v.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8)
+        })
+        .collect();
+    let buffer = ::image::RgbImage::from_raw(g.width, g.height, bytes)
+        .ok_or_else(|| crate::Error::Internal("an albedo preview of the wrong size".into()))?;
+    image::write_rgb_png(png, &buffer)
+}
+
 /// How a frame is written.
 struct WriteArgs<'a> {
     output: &'a Path,
@@ -271,6 +303,8 @@ struct WriteArgs<'a> {
     aov_channels: bool,
     preview: &'a PreviewArgs,
     preview_aov: Option<PreviewAov>,
+    /// The G-buffer and its scene, for the albedo preview.
+    gbuffer: &'a GBuffer,
 }
 
 fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs) -> Result<()> {
@@ -298,6 +332,15 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
                 })
                 .write_png(png)
             }
+            Some(PreviewAov::Luminance) => heatmap::linear(
+                img.width,
+                img.height,
+                &image::luminance(&img.rgba),
+                |i| img.rgba[i][3] > 0.0,
+                "luminance (rec. 709)",
+            )
+            .write_png(png),
+            Some(PreviewAov::Albedo) => albedo_preview(scene, to.gbuffer, png),
         }
     };
     // The EXR and the preview are encoded at the same time: both are
@@ -366,6 +409,7 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         aov_channels: args.aovs,
         preview: &args.preview,
         preview_aov: args.preview_aov,
+        gbuffer: &g,
     };
     let t = Instant::now();
     write(&mut frame, &scene, &to, &mut outputs)
@@ -491,6 +535,7 @@ pub fn demo() -> Result<Exit> {
         aov_channels: false,
         preview: &preview,
         preview_aov: None,
+        gbuffer: &g,
     };
     write(&mut frame, &scene, &to, &mut outputs)?;
     outputs.keep();

@@ -20,11 +20,14 @@ use crate::gbuffer::GBuffer;
 /// Blender's default view layer name.
 pub const BLENDER_DEFAULT_LAYER: &str = "ViewLayer";
 
-/// The channel names of the three quantities in one layout.
+/// The channel names of the three quantities, and the two optional
+/// colours, in one layout.
 struct Names {
     position: [String; 3],
     normal: [String; 3],
     material: String,
+    albedo: [String; 3],
+    gloss: [String; 3],
     /// The Blender view layer, `None` for the canonical names.
     layer: Option<String>,
 }
@@ -35,6 +38,8 @@ impl Names {
             position: ["P.X".into(), "P.Y".into(), "P.Z".into()],
             normal: ["N.X".into(), "N.Y".into(), "N.Z".into()],
             material: "materialID".into(),
+            albedo: ["albedo.R".into(), "albedo.G".into(), "albedo.B".into()],
+            gloss: ["gloss.R".into(), "gloss.G".into(), "gloss.B".into()],
             layer: None,
         }
     }
@@ -45,6 +50,8 @@ impl Names {
             position: [c("Position", "X"), c("Position", "Y"), c("Position", "Z")],
             normal: [c("Normal", "X"), c("Normal", "Y"), c("Normal", "Z")],
             material: c("IndexMA", "X"),
+            albedo: [c("DiffCol", "R"), c("DiffCol", "G"), c("DiffCol", "B")],
+            gloss: [c("GlossCol", "R"), c("GlossCol", "G"), c("GlossCol", "B")],
             layer: Some(layer.to_string()),
         }
     }
@@ -233,9 +240,38 @@ fn assemble(
         }
     };
 
+    // The optional colours: all three channels of a set, or none.
+    let has = |name: &str| {
+        part.channel_data
+            .list
+            .iter()
+            .any(|c| exrfile::to_string(&c.name) == name)
+    };
+    let optional = |set: &[String; 3], what: &str| -> Result<Option<[Vec<f32>; 3]>> {
+        let missing: Vec<&str> = set.iter().filter(|n| !has(n)).map(String::as_str).collect();
+        match missing.len() {
+            3 => Ok(None),
+            0 => Ok(Some([floats(&set[0])?, floats(&set[1])?, floats(&set[2])?])),
+            _ => Err(Error::input(
+                label,
+                "channels",
+                format!(
+                    "the {what} has {} of its three channels; missing: {}",
+                    3 - missing.len(),
+                    missing.join(", ")
+                ),
+            )),
+        }
+    };
+    let albedo = optional(&names.albedo, "diffuse colour (albedo)")?;
+    let gloss = optional(&names.gloss, "specular colour (gloss)")?;
+
     // Place the data window inside the display window; the rest is empty.
     let (w, h) = (display.size.0, display.size.1);
     let mut g = GBuffer::empty(w as u32, h as u32);
+    let pixels = g.pixel_count();
+    let mut albedo_out = albedo.as_ref().map(|_| vec![[0.0f32; 3]; pixels]);
+    let mut gloss_out = gloss.as_ref().map(|_| vec![[0.0f32; 3]; pixels]);
     let origin = part.attributes.layer_position - display.position;
     for y in 0..dh {
         let gy = origin.1 as i64 + y as i64;
@@ -251,8 +287,15 @@ fn assemble(
             g.position[dst] = [p[0][src], p[1][src], p[2][src]];
             g.normal[dst] = [n[0][src], n[1][src], n[2][src]];
             g.material[dst] = m[src];
+            for (from, to) in [(&albedo, &mut albedo_out), (&gloss, &mut gloss_out)] {
+                if let (Some(c), Some(out)) = (from, to.as_mut()) {
+                    out[dst] = [c[0][src], c[1][src], c[2][src]];
+                }
+            }
         }
     }
+    g.albedo = albedo_out;
+    g.gloss = gloss_out;
     Ok(g)
 }
 
@@ -314,10 +357,17 @@ pub fn write_exr_with(g: &GBuffer, path: &Path, options: &WriteOptions) -> Resul
     let keep = |i: usize| !zero_empty || covered(i);
 
     let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
-    for (values, channel_names, what) in [
+    let mut sets = vec![
         (&g.position, &names.position, "position"),
         (&g.normal, &names.normal, "normal"),
-    ] {
+    ];
+    if let Some(albedo) = &g.albedo {
+        sets.push((albedo, &names.albedo, "diffuse colour"));
+    }
+    if let Some(gloss) = &g.gloss {
+        sets.push((gloss, &names.gloss, "specular colour"));
+    }
+    for (values, channel_names, what) in sets {
         for (axis, name) in channel_names.iter().enumerate() {
             let at = |i: usize| (i, name.as_str(), what);
             let raw = (0..g.pixel_count()).map(|i| if keep(i) { values[i][axis] } else { 0.0 });

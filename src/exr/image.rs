@@ -103,7 +103,7 @@ pub fn write_exr_with(
         list.push(AnyChannel::new(*name, color(c)));
     }
     if let Some(aovs) = &img.aovs {
-        push_aovs(&mut list, aovs);
+        push_aovs(&mut list, aovs, &img.rgba);
     }
 
     let mut attributes = LayerAttributes::default();
@@ -137,7 +137,7 @@ pub fn write_exr_with(
     exrfile::write_image(path, &Image::from_layer(layer))
 }
 
-fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs) {
+fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs, rgba: &[[f32; 4]]) {
     for (prefix, data) in [
         ("ambient", &aovs.ambient),
         ("diffuse", &aovs.diffuse),
@@ -150,6 +150,8 @@ fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs) {
     }
     let count = FlatSamples::F32(aovs.lightcount.iter().map(|&n| n as f32).collect());
     list.push(AnyChannel::new("lightcount.Y", count));
+    let luminance = FlatSamples::F32(crate::image::luminance(rgba));
+    list.push(AnyChannel::new("luminance.Y", luminance));
 }
 
 /// How an EXR channel stores its samples.

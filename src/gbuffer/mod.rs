@@ -16,7 +16,7 @@ pub use crate::exr::gbuffer::{
 pub use procedural::render as render_procedural;
 
 use crate::error::{Error, Result};
-use crate::scene::{GBufferSource, Scene};
+use crate::scene::{ColorUse, GBufferSource, Scene};
 
 /// Normals shorter than this mark an empty pixel (docs/model.md).
 pub const EMPTY_NORMAL_LENGTH: f32 = 1e-6;
@@ -37,6 +37,13 @@ pub struct GBuffer {
     pub normal: Vec<[f32; 3]>,
     /// Indices into the scene's materials (ignored on empty pixels).
     pub material: Vec<u32>,
+    /// Per-pixel diffuse colours, linear RGB, where the G-buffer has them
+    /// (`albedo.*`, Blender's `DiffCol`): they replace the material's
+    /// `diffuse` at that pixel (`docs/model.md`).
+    pub albedo: Option<Vec<[f32; 3]>>,
+    /// Per-pixel specular colours (`gloss.*`, Blender's `GlossCol`): they
+    /// replace the material's `specular`.
+    pub gloss: Option<Vec<[f32; 3]>>,
 }
 
 impl GBuffer {
@@ -49,6 +56,8 @@ impl GBuffer {
             position: vec![[0.0; 3]; n],
             normal: vec![[0.0; 3]; n],
             material: vec![0; n],
+            albedo: None,
+            gloss: None,
         }
     }
 
@@ -82,7 +91,37 @@ impl GBuffer {
             position,
             normal,
             material,
+            albedo: None,
+            gloss: None,
         })
+    }
+
+    /// The same G-buffer with per-pixel diffuse (`albedo`) and specular
+    /// (`gloss`) colours, either or both; each must have a value per pixel.
+    pub fn with_colors(
+        mut self,
+        albedo: Option<Vec<[f32; 3]>>,
+        gloss: Option<Vec<[f32; 3]>>,
+    ) -> Result<GBuffer> {
+        let n = self.pixel_count();
+        for (name, len) in [
+            ("albedo", albedo.as_ref().map(Vec::len)),
+            ("gloss", gloss.as_ref().map(Vec::len)),
+        ] {
+            if let Some(len) = len.filter(|&len| len != n) {
+                return Err(Error::input(
+                    "the G-buffer",
+                    name,
+                    format!(
+                        "{len} values, where {}x{} needs {n}",
+                        self.width, self.height
+                    ),
+                ));
+            }
+        }
+        self.albedo = albedo;
+        self.gloss = gloss;
+        Ok(self)
     }
 
     /// `width × height`.
@@ -96,15 +135,23 @@ impl GBuffer {
         (x * x + y * y + z * z).sqrt() < EMPTY_NORMAL_LENGTH
     }
 
-    /// The G-buffer a scene names, loaded and checked against its materials.
+    /// The G-buffer a scene names, loaded and checked against its materials
+    /// (without its colours where the scene says `"colors": "ignore"`).
     pub fn for_scene(scene: &Scene) -> Result<GBuffer> {
         let (gbuffer, label) = match &scene.gbuffer {
-            GBufferSource::Exr { path, layer } => (
-                read_exr(path, layer.as_deref())?,
-                path.display().to_string(),
-            ),
+            GBufferSource::Exr {
+                path,
+                layer,
+                colors,
+            } => {
+                let mut g = read_exr(path, layer.as_deref())?;
+                if *colors == ColorUse::Ignore {
+                    (g.albedo, g.gloss) = (None, None);
+                }
+                (g, path.display().to_string())
+            }
             GBufferSource::Procedural(p) => (
-                render_procedural(p, &scene.camera, scene.materials.len()),
+                render_procedural(p, &scene.camera, &scene.materials),
                 scene.label.clone(),
             ),
         };
@@ -116,7 +163,14 @@ impl GBuffer {
     /// exists; the error names the first bad pixel.
     pub fn check(&self, label: &str, material_count: usize) -> Result<()> {
         let n = self.pixel_count();
-        if self.position.len() != n || self.normal.len() != n || self.material.len() != n {
+        let colors_fit = [&self.albedo, &self.gloss]
+            .iter()
+            .all(|c| c.as_ref().is_none_or(|c| c.len() == n));
+        if self.position.len() != n
+            || self.normal.len() != n
+            || self.material.len() != n
+            || !colors_fit
+        {
             return Err(Error::input(
                 label,
                 "G-buffer",
@@ -134,10 +188,16 @@ impl GBuffer {
             )
         };
         let normal_bad = |i: usize| self.normal[i].iter().any(|v| !v.is_finite());
+        let bad_color = |c: &Option<Vec<[f32; 3]>>, i: usize| {
+            c.as_ref()
+                .is_some_and(|c| c[i].iter().any(|v| !(v.is_finite() && *v >= 0.0)))
+        };
         let covered_bad = |i: usize| {
             !self.is_empty_pixel(i)
                 && (self.position[i].iter().any(|v| !v.is_finite())
-                    || self.material[i] as usize >= material_count)
+                    || self.material[i] as usize >= material_count
+                    || bad_color(&self.albedo, i)
+                    || bad_color(&self.gloss, i))
         };
         // The first bad pixel, looked for in parallel.
         use rayon::prelude::*;
@@ -160,13 +220,27 @@ impl GBuffer {
                 at(i),
                 format!("position {:?} is not finite", self.position[i]),
             )
-        } else {
+        } else if self.material[i] as usize >= material_count {
             Error::input(
                 label,
                 at(i),
                 format!(
                     "material ID {} has no material (the scene has {material_count})",
                     self.material[i]
+                ),
+            )
+        } else {
+            let (what, c) = if bad_color(&self.albedo, i) {
+                ("diffuse colour (albedo)", &self.albedo)
+            } else {
+                ("specular colour (gloss)", &self.gloss)
+            };
+            Error::input(
+                label,
+                at(i),
+                format!(
+                    "{what} {:?} must be finite and at least 0",
+                    c.as_ref().unwrap()[i]
                 ),
             )
         })

@@ -6,12 +6,18 @@
 //! from `camera.position` towards `look_at` with a vertical `fov_deg`, or
 //! orthographic along `camera.direction` through `center`, `view_height`
 //! world units tall. Rays that miss leave empty pixels.
+//!
+//! It also paints per-pixel colours (`albedo` and `gloss`): the floor is a
+//! checkerboard of half-unit squares, its dark squares at 30% of the
+//! material's diffuse colour and 15% of its specular; the first sphere has
+//! eight latitude bands alternating its material's colours with an ivory
+//! one; every other object has its material's colours.
 
 use glam::DVec3;
 use rayon::prelude::*;
 
 use super::GBuffer;
-use crate::scene::{Camera, Procedural};
+use crate::scene::{Camera, Material, Procedural};
 
 enum Shape {
     Sphere {
@@ -125,9 +131,35 @@ fn basis(forward: DVec3) -> (DVec3, DVec3) {
     (right, right.cross(forward))
 }
 
+/// The painted colours of a hit on object `object` at `point` with normal
+/// `n`, given the material's.
+fn paint(object: usize, point: DVec3, n: DVec3, m: &Material) -> ([f32; 3], [f32; 3]) {
+    let (mut d, mut g) = (m.diffuse, m.specular);
+    match object {
+        0 => {
+            let square = (point.x * 2.0).floor() as i64 + (point.z * 2.0).floor() as i64;
+            if square.rem_euclid(2) == 1 {
+                (d, g) = (d * 0.3, g * 0.15);
+            }
+        }
+        1 if ((n.y + 1.0) * 4.0).floor() as i64 % 2 == 1 => {
+            (d, g) = (DVec3::new(0.85, 0.8, 0.65), DVec3::splat(0.9));
+        }
+        _ => {}
+    }
+    (d.as_vec3().to_array(), g.as_vec3().to_array())
+}
+
 /// Ray-casts the preset into a G-buffer whose object `i` uses material
-/// `i mod material_count`.
-pub fn render(p: &Procedural, camera: &Camera, material_count: usize) -> GBuffer {
+/// `i mod materials.len()`, with its painted colours.
+pub fn render(p: &Procedural, camera: &Camera, materials: &[Material]) -> GBuffer {
+    let fallback = [Material::default()];
+    let materials = if materials.is_empty() {
+        &fallback[..]
+    } else {
+        materials
+    };
+    let material_count = materials.len();
     let objects = demo_objects();
     let (w, h) = (p.width as usize, p.height as usize);
     let aspect = w as f64 / h as f64;
@@ -155,7 +187,9 @@ pub fn render(p: &Procedural, camera: &Camera, material_count: usize) -> GBuffer
     };
 
     let mut g = GBuffer::empty(p.width, p.height);
-    let material_count = material_count.max(1) as u32;
+    let n = g.pixel_count();
+    let (mut albedo, mut gloss) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
+    let material_count = material_count as u32;
     // Each row is cast straight into the G-buffer: no per-pixel f64 hits
     // are kept, so host memory is the G-buffer's 28 bytes a pixel.
     let GBuffer {
@@ -168,22 +202,29 @@ pub fn render(p: &Procedural, camera: &Camera, material_count: usize) -> GBuffer
         .par_chunks_mut(w.max(1))
         .zip(normal.par_chunks_mut(w.max(1)))
         .zip(material.par_chunks_mut(w.max(1)))
+        .zip(albedo.par_chunks_mut(w.max(1)))
+        .zip(gloss.par_chunks_mut(w.max(1)))
         .enumerate()
-        .for_each(|(y, ((pos_row, n_row), m_row))| {
+        .for_each(|(y, ((((pos_row, n_row), m_row), a_row), g_row))| {
             for x in 0..w {
                 let (o, d) = ray(x, y);
                 let hit = objects
                     .iter()
-                    .filter_map(|obj| {
-                        intersect(&obj.shape, o, d).map(|(t, n)| (t, n, obj.material))
+                    .enumerate()
+                    .filter_map(|(k, obj)| {
+                        intersect(&obj.shape, o, d).map(|(t, n)| (t, n, obj.material, k))
                     })
                     .min_by(|a, b| a.0.total_cmp(&b.0));
-                if let Some((t, n, m)) = hit {
-                    pos_row[x] = (o + t * d).as_vec3().to_array();
+                if let Some((t, n, m, object)) = hit {
+                    let point = o + t * d;
+                    pos_row[x] = point.as_vec3().to_array();
                     n_row[x] = n.as_vec3().to_array();
                     m_row[x] = m % material_count;
+                    (a_row[x], g_row[x]) = paint(object, point, n, &materials[m_row[x] as usize]);
                 }
             }
         });
+    g.albedo = Some(albedo);
+    g.gloss = Some(gloss);
     g
 }

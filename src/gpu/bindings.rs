@@ -100,6 +100,7 @@ table! {
         tile_lights: Texels,
         partial: Storage,
         occupied_tiles: Texels,
+        pixel_colors: Texels,
     }
 }
 

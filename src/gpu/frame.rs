@@ -26,6 +26,9 @@ pub(super) struct FrameBuffers {
     pub tile_info: TexelBuffer,
     pub tile_lights: TexelBuffer,
     pub occupied: TexelBuffer,
+    /// The band's per-pixel colours: two texels a pixel (diffuse, specular),
+    /// or one zero texel when the G-buffer has none.
+    pub colors: TexelBuffer,
     color: StorageBuffer,
     aovs: StorageBuffer,
     partial: StorageBuffer,
@@ -45,6 +48,7 @@ impl FrameBuffers {
             ),
             tile_lights: TexelBuffer::new("the tile light lists", rgba32f, TEXEL_BYTES),
             occupied: TexelBuffer::new("the occupied tiles", vk::Format::R32_UINT, 4),
+            colors: TexelBuffer::new("the per-pixel colours band", rgba32f, TEXEL_BYTES),
             color: StorageBuffer::new("the colour band", Direction::Download),
             aovs: StorageBuffer::new("the AOV band", Direction::Download),
             partial: StorageBuffer::new("the partial sums", Direction::DeviceOnly),
@@ -86,6 +90,7 @@ impl FrameBuffers {
             tile_lights: Binding::texels(&self.tile_lights)?,
             partial: Binding::storage(self.partial.get()?),
             occupied_tiles: Binding::texels(&self.occupied)?,
+            pixel_colors: Binding::texels(&self.colors)?,
         })
     }
 
@@ -100,6 +105,7 @@ impl FrameBuffers {
         lists: bool,
     ) -> bool {
         let mut staged = self.pixels.record_copy(device, cmd);
+        staged |= self.colors.record_copy(device, cmd);
         staged |= self.occupied.record_copy(device, cmd);
         if frame {
             staged |= self.lights.record_copy(device, cmd);

@@ -29,8 +29,8 @@ use super::plan::{FramePlan, PipelineKey};
 use super::shaders;
 use super::submit::Submitter;
 use super::types::{
-    FLAG_FIRST_WINDOW, FLAG_LAST_WINDOW, GpuAov, GpuMaterial, GpuPixel, GpuSums, INTERLEAVE,
-    ShadeConstants, TEXEL_BYTES, TILE, light_texels,
+    FLAG_ALBEDO, FLAG_FIRST_WINDOW, FLAG_GLOSS, FLAG_LAST_WINDOW, GpuAov, GpuMaterial, GpuPixel,
+    GpuSums, INTERLEAVE, ShadeConstants, TEXEL_BYTES, TILE, light_texels,
 };
 use crate::error::{Error, Result};
 use crate::gbuffer::GBuffer;
@@ -364,6 +364,8 @@ impl GpuShader {
         let pixels = rows as u64 * g.width as u64;
         let texels = self.frame.pixels.reserve(&ctx, 2 * pixels)?;
         GpuPixel::pack_into(g, (y0 * g.width) as usize, bytemuck::cast_slice_mut(texels));
+        let color_flags = self.upload_colors(g, y0, pixels)?;
+        plan.push.flags = (plan.push.flags & !(FLAG_ALBEDO | FLAG_GLOSS)) | color_flags;
 
         // Lights the tiles' own lists may hold: at most three texels each,
         // in one texel buffer that may also hold the list of every ranged
@@ -483,6 +485,34 @@ impl GpuShader {
     fn record_warm_up(&self, key: PipelineKey) {
         let push = ShadeConstants::zeroed(); // tile_count 0: returns at once
         self.pipelines[&key].record_dispatch(self.submit.cmd, bytemuck::bytes_of(&push), [1, 1, 1]);
+    }
+
+    /// Writes the band's per-pixel colours (`pixels` from row `y0`), two
+    /// texels a pixel, or a zero placeholder if the G-buffer has none;
+    /// returns the flags that say which the band has.
+    fn upload_colors(&mut self, g: &GBuffer, y0: u32, pixels: u64) -> Result<u32> {
+        let flags = if g.albedo.is_some() { FLAG_ALBEDO } else { 0 }
+            | if g.gloss.is_some() { FLAG_GLOSS } else { 0 };
+        if flags == 0 {
+            self.frame
+                .colors
+                .fill(&self.ctx, &[super::types::Texel::default()])?;
+            return Ok(0);
+        }
+        let texels = self.frame.colors.reserve(&self.ctx, 2 * pixels)?;
+        let texels: &mut [[f32; 4]] = bytemuck::cast_slice_mut(texels);
+        let start = (y0 * g.width) as usize;
+        use rayon::prelude::*;
+        texels.par_chunks_mut(2).enumerate().for_each(|(k, pair)| {
+            let i = start + k;
+            let rgb = |c: &Option<Vec<[f32; 3]>>| {
+                c.as_ref()
+                    .map_or([0.0; 4], |c| [c[i][0], c[i][1], c[i][2], 0.0])
+            };
+            pair[0] = rgb(&g.albedo);
+            pair[1] = rgb(&g.gloss);
+        });
+        Ok(flags)
     }
 
     /// Records the shading of one band: the pixel's `sequence` of light

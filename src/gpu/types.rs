@@ -25,6 +25,10 @@ pub const TILE: u32 = 8;
 pub const INTERLEAVE: u32 = 64;
 pub const FLAG_FIRST_WINDOW: u32 = 1;
 pub const FLAG_LAST_WINDOW: u32 = 2;
+/// The band has per-pixel diffuse colours (texel `2i` of `pixel_colors`).
+pub const FLAG_ALBEDO: u32 = 4;
+/// The band has per-pixel specular colours (texel `2i + 1`).
+pub const FLAG_GLOSS: u32 = 8;
 pub const LOOP_DIRECTIONAL: u32 = 1;
 pub const LOOP_PLAIN_POINTS: u32 = 2;
 pub const LOOP_POINTS: u32 = 4;
@@ -94,10 +98,12 @@ pub struct GpuMaterial {
     pub exponent: f32,
     /// `k_s · c_s`
     pub ks_specular: [f32; 3],
-    pub pad0: f32,
+    /// `k_d`, for a pixel with its own diffuse colour.
+    pub kd: f32,
     /// `k_a · (c_a ∘ c_am)`, with the scene's ambient light `c_a`.
     pub ka_ambient: [f32; 3],
-    pub pad1: f32,
+    /// `k_s`, for a pixel with its own specular colour.
+    pub ks: f32,
 }
 
 /// One G-buffer pixel: two texels.
@@ -597,9 +603,9 @@ impl GpuMaterial {
             kd_diffuse: f3(m.kd * m.diffuse),
             exponent: m.exponent as f32,
             ks_specular: f3(m.ks * m.specular),
-            pad0: 0.0,
+            kd: m.kd as f32,
             ka_ambient: f3(m.ka * (scene_ambient * m.ambient)),
-            pad1: 0.0,
+            ks: m.ks as f32,
         }
     }
 }
@@ -771,7 +777,7 @@ mod tests {
             l,
             GpuMaterial,
             true,
-            [kd_diffuse, exponent, ks_specular, pad0, ka_ambient, pad1]
+            [kd_diffuse, exponent, ks_specular, kd, ka_ambient, ks]
         );
         check_struct!(l, GpuPixel, true, [position, material, normal, pad0]);
         check_struct!(
@@ -833,6 +839,8 @@ mod tests {
             ("INTERLEAVE", INTERLEAVE),
             ("FLAG_FIRST_WINDOW", FLAG_FIRST_WINDOW),
             ("FLAG_LAST_WINDOW", FLAG_LAST_WINDOW),
+            ("FLAG_ALBEDO", FLAG_ALBEDO),
+            ("FLAG_GLOSS", FLAG_GLOSS),
             ("LOOP_DIRECTIONAL", LOOP_DIRECTIONAL),
             ("LOOP_PLAIN_POINTS", LOOP_PLAIN_POINTS),
             ("LOOP_POINTS", LOOP_POINTS),

@@ -211,6 +211,41 @@ pub fn lightcount(
     }
 }
 
+/// A non-negative quantity per pixel (`value[i]` where `covered(i)`),
+/// linear from 0 to its largest value, with ticks at quarters.
+pub fn linear(
+    width: u32,
+    height: u32,
+    value: &[f32],
+    covered: impl Fn(usize) -> bool,
+    caption: &str,
+) -> HeatMap {
+    let max = (0..value.len())
+        .filter(|&i| covered(i) && value[i].is_finite())
+        .map(|i| value[i])
+        .fold(0.0f32, f32::max);
+    let pixels = (0..value.len())
+        .map(|i| match value[i] {
+            _ if !covered(i) => EMPTY,
+            v if !v.is_finite() => NON_FINITE,
+            v => turbo(if max > 0.0 { v / max } else { 0.0 }),
+        })
+        .collect();
+    let ticks = (0..=4)
+        .map(|k| Tick {
+            at: k as f32 / 4.0,
+            label: format!("{:.3}", max * k as f32 / 4.0),
+        })
+        .collect();
+    HeatMap {
+        width,
+        height,
+        pixels,
+        caption: caption.into(),
+        ticks,
+    }
+}
+
 /// How many decades the error scale spans.
 pub const ERROR_DECADES: i32 = 6;
 

@@ -17,6 +17,7 @@ pub use compare::{
     CompareReport, Comparison, Incomparable, Tolerance, compare, compare_exr, difference,
     pixel_errors,
 };
+pub(crate) use preview::srgb_encode;
 pub use preview::{Tonemap, write_preview};
 
 /// A shaded frame: straight (not premultiplied) RGBA, alpha 0 on empty
@@ -46,6 +47,20 @@ pub struct Aovs {
     /// How many lights add light at the pixel (in range, in the spot's
     /// cone, facing the surface).
     pub lightcount: Vec<u32>,
+}
+
+/// Rec. 709 luminance `0.2126 R + 0.7152 G + 0.0722 B` of each covered
+/// pixel's colour, 0 in empty ones: the `luminance.Y` AOV.
+pub fn luminance(rgba: &[[f32; 4]]) -> Vec<f32> {
+    rgba.iter()
+        .map(|p| {
+            if p[3] > 0.0 {
+                0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
 impl Rendered {

@@ -80,14 +80,20 @@ pub(super) fn to_file(s: &Scene) -> SceneFile {
         })
         .collect();
     let gbuffer = match &s.gbuffer {
-        GBufferSource::Exr { path, layer } => GBufferFile {
+        GBufferSource::Exr {
+            path,
+            layer,
+            colors,
+        } => GBufferFile {
             exr: Some(path.display().to_string()),
             layer: layer.clone(),
             procedural: None,
+            colors: Some(*colors),
         },
         GBufferSource::Procedural(p) => GBufferFile {
             exr: None,
             layer: None,
+            colors: None,
             procedural: Some(ProceduralFile {
                 preset: p.preset,
                 width: Some(p.width),

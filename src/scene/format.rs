@@ -154,6 +154,20 @@ pub struct GBufferFile {
     pub layer: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub procedural: Option<ProceduralFile>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colors: Option<ColorUse>,
+}
+
+/// Whether an EXR G-buffer's per-pixel colours are used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ColorUse {
+    /// Use `albedo`/`gloss` (Blender's `DiffCol`/`GlossCol`) where the file
+    /// has them.
+    #[default]
+    Auto,
+    /// Shade with the materials' colours even where the file has its own.
+    Ignore,
 }
 
 /// The built-in analytic scenes a G-buffer can be ray-cast from.

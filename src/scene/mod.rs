@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 use crate::error::{Error, Result};
-pub use format::{Falloff, SpecularModel};
+pub use format::{ColorUse, Falloff, SpecularModel};
 pub use light_sets::{MAX_SET_COUNT, generate as generate_light_set};
 
 /// A scene: the camera, the materials, the lights and where the G-buffer
@@ -157,6 +157,8 @@ pub enum GBufferSource {
         /// Blender's view layer to read, or `None` for vkshade's canonical
         /// channels.
         layer: Option<String>,
+        /// Whether the file's per-pixel colours are used.
+        colors: format::ColorUse,
     },
     /// A built-in scene ray-cast on the host.
     Procedural(Procedural),

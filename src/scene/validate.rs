@@ -276,10 +276,14 @@ fn gbuffer(
         (Some(path), None) => Ok(GBufferSource::Exr {
             path: base_dir.join(path),
             layer: g.layer.clone(),
+            colors: g.colors.unwrap_or_default(),
         }),
         (None, Some(p)) => {
             if g.layer.is_some() {
                 return Err(c.err("gbuffer.layer", "`layer` goes with `exr`"));
+            }
+            if g.colors.is_some() {
+                return Err(c.err("gbuffer.colors", "`colors` goes with `exr`"));
             }
             procedural(c, p, camera).map(GBufferSource::Procedural)
         }
@@ -377,7 +381,8 @@ mod tests {
             s.gbuffer,
             crate::scene::GBufferSource::Exr {
                 path: "/scenes/g.exr".into(),
-                layer: None
+                layer: None,
+                colors: crate::scene::format::ColorUse::Auto,
             }
         );
     }

@@ -203,6 +203,7 @@ impl Case {
         scene.gbuffer = GBufferSource::Exr {
             path: PathBuf::from(gbuffer.file_name().unwrap()),
             layer: None,
+            colors: crate::scene::ColorUse::Auto,
         };
         let json = dir.join(format!("{}.json", self.name));
         let text = serde_json::to_string_pretty(&scene.to_file())

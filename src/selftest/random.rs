@@ -142,7 +142,7 @@ pub fn random_case(seed: u64) -> Case {
         let GBufferSource::Procedural(p) = &scene.gbuffer else {
             unreachable!()
         };
-        render_procedural(p, &scene.camera, scene.materials.len())
+        render_procedural(p, &scene.camera, &scene.materials)
     } else {
         arrays(&mut d, w, h, scene.materials.len() as u32)
     };
@@ -219,7 +219,13 @@ fn arrays(d: &mut Draw, w: u32, h: u32, materials: u32) -> GBuffer {
         g.normal[i] = normal.as_vec3().to_array();
         g.material[i] = d.int(0, materials - 1);
     }
-    g
+    // Per-pixel colours, either, both or none.
+    let mut colors = |p: f64| {
+        d.chance(p)
+            .then(|| (0..n).map(|_| d.colour(1.0).as_vec3().to_array()).collect())
+    };
+    let (albedo, gloss) = (colors(0.5), colors(0.5));
+    g.with_colors(albedo, gloss).expect("one colour a pixel")
 }
 
 #[cfg(test)]

@@ -379,10 +379,17 @@ pub fn generated_lights(json: &str) -> Vec<Light> {
         .lights
 }
 
-/// The channels of a Blender-layout G-buffer for view layer `layer`, in
-/// the file's (alphabetical) order, spelled out as docs/scene-format.md names them.
+/// The channels of a Blender-layout G-buffer for view layer `layer` with
+/// per-pixel colours (as the procedural demo paints them), in the file's
+/// (alphabetical) order, spelled out as docs/scene-format.md names them.
 pub fn blender_names(layer: &str) -> Vec<String> {
     [
+        "DiffCol.B",
+        "DiffCol.G",
+        "DiffCol.R",
+        "GlossCol.B",
+        "GlossCol.G",
+        "GlossCol.R",
         "IndexMA.X",
         "Normal.X",
         "Normal.Y",
