@@ -14,6 +14,7 @@ fn main() {
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").unwrap());
     let shader_dir = manifest.join("shaders");
     let include_dir = shader_dir.join("inc");
+    git_commit(&manifest);
     println!("cargo:rerun-if-changed={}", shader_dir.display());
     println!("cargo:rerun-if-changed={}", include_dir.display());
 
@@ -70,6 +71,32 @@ fn main() {
         }
         panic!("GLSL compilation failed:\n{}", failed.join("\n"));
     }
+}
+
+/// `VKSHADE_GIT_COMMIT`: the commit this build is from (`git rev-parse
+/// --short=12 HEAD`), or `unknown` outside a git checkout (a packaged
+/// crate), for `vkshade bench`'s records.
+fn git_commit(manifest: &Path) {
+    let git = manifest.join(".git");
+    if git.exists() {
+        println!("cargo:rerun-if-changed={}", git.join("HEAD").display());
+        if let Ok(head) = std::fs::read_to_string(git.join("HEAD")) {
+            if let Some(reference) = head.trim().strip_prefix("ref: ") {
+                println!("cargo:rerun-if-changed={}", git.join(reference).display());
+            }
+        }
+    }
+    let commit = std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .current_dir(manifest)
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .and_then(|o| String::from_utf8(o.stdout).ok())
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "unknown".into());
+    println!("cargo:rustc-env=VKSHADE_GIT_COMMIT={commit}");
 }
 
 fn options(include_dir: &Path, optimise: bool) -> shaderc::CompileOptions<'static> {

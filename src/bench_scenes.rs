@@ -22,7 +22,7 @@ pub const LIGHT_BOUNDS: ([f64; 3], [f64; 3]) = ([-6.0, 0.05, -6.0], [6.0, 2.5, 6
 pub const DENSITY_RANGE_M: f64 = 17.5;
 
 /// The kind of light a benchmark scene is lit by.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BenchKind {
     /// Point lights.
@@ -32,7 +32,7 @@ pub enum BenchKind {
 }
 
 /// One benchmark configuration.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct BenchCase {
     /// How many lights.
     pub lights: u32,

@@ -38,3 +38,59 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
         .to_rgb8();
     assert_eq!(png.dimensions(), (1100, 700));
 }
+
+#[test]
+fn bench_reports_record_the_build_and_machine_and_compare_with_a_baseline() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sweep = "bench --resolution 48x27 --runs 3 --warmup 0 --no-cpu";
+    let o = run(d, &format!("{sweep} --lights 4 --json old.json"));
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("old.json")).unwrap()).unwrap();
+    assert_eq!(report["vkshade_version"], env!("CARGO_PKG_VERSION"));
+    for key in [
+        "git_commit",
+        "date",
+        "device",
+        "device_type",
+        "driver",
+        "vulkan_api",
+        "cpu_model",
+    ] {
+        assert!(
+            report[key].as_str().is_some_and(|s| !s.is_empty()),
+            "{key}: {report:#}"
+        );
+    }
+    assert!(report["cpu_cores"].as_u64().unwrap() >= 1);
+    for c in report["cases"].as_array().unwrap() {
+        let (median, min, spread) = (
+            c["device_ms"].as_f64().unwrap(),
+            c["device_min_ms"].as_f64().unwrap(),
+            c["device_spread_ms"].as_f64().unwrap(),
+        );
+        assert!(min <= median && median <= min + spread, "{c}");
+    }
+
+    // Against itself: every case has its ratio, and the summary adds up.
+    let o = run(d, &format!("{sweep} --lights 4,8 --baseline old.json"));
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "{out}\n{err}");
+    let n = report["cases"].as_array().unwrap().len();
+    assert_eq!(out.matches("vs baseline: ").count(), n, "{out}");
+    let summary = out
+        .lines()
+        .find(|l| l.starts_with("against the baseline: "))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(
+        summary.ends_with(&format!("{n} new")),
+        "the 8-light cases: {summary}"
+    );
+
+    // A file that is not a report is refused before any work.
+    std::fs::write(d.join("junk.json"), "{\"cases\": 3}").unwrap();
+    let o = run(d, &format!("{sweep} --lights 4 --baseline junk.json"));
+    assert_eq!(code(&o), 1);
+    assert!(text(&o).1.contains("junk.json"), "{:?}", text(&o));
+}

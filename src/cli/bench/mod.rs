@@ -2,7 +2,7 @@
 //! resolution, light kind, ranged or not, culled or not; optionally the
 //! CPU oracle on the same scenes, device rooflines, JSON and a plot.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::bench_scenes::{BenchCase, BenchKind};
@@ -84,6 +84,11 @@ pub struct BenchArgs {
     /// Plot device time against light count (log-log).
     #[arg(long, value_name = "OUT.png")]
     pub plot: Option<PathBuf>,
+    /// A earlier `--json` file: print each case's device time as a ratio
+    /// to the same case there, marking changes larger than both runs'
+    /// spreads (run with the same flags to compare every case).
+    #[arg(long, value_name = "OLD.json")]
+    pub baseline: Option<PathBuf>,
     #[command(flatten)]
     pub device: DeviceArgs,
 }
@@ -122,7 +127,12 @@ pub struct CaseResult {
     pub culled: bool,
     pub pixels_per_invocation: u32,
     pub runs: usize,
+    /// The median of the timed runs' device times.
     pub device_ms: f64,
+    /// The fastest run's.
+    pub device_min_ms: f64,
+    /// The slowest run's less the fastest's.
+    pub device_spread_ms: f64,
     pub cull_ms: f64,
     pub wall_ms: f64,
     /// Light evaluations done per frame.
@@ -136,13 +146,136 @@ pub struct CaseResult {
     pub kernel_gbytes_per_s: f64,
 }
 
+/// What a benchmark ran on and with, so that two reports can be compared.
 #[derive(Debug, Clone, Serialize)]
 struct Report {
+    vkshade_version: &'static str,
+    /// The git commit of the build (`unknown` outside a checkout).
+    git_commit: &'static str,
+    /// When it ran (UTC, RFC 3339).
+    date: String,
     device: String,
+    device_type: String,
+    driver: String,
+    vulkan_api: String,
+    cpu_model: String,
+    cpu_cores: usize,
     lp_num_threads: Option<String>,
     roofline: Option<Roofline>,
     cases: Vec<CaseResult>,
     skipped: Vec<String>,
+}
+
+/// The CPU's model name (Linux's `/proc/cpuinfo`), or the architecture.
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string())
+}
+
+/// What identifies a case across reports: its scene and how it was shaded.
+fn case_key(case: &BenchCase, culled: bool, px: u32) -> String {
+    format!(
+        "{} {:?} {}x{} ranged={} culled={culled} px={px}",
+        case.lights, case.kind, case.width, case.height, case.ranged
+    )
+}
+
+/// A baseline case's device time: median and spread, in ms.
+#[derive(Debug, Clone, Copy)]
+struct Baseline {
+    device_ms: f64,
+    spread_ms: f64,
+}
+
+/// The cases of an earlier `--json` report, by [`case_key`].
+fn read_baseline(path: &Path) -> Result<std::collections::HashMap<String, Baseline>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let doc: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a vkshade bench --json report", path.display()))?;
+    let cases = doc["cases"]
+        .as_array()
+        .with_context(|| format!("{}: no \"cases\" array", path.display()))?;
+    let mut out = std::collections::HashMap::new();
+    for (i, c) in cases.iter().enumerate() {
+        let case: BenchCase = serde_json::from_value(c.clone())
+            .with_context(|| format!("{}: cases[{i}]", path.display()))?;
+        let number = |k: &str| c[k].as_f64();
+        let (Some(device_ms), Some(culled), Some(px)) = (
+            number("device_ms"),
+            c["culled"].as_bool(),
+            c["pixels_per_invocation"].as_u64(),
+        ) else {
+            anyhow::bail!(
+                "{}: cases[{i}] lacks device_ms, culled or pixels_per_invocation",
+                path.display()
+            );
+        };
+        // Reports from before 0.2.0 have no spread: take none.
+        let spread_ms = number("device_spread_ms").unwrap_or(0.0);
+        out.insert(
+            case_key(&case, culled, px as u32),
+            Baseline {
+                device_ms,
+                spread_ms,
+            },
+        );
+    }
+    Ok(out)
+}
+
+/// How the run compares with the baseline overall, and which of its cases
+/// this run did not have.
+fn print_baseline_summary(old: &std::collections::HashMap<String, Baseline>, cases: &[CaseResult]) {
+    let (mut faster, mut slower, mut same) = (0, 0, 0);
+    let mut ran = std::collections::HashSet::new();
+    for r in cases {
+        let key = case_key(&r.case, r.culled, r.pixels_per_invocation);
+        if let Some(b) = old.get(&key) {
+            if (r.device_ms - b.device_ms).abs() <= r.device_spread_ms + b.spread_ms {
+                same += 1;
+            } else if r.device_ms < b.device_ms {
+                faster += 1;
+            } else {
+                slower += 1;
+            }
+        }
+        ran.insert(key);
+    }
+    println!(
+        "against the baseline: {faster} faster and {slower} slower beyond both spreads, {same} \
+         within them, {} new",
+        cases.len() - faster - slower - same
+    );
+    let mut missing: Vec<&String> = old.keys().filter(|k| !ran.contains(*k)).collect();
+    missing.sort();
+    for k in missing {
+        println!("  not run here (in the baseline): {k}");
+    }
+}
+
+/// `r`'s device time against the baseline's: the ratio, and whether the
+/// change is larger than both runs' spreads together.
+fn against(r: &CaseResult, old: &Baseline) -> String {
+    let ratio = r.device_ms / old.device_ms;
+    let beyond = (r.device_ms - old.device_ms).abs() > r.device_spread_ms + old.spread_ms;
+    format!(
+        "vs baseline: {:.2} ms -> {:.2} ms, {ratio:.3}x the time{}",
+        old.device_ms,
+        r.device_ms,
+        match (beyond, ratio < 1.0) {
+            (true, true) => " (faster, beyond both spreads)",
+            (true, false) => " (slower, beyond both spreads)",
+            (false, _) => " (within the spreads)",
+        }
+    )
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32)> {
@@ -170,6 +303,7 @@ fn pixels_per_invocation(text: &str) -> std::result::Result<u32, String> {
 }
 
 pub fn run(args: BenchArgs) -> Result<Exit> {
+    let baseline = args.baseline.as_deref().map(read_baseline).transpose()?;
     let ctx = Context::new(&args.device.options())?;
     let mut shader = GpuShader::new(&ctx)?;
     let device = ctx.device_info().name.clone();
@@ -283,6 +417,9 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                                 let _ = crate::oracle::render(&scene, &g, false);
                                 started.elapsed().as_secs_f64() * 1e3
                             });
+                        let device_min_ms = device_t.iter().copied().fold(f64::INFINITY, f64::min);
+                        let device_spread_ms =
+                            device_t.iter().copied().fold(0.0, f64::max) - device_min_ms;
                         let device_ms = median(device_t);
                         let seconds = device_ms / 1e3;
                         let r = CaseResult {
@@ -291,6 +428,8 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                             pixels_per_invocation: stats.pixels_per_invocation,
                             runs: args.runs,
                             device_ms,
+                            device_min_ms,
+                            device_spread_ms,
                             cull_ms: median(cull_t),
                             wall_ms: median(wall_t),
                             evaluations: stats.light_evaluations,
@@ -321,6 +460,11 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                             r.effective_evaluations_per_s / 1e9,
                             r.cpu_ms.map_or("-".to_string(), |c| format!("{c:.1}")),
                         );
+                        if let Some(old) = baseline.as_ref().and_then(|b| {
+                            b.get(&case_key(&r.case, r.culled, r.pixels_per_invocation))
+                        }) {
+                            println!("{:>8} {}", "", against(&r, old));
+                        }
                         if let Some(roof) = &roofline {
                             println!(
                                 "{:>8} kernel: {:.1} GFLOP/s ({:.1}% of FMA peak), {:.2} GB/s ({:.2}% of storage bandwidth)",
@@ -338,9 +482,21 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
         }
     }
     ctx.check_validation()?;
+    if let Some(old) = &baseline {
+        print_baseline_summary(old, &cases);
+    }
 
+    let info = ctx.device_info();
     let report = Report {
+        vkshade_version: env!("CARGO_PKG_VERSION"),
+        git_commit: env!("VKSHADE_GIT_COMMIT"),
+        date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
         device,
+        device_type: info.device_type.clone(),
+        driver: info.driver.clone(),
+        vulkan_api: info.api_version.clone(),
+        cpu_model: cpu_model(),
+        cpu_cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
         lp_num_threads: std::env::var("LP_NUM_THREADS").ok(),
         roofline,
         cases,
