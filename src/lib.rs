@@ -88,7 +88,7 @@ pub use exr::{MAX_PIXELS, set_max_pixels};
 pub use gbuffer::GBuffer;
 pub use gpu::{
     AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, Culling, DeviceInfo, FrameStats, GpuShader,
-    MessageHook, RenderOptions, Severity, choose_device, list_devices,
+    MessageHook, ProgressHook, RenderOptions, Severity, choose_device, list_devices,
 };
 pub use image::{
     Aovs, CompareReport, ExrImage, ExrOutput, HeaderInfo, OutputCompression, Rendered, SampleType,

@@ -388,6 +388,21 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     Ok(Exit(EXIT_OK))
 }
 
+/// A rate of frames with three significant digits at most: `3.06 frames/s`,
+/// `30.6 frames/s`, `306 frames/s`, `0.125 frames/s`.
+fn frames_per_second(rate: f64) -> String {
+    let digits = if !rate.is_finite() || rate >= 100.0 {
+        0
+    } else if rate >= 10.0 {
+        1
+    } else if rate >= 1.0 {
+        2
+    } else {
+        3
+    };
+    format!("{rate:.digits$} frames/s")
+}
+
 fn print_summary(s: &Summary) {
     println!(
         "rendered {} frames of {} (shard {}: {} selected, {} skipped, {} failed; \
@@ -396,9 +411,14 @@ fn print_summary(s: &Summary) {
     );
     println!("device: {}", s.device);
     println!(
-        "time: {:.2} s ({:.2} frames/s); summed over frames: load {:.2} s, shade {:.2} s \
+        "time: {:.2} s ({}); summed over frames: load {:.2} s, shade {:.2} s \
          ({:.2} s on the device), write {:.2} s",
-        s.wall_time_s, s.frames_per_second, s.load_s, s.shade_s, s.device_time_s, s.write_s
+        s.wall_time_s,
+        frames_per_second(s.frames_per_second),
+        s.load_s,
+        s.shade_s,
+        s.device_time_s,
+        s.write_s
     );
     println!(
         "memory: {} resident at peak, {} of device memory at peak",
@@ -610,8 +630,16 @@ impl Reporter {
         let bar = std::io::stderr().is_terminal().then(|| {
             let bar = ProgressBar::new(total as u64);
             let style = ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} frames  {per_sec}  ETA {eta}  {msg}",
+                "{bar:40} {pos}/{len} frames  {rate}  ETA {eta}  {msg}",
             )
+            .map(|s| {
+                s.with_key(
+                    "rate",
+                    |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{}", frames_per_second(state.per_sec()));
+                    },
+                )
+            })
             .unwrap_or_else(|_| ProgressStyle::default_bar());
             bar.set_style(style);
             bar
@@ -672,5 +700,16 @@ impl Reporter {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn rates_have_three_significant_digits_at_most() {
+        assert_eq!(super::frames_per_second(3.0575), "3.06 frames/s");
+        assert_eq!(super::frames_per_second(30.575), "30.6 frames/s");
+        assert_eq!(super::frames_per_second(305.75), "306 frames/s");
+        assert_eq!(super::frames_per_second(0.12549), "0.125 frames/s");
     }
 }

@@ -162,6 +162,7 @@ impl ShadeArgs {
             },
             max_list_entries: None,
             pixels_per_invocation: None,
+            progress: None,
         }
     }
 }

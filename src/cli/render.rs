@@ -368,9 +368,55 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
     Ok(())
 }
 
+/// Progress on stderr for a frame that takes longer than a second: a bar
+/// with the bands done, the time elapsed and an estimate of what is left
+/// on a terminal, a line at most once a second otherwise.
+fn progress_display() -> crate::gpu::ProgressHook {
+    use std::io::IsTerminal;
+    let started = Instant::now();
+    let terminal = std::io::stderr().is_terminal();
+    let state: std::sync::Mutex<(Option<indicatif::ProgressBar>, Option<Instant>)> =
+        std::sync::Mutex::new((None, None));
+    Arc::new(move |done: u32, total: u32| {
+        let elapsed = started.elapsed();
+        let Ok(mut state) = state.lock() else {
+            return;
+        };
+        let (bar, last_line) = &mut *state;
+        if elapsed < Duration::from_secs(1) && bar.is_none() && last_line.is_none() {
+            return; // a short frame shows nothing
+        }
+        if terminal {
+            let bar = bar.get_or_insert_with(|| {
+                let bar = indicatif::ProgressBar::new(total as u64);
+                if let Ok(style) = indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} bands  {elapsed} elapsed  ETA {eta}",
+                ) {
+                    bar.set_style(style);
+                }
+                bar
+            });
+            bar.set_position(done as u64);
+            if done == total {
+                bar.finish_and_clear();
+            }
+        } else if done == total || last_line.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            let left = elapsed.as_secs_f64() * (total - done) as f64 / done.max(1) as f64;
+            eprintln!(
+                "vkshade: band {done} of {total} shaded, {:.1} s elapsed, about {left:.1} s left",
+                elapsed.as_secs_f64()
+            );
+            *last_line = Some(Instant::now());
+        }
+    })
+}
+
 pub fn run(args: RenderArgs) -> Result<Exit> {
     let started = Instant::now();
-    let options = args.shade.options(args.aovs || args.preview_aov.is_some());
+    let mut options = args.shade.options(args.aovs || args.preview_aov.is_some());
+    if !args.json {
+        options.progress = Some(progress_display());
+    }
     let tolerance = args.tolerance.tolerance();
     let given = &args.tolerance;
     if args.check.is_none()

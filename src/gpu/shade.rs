@@ -62,8 +62,12 @@ pub enum Culling {
     Off,
 }
 
+/// Called after each band of a frame with `(bands done, bands)`, from the
+/// thread that renders.
+pub type ProgressHook = std::sync::Arc<dyn Fn(u32, u32) + Send + Sync>;
+
 /// How [`GpuShader::render`] shades a frame.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct RenderOptions {
     /// Also produce the separated components.
     pub aovs: bool,
@@ -80,6 +84,22 @@ pub struct RenderOptions {
     /// Pixels one invocation shades (1, 2, 4 or 8); `None`: the device's
     /// choice ([`GpuShader::default_pixels_per_invocation`]).
     pub pixels_per_invocation: Option<u32>,
+    /// Told of each band as it completes, for a progress display.
+    pub progress: Option<ProgressHook>,
+}
+
+impl std::fmt::Debug for RenderOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RenderOptions")
+            .field("aovs", &self.aovs)
+            .field("band_rows", &self.band_rows)
+            .field("timeout", &self.timeout)
+            .field("culling", &self.culling)
+            .field("max_list_entries", &self.max_list_entries)
+            .field("pixels_per_invocation", &self.pixels_per_invocation)
+            .field("progress", &self.progress.as_ref().map(|_| "hook"))
+            .finish()
+    }
 }
 
 impl Default for RenderOptions {
@@ -91,6 +111,7 @@ impl Default for RenderOptions {
             culling: Culling::Auto,
             max_list_entries: None,
             pixels_per_invocation: None,
+            progress: None,
         }
     }
 }
@@ -309,12 +330,18 @@ impl GpuShader {
             .then(|| vec![GpuAov::zeroed(); g.pixel_count()]);
         let mut stats = plan.stats;
         let mut y0 = 0;
+        let bands = g.height.div_ceil(band_rows.max(1));
+        let mut done = 0;
         while y0 < g.height {
             crate::cancel::check()?;
             let rows = band_rows.min(g.height - y0);
             let band = self.shade_band(g, &mut plan, options, y0, rows, &mut stats)?;
             self.read_band(scene, g, &band, &mut image.rgba, aovs.as_deref_mut())?;
             y0 += rows;
+            done += 1;
+            if let Some(progress) = &options.progress {
+                progress(done, bands);
+            }
         }
         self.ctx.check_validation()?;
 

@@ -264,3 +264,56 @@ fn render_check_compares_like_compare_and_keeps_the_output() {
     let o = run(d, "render scene.json -o m.exr --rtol 0.1");
     assert_eq!(code(&o), 64, "a tolerance without --check");
 }
+
+/// A frame that takes seconds reports its bands on stderr (plain lines,
+/// stderr being a pipe here), and nothing with `--json`; a short one
+/// nothing at all.
+#[test]
+fn a_long_render_shows_progress_on_stderr_and_json_stays_clean() {
+    if !super::common::slow_enough_for("a_long_render_shows_progress") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(
+        d,
+        "big.json",
+        r#"{"camera": {"position": [0, 2.6, 7.8]}, "materials": [{}],
+            "light_sets": [{"kind": "point", "count": 300, "seed": 3,
+                "bounds": {"min": [-5, 0.2, -5], "max": [5, 3, 5]}, "luminance": [0.01, 0.05]}],
+            "gbuffer": {"procedural": {"preset": "demo", "width": 3000, "height": 2000}}}"#,
+    );
+    let o = run(
+        d,
+        "render big.json -o big.exr --culling off --band-rows 100",
+    );
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "{err}");
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains(" of 20 shaded"))
+        .collect();
+    assert!(!lines.is_empty(), "progress lines: {err}");
+    assert!(
+        lines.last().unwrap().contains("band 20 of 20 shaded"),
+        "{err}"
+    );
+    assert!(
+        lines.iter().all(|l| l.contains("s elapsed, about")),
+        "{err}"
+    );
+    assert!(!out.contains("shaded,"), "progress goes to stderr: {out}");
+
+    let o = run(
+        d,
+        "render big.json -o big.exr --culling off --band-rows 100 --json",
+    );
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "{err}");
+    assert!(!err.contains("shaded,"), "--json: no progress: {err}");
+    serde_json::from_str::<serde_json::Value>(&out).expect("one JSON document");
+
+    write_scene(d, "small.json", SCENE);
+    let o = run(d, "render small.json -o small.exr");
+    assert!(!text(&o).1.contains("shaded,"), "{:?}", text(&o));
+}
