@@ -36,7 +36,17 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
     let png = ::image::open(d.join("b.png"))
         .expect("a readable plot")
         .to_rgb8();
-    assert_eq!(png.dimensions(), (1100, 700));
+    assert_eq!(png.dimensions(), (1200, 1000));
+    // Three series (ranged culled, ranged unculled, unranged): the second
+    // and third colours of the palette are drawn in both panels.
+    for colour in [[0u8, 114, 178], [213, 94, 0]] {
+        for (top, bottom) in [(0, 500), (500, 1000)] {
+            let found = (top..bottom)
+                .flat_map(|y| (0..900).map(move |x| (x, y)))
+                .any(|(x, y)| png.get_pixel(x, y).0 == colour);
+            assert!(found, "{colour:?} in rows {top}..{bottom}");
+        }
+    }
 }
 
 #[test]

@@ -1,5 +1,6 @@
-//! The benchmark plot: device time against light count, log-log, one line
-//! per configuration (resolution, kind, ranged, culled).
+//! The benchmark plot: device time and throughput against light count,
+//! log-log, one line per configuration (resolution, kind, ranged, culled),
+//! each in its own colour and marker, the legend beside the panels.
 
 use std::path::Path;
 
@@ -26,12 +27,141 @@ fn register_font() -> Result<()> {
     Ok(())
 }
 
+/// Series colours that read on white and stay apart in greyscale (Okabe
+/// and Ito's palette without its yellow, darkest first), cycled with
+/// [`MARKERS`] so that no two of the first 42 series look alike.
+const COLOURS: [RGBColor; 7] = [
+    RGBColor(0, 0, 0),
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(230, 159, 0),
+];
+
+/// The marker shapes, one per series with its colour.
+const MARKERS: usize = 6;
+
+/// The colour and marker of series `i`.
+fn style(i: usize) -> (RGBColor, usize) {
+    (
+        COLOURS[i % COLOURS.len()],
+        (i / COLOURS.len() + i) % MARKERS,
+    )
+}
+
+/// Runs `$body` with `$make`, a function from a position to marker `$shape`
+/// in `$colour` there (each shape is its own element type, hence a macro).
+macro_rules! with_marker {
+    ($shape:expr, $colour:expr, $make:ident, $body:expr) => {{
+        let fill = $colour.filled();
+        let line = $colour.stroke_width(2);
+        let r = 5;
+        match $shape {
+            0 => {
+                let $make = |at| EmptyElement::at(at) + Circle::new((0, 0), r, fill);
+                $body
+            }
+            1 => {
+                let $make = |at| EmptyElement::at(at) + Rectangle::new([(-r, -r), (r, r)], fill);
+                $body
+            }
+            2 => {
+                let $make = |at| {
+                    EmptyElement::at(at) + Polygon::new(vec![(0, -r - 1), (-r, r), (r, r)], fill)
+                };
+                $body
+            }
+            3 => {
+                let $make = |at| {
+                    EmptyElement::at(at)
+                        + Polygon::new(vec![(0, -r - 1), (r + 1, 0), (0, r + 1), (-r - 1, 0)], fill)
+                };
+                $body
+            }
+            4 => {
+                let $make = |at| EmptyElement::at(at) + Circle::new((0, 0), r, line);
+                $body
+            }
+            _ => {
+                let $make = |at| {
+                    EmptyElement::at(at)
+                        + PathElement::new(vec![(-r, -r), (r, r)], line)
+                        + PathElement::new(vec![(-r, r), (r, -r)], line)
+                };
+                $body
+            }
+        }
+    }};
+}
+
+/// One panel: `y(case)` against light count, log-log, a line and markers
+/// per series.
+fn panel(
+    area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    series: &[(String, Vec<(f64, f64)>)],
+    caption: &str,
+    y_desc: &str,
+) -> Result<()> {
+    let points = series.iter().flat_map(|(_, p)| p.iter());
+    let (x_max, y_min, y_max) = points
+        .fold((1.0f64, f64::MAX, 0.0f64), |(x, lo, hi), &(px, py)| {
+            (x.max(px), lo.min(py), hi.max(py))
+        });
+    // Whole decades, so that the log axis labels every 1-2-5 step inside.
+    let decade_below = |v: f64| 10f64.powf(v.log10().floor());
+    let decade_above = |v: f64| 10f64.powf(v.log10().ceil());
+    let (y_lo, y_hi) = (decade_below(y_min), decade_above(y_max * 1.01));
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d((0.8f64..x_max * 1.5).log_scale(), (y_lo..y_hi).log_scale())
+        .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("lights")
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .x_labels(12)
+        .y_labels(16)
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| {
+            if *v >= 1e6 {
+                format!("{v:.0e}")
+            } else if *v >= 1.0 {
+                format!("{v:.0}")
+            } else {
+                format!("{v}")
+            }
+        })
+        .draw()
+        .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+    for (i, (_, pts)) in series.iter().enumerate() {
+        let (colour, shape) = style(i);
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2)))
+            .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+        with_marker!(shape, colour, make, {
+            chart
+                .draw_series(pts.iter().map(|&p| make(p)))
+                .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+        });
+    }
+    Ok(())
+}
+
+/// Two panels, device time and throughput (evaluations a second) against
+/// light count, and the legend to their right, outside the data.
 pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Result<()> {
     if cases.is_empty() {
         bail!("--plot: no case was measured");
     }
     register_font()?;
-    let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut time: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut rate: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in cases {
         let name = format!(
             "{}x{} {:?}{}",
@@ -45,72 +175,42 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
             },
         )
         .to_lowercase();
-        let point = (c.case.lights.max(1) as f64, c.device_ms.max(1e-3));
-        match series.iter_mut().find(|(n, _)| *n == name) {
-            Some((_, pts)) => pts.push(point),
-            None => series.push((name, vec![point])),
+        let x = c.case.lights.max(1) as f64;
+        for (list, y) in [
+            (&mut time, c.device_ms.max(1e-3)),
+            (&mut rate, c.effective_evaluations_per_s.max(1.0)),
+        ] {
+            match list.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, pts)) => pts.push((x, y)),
+                None => list.push((name.clone(), vec![(x, y)])),
+            }
         }
     }
-    let (x_max, y_min, y_max) = cases
-        .iter()
-        .fold((1.0f64, f64::MAX, 0.0f64), |(x, lo, hi), c| {
-            (
-                x.max(c.case.lights as f64),
-                lo.min(c.device_ms.max(1e-3)),
-                hi.max(c.device_ms),
-            )
-        });
-    // Whole decades, so that the log axis labels every 1-2-5 step inside.
-    let decade_below = |v: f64| 10f64.powf(v.log10().floor());
-    let decade_above = |v: f64| 10f64.powf(v.log10().ceil());
-    let (y_lo, y_hi) = (decade_below(y_min), decade_above(y_max * 1.01));
-    let (width, height) = (1100, 700);
+    let (width, height) = (1200, 1000);
     let mut pixels = vec![0u8; width as usize * height as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!("vkshade shading time on {device}"),
-                ("sans-serif", 24),
-            )
-            .margin(20)
-            .x_label_area_size(50)
-            .y_label_area_size(70)
-            .build_cartesian_2d((0.8f64..x_max * 1.5).log_scale(), (y_lo..y_hi).log_scale())?;
-        chart
-            .configure_mesh()
-            .x_desc("lights")
-            .y_desc("device time per frame (ms)")
-            .label_style(("sans-serif", 15))
-            .x_labels(12)
-            .y_labels(24)
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .y_label_formatter(&|v| {
-                if *v >= 1.0 {
-                    format!("{v:.0}")
-                } else {
-                    format!("{v}")
-                }
-            })
-            .draw()?;
-        for (i, (name, pts)) in series.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            chart
-                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
-                .label(name.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+        let root = root.titled(&format!("vkshade on {device}"), ("sans-serif", 24))?;
+        let (plots, legend) = root.split_horizontally(width - 300);
+        let (top, bottom) = plots.split_vertically((height - 40) / 2);
+        panel(&top, &time, "device time per frame", "ms (log)")?;
+        panel(
+            &bottom,
+            &rate,
+            "throughput: lights x covered pixels a second",
+            "evaluations/s (log)",
+        )?;
+        for (i, (name, _)) in time.iter().enumerate() {
+            let (colour, shape) = style(i);
+            let y = 60 + 28 * i as i32;
+            legend.draw(&PathElement::new(
+                vec![(10, y), (50, y)],
+                colour.stroke_width(2),
+            ))?;
+            with_marker!(shape, colour, make, legend.draw(&make((30, y)))?);
+            legend.draw(&Text::new(name.clone(), (60, y - 8), ("sans-serif", 15)))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .draw()?;
         root.present()?;
     }
     let picture =
