@@ -104,3 +104,75 @@ fn bench_reports_record_the_build_and_machine_and_compare_with_a_baseline() {
     assert_eq!(code(&o), 1);
     assert!(text(&o).1.contains("junk.json"), "{:?}", text(&o));
 }
+
+/// `--scene`: the user's scene as it is, and its light sets scaled to each
+/// `--lights` count at constant density (the culled evaluations a pixel
+/// stay about the same while the lights grow eightfold).
+#[test]
+fn bench_runs_the_users_scene_and_scales_its_light_sets() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    super::write_scene(
+        d,
+        "mine.json",
+        r#"{"camera": {"position": [0, 2.6, 7.8]}, "materials": [{}],
+            "lights": [{"type": "directional", "direction": [0, -1, 0], "color": [0.1, 0.1, 0.1]}],
+            "light_sets": [
+              {"kind": "point", "count": 300, "seed": 1, "bounds": {"min": [-5, 0.2, -5], "max": [5, 2, 5]},
+               "luminance": [0.1, 0.3], "range": [0.5, 1.0]},
+              {"kind": "spot", "count": 100, "seed": 2, "bounds": {"min": [-5, 2, -5], "max": [5, 4, 5]},
+               "luminance": [0.1, 0.3], "range": [2, 3]}],
+            "gbuffer": {"procedural": {"preset": "demo", "width": 96, "height": 54}}}"#,
+    );
+    let sweep = "bench --scene mine.json --runs 1 --warmup 0 --no-cpu --culling on";
+    let o = run(d, &format!("{sweep} --json as-is.json"));
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("as-is.json")).unwrap()).unwrap();
+    let cases = report["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 1);
+    assert_eq!(cases[0]["lights"], 401);
+    assert_eq!(cases[0]["scene"], "mine.json");
+    assert_eq!(
+        (cases[0]["width"].as_u64(), cases[0]["height"].as_u64()),
+        (Some(96), Some(54))
+    );
+
+    let o = run(d, &format!("{sweep} --lights 400,3200 --json scaled.json"));
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("scaled.json")).unwrap()).unwrap();
+    let cases = report["cases"].as_array().unwrap();
+    let lights: Vec<u64> = cases
+        .iter()
+        .map(|c| c["lights"].as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        lights,
+        [401, 3201],
+        "the sets scaled to the count, the explicit light kept"
+    );
+    let evaluations: Vec<f64> = cases
+        .iter()
+        .map(|c| c["evaluations"].as_f64().unwrap())
+        .collect();
+    let growth = evaluations[1] / evaluations[0];
+    assert!(
+        (0.5..2.0).contains(&growth),
+        "constant density: culled evaluations {evaluations:?} for 8x the lights"
+    );
+
+    // A scene without light sets cannot be scaled; a missing one fails.
+    super::write_scene(
+        d,
+        "fixed.json",
+        r#"{"camera": {"position": [0, 2.6, 7.8]}, "materials": [{}],
+            "gbuffer": {"procedural": {"preset": "demo", "width": 16, "height": 9}}}"#,
+    );
+    let o = run(d, "bench --scene fixed.json --lights 10 --runs 1 --no-cpu");
+    assert_eq!(code(&o), 1);
+    assert!(text(&o).1.contains("has none"), "{:?}", text(&o));
+    let o = run(d, "bench --scene missing.json --runs 1");
+    assert_eq!(code(&o), 1);
+    assert!(text(&o).1.contains("missing.json"), "{:?}", text(&o));
+}

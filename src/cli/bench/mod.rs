@@ -34,13 +34,16 @@ const BYTES_PER_PIXEL: f64 = 48.0;
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Light counts, comma-separated.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "1,4,16,64,256,1024,4096,16384,65536,262144,1048576"
-    )]
-    pub lights: Vec<u32>,
+    /// Light counts, comma-separated [default for the built-in scenes:
+    /// 1,4,16,64,256,1024,4096,16384,65536,262144,1048576; with --scene:
+    /// the scene's own lights, and a count scales its light_sets to it].
+    #[arg(long, value_delimiter = ',')]
+    pub lights: Option<Vec<u32>>,
+    /// Benchmark this scene file (its G-buffer, materials and lights)
+    /// instead of the built-in scenes; --resolution, --kind and --ranged
+    /// do not apply to it.
+    #[arg(long, value_name = "SCENE.json")]
+    pub scene: Option<PathBuf>,
     /// Resolutions, comma-separated WxH.
     #[arg(long, value_delimiter = ',', default_value = "1920x1080")]
     pub resolution: Vec<String>,
@@ -122,6 +125,9 @@ pub enum OnOff {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct CaseResult {
+    /// The scene file, for `--scene` cases.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scene: Option<String>,
     #[serde(flatten)]
     pub case: BenchCase,
     pub culled: bool,
@@ -180,10 +186,15 @@ fn cpu_model() -> String {
 }
 
 /// What identifies a case across reports: its scene and how it was shaded.
-fn case_key(case: &BenchCase, culled: bool, px: u32) -> String {
+fn case_key(scene: Option<&str>, case: &BenchCase, culled: bool, px: u32) -> String {
     format!(
-        "{} {:?} {}x{} ranged={} culled={culled} px={px}",
-        case.lights, case.kind, case.width, case.height, case.ranged
+        "{}{} {:?} {}x{} ranged={} culled={culled} px={px}",
+        scene.map(|s| format!("{s}: ")).unwrap_or_default(),
+        case.lights,
+        case.kind,
+        case.width,
+        case.height,
+        case.ranged
     )
 }
 
@@ -221,7 +232,7 @@ fn read_baseline(path: &Path) -> Result<std::collections::HashMap<String, Baseli
         // Reports from before 0.2.0 have no spread: take none.
         let spread_ms = number("device_spread_ms").unwrap_or(0.0);
         out.insert(
-            case_key(&case, culled, px as u32),
+            case_key(c["scene"].as_str(), &case, culled, px as u32),
             Baseline {
                 device_ms,
                 spread_ms,
@@ -237,7 +248,12 @@ fn print_baseline_summary(old: &std::collections::HashMap<String, Baseline>, cas
     let (mut faster, mut slower, mut same) = (0, 0, 0);
     let mut ran = std::collections::HashSet::new();
     for r in cases {
-        let key = case_key(&r.case, r.culled, r.pixels_per_invocation);
+        let key = case_key(
+            r.scene.as_deref(),
+            &r.case,
+            r.culled,
+            r.pixels_per_invocation,
+        );
         if let Some(b) = old.get(&key) {
             if (r.device_ms - b.device_ms).abs() <= r.device_spread_ms + b.spread_ms {
                 same += 1;
@@ -276,6 +292,146 @@ fn against(r: &CaseResult, old: &Baseline) -> String {
             (false, _) => " (within the spreads)",
         }
     )
+}
+
+/// One case's scene and G-buffer, built when its turn comes.
+struct Scenario {
+    case: BenchCase,
+    scene: crate::scene::Scene,
+    g: crate::gbuffer::GBuffer,
+    /// The scene file, for `--scene`.
+    label: Option<String>,
+}
+
+type Build = Box<dyn Fn() -> Result<Scenario>>;
+
+/// The light counts of the built-in sweeps by default.
+const DEFAULT_LIGHTS: [u32; 11] = [1, 4, 16, 64, 256, 1024, 4096, 16384, 65536, 262144, 1048576];
+
+/// The built-in scenes: resolution × kind × ranged × light count.
+fn builtin_builders(args: &BenchArgs) -> Result<Vec<Build>> {
+    let mut out: Vec<Build> = Vec::new();
+    let lights = args
+        .lights
+        .clone()
+        .unwrap_or_else(|| DEFAULT_LIGHTS.to_vec());
+    for res in &args.resolution {
+        let (width, height) = parse_resolution(res)?;
+        for kind in args.kind.iter().map(|&k| BenchKind::from(k)) {
+            for &ranged in &args.ranged {
+                for &lights in &lights {
+                    let case = BenchCase {
+                        lights,
+                        width,
+                        height,
+                        kind,
+                        ranged: ranged == YesNo::Yes,
+                    };
+                    out.push(Box::new(move || {
+                        let (scene, g) = case.build()?;
+                        Ok(Scenario {
+                            case,
+                            scene,
+                            g,
+                            label: None,
+                        })
+                    }));
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// A scene file as it is, or with its light sets scaled to each of
+/// `lights` in total (their ranges shrunk as the count grows, so that the
+/// lights per pixel stay the same, as the built-in ranged sweeps do).
+fn scene_builders(path: &Path, lights: Option<Vec<u32>>) -> Result<Vec<Build>> {
+    use crate::scene::{LightKind, Scene};
+    let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+    let label = path.display().to_string();
+    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let file = crate::scene::parse_file(&text, &label)?;
+    let first = Scene::parse(&text, &label, &base)?;
+    if lights.is_some() && file.light_sets.is_empty() {
+        bail!(
+            "--lights with --scene scales the scene's light_sets to each count, and {label} has none"
+        );
+    }
+    let g = std::sync::Arc::new(crate::gbuffer::GBuffer::for_scene(&first)?);
+    let counts: Vec<Option<u32>> = match lights {
+        None => vec![None],
+        Some(v) => v.into_iter().map(Some).collect(),
+    };
+    let file = std::sync::Arc::new(file);
+    Ok(counts
+        .into_iter()
+        .map(|n| {
+            let (file, first, g, label, base) = (
+                file.clone(),
+                first.clone(),
+                g.clone(),
+                label.clone(),
+                base.clone(),
+            );
+            Box::new(move || {
+                let scene = match n {
+                    None => first.clone(),
+                    Some(n) => {
+                        let text = serde_json::to_string(&scaled(&file, n))?;
+                        Scene::parse(&text, &label, &base)?
+                    }
+                };
+                let spots = scene
+                    .lights
+                    .iter()
+                    .filter(|l| matches!(l.kind, LightKind::Spot { .. }))
+                    .count();
+                let case = BenchCase {
+                    lights: scene.lights.len() as u32,
+                    width: g.width,
+                    height: g.height,
+                    kind: if 2 * spots > scene.lights.len() {
+                        BenchKind::Spot
+                    } else {
+                        BenchKind::Point
+                    },
+                    ranged: scene.lights.iter().any(|l| l.reach().is_some()),
+                };
+                Ok(Scenario {
+                    case,
+                    scene,
+                    g: (*g).clone(),
+                    label: Some(label.clone()),
+                })
+            }) as Build
+        })
+        .collect())
+}
+
+/// `file` with its light sets' counts scaled to `n` in total, in
+/// proportion (the last set takes the rounding), and their ranges by
+/// `(old / new)^(1/3)`: constant density.
+fn scaled(file: &crate::scene::format::SceneFile, n: u32) -> crate::scene::format::SceneFile {
+    let mut out = file.clone();
+    let total: u64 = file.light_sets.iter().map(|s| s.count).sum();
+    let mut given = 0u64;
+    let last = out.light_sets.len().saturating_sub(1);
+    for (i, set) in out.light_sets.iter_mut().enumerate() {
+        let old = set.count;
+        let new = if i == last {
+            (n as u64).saturating_sub(given)
+        } else {
+            (n as u64 * old + total / 2).checked_div(total).unwrap_or(0)
+        };
+        given += new;
+        set.count = new;
+        if let (Some(range), true) = (set.range.as_mut(), old > 0 && new > 0) {
+            let k = (old as f64 / new as f64).cbrt();
+            *range = [range[0] * k, range[1] * k];
+        }
+    }
+    out
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32)> {
@@ -338,19 +494,22 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
     );
     let mut cases = Vec::new();
     let mut skipped = Vec::new();
-    for res in &args.resolution {
-        let (width, height) = parse_resolution(res)?;
-        for kind in args.kind.iter().map(|&k| BenchKind::from(k)) {
-            for &ranged in &args.ranged {
-                for &lights in &args.lights {
-                    let case = BenchCase {
-                        lights,
-                        width,
-                        height,
-                        kind,
-                        ranged: ranged == YesNo::Yes,
-                    };
-                    let (scene, g) = case.build()?;
+    let builders = match &args.scene {
+        Some(path) => scene_builders(path, args.lights.clone())?,
+        None => builtin_builders(&args)?,
+    };
+    for build in builders {
+        {
+            {
+                {
+                    let Scenario {
+                        case,
+                        scene,
+                        g,
+                        label,
+                    } = build()?;
+                    let (lights, kind, width, height) =
+                        (case.lights, case.kind, case.width, case.height);
                     let covered = (0..g.pixel_count())
                         .filter(|&i| !g.is_empty_pixel(i))
                         .count() as f64;
@@ -423,6 +582,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                         let device_ms = median(device_t);
                         let seconds = device_ms / 1e3;
                         let r = CaseResult {
+                            scene: label.clone(),
                             case,
                             culled,
                             pixels_per_invocation: stats.pixels_per_invocation,
@@ -461,7 +621,12 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
                             r.cpu_ms.map_or("-".to_string(), |c| format!("{c:.1}")),
                         );
                         if let Some(old) = baseline.as_ref().and_then(|b| {
-                            b.get(&case_key(&r.case, r.culled, r.pixels_per_invocation))
+                            b.get(&case_key(
+                                r.scene.as_deref(),
+                                &r.case,
+                                r.culled,
+                                r.pixels_per_invocation,
+                            ))
                         }) {
                             println!("{:>8} {}", "", against(&r, old));
                         }
