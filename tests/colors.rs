@@ -221,11 +221,21 @@ fn merge(parts: &[vkshade::ExrImage], path: &Path) {
             list.push(AnyChannel::new(name.as_str(), samples));
         }
     }
+    write_single_part(path, (w, h), list);
+}
+
+/// One single-part, ZIP-compressed EXR of `channels`.
+fn write_single_part(
+    path: &Path,
+    size: (usize, usize),
+    channels: Vec<exr::prelude::AnyChannel<exr::prelude::FlatSamples>>,
+) {
+    use exr::prelude::*;
     let layer = Layer::new(
-        (w, h),
+        size,
         LayerAttributes::default(),
         Encoding::SMALL_LOSSLESS,
-        AnyChannels::sort(list.into_iter().collect()),
+        AnyChannels::sort(channels.into_iter().collect()),
     );
     Image::from_layer(layer).write().to_file(path).unwrap();
 }
@@ -442,11 +452,5 @@ fn write_channels(image: &vkshade::ExrImage, path: &Path, drop: &[&str], bad: Op
         };
         list.push(AnyChannel::new(name.as_str(), samples));
     }
-    let layer = Layer::new(
-        (image.width as usize, image.height as usize),
-        LayerAttributes::default(),
-        Encoding::SMALL_LOSSLESS,
-        AnyChannels::sort(list.into_iter().collect()),
-    );
-    Image::from_layer(layer).write().to_file(path).unwrap();
+    write_single_part(path, (image.width as usize, image.height as usize), list);
 }

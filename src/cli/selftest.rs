@@ -11,7 +11,7 @@ use anyhow::{Context as _, Result};
 use clap::Args;
 use serde::Serialize;
 
-use super::{DeviceArgs, EXIT_DIFFERENT, EXIT_OK, Exit, Outputs};
+use super::{DeviceArgs, EXIT_DIFFERENT, EXIT_OK, Exit};
 
 #[derive(Args, Debug)]
 pub struct SelftestArgs {
@@ -116,14 +116,11 @@ pub fn run(args: SelftestArgs) -> Result<Exit> {
 
     if let Some(path) = &args.junit {
         let xml = junit(&runs);
-        let mut outputs = Outputs::default();
         crate::output::write_atomic(path, |w| {
             w.write_all(xml.as_bytes())
                 .map_err(|e| crate::Error::io(path, e))
         })
         .with_context(|| format!("writing {}", path.display()))?;
-        outputs.wrote(path);
-        outputs.keep();
     }
     if args.json {
         let doc = serde_json::json!({
@@ -187,7 +184,8 @@ fn run_device(
     for case in cases {
         crate::cancel::check()?;
         let perturb = args.perturb.as_deref() == Some(case.name.as_str());
-        let outcome = case.run(&mut shader, perturb);
+        let mut outcome = case.run(&mut shader, perturb);
+        let oracle = outcome.oracle.take();
         if outcome.worst_ratio > run.worst_ratio || run.worst_case.is_none() {
             run.worst_ratio = outcome.worst_ratio;
             run.worst_case = Some(case.name.clone());
@@ -204,7 +202,7 @@ fn run_device(
             && let Some(dir) = &keep
         {
             let command = case
-                .keep(dir)
+                .keep(dir, oracle.as_ref())
                 .with_context(|| format!("keeping case {} in {}", case.name, dir.display()))?;
             if text {
                 println!("      reproduce: {command}");

@@ -27,6 +27,20 @@ pub struct Tolerance {
 }
 
 impl Tolerance {
+    /// `(rtol, atol, peak)` against `reference`: the given values or the
+    /// rule's defaults, `peak` being the reference's largest finite colour
+    /// value.
+    pub(crate) fn bounds(&self, reference: &[[f32; 4]]) -> (f64, f64, f64) {
+        let peak = reference
+            .iter()
+            .filter(|p| p.iter().all(|v| v.is_finite()))
+            .flat_map(|p| p[..3].iter().copied())
+            .fold(0.0f64, |m, v| m.max(v.abs() as f64));
+        let rtol = self.rtol.unwrap_or(1e-4 + 2e-6 * self.max_exponent);
+        let atol = self.atol.unwrap_or(1e-5 * (1.0 + peak));
+        (rtol, atol, peak)
+    }
+
     /// The rule's defaults for images of `scene`.
     pub fn for_scene(scene: &crate::scene::Scene) -> Tolerance {
         Tolerance {
@@ -97,13 +111,7 @@ pub fn compare(
         "compare needs images of one size"
     );
     let finite = |p: &[f32; 4]| p.iter().all(|v| v.is_finite());
-    let peak = reference
-        .iter()
-        .filter(|p| finite(p))
-        .flat_map(|p| p[..3].iter().copied())
-        .fold(0.0f64, |m, v| m.max(v.abs() as f64));
-    let rtol = tol.rtol.unwrap_or(1e-4 + 2e-6 * tol.max_exponent);
-    let atol = tol.atol.unwrap_or(1e-5 * (1.0 + peak));
+    let (rtol, atol, peak) = tol.bounds(reference);
 
     let (mut sum, mut sum_sq, mut max_err, mut max_at) =
         (0.0f64, 0.0f64, 0.0f64, (0u32, 0u32, 'R'));

@@ -18,6 +18,7 @@
 mod fixed;
 mod random;
 
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -112,6 +113,9 @@ pub struct Outcome {
     /// The render's error, if it did not finish (JUnit's `<error>`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// The oracle's image of a failing case, for [`Case::keep`].
+    #[serde(skip)]
+    pub oracle: Option<Rendered>,
 }
 
 impl Case {
@@ -167,6 +171,7 @@ impl Case {
             seconds: 0.0,
             stats: None,
             error: None,
+            oracle: None,
         };
         let rendered = shader
             .render(&self.scene, &self.gbuffer, &self.options())
@@ -187,6 +192,9 @@ impl Case {
             judge.perturb(&mut device, &reference);
         }
         judge.verdict(self, &device, &reference, &stats, &mut outcome);
+        if !outcome.passed {
+            outcome.oracle = Some(reference);
+        }
         outcome.seconds = start.elapsed().as_secs_f64();
         outcome
     }
@@ -195,7 +203,8 @@ impl Case {
     /// (the scene, every light explicit), `NAME-gbuffer.exr` and the
     /// oracle's `NAME-oracle.exr`. Returns the command line that renders
     /// and checks it.
-    pub fn keep(&self, dir: &Path) -> Result<String> {
+    /// `oracle` is the case's oracle image if it was rendered already.
+    pub fn keep(&self, dir: &Path, oracle: Option<&Rendered>) -> Result<String> {
         std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
         let gbuffer = dir.join(format!("{}-gbuffer.exr", self.name));
         self.gbuffer.write_exr(&gbuffer, &WriteOptions::default())?;
@@ -211,7 +220,14 @@ impl Case {
         crate::output::write_atomic(&json, |w| {
             std::io::Write::write_all(w, text.as_bytes()).map_err(|e| crate::Error::io(&json, e))
         })?;
-        let reference = oracle::render(&self.scene, &self.gbuffer, self.aovs);
+        let rendered;
+        let reference = match oracle {
+            Some(r) => r,
+            None => {
+                rendered = oracle::render(&self.scene, &self.gbuffer, self.aovs);
+                &rendered
+            }
+        };
         let oracle_exr = dir.join(format!("{}-oracle.exr", self.name));
         let info = HeaderInfo {
             device: "oracle".into(),
@@ -231,7 +247,7 @@ impl Case {
 
 /// An image layer to compare: its channel prefix, the device's samples and
 /// the oracle's.
-type Layer<'a> = (&'a str, Vec<[f32; 3]>, Vec<[f32; 3]>);
+type Layer<'a> = (&'a str, Cow<'a, [[f32; 3]]>, Cow<'a, [[f32; 3]]>);
 
 /// The per-sample bound and the pixels at a step.
 struct Judge {
@@ -244,8 +260,7 @@ struct Judge {
 
 impl Judge {
     fn new(case: &Case, reference: &Rendered) -> Judge {
-        let report = compare_images(reference, reference, &Tolerance::for_scene(&case.scene))
-            .expect("the oracle's image has the G-buffer's size");
+        let (rtol, atol, _) = Tolerance::for_scene(&case.scene).bounds(&reference.rgba);
         let g = &case.gbuffer;
         let uncertainty = (0..g.pixel_count())
             .map(|i| {
@@ -258,8 +273,8 @@ impl Judge {
             .collect();
         Judge {
             width: g.width,
-            rtol: report.rtol,
-            atol: report.atol,
+            rtol,
+            atol,
             uncertainty,
         }
     }
@@ -308,15 +323,19 @@ impl Judge {
 
         let mut layers: Vec<Layer> = vec![(
             "",
-            device.rgba.iter().map(|p| [p[0], p[1], p[2]]).collect(),
-            reference.rgba.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+            Cow::Owned(device.rgba.iter().map(|p| [p[0], p[1], p[2]]).collect()),
+            Cow::Owned(reference.rgba.iter().map(|p| [p[0], p[1], p[2]]).collect()),
         )];
         let mut problems = Vec::new();
         match (&device.aovs, &reference.aovs) {
             (Some(d), Some(r)) => {
-                layers.push(("ambient.", d.ambient.clone(), r.ambient.clone()));
-                layers.push(("diffuse.", d.diffuse.clone(), r.diffuse.clone()));
-                layers.push(("specular.", d.specular.clone(), r.specular.clone()));
+                for (prefix, d, r) in [
+                    ("ambient.", &d.ambient, &r.ambient),
+                    ("diffuse.", &d.diffuse, &r.diffuse),
+                    ("specular.", &d.specular, &r.specular),
+                ] {
+                    layers.push((prefix, Cow::Borrowed(d), Cow::Borrowed(r)));
+                }
                 self.lightcounts(&d.lightcount, &r.lightcount, &mut problems);
             }
             (None, None) => {}

@@ -118,8 +118,7 @@ fn panel(
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(80)
-        .build_cartesian_2d((0.8f64..x_max * 1.5).log_scale(), (y_lo..y_hi).log_scale())
-        .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+        .build_cartesian_2d((0.8f64..x_max * 1.5).log_scale(), (y_lo..y_hi).log_scale())?;
     chart
         .configure_mesh()
         .x_desc("lights")
@@ -137,17 +136,12 @@ fn panel(
                 format!("{v}")
             }
         })
-        .draw()
-        .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+        .draw()?;
     for (i, (_, pts)) in series.iter().enumerate() {
         let (colour, shape) = style(i);
-        chart
-            .draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2)))
-            .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+        chart.draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2)))?;
         with_marker!(shape, colour, make, {
-            chart
-                .draw_series(pts.iter().map(|&p| make(p)))
-                .map_err(|e| anyhow::anyhow!("drawing the plot: {e}"))?;
+            chart.draw_series(pts.iter().map(|&p| make(p)))?;
         });
     }
     Ok(())
