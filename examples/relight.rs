@@ -129,6 +129,7 @@ fn ring_of_lights(gbuffer: &GBuffer, path: PathBuf) -> Scene {
             colors: ColorUse::Auto,
         },
         label: "examples/relight.rs".into(),
+        spectral: None,
     }
 }
 

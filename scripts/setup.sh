@@ -2,8 +2,9 @@
 # Installs what vkshade's build and tests need on Debian 12 or Ubuntu,
 # idempotently: the Vulkan loader, Mesa's drivers (lavapipe, a CPU Vulkan
 # driver, so no GPU is needed), the validation layers, glslang's build
-# tools, a font for the bench plot, and OpenEXR's Python bindings (the
-# interoperability test reads vkshade's files with them). Uses sudo for
+# tools, a font for the bench plot, OpenEXR's Python bindings (the
+# interoperability test reads vkshade's files with them) and colour-science
+# (the spectral tests check vkshade's colour conversion with it). Uses sudo for
 # the packages when not run as root. Rust itself comes from rustup.rs.
 set -euo pipefail
 
@@ -21,13 +22,20 @@ if [ ${#missing[@]} -gt 0 ]; then
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}"
 fi
 
+# Debian 12 and Ubuntu 24.04 mark the system Python as externally managed;
+# older pips do not know the flag that allows it.
+pip_install() {
+    python3 -m pip install --quiet --user "$1" 2>/dev/null \
+        || python3 -m pip install --quiet --user --break-system-packages "$1" \
+        || python3 -m pip install --quiet "$1"
+}
 if ! python3 -c "import OpenEXR" 2>/dev/null; then
     echo "setup: installing OpenEXR (Python)"
-    # Debian 12 and Ubuntu 24.04 mark the system Python as externally
-    # managed; older pips do not know the flag that allows it.
-    python3 -m pip install --quiet --user OpenEXR 2>/dev/null \
-        || python3 -m pip install --quiet --user --break-system-packages OpenEXR \
-        || python3 -m pip install --quiet OpenEXR
+    pip_install OpenEXR
+fi
+if ! python3 -c "import colour" 2>/dev/null; then
+    echo "setup: installing colour-science (Python)"
+    pip_install colour-science
 fi
 
 if ! command -v cargo >/dev/null; then

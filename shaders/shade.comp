@@ -41,6 +41,33 @@ layout(set = 0, binding = 8) uniform usamplerBuffer occupied_tiles;
 // Read once a pixel, after the lights.
 layout(set = 0, binding = 9) uniform samplerBuffer pixel_colors;
 
+// Spectral mode (docs/spectral.md): BAND_TEXELS texels of four bands each
+// per spectrum; 0 in RGB mode, where the bindings below are placeholders.
+// A light's record carries the row of its spectrum in `color.x`; the
+// geometry of a light-pixel pair is computed once and applied to every
+// band.
+layout(constant_id = 6) const uint BAND_TEXELS = 0u;
+const bool SPECTRAL = BAND_TEXELS > 0u;
+const uint TS = SPECTRAL ? BAND_TEXELS : 1u;
+// Each light's c_L per band, BAND_TEXELS texels a light.
+layout(set = 0, binding = 10) uniform samplerBuffer light_spectra;
+// The frame's spectral constants, each BAND_TEXELS texels: x̄, ȳ, z̄ (the
+// bands' weights in X, Y, Z), Smits' seven basis spectra, the background;
+// then per material k_d C_d, k_s C_s, k_a (C_a o I_a).
+layout(set = 0, binding = 11) uniform samplerBuffer spectral_data;
+layout(std430, set = 0, binding = 12) writeonly restrict buffer Spectrum { vec4 spectrum[]; };
+layout(std430, set = 0, binding = 13) restrict buffer PartialSpectrum { vec4 partial_spectrum[]; };
+
+const uint SD_CMF = 0u;
+const uint SD_SMITS = 3u;
+const uint SD_BACKGROUND = 10u;
+const uint SD_MATERIALS = 11u;
+
+// The per-band sums of the invocation's pixels: pixel j's band texel t of
+// sum(ndotl c_in) is sd[j * TS + t], of sum(spec c_in) ss[j * TS + t].
+vec4 sd[PX * TS];
+vec4 ss[PX * TS];
+
 layout(push_constant) uniform Push { ShadeConstants pc; };
 
 // Everything is read through texel buffers: lavapipe loads storage-buffer
@@ -121,6 +148,128 @@ uvec2 window(uint slot, uint n) {
     }                                                             \
     slot += N;
 
+// The spectral APPLY: the pair's weights at each pixel first, then each
+// band texel of the two lights' spectra fetched once and added to every
+// pixel's sums.
+#define APPLY_SPECTRAL(N, LIGHT, FETCH_PAIR, WEIGHTS, PLAIN)                   \
+    {                                                                          \
+        uvec2 w = window(slot, N);                                             \
+        if (w.x < w.y) {                                                       \
+            uint q = w.x;                                                      \
+            do {                                                               \
+                LIGHT a, b;                                                    \
+                FETCH_PAIR;                                                    \
+                vec4 wt[PX];                                                   \
+                [[unroll]] for (uint j = 0u; j < PX; ++j) {                    \
+                    uint c0, c1;                                               \
+                    WEIGHTS(a, s[j], PLAIN, wt[j].x, wt[j].y, c0);             \
+                    WEIGHTS(b, s[j], PLAIN, wt[j].z, wt[j].w, c1);             \
+                    if (COUNT_LIGHTS) {                                        \
+                        sums[j].count += c0 + c1;                              \
+                    }                                                          \
+                }                                                              \
+                uint ra = uint(a.color.x) * BAND_TEXELS;                       \
+                uint rb = uint(b.color.x) * BAND_TEXELS;                       \
+                [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {           \
+                    vec4 la = texelFetch(light_spectra, int(ra + t));          \
+                    vec4 lb = texelFetch(light_spectra, int(rb + t));          \
+                    [[unroll]] for (uint j = 0u; j < PX; ++j) {                \
+                        sd[j * TS + t] += wt[j].x * la + wt[j].z * lb;         \
+                        ss[j * TS + t] += wt[j].y * la + wt[j].w * lb;         \
+                    }                                                          \
+                }                                                              \
+                q += 1u;                                                       \
+            } while (q < w.y);                                                 \
+        }                                                                      \
+    }                                                                          \
+    slot += N;
+
+#define APPLY_PAIRS_SPECTRAL(N, OFFSETS, LIGHT, FETCH, WEIGHTS, PLAIN)         \
+    APPLY_SPECTRAL(N, LIGHT, uvec2 o = OFFSETS; a = FETCH(o.x); b = FETCH(o.y), WEIGHTS, PLAIN)
+
+// Linear sRGB of band sums `v` (BAND_TEXELS texels from `at` of sd or ss,
+// or a spectrum), through the CIE 1931 observer's band weights.
+const mat3 XYZ_TO_SRGB = mat3(3.2404542, -0.9692660, 0.0556434,
+                              -1.5371385, 1.8760108, -0.2040259,
+                              -0.4985314, 0.0415560, 1.0572252);
+
+// Smits' upsampling of `rgb` at band texel t: the weights of his seven
+// basis spectra (white, cyan, magenta, yellow, red, green, blue) applied
+// to their values there.
+vec4 smits(vec3 rgb, uint t) {
+    float r = rgb.r, g = rgb.g, b = rgb.b;
+    float w[7] = float[7](0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    if (r <= g && r <= b) {
+        w[0] = r;
+        if (g <= b) { w[1] = g - r; w[6] = b - g; } else { w[1] = b - r; w[5] = g - b; }
+    } else if (g <= r && g <= b) {
+        w[0] = g;
+        if (r <= b) { w[2] = r - g; w[6] = b - r; } else { w[2] = b - g; w[4] = r - b; }
+    } else {
+        w[0] = b;
+        if (r <= g) { w[3] = r - b; w[5] = g - r; } else { w[3] = g - b; w[4] = r - g; }
+    }
+    vec4 out_ = vec4(0.0);
+    [[unroll]] for (uint k = 0u; k < 7u; ++k) {
+        out_ += w[k] * texelFetch(spectral_data, int((SD_SMITS + k) * BAND_TEXELS + t));
+    }
+    return out_;
+}
+
+// Pixel i (the invocation's pixel j) of a spectral frame: its sums kept
+// for the next window, or its bands, RGB and AOVs written.
+void shade_spectral(uint i, uint j, bool covered, uint material, uint count) {
+    if ((pc.flags & FLAG_LAST_WINDOW) == 0u) {
+        partial[i] = GpuSums(vec3(0.0), count, vec3(0.0), 0u);
+        uint at = 2u * BAND_TEXELS * i;
+        [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
+            partial_spectrum[at + t] = sd[j * TS + t];
+            partial_spectrum[at + BAND_TEXELS + t] = ss[j * TS + t];
+        }
+        return;
+    }
+    if (!covered) {
+        [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
+            spectrum[i * BAND_TEXELS + t] =
+                texelFetch(spectral_data, int(SD_BACKGROUND * BAND_TEXELS + t));
+        }
+        color[i] = vec4(pc.background, 0.0);
+        if (AOVS) {
+            aovs[i] = GpuAov(vec3(0.0), 0u, vec3(0.0), 0u, vec3(0.0), 0u);
+        }
+        return;
+    }
+    uint m = SD_MATERIALS * BAND_TEXELS + 3u * BAND_TEXELS * material;
+    float kd = texelFetch(material_texels, int(3u * material + 1u)).w;
+    float ks = texelFetch(material_texels, int(3u * material + 2u)).w;
+    vec3 albedo = texelFetch(pixel_colors, int(2u * i)).xyz;
+    vec3 gloss = texelFetch(pixel_colors, int(2u * i + 1u)).xyz;
+    vec3 xyz_a = vec3(0.0), xyz_d = vec3(0.0), xyz_s = vec3(0.0);
+    [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
+        vec4 kd_diffuse = (pc.flags & FLAG_ALBEDO) != 0u
+                              ? kd * smits(albedo, t)
+                              : texelFetch(spectral_data, int(m + t));
+        vec4 ks_specular = (pc.flags & FLAG_GLOSS) != 0u
+                               ? ks * smits(gloss, t)
+                               : texelFetch(spectral_data, int(m + BAND_TEXELS + t));
+        vec4 ambient = texelFetch(spectral_data, int(m + 2u * BAND_TEXELS + t));
+        vec4 diffuse = kd_diffuse * sd[j * TS + t];
+        vec4 specular = ks_specular * ss[j * TS + t];
+        spectrum[i * BAND_TEXELS + t] = ambient + diffuse + specular;
+        vec4 cx = texelFetch(spectral_data, int((SD_CMF + 0u) * BAND_TEXELS + t));
+        vec4 cy = texelFetch(spectral_data, int((SD_CMF + 1u) * BAND_TEXELS + t));
+        vec4 cz = texelFetch(spectral_data, int((SD_CMF + 2u) * BAND_TEXELS + t));
+        xyz_a += vec3(dot(ambient, cx), dot(ambient, cy), dot(ambient, cz));
+        xyz_d += vec3(dot(diffuse, cx), dot(diffuse, cy), dot(diffuse, cz));
+        xyz_s += vec3(dot(specular, cx), dot(specular, cy), dot(specular, cz));
+    }
+    vec3 a = XYZ_TO_SRGB * xyz_a, d = XYZ_TO_SRGB * xyz_d, sp = XYZ_TO_SRGB * xyz_s;
+    color[i] = vec4(XYZ_TO_SRGB * (xyz_a + xyz_d + xyz_s), 1.0);
+    if (AOVS) {
+        aovs[i] = GpuAov(a, count, d, 0u, sp, 0u);
+    }
+}
+
 void main() {
     // Workgroups are visited interleaved: group g shades occupied tile
     // (g % INTERLEAVE) * tile_stride + g / INTERLEAVE. A CPU driver such as
@@ -159,9 +308,22 @@ void main() {
         s[j].exponent = texelFetch(material_texels, int(3u * material[j])).w;
         s[j].zero_pow = s[j].exponent == 0.0 ? 1.0 : 0.0;
         sums[j] = Sums(vec3(0.0), vec3(0.0), 0u);
+        if (SPECTRAL) {
+            [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
+                sd[j * TS + t] = vec4(0.0);
+                ss[j * TS + t] = vec4(0.0);
+            }
+        }
         if ((pc.flags & FLAG_FIRST_WINDOW) == 0u && x < pc.width && y < pc.rows) {
             GpuSums p = partial[y * pc.width + x];
             sums[j] = Sums(p.diffuse, p.specular, p.count);
+            if (SPECTRAL) {
+                uint at = 2u * BAND_TEXELS * (y * pc.width + x);
+                [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
+                    sd[j * TS + t] = partial_spectrum[at + t];
+                    ss[j * TS + t] = partial_spectrum[at + BAND_TEXELS + t];
+                }
+            }
         }
     }
 
@@ -173,33 +335,67 @@ void main() {
                          : uvec4(0u);
         // Loops a pipeline leaves out have no pairs in its frames.
         uint slot = 0u;
-        if ((LOOPS & LOOP_DIRECTIONAL) != 0u) {
-            APPLY_PAIRS(pc.directional_pairs, pc.directional_texel + 4u * q + uvec2(0u, 2u),
-                        GpuDirectional, fetch_directional, add_directional_pair)
-        }
-        if ((LOOPS & LOOP_PLAIN_POINTS) != 0u) {
-            APPLY(pc.plain_point_pairs, GpuPoint,
-                  fetch_point_pair(pc.plain_point_texel + 3u * q, a, b), add_plain_point_pair)
-        }
-        if ((LOOPS & LOOP_POINTS) != 0u) {
-            APPLY_PAIRS(pc.point_pairs, pc.point_texel + 4u * q + uvec2(0u, 2u),
-                        GpuPoint, fetch_point, add_point_pair)
-        }
-        if ((LOOPS & LOOP_PLAIN_SPOTS) != 0u) {
-            APPLY_PAIRS(pc.plain_spot_pairs, pc.plain_spot_texel + 6u * q + uvec2(0u, 3u),
-                        GpuSpot, fetch_spot, add_plain_spot_pair)
-        }
-        if ((LOOPS & LOOP_SPOTS) != 0u) {
-            APPLY_PAIRS(pc.spot_pairs, pc.spot_texel + 6u * q + uvec2(0u, 3u),
-                        GpuSpot, fetch_spot, add_spot_pair)
-        }
-        if ((LOOPS & LOOP_LISTED_POINTS) != 0u) {
-            APPLY_PAIRS(info.y, info.x + 4u * q + uvec2(0u, 2u),
-                        GpuPoint, fetch_listed_point, add_point_pair)
-        }
-        if ((LOOPS & LOOP_LISTED_SPOTS) != 0u) {
-            APPLY_PAIRS(info.z, info.x + 4u * info.y + 6u * q + uvec2(0u, 3u),
-                        GpuSpot, fetch_listed_spot, add_spot_pair)
+        if (!SPECTRAL) {
+            if ((LOOPS & LOOP_DIRECTIONAL) != 0u) {
+                APPLY_PAIRS(pc.directional_pairs, pc.directional_texel + 4u * q + uvec2(0u, 2u),
+                            GpuDirectional, fetch_directional, add_directional_pair)
+            }
+            if ((LOOPS & LOOP_PLAIN_POINTS) != 0u) {
+                APPLY(pc.plain_point_pairs, GpuPoint,
+                      fetch_point_pair(pc.plain_point_texel + 3u * q, a, b), add_plain_point_pair)
+            }
+            if ((LOOPS & LOOP_POINTS) != 0u) {
+                APPLY_PAIRS(pc.point_pairs, pc.point_texel + 4u * q + uvec2(0u, 2u),
+                            GpuPoint, fetch_point, add_point_pair)
+            }
+            if ((LOOPS & LOOP_PLAIN_SPOTS) != 0u) {
+                APPLY_PAIRS(pc.plain_spot_pairs, pc.plain_spot_texel + 6u * q + uvec2(0u, 3u),
+                            GpuSpot, fetch_spot, add_plain_spot_pair)
+            }
+            if ((LOOPS & LOOP_SPOTS) != 0u) {
+                APPLY_PAIRS(pc.spot_pairs, pc.spot_texel + 6u * q + uvec2(0u, 3u),
+                            GpuSpot, fetch_spot, add_spot_pair)
+            }
+            if ((LOOPS & LOOP_LISTED_POINTS) != 0u) {
+                APPLY_PAIRS(info.y, info.x + 4u * q + uvec2(0u, 2u),
+                            GpuPoint, fetch_listed_point, add_point_pair)
+            }
+            if ((LOOPS & LOOP_LISTED_SPOTS) != 0u) {
+                APPLY_PAIRS(info.z, info.x + 4u * info.y + 6u * q + uvec2(0u, 3u),
+                            GpuSpot, fetch_listed_spot, add_spot_pair)
+            }
+        } else {
+            if ((LOOPS & LOOP_DIRECTIONAL) != 0u) {
+                APPLY_PAIRS_SPECTRAL(pc.directional_pairs,
+                                     pc.directional_texel + 4u * q + uvec2(0u, 2u), GpuDirectional,
+                                     fetch_directional, directional_weights, true)
+            }
+            if ((LOOPS & LOOP_PLAIN_POINTS) != 0u) {
+                APPLY_SPECTRAL(pc.plain_point_pairs, GpuPoint,
+                               fetch_point_pair(pc.plain_point_texel + 3u * q, a, b),
+                               point_weights, true)
+            }
+            if ((LOOPS & LOOP_POINTS) != 0u) {
+                APPLY_PAIRS_SPECTRAL(pc.point_pairs, pc.point_texel + 4u * q + uvec2(0u, 2u),
+                                     GpuPoint, fetch_point, point_weights, false)
+            }
+            if ((LOOPS & LOOP_PLAIN_SPOTS) != 0u) {
+                APPLY_PAIRS_SPECTRAL(pc.plain_spot_pairs,
+                                     pc.plain_spot_texel + 6u * q + uvec2(0u, 3u), GpuSpot,
+                                     fetch_spot, spot_weights, true)
+            }
+            if ((LOOPS & LOOP_SPOTS) != 0u) {
+                APPLY_PAIRS_SPECTRAL(pc.spot_pairs, pc.spot_texel + 6u * q + uvec2(0u, 3u),
+                                     GpuSpot, fetch_spot, spot_weights, false)
+            }
+            if ((LOOPS & LOOP_LISTED_POINTS) != 0u) {
+                APPLY_PAIRS_SPECTRAL(info.y, info.x + 4u * q + uvec2(0u, 2u), GpuPoint,
+                                     fetch_listed_point, point_weights, false)
+            }
+            if ((LOOPS & LOOP_LISTED_SPOTS) != 0u) {
+                APPLY_PAIRS_SPECTRAL(info.z, info.x + 4u * info.y + 6u * q + uvec2(0u, 3u),
+                                     GpuSpot, fetch_listed_spot, spot_weights, false)
+            }
         }
     }
 
@@ -209,6 +405,10 @@ void main() {
             continue;
         }
         uint i = y * pc.width + x;
+        if (SPECTRAL) {
+            shade_spectral(i, j, covered[j], material[j], sums[j].count);
+            continue;
+        }
         if ((pc.flags & FLAG_LAST_WINDOW) == 0u) {
             partial[i] = GpuSums(sums[j].diffuse, sums[j].count, sums[j].specular, 0u);
         } else if (!covered[j]) {

@@ -74,6 +74,7 @@ mod output;
 mod scene;
 #[cfg(feature = "cli")]
 mod selftest;
+pub mod spectral;
 
 /// The vector types scenes are made of (`glam::DVec3`), for programs that
 /// do not depend on `glam` themselves.
@@ -88,17 +89,18 @@ pub use exr::{MAX_PIXELS, set_max_pixels};
 pub use gbuffer::GBuffer;
 pub use gpu::{
     AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, Culling, DeviceInfo, FrameStats, GpuShader,
-    MessageHook, ProgressHook, RenderOptions, Severity, choose_device, list_devices,
+    MessageHook, ProgressHook, RenderOptions, RenderProgress, Severity, choose_device,
+    list_devices,
 };
 pub use image::{
     Aovs, CompareReport, ExrImage, ExrOutput, HeaderInfo, OutputCompression, Rendered, SampleType,
-    Tolerance, Tonemap, compare_images,
+    SpectralImage, Tolerance, Tonemap, compare_images,
 };
 pub use oracle::{render as render_oracle, render_rows as render_oracle_rows};
 pub use scene::format::Preset;
 pub use scene::{
     Camera, ColorUse, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene,
-    SpecularModel,
+    SpectralMaterial, SpectralScene, SpecularModel,
 };
 
 /// The `vkshade` command line, for `src/main.rs`: not part of the library.

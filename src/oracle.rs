@@ -10,8 +10,10 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::gbuffer::GBuffer;
-use crate::image::{Aovs, Rendered};
-use crate::scene::{Camera, Falloff, Light, LightKind, Material, Scene, SpecularModel};
+use crate::image::{Aovs, Rendered, SpectralImage};
+use crate::scene::{
+    Camera, Falloff, Light, LightKind, Material, Scene, SpectralScene, SpecularModel,
+};
 
 /// One pixel's result, split as docs/model.md's AOVs.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -59,16 +61,17 @@ fn incidence(light: &Light, p: DVec3) -> Option<(DVec3, f64)> {
     }
 }
 
-/// One light's `(k_d·I_d, k_s·I_s)` at a surface point, or `None` where it
-/// adds nothing (`s·a = 0` or `ndotl ≤ 0`).
-pub fn light_contribution(
+/// The geometry of a light at a surface point, the same for every colour
+/// channel or band: `s·a`, `n·l` and the specular power, or `None` where
+/// the light adds nothing (`s·a = 0` or `ndotl ≤ 0`).
+pub fn light_geometry(
     light: &Light,
-    material: &Material,
+    exponent: f64,
     model: SpecularModel,
     p: DVec3,
     n: DVec3,
     v: DVec3,
-) -> Option<(DVec3, DVec3)> {
+) -> Option<(f64, f64, f64)> {
     let (u, dist) = incidence(light, p)?;
 
     let s = match light.kind {
@@ -106,23 +109,36 @@ pub fn light_contribution(
     if s * a <= 0.0 {
         return None;
     }
-    let c_in = light.color * s * a;
-
     let ndotl = -u.dot(n);
     if ndotl <= 0.0 {
         return None;
     }
-    let i_d = ndotl * (c_in * material.diffuse);
     let spec = match model {
         SpecularModel::Phong => {
             let r = u - 2.0 * u.dot(n) * n;
-            pow0(r.dot(v).max(0.0), material.exponent)
+            pow0(r.dot(v).max(0.0), exponent)
         }
         SpecularModel::Blinn => {
             let h = (v - u).normalize();
-            pow0(n.dot(h).max(0.0), material.exponent)
+            pow0(n.dot(h).max(0.0), exponent)
         }
     };
+    Some((s * a, ndotl, spec))
+}
+
+/// One light's `(k_d·I_d, k_s·I_s)` at a surface point, or `None` where it
+/// adds nothing (`s·a = 0` or `ndotl ≤ 0`).
+pub fn light_contribution(
+    light: &Light,
+    material: &Material,
+    model: SpecularModel,
+    p: DVec3,
+    n: DVec3,
+    v: DVec3,
+) -> Option<(DVec3, DVec3)> {
+    let (sa, ndotl, spec) = light_geometry(light, material.exponent, model, p, n, v)?;
+    let c_in = light.color * sa;
+    let i_d = ndotl * (c_in * material.diffuse);
     let i_s = spec * (c_in * material.specular);
     Some((material.kd * i_d, material.ks * i_s))
 }
@@ -179,33 +195,81 @@ pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Rendered {
     render_rows(scene, g, 0..g.height, aovs)
 }
 
+/// One covered pixel of a spectral scene, per band, split as the AOVs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SpectralShade {
+    pub ambient: Vec<f64>,
+    pub diffuse: Vec<f64>,
+    pub specular: Vec<f64>,
+    pub lightcount: u32,
+}
+
+/// Shades one covered pixel of a spectral scene: each light's geometry
+/// once, applied to every band (docs/spectral.md).
+pub fn shade_pixel_spectral(
+    scene: &Scene,
+    spectral: &SpectralScene,
+    p: DVec3,
+    n_raw: DVec3,
+    material_id: u32,
+    colors: PixelColors,
+) -> SpectralShade {
+    let bands = &spectral.bands;
+    let n = n_raw.normalize();
+    let material = &scene.materials[material_id as usize];
+    let spectra = &spectral.materials[material_id as usize];
+    // Per-pixel colours are RGB, upsampled by Smits' method.
+    let diffuse = colors.diffuse.map_or_else(
+        || spectra.diffuse.clone(),
+        |c| crate::spectral::smits(c, bands),
+    );
+    let specular = colors.specular.map_or_else(
+        || spectra.specular.clone(),
+        |c| crate::spectral::smits(c, bands),
+    );
+    let v = view_vector(&scene.camera, p);
+    let count = bands.count as usize;
+    let (mut sum_d, mut sum_s) = (vec![0.0; count], vec![0.0; count]);
+    let mut lightcount = 0;
+    for (light, c_l) in scene.lights.iter().zip(&spectral.lights) {
+        let Some((sa, ndotl, spec)) =
+            light_geometry(light, material.exponent, scene.specular_model, p, n, v)
+        else {
+            continue;
+        };
+        lightcount += 1;
+        for b in 0..count {
+            let c_in = c_l[b] * sa;
+            sum_d[b] += ndotl * c_in;
+            sum_s[b] += spec * c_in;
+        }
+    }
+    SpectralShade {
+        ambient: (0..count)
+            .map(|b| material.ka * spectral.ambient[b] * spectra.ambient[b])
+            .collect(),
+        diffuse: (0..count)
+            .map(|b| material.kd * diffuse[b] * sum_d[b])
+            .collect(),
+        specular: (0..count)
+            .map(|b| material.ks * specular[b] * sum_s[b])
+            .collect(),
+        lightcount,
+    }
+}
+
 /// Shades the rows `rows` of a G-buffer only (the image is `rows.len()`
 /// rows tall), so that a sample of a frame too large for the oracle can
 /// still be checked.
 pub fn render_rows(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> Rendered {
-    let w = g.width as usize;
     let rows = rows.start.min(g.height)..rows.end.min(g.height);
     let height = rows.len() as u32;
-    let shades: Vec<Option<PixelShade>> = (rows.start as usize..rows.end as usize)
-        .into_par_iter()
-        .flat_map_iter(|y| {
-            (0..w).map(move |x| {
-                let i = y * w + x;
-                if g.is_empty_pixel(i) {
-                    return None;
-                }
-                let p = DVec3::from(g.position[i].map(f64::from));
-                let n = DVec3::from(g.normal[i].map(f64::from));
-                Some(shade_pixel(
-                    scene,
-                    p,
-                    n,
-                    g.material[i],
-                    PixelColors::of(g, i),
-                ))
-            })
-        })
-        .collect();
+    if let Some(spectral) = &scene.spectral {
+        return render_rows_spectral(scene, spectral, g, rows, aovs);
+    }
+    let shades = shade_rows(g, rows, |p, n, material, colors| {
+        shade_pixel(scene, p, n, material, colors)
+    });
 
     let bg = scene.background.as_vec3();
     let rgba = shades
@@ -240,6 +304,100 @@ pub fn render_rows(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> 
         height,
         rgba,
         aovs,
+        spectrum: None,
+    }
+}
+
+/// `shade(p, n, material, colours)` of every covered pixel of `rows`, in
+/// parallel over rows; `None` for the empty ones.
+fn shade_rows<T: Send>(
+    g: &GBuffer,
+    rows: Range<u32>,
+    shade: impl Fn(DVec3, DVec3, u32, PixelColors) -> T + Sync,
+) -> Vec<Option<T>> {
+    let w = g.width as usize;
+    let shade = &shade;
+    (rows.start as usize..rows.end as usize)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            (0..w).map(move |x| {
+                let i = y * w + x;
+                if g.is_empty_pixel(i) {
+                    return None;
+                }
+                let p = DVec3::from(g.position[i].map(f64::from));
+                let n = DVec3::from(g.normal[i].map(f64::from));
+                Some(shade(p, n, g.material[i], PixelColors::of(g, i)))
+            })
+        })
+        .collect()
+}
+
+/// [`render_rows`] of a spectral scene: bands in f64, converted to RGB in
+/// f64.
+fn render_rows_spectral(
+    scene: &Scene,
+    spectral: &SpectralScene,
+    g: &GBuffer,
+    rows: Range<u32>,
+    aovs: bool,
+) -> Rendered {
+    let observer = crate::spectral::Observer::new(&spectral.bands);
+    let count = spectral.bands.count as usize;
+    let shades = shade_rows(g, rows.clone(), |p, n, material, colors| {
+        shade_pixel_spectral(scene, spectral, p, n, material, colors)
+    });
+    let total = |s: &SpectralShade| -> Vec<f64> {
+        (0..count)
+            .map(|b| s.ambient[b] + s.diffuse[b] + s.specular[b])
+            .collect()
+    };
+    let mut values = Vec::with_capacity(shades.len() * count);
+    let mut rgba = Vec::with_capacity(shades.len());
+    let background = observer.rgb(&spectral.background).as_vec3();
+    for s in &shades {
+        match s {
+            None => {
+                values.extend(spectral.background.iter().map(|&v| v as f32));
+                rgba.push([background.x, background.y, background.z, 0.0]);
+            }
+            Some(s) => {
+                let t = total(s);
+                values.extend(t.iter().map(|&v| v as f32));
+                let c = observer.rgb(&t).as_vec3();
+                rgba.push([c.x, c.y, c.z, 1.0]);
+            }
+        }
+    }
+    let aovs = aovs.then(|| {
+        let part = |f: fn(&SpectralShade) -> &Vec<f64>| {
+            shades
+                .iter()
+                .map(|s| {
+                    s.as_ref()
+                        .map_or([0.0; 3], |s| observer.rgb(f(s)).as_vec3().to_array())
+                })
+                .collect()
+        };
+        Aovs {
+            ambient: part(|s| &s.ambient),
+            diffuse: part(|s| &s.diffuse),
+            specular: part(|s| &s.specular),
+            lightcount: shades
+                .iter()
+                .map(|s| s.as_ref().map_or(0, |s| s.lightcount))
+                .collect(),
+        }
+    });
+    Rendered {
+        width: g.width,
+        height: rows.len() as u32,
+        rgba,
+        aovs,
+        spectrum: Some(SpectralImage {
+            bands_nm: spectral.bands.centres(),
+            values,
+        }),
     }
 }
 

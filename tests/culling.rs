@@ -279,11 +279,33 @@ fn more_lights_per_pixel_than_one_dispatch_may_loop_over() {
     // The loop budget is per group of 8 invocations: 8 pixels with one
     // pixel an invocation, 64 with eight.
     for (culling, px) in [(false, 1), (false, 8), (true, 1), (true, 8)] {
+        let told = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let hook = told.clone();
         let options = RenderOptions {
             pixels_per_invocation: Some(px),
+            band_rows: Some(8),
+            progress: Some(std::sync::Arc::new(move |p: &vkshade::RenderProgress| {
+                hook.lock().unwrap().push(*p)
+            })),
             ..opts(culling)
         };
-        let (gpu, _) = render_gpu_stats(&s, &g, &options);
+        let (gpu, stats) = render_gpu_stats(&s, &g, &options);
+        // Progress is told after every light window of every band, in
+        // order, and ends at the whole frame.
+        let told = told.lock().unwrap().clone();
+        assert_eq!(stats.bands, 2);
+        assert!(stats.light_windows >= 3, "{stats:?}");
+        assert!(told.len() >= 2 * 3, "{told:?}");
+        assert!(
+            told.windows(2).all(|w| w[0].fraction() < w[1].fraction()),
+            "{told:?}"
+        );
+        assert!(
+            told.iter()
+                .all(|p| p.bands == 2 && p.window >= 1 && p.window <= p.windows)
+        );
+        assert!(told.last().unwrap().is_done() && told.last().unwrap().fraction() == 1.0);
+        assert_eq!(told.iter().filter(|p| p.is_done()).count(), 1);
         let r = check(&gpu, &cpu, &s);
         assert!(r.matches, "culling {culling}, {px} px: {r:#?}");
         let counts = &gpu.aovs.as_ref().unwrap().lightcount;

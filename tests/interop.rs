@@ -326,3 +326,61 @@ fn openexr_reads_gbuffers_in_both_layouts() {
         g.material.iter().map(|&m| m as f32).collect::<Vec<_>>()
     );
 }
+
+/// A spectral frame (docs/spectral.md): OpenEXR reads `R,G,B,A`, one
+/// `S0.<λ>nm` channel per band named as the spectral layout says, and the
+/// `spectralLayoutVersion` attribute; `--half` stores the bands as HALF.
+#[test]
+fn openexr_reads_spectral_band_channels_and_the_layout_attribute() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Centres 400, 412.5, ... 700: commas in half of the names.
+    let spectral = SCENE.replacen(
+        "{\n",
+        "{\n  \"spectral\": { \"start_nm\": 400, \"end_nm\": 700, \"step_nm\": 12.5 },\n",
+        1,
+    );
+    std::fs::write(d.join("scene.json"), spectral).unwrap();
+    for args in [
+        &["render", "scene.json", "-o", "float.exr", "--aovs"][..],
+        &["render", "scene.json", "-o", "half.exr", "--half"][..],
+    ] {
+        let o = vkshade(d, args);
+        assert_eq!(code(&o), 0, "{:?}", text(&o));
+    }
+    let files = read_with_openexr(d, &["float.exr", "half.exr"]);
+    let float = &files["float.exr"];
+    let bands: Vec<String> = (0..25)
+        .map(|i| {
+            let nm = 400.0 + 12.5 * i as f64;
+            if nm.fract() == 0.0 {
+                format!("S0.{nm}nm")
+            } else {
+                format!("S0.{}nm", nm.to_string().replace('.', ","))
+            }
+        })
+        .collect();
+    assert!(bands.contains(&"S0.412,5nm".to_string()));
+    for b in &bands {
+        assert_eq!(float.channels[b].kind, "FLOAT", "{b}");
+    }
+    let others: Vec<&str> = float
+        .channels
+        .keys()
+        .map(String::as_str)
+        .filter(|n| !n.starts_with("S0."))
+        .collect();
+    assert_eq!(others.len(), 15, "RGBA and the AOVs: {others:?}");
+    assert_eq!(float.channels.len(), 15 + 25);
+    assert_eq!(float.text["spectralLayoutVersion"], "1.0");
+    let ours = vkshade::ExrImage::read(&d.join("float.exr")).unwrap();
+    for (name, c) in &float.channels {
+        assert_eq!(f32s(c), ours.channels[name], "{name}");
+    }
+    assert!(float.channels["S0.550nm"].values.iter().any(|&v| v > 0.01));
+
+    let half = &files["half.exr"];
+    assert_eq!(half.channels.len(), 4 + 25);
+    assert!(half.channels.values().all(|c| c.kind == "HALF"));
+    assert_eq!(half.text["spectralLayoutVersion"], "1.0");
+}

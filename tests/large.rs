@@ -26,6 +26,7 @@ fn assert_rows_match(scene: &Scene, g: &GBuffer, gpu: &[[f32; 4]], rows: std::op
         height: cpu.height,
         rgba: part,
         aovs: None,
+        spectrum: None,
     };
     let report = vkshade::compare_images(&part, &cpu, &Tolerance::for_scene(scene)).unwrap();
     assert!(report.matches, "rows {rows:?}: {report:#?}");

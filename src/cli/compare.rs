@@ -153,11 +153,18 @@ pub fn run(args: CompareArgs) -> Result<Exit> {
 /// The report as `compare` prints it.
 pub fn print_report(r: &CompareReport, out: &mut dyn Write) -> std::io::Result<()> {
     let (x, y, c) = r.max_error_at;
+    let channel = match r.max_error_band_nm {
+        Some(nm) => crate::spectral::channel_name(nm),
+        None => c.to_string(),
+    };
     writeln!(
         out,
         "size: {}x{}, covered pixels: {}",
         r.width, r.height, r.covered_pixels
     )?;
+    if r.bands_compared > 0 {
+        writeln!(out, "band channels compared: {}", r.bands_compared)?;
+    }
     writeln!(
         out,
         "tolerance: |a - b| <= {:.3e} + {:.3e}·|b|",
@@ -168,7 +175,7 @@ pub fn print_report(r: &CompareReport, out: &mut dyn Write) -> std::io::Result<(
     writeln!(out, "psnr: {:.2} dB", r.psnr_db)?;
     writeln!(
         out,
-        "max abs error: {:.6e} at pixel ({x}, {y}) channel {c}",
+        "max abs error: {:.6e} at pixel ({x}, {y}) channel {channel}",
         r.max_abs_error
     )?;
     writeln!(

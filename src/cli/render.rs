@@ -369,15 +369,17 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
 }
 
 /// Progress on stderr for a frame that takes longer than a second: a bar
-/// with the bands done, the time elapsed and an estimate of what is left
-/// on a terminal, a line at most once a second otherwise.
+/// with the bands and light windows done, the time elapsed and an
+/// estimate of what is left on a terminal, a line at most once a second
+/// otherwise.
 fn progress_display() -> crate::gpu::ProgressHook {
     use std::io::IsTerminal;
+    const STEPS: u64 = 1000;
     let started = Instant::now();
     let terminal = std::io::stderr().is_terminal();
     let state: std::sync::Mutex<(Option<indicatif::ProgressBar>, Option<Instant>)> =
         std::sync::Mutex::new((None, None));
-    Arc::new(move |done: u32, total: u32| {
+    Arc::new(move |p: &crate::gpu::RenderProgress| {
         let elapsed = started.elapsed();
         let Ok(mut state) = state.lock() else {
             return;
@@ -386,24 +388,33 @@ fn progress_display() -> crate::gpu::ProgressHook {
         if elapsed < Duration::from_secs(1) && bar.is_none() && last_line.is_none() {
             return; // a short frame shows nothing
         }
+        let windows = if p.windows > 1 {
+            format!(", light window {} of {}", p.window, p.windows)
+        } else {
+            String::new()
+        };
         if terminal {
             let bar = bar.get_or_insert_with(|| {
-                let bar = indicatif::ProgressBar::new(total as u64);
+                let bar = indicatif::ProgressBar::new(STEPS);
                 if let Ok(style) = indicatif::ProgressStyle::with_template(
-                    "{bar:40} {pos}/{len} bands  {elapsed} elapsed  ETA {eta}",
+                    "{bar:40} {msg}  {elapsed} elapsed  ETA {eta}",
                 ) {
                     bar.set_style(style);
                 }
                 bar
             });
-            bar.set_position(done as u64);
-            if done == total {
+            bar.set_message(format!("band {} of {}{windows}", p.band, p.bands));
+            bar.set_position((p.fraction() * STEPS as f64).round() as u64);
+            if p.is_done() {
                 bar.finish_and_clear();
             }
-        } else if done == total || last_line.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
-            let left = elapsed.as_secs_f64() * (total - done) as f64 / done.max(1) as f64;
+        } else if p.is_done() || last_line.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            let fraction = p.fraction().max(1e-6);
+            let left = elapsed.as_secs_f64() * (1.0 - fraction) / fraction;
             eprintln!(
-                "vkshade: band {done} of {total} shaded, {:.1} s elapsed, about {left:.1} s left",
+                "vkshade: band {} of {}{windows} shaded, {:.1} s elapsed, about {left:.1} s left",
+                p.band,
+                p.bands,
                 elapsed.as_secs_f64()
             );
             *last_line = Some(Instant::now());

@@ -11,7 +11,7 @@ use smallvec::SmallVec;
 use super::{check_size, read_error};
 use crate::error::Result;
 use crate::exr as exrfile;
-use crate::image::{Aovs, Rendered};
+use crate::image::{Aovs, Rendered, SpectralImage};
 
 /// Header attribute names.
 pub const ATTR_VERSION: &str = "vkshadeVersion";
@@ -19,6 +19,9 @@ pub const ATTR_DEVICE: &str = "vkshadeDevice";
 pub const ATTR_SCENE: &str = "vkshadeScene";
 /// `n_max` of the scene, so that `compare` can apply docs/model.md's rule.
 pub const ATTR_MAX_EXPONENT: &str = "vkshadeMaxExponent";
+/// The spectral layout's version attribute (Fichet, Pacanowski and Wilkie,
+/// JCGT 2021), on files with band channels.
+pub const ATTR_SPECTRAL_LAYOUT: &str = "spectralLayoutVersion";
 
 /// What the header of a rendered EXR records about the render.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -103,7 +106,19 @@ pub fn write_exr_with(
         list.push(AnyChannel::new(*name, color(c)));
     }
     if let Some(aovs) = &img.aovs {
-        push_aovs(&mut list, aovs, &img.rgba);
+        push_aovs(&mut list, aovs, &img.rgba, img.spectrum.is_some());
+    }
+    if let Some(spectrum) = &img.spectrum {
+        for (b, &nm) in spectrum.bands_nm.iter().enumerate() {
+            let band = spectrum.band(b);
+            let samples = if half {
+                FlatSamples::F16(band.iter().map(|&v| f16::from_f32(v)).collect())
+            } else {
+                FlatSamples::F32(band)
+            };
+            let name = crate::spectral::channel_name(nm);
+            list.push(AnyChannel::new(name.as_str(), samples));
+        }
     }
 
     let mut attributes = LayerAttributes::default();
@@ -115,6 +130,9 @@ pub fn write_exr_with(
     text(ATTR_VERSION, concat!("vkshade ", env!("CARGO_PKG_VERSION")));
     text(ATTR_DEVICE, &info.device);
     text(ATTR_SCENE, &info.scene);
+    if img.spectrum.is_some() {
+        text(ATTR_SPECTRAL_LAYOUT, "1.0");
+    }
     attributes.other.insert(
         exrfile::text(ATTR_MAX_EXPONENT),
         AttributeValue::F64(info.max_exponent),
@@ -137,7 +155,14 @@ pub fn write_exr_with(
     exrfile::write_image(path, &Image::from_layer(layer))
 }
 
-fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs, rgba: &[[f32; 4]]) {
+/// The AOV channels; `luminance.Y` is CIE Y of a spectral frame's RGB
+/// (the Y of its spectrum), Rec. 709's weights of an RGB one.
+fn push_aovs(
+    list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>,
+    aovs: &Aovs,
+    rgba: &[[f32; 4]],
+    spectral: bool,
+) {
     for (prefix, data) in [
         ("ambient", &aovs.ambient),
         ("diffuse", &aovs.diffuse),
@@ -150,7 +175,21 @@ fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs, rgb
     }
     let count = FlatSamples::F32(aovs.lightcount.iter().map(|&n| n as f32).collect());
     list.push(AnyChannel::new("lightcount.Y", count));
-    let luminance = FlatSamples::F32(crate::image::luminance(rgba));
+    let luminance = if spectral {
+        let w = crate::spectral::srgb_luminance_weights().as_vec3();
+        rgba.iter()
+            .map(|p| {
+                if p[3] > 0.0 {
+                    w.x * p[0] + w.y * p[1] + w.z * p[2]
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    } else {
+        crate::image::luminance(rgba)
+    };
+    let luminance = FlatSamples::F32(luminance);
     list.push(AnyChannel::new("luminance.Y", luminance));
 }
 
@@ -204,6 +243,32 @@ impl ExrImage {
                 .map(|i| [r[i], g[i], b[i], a.map_or(1.0, |a| a[i])])
                 .collect(),
         )
+    }
+
+    /// The band channels (`S0.<λ>nm`, docs/spectral.md), by increasing
+    /// wavelength, or `None` if the file has none.
+    pub fn spectrum(&self) -> Option<SpectralImage> {
+        let mut bands: Vec<(f64, &Vec<f32>)> = self
+            .channels
+            .iter()
+            .filter_map(|(name, v)| Some((crate::spectral::channel_wavelength(name)?, v)))
+            .collect();
+        if bands.is_empty() {
+            return None;
+        }
+        bands.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let pixels = self.width as usize * self.height as usize;
+        let n = bands.len();
+        let mut values = vec![0.0; pixels * n];
+        for (b, (_, v)) in bands.iter().enumerate() {
+            for (i, x) in v.iter().enumerate().take(pixels) {
+                values[i * n + b] = *x;
+            }
+        }
+        Some(SpectralImage {
+            bands_nm: bands.iter().map(|b| b.0).collect(),
+            values,
+        })
     }
 
     /// The header's `n_max`, if vkshade wrote it.

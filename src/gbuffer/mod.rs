@@ -150,10 +150,16 @@ impl GBuffer {
                 }
                 (g, path.display().to_string())
             }
-            GBufferSource::Procedural(p) => (
-                render_procedural(p, &scene.camera, &scene.materials),
-                scene.label.clone(),
-            ),
+            GBufferSource::Procedural(p) => {
+                let mut g = render_procedural(p, &scene.camera, &scene.materials);
+                // The preset paints in terms of the materials' RGB colours;
+                // a spectral scene's materials are spectra, which its
+                // painting would replace by their Smits upsampling.
+                if scene.spectral.is_some() {
+                    (g.albedo, g.gloss) = (None, None);
+                }
+                (g, scene.label.clone())
+            }
         };
         gbuffer.check(&label, scene.materials.len())?;
         Ok(gbuffer)

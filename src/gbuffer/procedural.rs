@@ -11,7 +11,9 @@
 //! checkerboard of half-unit squares, its dark squares at 30% of the
 //! material's diffuse colour and 15% of its specular; the first sphere has
 //! eight latitude bands alternating its material's colours with an ivory
-//! one; every other object has its material's colours.
+//! one; every other object has its material's colours. A spectral
+//! scene's G-buffer keeps none of them (`GBuffer::for_scene`): its
+//! materials are spectra, which painted RGB would replace.
 
 use glam::DVec3;
 use rayon::prelude::*;

@@ -101,6 +101,10 @@ table! {
         partial: Storage,
         occupied_tiles: Texels,
         pixel_colors: Texels,
+        light_spectra: Texels,
+        spectral_data: Texels,
+        spectrum: Storage,
+        partial_spectrum: Storage,
     }
 }
 

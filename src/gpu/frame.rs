@@ -29,9 +29,17 @@ pub(super) struct FrameBuffers {
     /// The band's per-pixel colours: two texels a pixel (diffuse, specular),
     /// or one zero texel when the G-buffer has none.
     pub colors: TexelBuffer,
+    /// Spectral frames: each light's spectrum, and the frame's spectral
+    /// constants (observer, Smits' basis, background, material spectra);
+    /// one zero texel each in RGB frames.
+    pub light_spectra: TexelBuffer,
+    pub spectral_data: TexelBuffer,
     color: StorageBuffer,
     aovs: StorageBuffer,
     partial: StorageBuffer,
+    /// Spectral frames: the band's band values and partial band sums.
+    spectrum: StorageBuffer,
+    partial_spectrum: StorageBuffer,
 }
 
 impl FrameBuffers {
@@ -49,10 +57,42 @@ impl FrameBuffers {
             tile_lights: TexelBuffer::new("the tile light lists", rgba32f, TEXEL_BYTES),
             occupied: TexelBuffer::new("the occupied tiles", vk::Format::R32_UINT, 4),
             colors: TexelBuffer::new("the per-pixel colours band", rgba32f, TEXEL_BYTES),
+            light_spectra: TexelBuffer::new("the light spectra", rgba32f, TEXEL_BYTES),
+            spectral_data: TexelBuffer::new("the spectral constants", rgba32f, TEXEL_BYTES),
             color: StorageBuffer::new("the colour band", Direction::Download),
             aovs: StorageBuffer::new("the AOV band", Direction::Download),
             partial: StorageBuffer::new("the partial sums", Direction::DeviceOnly),
+            spectrum: StorageBuffer::new("the band values", Direction::Download),
+            partial_spectrum: StorageBuffer::new("the partial band sums", Direction::DeviceOnly),
         }
+    }
+
+    /// Sizes the band-value buffers for bands of `band_pixels` with
+    /// `band_texels` texels of bands each (0: an RGB frame, placeholders),
+    /// shaded in `windows` dispatches.
+    pub fn size_spectral(
+        &mut self,
+        ctx: &Arc<Context>,
+        band_pixels: u64,
+        band_texels: u32,
+        windows: u32,
+    ) -> Result<()> {
+        let t = band_texels.max(1) as u64;
+        let pixels = if band_texels > 0 { band_pixels } else { 1 };
+        self.spectrum.ensure(ctx, pixels * t * COLOR_BYTES)?;
+        let partial = if band_texels > 0 && windows > 1 {
+            band_pixels
+        } else {
+            1
+        };
+        self.partial_spectrum
+            .ensure(ctx, partial * 2 * t * COLOR_BYTES)
+    }
+
+    /// A band's band values, `pixels × band_texels` texels.
+    pub fn spectrum(&mut self, texels: usize) -> Result<&[[f32; 4]]> {
+        let bytes = &self.spectrum.get_mut()?.host_bytes()[..texels * COLOR_BYTES as usize];
+        Ok(bytemuck::cast_slice(bytes))
     }
 
     /// Sizes the output buffers for bands of `band_pixels`; without `aovs`,
@@ -91,6 +131,10 @@ impl FrameBuffers {
             partial: Binding::storage(self.partial.get()?),
             occupied_tiles: Binding::texels(&self.occupied)?,
             pixel_colors: Binding::texels(&self.colors)?,
+            light_spectra: Binding::texels(&self.light_spectra)?,
+            spectral_data: Binding::texels(&self.spectral_data)?,
+            spectrum: Binding::storage(self.spectrum.get()?),
+            partial_spectrum: Binding::storage(self.partial_spectrum.get()?),
         })
     }
 
@@ -110,6 +154,8 @@ impl FrameBuffers {
         if frame {
             staged |= self.lights.record_copy(device, cmd);
             staged |= self.materials.record_copy(device, cmd);
+            staged |= self.light_spectra.record_copy(device, cmd);
+            staged |= self.spectral_data.record_copy(device, cmd);
         }
         if lists {
             staged |= self.tile_info.record_copy(device, cmd);
@@ -120,10 +166,19 @@ impl FrameBuffers {
 
     /// The output buffers a band's results come back through, with the
     /// bytes of `pixels` of each.
-    pub fn outputs(&self, pixels: u64, aovs: bool) -> Result<Vec<(&DeviceBuffer, u64)>> {
+    pub fn outputs(
+        &self,
+        pixels: u64,
+        aovs: bool,
+        band_texels: u32,
+    ) -> Result<Vec<(&DeviceBuffer, u64)>> {
         let mut out = vec![(self.color.get()?, pixels * COLOR_BYTES)];
         if aovs {
             out.push((self.aovs.get()?, pixels * AOV_BYTES));
+        }
+        if band_texels > 0 {
+            let bytes = pixels * band_texels as u64 * COLOR_BYTES;
+            out.push((self.spectrum.get()?, bytes));
         }
         Ok(out)
     }

@@ -33,4 +33,6 @@ pub use context::{Context, ContextOptions, device_abandoned};
 pub use instance::{MessageHook, Severity};
 pub use plan::AUTO_CULLING_MIN_LIGHTS;
 pub use roofline::{Roofline, measure as measure_roofline};
-pub use shade::{Culling, FrameStats, GpuShader, ProgressHook, RenderOptions, check_light_count};
+pub use shade::{
+    Culling, FrameStats, GpuShader, ProgressHook, RenderOptions, RenderProgress, check_light_count,
+};

@@ -29,6 +29,34 @@ pub(super) struct PipelineKey {
     pub pixels_per_invocation: u32,
     pub loops: u32,
     pub aovs: bool,
+    /// Texels of four bands per spectrum; 0 for an RGB frame.
+    pub band_texels: u32,
+}
+
+/// Texels of four bands a spectrum of `scene` takes (0: an RGB scene).
+pub(super) fn band_texels(scene: &Scene) -> u32 {
+    scene
+        .spectral
+        .as_ref()
+        .map_or(0, |s| s.bands.count.div_ceil(4))
+}
+
+/// The lights as the GPU packs them: a spectral scene's carry the index
+/// of their spectrum in place of a colour (`color.x`; exact in f32 for
+/// the light counts allowed).
+fn packed_lights(scene: &Scene) -> std::borrow::Cow<'_, [Light]> {
+    if scene.spectral.is_none() {
+        return std::borrow::Cow::Borrowed(&scene.lights);
+    }
+    scene
+        .lights
+        .iter()
+        .enumerate()
+        .map(|(k, l)| Light {
+            color: DVec3::new(k as f64, 0.0, 0.0),
+            ..*l
+        })
+        .collect()
 }
 
 /// A frame, planned.
@@ -53,7 +81,8 @@ pub(super) struct FramePlan {
 impl FramePlan {
     /// Plans `scene` over `g`, `px` pixels an invocation.
     pub fn new(scene: &Scene, g: &GBuffer, options: &RenderOptions, px: u32) -> FramePlan {
-        let groups = kind_groups(&scene.lights);
+        let packed = packed_lights(scene);
+        let groups = kind_groups(&packed);
         let lights = PackedLights::from_groups(&groups);
         let ranged = lights.ranged();
         let bounds = if ranged > 0 && options.culling != Culling::Off {
@@ -171,6 +200,7 @@ fn pipeline_key(
         pixels_per_invocation: px,
         loops,
         aovs: options.aovs,
+        band_texels: band_texels(scene),
     }
 }
 

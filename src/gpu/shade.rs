@@ -30,7 +30,7 @@ use super::shaders;
 use super::submit::Submitter;
 use super::types::{
     FLAG_ALBEDO, FLAG_FIRST_WINDOW, FLAG_GLOSS, FLAG_LAST_WINDOW, GpuAov, GpuMaterial, GpuPixel,
-    GpuSums, INTERLEAVE, ShadeConstants, TEXEL_BYTES, TILE, light_texels,
+    GpuSums, INTERLEAVE, ShadeConstants, TEXEL_BYTES, TILE, Texel, light_texels,
 };
 use crate::error::{Error, Result};
 use crate::gbuffer::GBuffer;
@@ -62,9 +62,37 @@ pub enum Culling {
     Off,
 }
 
-/// Called after each band of a frame with `(bands done, bands)`, from the
-/// thread that renders.
-pub type ProgressHook = std::sync::Arc<dyn Fn(u32, u32) + Send + Sync>;
+/// Where a frame's shading stands: told to a [`ProgressHook`] after each
+/// light window of each band (a band's light loop is cut into windows of
+/// at most 16384 light pairs, one submission each).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RenderProgress {
+    /// The band in progress, from 1.
+    pub band: u32,
+    /// The frame's bands.
+    pub bands: u32,
+    /// The light windows of this band shaded so far.
+    pub window: u32,
+    /// This band's light windows.
+    pub windows: u32,
+}
+
+impl RenderProgress {
+    /// The part of the frame shaded, from 0 to 1 (bands count alike).
+    pub fn fraction(&self) -> f64 {
+        let band = self.window as f64 / self.windows.max(1) as f64;
+        ((self.band.max(1) - 1) as f64 + band) / self.bands.max(1) as f64
+    }
+
+    /// Whether this is the frame's last report.
+    pub fn is_done(&self) -> bool {
+        self.band == self.bands && self.window == self.windows
+    }
+}
+
+/// Called with the frame's [`RenderProgress`] after each light window of
+/// each band, from the thread that renders.
+pub type ProgressHook = std::sync::Arc<dyn Fn(&RenderProgress) + Send + Sync>;
 
 /// How [`GpuShader::render`] shades a frame.
 #[derive(Clone)]
@@ -84,7 +112,8 @@ pub struct RenderOptions {
     /// Pixels one invocation shades (1, 2, 4 or 8); `None`: the device's
     /// choice ([`GpuShader::default_pixels_per_invocation`]).
     pub pixels_per_invocation: Option<u32>,
-    /// Told of each band as it completes, for a progress display.
+    /// Told of each light window of each band as it completes, for a
+    /// progress display.
     pub progress: Option<ProgressHook>,
 }
 
@@ -233,8 +262,20 @@ impl GpuShader {
         }
     }
 
-    /// Rows per band for a frame `width` wide.
+    /// Rows per band for an RGB frame `width` wide.
     pub fn band_rows(&self, width: u32, height: u32, options: &RenderOptions) -> u32 {
+        self.band_rows_for(width, height, options, 0)
+    }
+
+    /// Rows per band for a frame `width` wide whose spectra take
+    /// `band_texels` texels (0: RGB).
+    fn band_rows_for(
+        &self,
+        width: u32,
+        height: u32,
+        options: &RenderOptions,
+        band_texels: u32,
+    ) -> u32 {
         // The largest per-pixel buffers: the G-buffer and the partial sums
         // (32 bytes), and the AOVs (48) when asked for.
         let per_pixel = if options.aovs {
@@ -242,6 +283,8 @@ impl GpuShader {
         } else {
             std::mem::size_of::<GpuPixel>().max(std::mem::size_of::<GpuSums>())
         } as u64;
+        // A spectral band's partial sums: two spectra of `band_texels`.
+        let per_pixel = per_pixel.max(2 * band_texels as u64 * TEXEL_BYTES);
         let cap = self.ctx.info.max_storage_buffer_range.min(BAND_BYTES_CAP);
         let rows = (cap / (per_pixel * width as u64)).max(1) as u32;
         // A band's tiles, rounded up to whole INTERLEAVE runs, are one
@@ -258,7 +301,7 @@ impl GpuShader {
     fn pipeline(&mut self, key: PipelineKey) -> Result<&ComputePipeline> {
         if !self.pipelines.contains_key(&key) {
             let push = std::mem::size_of::<ShadeConstants>() as u32;
-            // Specialisation constants 0 to 5 of shade.comp.
+            // Specialisation constants 0 to 6 of shade.comp.
             let constants = [
                 key.specular_model,
                 key.pixels_per_invocation,
@@ -266,6 +309,7 @@ impl GpuShader {
                 TILE / key.pixels_per_invocation,
                 u32::from(key.aovs),
                 u32::from(key.aovs),
+                key.band_texels,
             ];
             let p = ComputePipeline::new::<bindings::Shade>(
                 &self.ctx,
@@ -283,15 +327,29 @@ impl GpuShader {
     /// CPU driver such as lavapipe still compiles the shader to machine
     /// code at the frame's first dispatch; see `record_warm_up`.)
     pub fn prepare(&mut self, scene: &Scene, options: &RenderOptions) -> Result<()> {
-        let px = self.pixels_per_invocation(options)?;
+        let px = self.pixels_per_invocation(options, scene)?;
         self.pipeline(FramePlan::key_for(scene, options, px))?;
         Ok(())
     }
 
-    fn pixels_per_invocation(&self, options: &RenderOptions) -> Result<u32> {
-        let px = options
-            .pixels_per_invocation
-            .unwrap_or_else(|| self.default_pixels_per_invocation());
+    /// The pixels an invocation shades: as asked, or the device's choice,
+    /// which a spectral frame lowers until `px × band texels ≤ 18`: each
+    /// pixel keeps two sums per band texel, and lavapipe's compile time
+    /// grows with their number (36 bands: 2 pixels, about 2 s to compile;
+    /// 4 pixels take 7 s for 1.4× the speed, docs/performance.md).
+    fn pixels_per_invocation(&self, options: &RenderOptions, scene: &Scene) -> Result<u32> {
+        let t = super::plan::band_texels(scene);
+        let px = options.pixels_per_invocation.unwrap_or_else(|| {
+            let px = self.default_pixels_per_invocation();
+            if t == 0 {
+                px
+            } else {
+                [8, 4, 2, 1]
+                    .into_iter()
+                    .find(|&p| p <= px && p * t <= 18)
+                    .unwrap_or(1)
+            }
+        });
         if ![1, 2, 4, 8].contains(&px) {
             return Err(Error::Internal(format!(
                 "pixels per invocation must be 1, 2, 4 or 8, not {px}"
@@ -310,11 +368,12 @@ impl GpuShader {
         // After a timeout the buffers may still be read by the device.
         self.ctx.check_not_stalled()?;
         check_inputs(scene, g)?;
-        let px = self.pixels_per_invocation(options)?;
+        let px = self.pixels_per_invocation(options, scene)?;
         let mut plan = FramePlan::new(scene, g, options, px);
         self.pipeline(plan.key)?;
         self.upload_frame(scene, &plan)?;
-        let band_rows = self.band_rows(g.width, g.height, options);
+        let band_texels = plan.key.band_texels;
+        let band_rows = self.band_rows_for(g.width, g.height, options, band_texels);
         let band_pixels = band_rows as u64 * g.width as u64;
         self.frame
             .size_outputs(&self.ctx, band_pixels, options.aovs)?;
@@ -324,24 +383,33 @@ impl GpuShader {
             height: g.height,
             rgba: vec![[0.0; 4]; g.pixel_count()],
             aovs: None,
+            spectrum: scene
+                .spectral
+                .as_ref()
+                .map(|s| crate::image::SpectralImage {
+                    bands_nm: s.bands.centres(),
+                    values: vec![0.0; g.pixel_count() * s.bands.count as usize],
+                }),
         };
         let mut aovs = options
             .aovs
             .then(|| vec![GpuAov::zeroed(); g.pixel_count()]);
         let mut stats = plan.stats;
         let mut y0 = 0;
-        let bands = g.height.div_ceil(band_rows.max(1));
-        let mut done = 0;
+        let mut progress = RenderProgress {
+            band: 0,
+            bands: g.height.div_ceil(band_rows.max(1)),
+            window: 0,
+            windows: 1,
+        };
         while y0 < g.height {
             crate::cancel::check()?;
             let rows = band_rows.min(g.height - y0);
-            let band = self.shade_band(g, &mut plan, options, y0, rows, &mut stats)?;
-            self.read_band(scene, g, &band, &mut image.rgba, aovs.as_deref_mut())?;
+            progress.band += 1;
+            let band =
+                self.shade_band(g, &mut plan, options, (y0, rows), &mut progress, &mut stats)?;
+            self.read_band(scene, g, &band, &mut image, aovs.as_deref_mut())?;
             y0 += rows;
-            done += 1;
-            if let Some(progress) = &options.progress {
-                progress(done, bands);
-            }
         }
         self.ctx.check_validation()?;
 
@@ -369,6 +437,22 @@ impl GpuShader {
             .map(|m| GpuMaterial::pack(m, scene.ambient))
             .collect();
         self.frame.materials.fill(ctx, &materials)?;
+        match &scene.spectral {
+            Some(spectral) => {
+                let t = plan.key.band_texels as usize;
+                self.frame.light_spectra.fill(
+                    ctx,
+                    &spectral_texels(spectral.lights.iter().map(|l| &l[..]), t),
+                )?;
+                self.frame
+                    .spectral_data
+                    .fill(ctx, &spectral_constants(scene, spectral, t))?;
+            }
+            None => {
+                self.frame.light_spectra.fill(ctx, &[Texel::default()])?;
+                self.frame.spectral_data.fill(ctx, &[Texel::default()])?;
+            }
+        }
         if plan.grid.is_none() {
             self.frame.no_lists(ctx)?;
         }
@@ -377,14 +461,16 @@ impl GpuShader {
 
     /// Shades rows `y0..y0 + rows`: packs the band's G-buffer, builds its
     /// lists when the frame culls, and shades its tiles with a covered
-    /// pixel in one submission.
+    /// pixel, one submission per light window (so that progress is told
+    /// and a cancel noticed between them; the partial sums stay on the
+    /// device).
     fn shade_band(
         &mut self,
         g: &GBuffer,
         plan: &mut FramePlan,
         options: &RenderOptions,
-        y0: u32,
-        rows: u32,
+        (y0, rows): (u32, u32),
+        progress: &mut RenderProgress,
         stats: &mut FrameStats,
     ) -> Result<Band> {
         let ctx = self.ctx.clone();
@@ -436,8 +522,17 @@ impl GpuShader {
         let windows = sequence.div_ceil(PAIRS_PER_DISPATCH).max(1);
         stats.light_windows = stats.light_windows.max(windows);
         self.frame.size_partial(&ctx, pixels, windows)?;
+        self.frame
+            .size_spectral(&ctx, pixels, plan.key.band_texels, windows)?;
         stats.bands += 1;
+        let tell = |progress: &mut RenderProgress, window: u32, windows: u32| {
+            (progress.window, progress.windows) = (window, windows);
+            if let Some(hook) = &options.progress {
+                hook(progress);
+            }
+        };
         if occupied.is_empty() {
+            tell(progress, 1, 1);
             return Ok(Band { y0, rows, covered });
         }
 
@@ -448,50 +543,80 @@ impl GpuShader {
         push.tile_stride = push.tile_count.div_ceil(INTERLEAVE);
         self.pipelines[&plan.key].bind(&self.frame.bindings()?)?;
         let s = &self.submit;
-        s.begin()?;
-        let first = !plan.uploaded;
-        plan.uploaded = true;
-        let lists = plan.grid.is_some() || first;
-        if self.frame.record_uploads(&ctx.device, s.cmd, first, lists) {
-            s.barrier(
-                vk::PipelineStageFlags::TRANSFER,
-                vk::AccessFlags::TRANSFER_WRITE,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::AccessFlags::SHADER_READ,
-            );
+        for w in 0..windows {
+            if w > 0 {
+                crate::cancel::check()?;
+            }
+            // `begin` orders this submission after the last one: a window
+            // reads the sums the one before wrote.
+            s.begin()?;
+            if w == 0 {
+                let first = !plan.uploaded;
+                plan.uploaded = true;
+                let lists = plan.grid.is_some() || first;
+                if self.frame.record_uploads(&ctx.device, s.cmd, first, lists) {
+                    s.barrier(
+                        vk::PipelineStageFlags::TRANSFER,
+                        vk::AccessFlags::TRANSFER_WRITE,
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_READ,
+                    );
+                }
+                self.record_warm_up(plan.key);
+            }
+            s.timestamp(0);
+            self.record_window(plan.key, push, sequence, (w, windows));
+            s.timestamp(1);
+            if w + 1 == windows {
+                let outputs = self
+                    .frame
+                    .outputs(pixels, options.aovs, plan.key.band_texels)?;
+                for (buffer, bytes) in outputs {
+                    self.record_download(buffer, bytes);
+                }
+            }
+            stats.device_time_ns +=
+                s.submit_and_wait("the shading dispatch", options.timeout, 2)?[0];
+            tell(progress, w + 1, windows);
         }
-        self.record_warm_up(plan.key);
-        s.timestamp(0);
-        self.record_shade(plan.key, push, sequence, windows);
-        s.timestamp(1);
-        for (buffer, bytes) in self.frame.outputs(pixels, options.aovs)? {
-            self.record_download(buffer, bytes);
-        }
-        stats.device_time_ns += s.submit_and_wait("the shading dispatch", options.timeout, 2)?[0];
         Ok(Band { y0, rows, covered })
     }
 
-    /// Copies a shaded band's colour (and AOVs) into the frame's, and fills
-    /// its empty tiles with the background.
+    /// Copies a shaded band's colour (and AOVs, and band values) into the
+    /// frame's, and fills its empty tiles with the background.
     fn read_band(
         &mut self,
         scene: &Scene,
         g: &GBuffer,
         band: &Band,
-        rgba: &mut [[f32; 4]],
+        image: &mut Rendered,
         aovs: Option<&mut [GpuAov]>,
     ) -> Result<()> {
         let range = band.pixels(g.width);
         let count = range.len();
-        let band_rgba = &mut rgba[range.clone()];
+        let band_rgba = &mut image.rgba[range.clone()];
         band_rgba.copy_from_slice(self.frame.color(count)?);
         let mut band_aovs = match aovs {
             Some(out) => {
-                let band = &mut out[range];
+                let band = &mut out[range.clone()];
                 band.copy_from_slice(self.frame.aovs(count)?);
                 Some(band)
             }
             None => None,
+        };
+        let mut band_values = match (&mut image.spectrum, &scene.spectral) {
+            (Some(out), Some(spectral)) => {
+                let n = spectral.bands.count as usize;
+                let t = n.div_ceil(4);
+                let texels = self.frame.spectrum(count * t)?;
+                let values = &mut out.values[range.start * n..range.end * n];
+                for (pixel, texels) in values.chunks_exact_mut(n).zip(texels.chunks_exact(t)) {
+                    let flat: &[f32] = bytemuck::cast_slice(texels);
+                    pixel.copy_from_slice(&flat[..n]);
+                }
+                Some((values, &spectral.background))
+            }
+            _ => None,
         };
         let bg = scene.background.as_vec3();
         let background = [bg.x, bg.y, bg.z, 0.0];
@@ -499,6 +624,12 @@ impl GpuShader {
             band_rgba[i] = background;
             if let Some(a) = band_aovs.as_mut() {
                 a[i] = GpuAov::zeroed();
+            }
+            if let Some((values, bg)) = band_values.as_mut() {
+                let n = bg.len();
+                for (v, b) in values[i * n..(i + 1) * n].iter_mut().zip(bg.iter()) {
+                    *v = *b as f32;
+                }
             }
         });
         Ok(())
@@ -542,40 +673,29 @@ impl GpuShader {
         Ok(flags)
     }
 
-    /// Records the shading of one band: the pixel's `sequence` of light
-    /// pairs in `windows` of at most [`PAIRS_PER_DISPATCH`], one dispatch
-    /// each.
-    fn record_shade(
+    /// Records window `w` of a band's `windows`: the dispatch that applies
+    /// light pairs `w × PAIRS_PER_DISPATCH` onwards (at most
+    /// [`PAIRS_PER_DISPATCH`]) of the pixels' `sequence`.
+    fn record_window(
         &self,
         key: PipelineKey,
         push: &mut ShadeConstants,
         sequence: u32,
-        windows: u32,
+        (w, windows): (u32, u32),
     ) {
         let pipeline = &self.pipelines[&key];
         let groups = [push.tile_stride * INTERLEAVE, 1, 1];
         let base_flags = push.flags & !(FLAG_FIRST_WINDOW | FLAG_LAST_WINDOW);
-        for w in 0..windows {
-            push.window_begin = w * PAIRS_PER_DISPATCH;
-            push.window_end = ((w + 1) * PAIRS_PER_DISPATCH).min(sequence);
-            push.flags = base_flags;
-            if w == 0 {
-                push.flags |= FLAG_FIRST_WINDOW;
-            }
-            if w + 1 == windows {
-                push.flags |= FLAG_LAST_WINDOW;
-            }
-            if w > 0 {
-                // This window reads the sums the last one wrote.
-                self.submit.barrier(
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::AccessFlags::SHADER_WRITE,
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-                );
-            }
-            pipeline.record_dispatch(self.submit.cmd, bytemuck::bytes_of(&*push), groups);
+        push.window_begin = w * PAIRS_PER_DISPATCH;
+        push.window_end = ((w + 1) * PAIRS_PER_DISPATCH).min(sequence);
+        push.flags = base_flags;
+        if w == 0 {
+            push.flags |= FLAG_FIRST_WINDOW;
         }
+        if w + 1 == windows {
+            push.flags |= FLAG_LAST_WINDOW;
+        }
+        pipeline.record_dispatch(self.submit.cmd, bytemuck::bytes_of(&*push), groups);
         push.flags = base_flags;
     }
 
@@ -608,6 +728,50 @@ impl GpuShader {
     }
 }
 
+/// Spectra as texels of four bands, `t` texels each (the last padded with
+/// zeros).
+fn spectral_texels<'a>(spectra: impl Iterator<Item = &'a [f64]>, t: usize) -> Vec<Texel> {
+    let mut out = Vec::new();
+    for s in spectra {
+        for k in 0..t {
+            let at = |b: usize| s.get(4 * k + b).map_or(0.0, |&v| v as f32);
+            out.push([at(0), at(1), at(2), at(3)]);
+        }
+    }
+    out
+}
+
+/// The spectral constants of shade.comp's `spectral_data`, `t` texels
+/// each: x̄, ȳ, z̄ band weights, Smits' seven basis spectra, the background,
+/// then per material `k_d C_d`, `k_s C_s` and `k_a (C_a o I_a)`.
+fn spectral_constants(
+    scene: &Scene,
+    spectral: &crate::scene::SpectralScene,
+    t: usize,
+) -> Vec<Texel> {
+    use crate::spectral::{Observer, smits_basis_at};
+    let bands = &spectral.bands;
+    let observer = Observer::new(bands);
+    let mut rows: Vec<Vec<f64>> = (0..3)
+        .map(|c| observer.weights.iter().map(|w| w[c]).collect())
+        .collect();
+    rows.extend((0..7).map(|b| bands.sample(|nm| smits_basis_at(b, nm))));
+    rows.push(spectral.background.clone());
+    for (m, s) in scene.materials.iter().zip(&spectral.materials) {
+        let scaled = |v: &[f64], k: f64| v.iter().map(|x| x * k).collect::<Vec<f64>>();
+        rows.push(scaled(&s.diffuse, m.kd));
+        rows.push(scaled(&s.specular, m.ks));
+        rows.push(
+            s.ambient
+                .iter()
+                .zip(&spectral.ambient)
+                .map(|(a, i)| m.ka * a * i)
+                .collect(),
+        );
+    }
+    spectral_texels(rows.iter().map(|r| &r[..]), t)
+}
+
 /// What the shader relies on, checked: at least one material, G-buffer
 /// arrays of `width × height`, finite values, and a material for every
 /// covered pixel.
@@ -618,6 +782,41 @@ fn check_inputs(scene: &Scene, g: &GBuffer) -> Result<()> {
             "materials",
             "at least one material is needed",
         ));
+    }
+    if let Some(s) = &scene.spectral {
+        let n = s.bands.count as usize;
+        let lengths = [s.ambient.len(), s.background.len()]
+            .into_iter()
+            .chain(s.lights.iter().map(Vec::len))
+            .chain(
+                s.materials
+                    .iter()
+                    .flat_map(|m| [m.diffuse.len(), m.specular.len(), m.ambient.len()]),
+            );
+        if s.lights.len() != scene.lights.len()
+            || s.materials.len() != scene.materials.len()
+            || lengths.into_iter().any(|l| l != n)
+        {
+            return Err(Error::input(
+                &scene.label,
+                "spectral",
+                format!(
+                    "the spectra must match the scene: one per light ({} for {}) and per \
+                     material ({} for {}), {n} bands each",
+                    s.lights.len(),
+                    scene.lights.len(),
+                    s.materials.len(),
+                    scene.materials.len()
+                ),
+            ));
+        }
+        if scene.lights.len() >= 1 << 24 {
+            return Err(Error::input(
+                &scene.label,
+                "lights",
+                "a spectral scene may have at most 16,777,215 lights",
+            ));
+        }
     }
     g.check("the G-buffer", scene.materials.len())
 }

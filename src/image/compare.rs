@@ -9,7 +9,7 @@
 
 use serde::Serialize;
 
-use super::{ExrImage, Rendered};
+use super::{ExrImage, Rendered, SpectralImage};
 
 /// The precision rule's parameters for one comparison: `None` takes the
 /// rule's default (`docs/model.md`).
@@ -31,10 +31,21 @@ impl Tolerance {
     /// rule's defaults, `peak` being the reference's largest finite colour
     /// value.
     pub(crate) fn bounds(&self, reference: &[[f32; 4]]) -> (f64, f64, f64) {
+        self.bounds_with_bands(reference, &[])
+    }
+
+    /// [`bounds`](Self::bounds) with a spectral reference's band values,
+    /// whose largest value counts for `peak` too (docs/spectral.md).
+    pub(crate) fn bounds_with_bands(
+        &self,
+        reference: &[[f32; 4]],
+        bands: &[f32],
+    ) -> (f64, f64, f64) {
         let peak = reference
             .iter()
             .filter(|p| p.iter().all(|v| v.is_finite()))
             .flat_map(|p| p[..3].iter().copied())
+            .chain(bands.iter().copied().filter(|v| v.is_finite()))
             .fold(0.0f64, |m, v| m.max(v.abs() as f64));
         let rtol = self.rtol.unwrap_or(1e-4 + 2e-6 * self.max_exponent);
         let atol = self.atol.unwrap_or(1e-5 * (1.0 + peak));
@@ -71,8 +82,14 @@ pub struct CompareReport {
     pub psnr_db: f64,
     /// The largest absolute error of any colour sample.
     pub max_abs_error: f64,
-    /// `(x, y, channel)` of the largest error.
+    /// `(x, y, channel)` of the largest error: `R`, `G`, `B`, or `S` for
+    /// a band channel (then `max_error_band_nm` says which).
     pub max_error_at: (u32, u32, char),
+    /// The band of the largest error, when it is in a band channel.
+    pub max_error_band_nm: Option<f64>,
+    /// Band channels compared besides `R,G,B`: those of two spectral
+    /// images with the same bands, else 0.
+    pub bands_compared: usize,
     /// Pixels the reference covers (alpha > 0).
     pub covered_pixels: usize,
     /// Pixels with a colour channel outside the tolerance, or not finite.
@@ -98,9 +115,41 @@ impl CompareReport {
 }
 
 /// Compares `test` against `reference`, both `width × height` RGBA.
+#[cfg(test)]
 pub fn compare(
     test: &[[f32; 4]],
     reference: &[[f32; 4]],
+    width: u32,
+    height: u32,
+    tol: Tolerance,
+) -> CompareReport {
+    compare_with_bands(test, reference, None, width, height, tol)
+}
+
+/// The band values two images share: both spectral with the same band
+/// centres and a full set of values, or `None`.
+pub fn shared_bands<'a>(
+    test: Option<&'a SpectralImage>,
+    reference: Option<&'a SpectralImage>,
+    pixels: usize,
+) -> Option<(&'a SpectralImage, &'a SpectralImage)> {
+    let (t, r) = (test?, reference?);
+    let n = r.band_count();
+    (n > 0
+        && t.bands_nm == r.bands_nm
+        && t.values.len() == pixels * n
+        && r.values.len() == pixels * n)
+        .then_some((t, r))
+}
+
+/// [`compare`] with the band channels of two spectral images too: a pixel
+/// fails when any of its `R,G,B` or band values is outside the tolerance,
+/// whose `atol` follows the largest of the reference's colour and band
+/// values (docs/spectral.md).
+pub fn compare_with_bands(
+    test: &[[f32; 4]],
+    reference: &[[f32; 4]],
+    bands: Option<(&SpectralImage, &SpectralImage)>,
     width: u32,
     height: u32,
     tol: Tolerance,
@@ -111,7 +160,10 @@ pub fn compare(
         "compare needs images of one size"
     );
     let finite = |p: &[f32; 4]| p.iter().all(|v| v.is_finite());
-    let (rtol, atol, peak) = tol.bounds(reference);
+    let n = bands.map_or(0, |(_, r)| r.band_count());
+    let (rtol, atol, peak) =
+        tol.bounds_with_bands(reference, bands.map_or(&[], |(_, r)| &r.values));
+    let mut max_band = None;
 
     let (mut sum, mut sum_sq, mut max_err, mut max_at) =
         (0.0f64, 0.0f64, 0.0f64, (0u32, 0u32, 'R'));
@@ -130,6 +182,7 @@ pub fn compare(
             continue;
         }
         let mut fails = false;
+        let xy = ((i % width as usize) as u32, (i / width as usize) as u32);
         for c in 0..3 {
             let (tv, rv) = (t[c] as f64, r[c] as f64);
             let e = (tv - rv).abs();
@@ -137,14 +190,32 @@ pub fn compare(
             sum_sq += e * e;
             if e > max_err {
                 max_err = e;
-                let (x, y) = ((i % width as usize) as u32, (i / width as usize) as u32);
-                max_at = (x, y, ['R', 'G', 'B'][c]);
+                max_at = (xy.0, xy.1, ['R', 'G', 'B'][c]);
+                max_band = None;
             }
             fails |= e > atol + rtol * rv.abs();
         }
+        if let Some((tb, rb)) = bands {
+            for b in 0..n {
+                let (tv, rv) = (tb.values[i * n + b] as f64, rb.values[i * n + b] as f64);
+                let e = (tv - rv).abs();
+                if !e.is_finite() {
+                    fails = true;
+                    continue;
+                }
+                sum += e;
+                sum_sq += e * e;
+                if e > max_err {
+                    max_err = e;
+                    max_at = (xy.0, xy.1, 'S');
+                    max_band = Some(rb.bands_nm[b]);
+                }
+                fails |= e > atol + rtol * rv.abs();
+            }
+        }
         failing += usize::from(fails);
     }
-    let samples = (test.len() * 3).max(1) as f64;
+    let samples = (test.len() * (3 + n)).max(1) as f64;
     let mse = sum_sq / samples;
     let allowed = match tol.fail_percent {
         Some(p) => (p / 100.0 * covered as f64).floor() as usize,
@@ -166,6 +237,8 @@ pub fn compare(
         psnr_db,
         max_abs_error: max_err,
         max_error_at: max_at,
+        max_error_band_nm: max_band,
+        bands_compared: n,
         covered_pixels: covered,
         failing_pixels: failing,
         allowed_failing_pixels: allowed,
@@ -230,8 +303,11 @@ pub fn compare_exr(
         max_exponent,
         ..tol
     };
+    let (ts, rs) = (test.spectrum(), reference.spectrum());
+    let pixels = t.len();
+    let bands = shared_bands(ts.as_ref(), rs.as_ref(), pixels);
     Ok(Comparison {
-        report: compare(&t, &r, test.width, test.height, tol),
+        report: compare_with_bands(&t, &r, bands, test.width, test.height, tol),
         test: t,
         reference: r,
     })
@@ -256,6 +332,7 @@ pub fn difference(test: &[[f32; 4]], reference: &[[f32; 4]], width: u32, height:
             })
             .collect(),
         aovs: None,
+        spectrum: None,
     }
 }
 

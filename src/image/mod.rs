@@ -14,10 +14,10 @@ pub use crate::exr::image::{
     write_exr_with,
 };
 pub use compare::{
-    CompareReport, Comparison, Incomparable, Tolerance, compare, compare_exr, difference,
-    pixel_errors,
+    CompareReport, Comparison, Incomparable, Tolerance, compare_exr, difference, pixel_errors,
 };
 pub(crate) use preview::srgb_encode;
+
 pub use preview::{Tonemap, write_preview};
 
 /// A shaded frame: straight (not premultiplied) RGBA, alpha 0 on empty
@@ -32,6 +32,31 @@ pub struct Rendered {
     pub rgba: Vec<[f32; 4]>,
     /// The separated components, when the render was asked for them.
     pub aovs: Option<Aovs>,
+    /// A spectral frame's band values (docs/spectral.md); `rgba` is their
+    /// conversion to linear sRGB.
+    pub spectrum: Option<SpectralImage>,
+}
+
+/// The band values of a spectral frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpectralImage {
+    /// The band centres, in nm.
+    pub bands_nm: Vec<f64>,
+    /// Pixel-major: pixel `i`'s band `b` is `values[i * bands + b]`.
+    pub values: Vec<f32>,
+}
+
+impl SpectralImage {
+    /// How many bands.
+    pub fn band_count(&self) -> usize {
+        self.bands_nm.len()
+    }
+
+    /// Band `b` of every pixel.
+    pub fn band(&self, b: usize) -> Vec<f32> {
+        let n = self.band_count();
+        self.values.iter().skip(b).step_by(n).copied().collect()
+    }
 }
 
 /// The separated components of a frame, per pixel (`docs/model.md`):
@@ -82,7 +107,8 @@ impl Rendered {
     }
 
     /// Reads the colour of an EXR file written by vkshade or any other
-    /// tool: `R,G,B` and `A` (1 where it has none), without AOVs.
+    /// tool: `R,G,B` and `A` (1 where it has none), and its band channels
+    /// (`S0.<λ>nm`) where it has them, without AOVs.
     pub fn read_exr(path: &Path) -> Result<Rendered> {
         let image = ExrImage::read(path)?;
         let rgba = image.rgba().ok_or_else(|| Error::Exr {
@@ -94,6 +120,7 @@ impl Rendered {
             height: image.height,
             rgba,
             aovs: None,
+            spectrum: image.spectrum(),
         })
     }
 
@@ -114,7 +141,8 @@ pub(crate) fn write_rgb_png(path: &Path, picture: &::image::RgbImage) -> Result<
 }
 
 /// Compares `test` against `reference` under the precision rule of
-/// `docs/model.md` (`tolerance` overrides its defaults). Images of
+/// `docs/model.md` (`tolerance` overrides its defaults), and their band
+/// channels too when both are spectral with the same bands. Images of
 /// different sizes are an error, not a report.
 pub fn compare_images(
     test: &Rendered,
@@ -146,9 +174,15 @@ pub fn compare_images(
             ),
         ));
     }
-    Ok(compare(
+    let bands = compare::shared_bands(
+        test.spectrum.as_ref(),
+        reference.spectrum.as_ref(),
+        test.rgba.len(),
+    );
+    Ok(compare::compare_with_bands(
         &test.rgba,
         &reference.rgba,
+        bands,
         test.width,
         test.height,
         *tolerance,

@@ -11,8 +11,19 @@ use super::{Camera, GBufferSource, LightKind, Scene};
 
 /// The inverse of validation (`validate.rs`), with every light explicit and every default
 /// written out.
+/// A spectral scene's colours are written as per-band arrays.
 pub(super) fn to_file(s: &Scene) -> SceneFile {
     let arr = |v: DVec3| v.to_array();
+    let spectral = s.spectral.as_ref();
+    // The colour `rgb`, or in a spectral scene its spectrum as per-band
+    // values (`pick` finds it in the scene's spectra).
+    let colour =
+        |rgb: DVec3, pick: &dyn Fn(&super::SpectralScene) -> Option<Vec<f64>>| match spectral
+            .and_then(pick)
+        {
+            Some(v) => format::ColorFile::Values(v),
+            None => format::ColorFile::from(arr(rgb)),
+        };
     let camera = match s.camera {
         Camera::Perspective { position } => format::CameraFile {
             position: Some(arr(position)),
@@ -26,27 +37,34 @@ pub(super) fn to_file(s: &Scene) -> SceneFile {
     let materials = s
         .materials
         .iter()
-        .map(|m| MaterialFile {
-            diffuse: Some(arr(m.diffuse)),
-            specular: Some(arr(m.specular)),
-            exponent: Some(m.exponent),
-            ka: Some(m.ka),
-            kd: Some(m.kd),
-            ks: Some(m.ks),
-            ambient: Some(arr(m.ambient)),
+        .enumerate()
+        .map(|(i, m)| {
+            let of = |f: fn(&super::SpectralMaterial) -> &Vec<f64>| {
+                move |sp: &super::SpectralScene| sp.materials.get(i).map(|m| f(m).clone())
+            };
+            MaterialFile {
+                diffuse: Some(colour(m.diffuse, &of(|m| &m.diffuse))),
+                specular: Some(colour(m.specular, &of(|m| &m.specular))),
+                exponent: Some(m.exponent),
+                ka: Some(m.ka),
+                kd: Some(m.kd),
+                ks: Some(m.ks),
+                ambient: Some(colour(m.ambient, &of(|m| &m.ambient))),
+            }
         })
         .collect();
     let lights = s
         .lights
         .iter()
-        .map(|l| {
+        .enumerate()
+        .map(|(i, l)| {
             let mut out = LightFile {
                 kind: LightType::Point,
                 position: None,
                 direction: None,
                 cone_angle: None,
                 exponent: None,
-                color: Some(arr(l.color)),
+                color: Some(colour(l.color, &|sp| sp.lights.get(i).cloned())),
                 luminance: None,
                 chroma: None,
                 intensity: Some(1.0),
@@ -106,9 +124,14 @@ pub(super) fn to_file(s: &Scene) -> SceneFile {
         },
     };
     SceneFile {
+        spectral: spectral.map(|sp| format::SpectralFile {
+            start_nm: sp.bands.start_nm,
+            end_nm: sp.bands.end_nm(),
+            step_nm: sp.bands.step_nm,
+        }),
         camera,
-        ambient: Some(arr(s.ambient)),
-        background: Some(arr(s.background)),
+        ambient: Some(colour(s.ambient, &|sp| Some(sp.ambient.clone()))),
+        background: Some(colour(s.background, &|sp| Some(sp.background.clone()))),
         specular_model: Some(s.specular_model),
         materials,
         lights,

@@ -11,14 +11,69 @@ use serde::{Deserialize, Serialize};
 pub type Rgb = [f64; 3];
 pub type Vec3 = [f64; 3];
 
+/// A colour as written: three numbers in an RGB scene; in a spectral one
+/// also per-band values, a table, a blackbody or a CIE illuminant
+/// (docs/spectral.md).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(
+    untagged,
+    expecting = "a colour: an array of numbers, or {\"samples\": [[nm, value], …]}, \
+                 {\"blackbody_k\": T} or {\"illuminant\": \"D65\" | \"A\" | \"E\"}"
+)]
+pub enum ColorFile {
+    /// `[r, g, b]`, or one value per band.
+    Values(Vec<f64>),
+    /// A table at increasing wavelengths.
+    Samples(SamplesFile),
+    /// Planck's law.
+    Blackbody(BlackbodyFile),
+    /// A CIE standard illuminant.
+    Illuminant(IlluminantFile),
+}
+
+impl From<Rgb> for ColorFile {
+    fn from(rgb: Rgb) -> ColorFile {
+        ColorFile::Values(rgb.to_vec())
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplesFile {
+    pub samples: Vec<[f64; 2]>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlackbodyFile {
+    pub blackbody_k: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IlluminantFile {
+    pub illuminant: String,
+}
+
+/// The bands of a spectral scene (docs/spectral.md).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpectralFile {
+    pub start_nm: f64,
+    pub end_nm: f64,
+    pub step_nm: f64,
+}
+
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spectral: Option<SpectralFile>,
     pub camera: CameraFile,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ambient: Option<Rgb>,
+    pub ambient: Option<ColorFile>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub background: Option<Rgb>,
+    pub background: Option<ColorFile>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub specular_model: Option<SpecularModel>,
     pub materials: Vec<MaterialFile>,
@@ -52,9 +107,9 @@ pub enum SpecularModel {
 #[serde(deny_unknown_fields)]
 pub struct MaterialFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub diffuse: Option<Rgb>,
+    pub diffuse: Option<ColorFile>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub specular: Option<Rgb>,
+    pub specular: Option<ColorFile>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exponent: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -64,7 +119,7 @@ pub struct MaterialFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ks: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ambient: Option<Rgb>,
+    pub ambient: Option<ColorFile>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
@@ -100,7 +155,7 @@ pub struct LightFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exponent: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub color: Option<Rgb>,
+    pub color: Option<ColorFile>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub luminance: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]

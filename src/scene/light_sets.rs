@@ -140,6 +140,22 @@ pub fn generate(set: &LightSetFile) -> Vec<Light> {
 
 /// The lights of one (already checked) set, one at a time.
 pub(super) fn lights_of(set: &LightSetFile) -> impl Iterator<Item = Light> + '_ {
+    drawn(set).map(|d| d.light)
+}
+
+/// A light of a set with the draws a spectral scene colours it by.
+pub(super) struct Drawn {
+    pub light: Light,
+    /// Its luminance `Y`.
+    pub luminance: f64,
+    /// Its blackbody temperature, uniform in [2500, 9000) K: mapped from
+    /// the chroma's red weight, so that a spectral scene's set has the same
+    /// lights in the same places as an RGB one.
+    pub temperature_k: f64,
+}
+
+/// The lights of one (already checked) set with their draws.
+pub(super) fn drawn(set: &LightSetFile) -> impl Iterator<Item = Drawn> + '_ {
     let mut rng = Draw(Pcg32::new(set.seed, STREAM));
     let (min, max) = (DVec3::from(set.bounds.min), DVec3::from(set.bounds.max));
     let falloff = set.falloff.unwrap_or(Falloff::None);
@@ -181,11 +197,15 @@ pub(super) fn lights_of(set: &LightSetFile) -> impl Iterator<Item = Light> + '_ 
                 }
             }
         };
-        Light {
-            kind,
-            color,
-            range,
-            falloff,
+        Drawn {
+            light: Light {
+                kind,
+                color,
+                range,
+                falloff,
+            },
+            luminance,
+            temperature_k: 2500.0 + 6500.0 * (chroma.x - 0.05) / 0.95,
         }
     })
 }

@@ -46,6 +46,40 @@ pub struct Scene {
     /// The file it came from (or a label such as `<demo>`), for messages and
     /// the EXR header.
     pub label: String,
+    /// The bands and band spectra of a spectral scene (docs/spectral.md);
+    /// `None` in an RGB one. In a spectral scene the RGB colours above are
+    /// the linear sRGB of these spectra (lights), or what was written
+    /// (materials, given as RGB), for information only: shading reads the
+    /// spectra.
+    pub spectral: Option<SpectralScene>,
+}
+
+/// A spectral scene's bands and every colour of it as a band spectrum.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpectralScene {
+    /// The bands.
+    pub bands: crate::spectral::Bands,
+    /// The ambient light `I_a` per band.
+    pub ambient: Vec<f64>,
+    /// The background per band.
+    pub background: Vec<f64>,
+    /// Each material's colours per band, in the order of
+    /// [`Scene::materials`].
+    pub materials: Vec<SpectralMaterial>,
+    /// Each light's `c_L` per band (luminance and intensity applied), in
+    /// the order of [`Scene::lights`].
+    pub lights: Vec<Vec<f64>>,
+}
+
+/// A material's colours as band spectra.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpectralMaterial {
+    /// `C_d` per band.
+    pub diffuse: Vec<f64>,
+    /// `C_s` per band.
+    pub specular: Vec<f64>,
+    /// `C_a` per band.
+    pub ambient: Vec<f64>,
 }
 
 /// The camera, which fixes the view vector `v` at every pixel.

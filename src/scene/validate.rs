@@ -6,11 +6,15 @@ use std::path::Path;
 use glam::DVec3;
 
 use super::format::{
-    Falloff, GBufferFile, LightFile, LightType, MaterialFile, ProceduralFile, SceneFile,
+    ColorFile, Falloff, GBufferFile, LightFile, LightType, MaterialFile, ProceduralFile, SceneFile,
     SpecularModel,
 };
-use super::{Camera, GBufferSource, Light, LightKind, Material, Procedural, Scene, light_sets};
+use super::{
+    Camera, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpectralMaterial,
+    SpectralScene, light_sets,
+};
 use crate::error::{Error, Result};
+use crate::spectral::{self, Bands, Illuminant, Observer};
 
 /// The largest procedural G-buffer side, as for any frame (docs/cli.md).
 pub const MAX_SIDE: u32 = 16384;
@@ -100,8 +104,141 @@ impl Checker<'_> {
     }
 }
 
+/// How a scene's colours are read: as RGB, or as spectra at its bands.
+struct Palette<'a> {
+    c: &'a Checker<'a>,
+    spectral: Option<(Bands, Observer)>,
+}
+
+/// A colour read: its RGB, and its spectrum in a spectral scene.
+struct Colour {
+    rgb: DVec3,
+    spectrum: Option<Vec<f64>>,
+}
+
+impl Palette<'_> {
+    /// The colour at `place`, or `default` (a grey: a flat spectrum in a
+    /// spectral scene, not Smits' upsampling of it) when it is not given.
+    fn colour(&self, place: &str, v: Option<&ColorFile>, default: DVec3) -> Result<Colour> {
+        let c = self.c;
+        let Some((bands, observer)) = &self.spectral else {
+            return match v {
+                None => Ok(Colour {
+                    rgb: default,
+                    spectrum: None,
+                }),
+                Some(ColorFile::Values(v)) if v.len() == 3 => Ok(Colour {
+                    rgb: c.color(place, [v[0], v[1], v[2]])?,
+                    spectrum: None,
+                }),
+                Some(ColorFile::Values(v)) => Err(c.err(
+                    place,
+                    format!(
+                        "expected an RGB colour [r, g, b], got {} numbers (per-band values need \
+                         the scene's `spectral` bands)",
+                        v.len()
+                    ),
+                )),
+                Some(_) => Err(c.err(
+                    place,
+                    "a spectrum needs the scene's `spectral` bands (docs/spectral.md); \
+                     an RGB scene takes [r, g, b]",
+                )),
+            };
+        };
+        let n = bands.count as usize;
+        let spectrum = match v {
+            None => bands.flat(default.x),
+            Some(ColorFile::Values(v)) if v.len() == n => {
+                for (i, x) in v.iter().enumerate() {
+                    let at = format!("{place}[{i}]");
+                    c.finite(&at, *x)?;
+                    if *x < 0.0 {
+                        return Err(c.err(at, format!("spectra must not be negative, got {x}")));
+                    }
+                }
+                v.clone()
+            }
+            Some(ColorFile::Values(v)) if v.len() == 3 => {
+                spectral::smits(c.color(place, [v[0], v[1], v[2]])?, bands)
+            }
+            Some(ColorFile::Values(v)) => {
+                return Err(c.err(
+                    place,
+                    format!(
+                        "expected {n} values (one per band of `spectral`) or 3 (RGB, upsampled \
+                         by Smits' method), got {}",
+                        v.len()
+                    ),
+                ));
+            }
+            Some(ColorFile::Samples(t)) => {
+                let at = format!("{place}.samples");
+                if t.samples.is_empty() {
+                    return Err(c.err(at, "a table needs at least one [nm, value] sample"));
+                }
+                for (i, [nm, x]) in t.samples.iter().enumerate() {
+                    c.finite(&format!("{at}[{i}][0]"), *nm)?;
+                    c.finite(&format!("{at}[{i}][1]"), *x)?;
+                    if *x < 0.0 {
+                        return Err(c.err(
+                            format!("{at}[{i}][1]"),
+                            format!("spectra must not be negative, got {x}"),
+                        ));
+                    }
+                    if i > 0 && *nm <= t.samples[i - 1][0] {
+                        return Err(c.err(
+                            format!("{at}[{i}][0]"),
+                            format!(
+                                "wavelengths must increase, got {nm} after {}",
+                                t.samples[i - 1][0]
+                            ),
+                        ));
+                    }
+                }
+                spectral::from_samples(&t.samples, bands)
+            }
+            Some(ColorFile::Blackbody(b)) => {
+                let at = format!("{place}.blackbody_k");
+                let t = c.finite(&at, b.blackbody_k)?;
+                if t < 100.0 {
+                    return Err(c.err(at, format!("expected a temperature ≥ 100 K, got {t}")));
+                }
+                spectral::blackbody(bands, t)
+            }
+            Some(ColorFile::Illuminant(i)) => {
+                let Some(illuminant) = Illuminant::from_name(&i.illuminant) else {
+                    return Err(c.err(
+                        format!("{place}.illuminant"),
+                        format!(
+                            "unknown illuminant {:?}: expected \"D65\", \"A\" or \"E\"",
+                            i.illuminant
+                        ),
+                    ));
+                };
+                illuminant.spectrum(bands)
+            }
+        };
+        Ok(Colour {
+            rgb: observer.rgb(&spectrum),
+            spectrum: Some(spectrum),
+        })
+    }
+}
+
 pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result<Scene> {
     let c = Checker { label };
+    let spectral = file
+        .spectral
+        .map(|s| {
+            Bands::new(s.start_nm, s.end_nm, s.step_nm)
+                .map_err(|e| c.err(format!("spectral.{}", e.field), e.message))
+        })
+        .transpose()?;
+    let palette = Palette {
+        c: &c,
+        spectral: spectral.map(|b| (b, Observer::new(&b))),
+    };
 
     let camera = match (file.camera.position, file.camera.direction) {
         (Some(p), None) => Camera::Perspective {
@@ -124,25 +261,29 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
         }
     };
 
-    let ambient = c.color("ambient", file.ambient.unwrap_or([0.0; 3]))?;
-    let background = c.color("background", file.background.unwrap_or([0.0; 3]))?;
+    let ambient = palette.colour("ambient", file.ambient.as_ref(), DVec3::ZERO)?;
+    let background = palette.colour("background", file.background.as_ref(), DVec3::ZERO)?;
 
     if file.materials.is_empty() {
         return Err(c.err("materials", "at least one material is needed"));
     }
-    let materials = file
+    let (materials, material_spectra): (Vec<_>, Vec<_>) = file
         .materials
         .iter()
         .enumerate()
-        .map(|(i, m)| material(&c, &format!("materials[{i}]"), m))
-        .collect::<Result<Vec<_>>>()?;
+        .map(|(i, m)| material(&palette, &format!("materials[{i}]"), m))
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
 
-    let mut lights = file
+    let (mut lights, mut light_spectra): (Vec<_>, Vec<_>) = file
         .lights
         .iter()
         .enumerate()
-        .map(|(i, l)| light(&c, &format!("lights[{i}]"), l))
-        .collect::<Result<Vec<_>>>()?;
+        .map(|(i, l)| light(&palette, &format!("lights[{i}]"), l))
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
     for (i, set) in file.light_sets.iter().enumerate() {
         let place = format!("light_sets[{i}]");
         light_sets::check(&|p, m| c.err(p, m), &place, set)?;
@@ -150,8 +291,31 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
     let generated: u64 = file.light_sets.iter().map(|s| s.count).sum();
     lights.reserve(generated as usize);
     for set in &file.light_sets {
-        lights.extend(light_sets::lights_of(set));
+        match &palette.spectral {
+            None => lights.extend(light_sets::lights_of(set)),
+            Some((bands, observer)) => {
+                // A blackbody per light, at the luminance drawn.
+                for d in light_sets::drawn(set) {
+                    let s = spectral::blackbody(bands, d.temperature_k);
+                    let k = d.luminance / observer.luminance(&s).max(f64::MIN_POSITIVE);
+                    let s: Vec<f64> = s.iter().map(|v| v * k).collect();
+                    lights.push(Light {
+                        color: observer.rgb(&s),
+                        ..d.light
+                    });
+                    light_spectra.push(Some(s));
+                }
+            }
+        }
     }
+    let spectral = spectral.map(|bands| SpectralScene {
+        bands,
+        ambient: ambient.spectrum.clone().unwrap_or_default(),
+        background: background.spectrum.clone().unwrap_or_default(),
+        materials: material_spectra.into_iter().flatten().collect(),
+        lights: light_spectra.into_iter().flatten().collect(),
+    });
+    let (ambient, background) = (ambient.rgb, background.rgb);
 
     let gbuffer = gbuffer(&c, &file.gbuffer, base_dir, &camera)?;
 
@@ -164,29 +328,48 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
         lights,
         gbuffer,
         label: label.to_string(),
+        spectral,
     })
 }
 
-fn material(c: &Checker, at: &str, m: &MaterialFile) -> Result<Material> {
+fn material(
+    palette: &Palette,
+    at: &str,
+    m: &MaterialFile,
+) -> Result<(Material, Option<SpectralMaterial>)> {
+    let c = palette.c;
     let d = Material::default();
     let get = |name: &str, v: Option<f64>, default: f64| -> Result<f64> {
         v.map_or(Ok(default), |x| c.non_negative(&format!("{at}.{name}"), x))
     };
-    let rgb = |name: &str, v: Option<[f64; 3]>, default: DVec3| -> Result<DVec3> {
-        v.map_or(Ok(default), |x| c.color(&format!("{at}.{name}"), x))
+    let colour = |name: &str, v: &Option<ColorFile>, default: DVec3| -> Result<Colour> {
+        palette.colour(&format!("{at}.{name}"), v.as_ref(), default)
     };
-    Ok(Material {
-        diffuse: rgb("diffuse", m.diffuse, d.diffuse)?,
-        specular: rgb("specular", m.specular, d.specular)?,
+    let diffuse = colour("diffuse", &m.diffuse, d.diffuse)?;
+    let specular = colour("specular", &m.specular, d.specular)?;
+    let ambient = colour("ambient", &m.ambient, d.ambient)?;
+    let material = Material {
+        diffuse: diffuse.rgb,
+        specular: specular.rgb,
         exponent: get("exponent", m.exponent, d.exponent)?,
         ka: get("ka", m.ka, d.ka)?,
         kd: get("kd", m.kd, d.kd)?,
         ks: get("ks", m.ks, d.ks)?,
-        ambient: rgb("ambient", m.ambient, d.ambient)?,
-    })
+        ambient: ambient.rgb,
+    };
+    let spectra = match (diffuse.spectrum, specular.spectrum, ambient.spectrum) {
+        (Some(diffuse), Some(specular), Some(ambient)) => Some(SpectralMaterial {
+            diffuse,
+            specular,
+            ambient,
+        }),
+        _ => None,
+    };
+    Ok((material, spectra))
 }
 
-fn light(c: &Checker, at: &str, l: &LightFile) -> Result<Light> {
+fn light(palette: &Palette, at: &str, l: &LightFile) -> Result<(Light, Option<Vec<f64>>)> {
+    let c = palette.c;
     let f = |name: &str| format!("{at}.{name}");
     let kind_name = match l.kind {
         LightType::Point => "point",
@@ -227,8 +410,53 @@ fn light(c: &Checker, at: &str, l: &LightFile) -> Result<Light> {
         }
     };
 
-    let base = match (l.color, l.luminance, l.chroma) {
-        (Some(rgb), None, None) => c.color(&f("color"), rgb)?,
+    let intensity = c.non_negative(&f("intensity"), l.intensity.unwrap_or(1.0))?;
+    let range = l.range.map(|r| c.range(&f("range"), r)).transpose()?;
+    let falloff = l.falloff.unwrap_or(Falloff::None);
+    if let Some((_, observer)) = &palette.spectral {
+        if l.chroma.is_some() {
+            return Err(c.err(
+                f("chroma"),
+                "a spectral scene takes a `color` spectrum (with `luminance` to scale it), \
+                 not `chroma`",
+            ));
+        }
+        let Some(color) = &l.color else {
+            return Err(c.err(
+                at,
+                "a light of a spectral scene needs a `color` (a spectrum, or RGB), \
+                 optionally with `luminance`",
+            ));
+        };
+        let mut s = palette
+            .colour(&f("color"), Some(color), DVec3::ZERO)?
+            .spectrum
+            .unwrap_or_default();
+        let mut k = intensity;
+        if let Some(y) = l.luminance {
+            let y = c.non_negative(&f("luminance"), y)?;
+            let own = observer.luminance(&s);
+            if own <= 0.0 {
+                return Err(c.err(
+                    f("color"),
+                    "has no luminance (CIE Y = 0) in the scene's bands, so `luminance` cannot \
+                     scale it",
+                ));
+            }
+            k *= y / own;
+        }
+        s.iter_mut().for_each(|v| *v *= k);
+        let light = Light {
+            kind,
+            color: observer.rgb(&s),
+            range,
+            falloff,
+        };
+        return Ok((light, Some(s)));
+    }
+
+    let base = match (&l.color, l.luminance, l.chroma) {
+        (Some(color), None, None) => palette.colour(&f("color"), Some(color), DVec3::ZERO)?.rgb,
         (None, Some(y), chroma) => {
             let y = c.non_negative(&f("luminance"), y)?;
             let chroma = c.color(&f("chroma"), chroma.unwrap_or([1.0; 3]))?;
@@ -255,15 +483,15 @@ fn light(c: &Checker, at: &str, l: &LightFile) -> Result<Light> {
             return Err(c.err(at, "a light needs `color` or `luminance` (with `chroma`)"));
         }
     };
-    let intensity = c.non_negative(&f("intensity"), l.intensity.unwrap_or(1.0))?;
-    let range = l.range.map(|r| c.range(&f("range"), r)).transpose()?;
-
-    Ok(Light {
-        kind,
-        color: base * intensity,
-        range,
-        falloff: l.falloff.unwrap_or(Falloff::None),
-    })
+    Ok((
+        Light {
+            kind,
+            color: base * intensity,
+            range,
+            falloff,
+        },
+        None,
+    ))
 }
 
 fn gbuffer(

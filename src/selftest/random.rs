@@ -134,6 +134,7 @@ pub fn random_case(seed: u64) -> Case {
             center: DVec3::new(0.0, 0.6, 0.0),
         }),
         label: format!("<selftest random-{seed}>"),
+        spectral: None,
     };
     let scene = scene
         .validated()

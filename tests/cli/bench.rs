@@ -17,6 +17,13 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
     let cases = report["cases"].as_array().unwrap();
     // ranged culled, ranged unculled, unranged: for 1 and 16 lights.
     assert_eq!(cases.len(), 6, "{report:#}");
+    // Progress on stderr (not a terminal here): a line as each case
+    // starts, counting the cases of the run.
+    let started: Vec<&str> = err.lines().filter(|l| l.contains(" of 6: ")).collect();
+    assert_eq!(started.len(), 6, "{err}");
+    assert!(started[0].starts_with("vkshade: case 1 of 6: 1 Point lights 64x36 ranged culled"));
+    assert!(started[5].starts_with("vkshade: case 6 of 6: 16 Point lights 64x36"));
+    assert!(!out.contains(" of 6: "), "progress goes to stderr: {out}");
     for c in cases {
         assert!(c["device_ms"].as_f64().unwrap() > 0.0);
         assert!(c["cpu_ms"].as_f64().unwrap() > 0.0);
@@ -175,4 +182,38 @@ fn bench_runs_the_users_scene_and_scales_its_light_sets() {
     let o = run(d, "bench --scene missing.json --runs 1");
     assert_eq!(code(&o), 1);
     assert!(text(&o).1.contains("missing.json"), "{:?}", text(&o));
+}
+
+/// On a terminal (a pseudo-terminal through util-linux's `script`), the
+/// bench draws a bar with the cases done of all instead of lines.
+#[test]
+fn bench_draws_a_bar_of_cases_on_a_terminal() {
+    if std::process::Command::new("script")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        eprintln!("skipped: no `script` command");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let line = format!(
+        "{} bench --lights 1,4 --ranged no --resolution 32x18 --runs 1 --warmup 0 --no-cpu",
+        env!("CARGO_BIN_EXE_vkshade")
+    );
+    let o = std::process::Command::new("script")
+        .args(["-qec", &line, "/dev/null"])
+        .current_dir(dir.path())
+        .env("VKSHADE_VALIDATION", "1")
+        .output()
+        .expect("run script");
+    let (tty, _) = text(&o);
+    assert_eq!(code(&o), 0, "{tty}");
+    assert!(tty.contains("/2 cases"), "a bar: {tty}");
+    assert!(
+        !tty.contains("vkshade: case "),
+        "no lines on a terminal: {tty}"
+    );
+    // The table's rows still come out whole.
+    assert_eq!(tty.matches("   32x18 point").count(), 2, "{tty}");
 }

@@ -29,6 +29,7 @@ fn flat(w: u32, h: u32, v: f32) -> Rendered {
         height: h,
         rgba: vec![[v, v * 0.5, v * 0.25, 1.0]; (w * h) as usize],
         aovs: None,
+        spectrum: None,
     }
 }
 

@@ -266,8 +266,8 @@ fn render_check_compares_like_compare_and_keeps_the_output() {
 }
 
 /// A frame that takes seconds reports its bands on stderr (plain lines,
-/// stderr being a pipe here), and nothing with `--json`; a short one
-/// nothing at all.
+/// stderr being a pipe here, a bar on a terminal), and nothing with
+/// `--json`; a short one nothing at all.
 #[test]
 fn a_long_render_shows_progress_on_stderr_and_json_stays_clean() {
     if !super::common::slow_enough_for("a_long_render_shows_progress") {
@@ -316,4 +316,36 @@ fn a_long_render_shows_progress_on_stderr_and_json_stays_clean() {
     write_scene(d, "small.json", SCENE);
     let o = run(d, "render small.json -o small.exr");
     assert!(!text(&o).1.contains("shaded,"), "{:?}", text(&o));
+
+    // On a pseudo-terminal (util-linux's `script`) the same frame draws a
+    // bar, with the band, the time elapsed and an estimate, and no lines.
+    if std::process::Command::new("script")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        eprintln!("skipped the terminal half: no `script` command");
+        return;
+    }
+    let line = format!(
+        "{} render big.json -o tty.exr --culling off --band-rows 100",
+        env!("CARGO_BIN_EXE_vkshade")
+    );
+    let o = std::process::Command::new("script")
+        .args(["-qec", &line, "/dev/null"])
+        .current_dir(d)
+        .env("VKSHADE_VALIDATION", "1")
+        .output()
+        .expect("run script");
+    let (tty, _) = text(&o);
+    assert_eq!(code(&o), 0, "{tty}");
+    assert!(
+        tty.contains(" of 20") && tty.contains("elapsed  ETA"),
+        "a bar: {tty}"
+    );
+    assert!(
+        !tty.contains("shaded,"),
+        "no plain lines on a terminal: {tty}"
+    );
+    assert!(d.join("tty.exr").exists());
 }

@@ -154,6 +154,7 @@ pub fn scene_with(lights: Vec<Light>, camera: Camera, w: u32, h: u32) -> Scene {
             center: DVec3::new(0.0, 0.6, 0.0),
         }),
         label: "<test>".into(),
+        spectral: None,
     }
 }
 
@@ -300,6 +301,7 @@ pub fn difference(a: &Rendered, b: &Rendered) -> Rendered {
     Rendered {
         rgba,
         aovs: None,
+        spectrum: None,
         ..a.clone()
     }
 }

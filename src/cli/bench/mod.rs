@@ -71,6 +71,12 @@ pub struct BenchArgs {
     /// cases do lights × pixels).
     #[arg(long, default_value_t = 3e9)]
     pub budget: f64,
+    /// Also shade each case in spectral mode with this many bands (1 to
+    /// 64, evenly from 380 to 730 nm, every colour upsampled from its RGB
+    /// by Smits' method), comma-separated, and print each one's device
+    /// time as a ratio to the RGB case's.
+    #[arg(long, value_delimiter = ',', value_name = "BANDS")]
+    pub spectral: Vec<u32>,
     /// Do not time the CPU oracle (by default it runs on every case of at
     /// most --cpu-budget light evaluations).
     #[arg(long)]
@@ -132,6 +138,11 @@ pub struct CaseResult {
     pub case: BenchCase,
     pub culled: bool,
     pub pixels_per_invocation: u32,
+    /// Bands of a spectral case; 0 for RGB.
+    pub bands: u32,
+    /// A spectral case's device time over the same case's in RGB.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cost_vs_rgb: Option<f64>,
     pub runs: usize,
     /// The median of the timed runs' device times.
     pub device_ms: f64,
@@ -186,15 +197,20 @@ fn cpu_model() -> String {
 }
 
 /// What identifies a case across reports: its scene and how it was shaded.
-fn case_key(scene: Option<&str>, case: &BenchCase, culled: bool, px: u32) -> String {
+fn case_key(scene: Option<&str>, case: &BenchCase, culled: bool, px: u32, bands: u32) -> String {
     format!(
-        "{}{} {:?} {}x{} ranged={} culled={culled} px={px}",
+        "{}{} {:?} {}x{} ranged={} culled={culled} px={px}{}",
         scene.map(|s| format!("{s}: ")).unwrap_or_default(),
         case.lights,
         case.kind,
         case.width,
         case.height,
-        case.ranged
+        case.ranged,
+        if bands > 0 {
+            format!(" bands={bands}")
+        } else {
+            String::new()
+        }
     )
 }
 
@@ -232,7 +248,13 @@ fn read_baseline(path: &Path) -> Result<std::collections::HashMap<String, Baseli
         // Reports from before 0.2.0 have no spread: take none.
         let spread_ms = number("device_spread_ms").unwrap_or(0.0);
         out.insert(
-            case_key(c["scene"].as_str(), &case, culled, px as u32),
+            case_key(
+                c["scene"].as_str(),
+                &case,
+                culled,
+                px as u32,
+                c["bands"].as_u64().unwrap_or(0) as u32,
+            ),
             Baseline {
                 device_ms,
                 spread_ms,
@@ -253,6 +275,7 @@ fn print_baseline_summary(old: &std::collections::HashMap<String, Baseline>, cas
             &r.case,
             r.culled,
             r.pixels_per_invocation,
+            r.bands,
         );
         if let Some(b) = old.get(&key) {
             if (r.device_ms - b.device_ms).abs() <= r.device_spread_ms + b.spread_ms {
@@ -294,6 +317,244 @@ fn against(r: &CaseResult, old: &Baseline) -> String {
     )
 }
 
+/// What every case of a run shares.
+struct Bench<'a> {
+    args: &'a BenchArgs,
+    shader: &'a mut GpuShader,
+    roofline: Option<&'a Roofline>,
+    baseline: Option<&'a std::collections::HashMap<String, Baseline>>,
+}
+
+impl Bench<'_> {
+    /// Times one case, prints its row (and its ratio to the baseline, its
+    /// share of the rooflines), and returns it, or why it was skipped.
+    fn case(
+        &mut self,
+        scenario: &Scenario,
+        spectral: Option<&crate::scene::Scene>,
+        (culled, px): (bool, Option<u32>),
+        progress: &mut BenchProgress,
+    ) -> Result<std::result::Result<CaseResult, String>> {
+        let args = self.args;
+        let Scenario {
+            case,
+            scene,
+            g,
+            label,
+        } = scenario;
+        let scene = spectral.unwrap_or(scene);
+        let bands = scene.spectral.as_ref().map_or(0, |s| s.bands.count);
+        let (lights, width, height) = (case.lights, case.width, case.height);
+        let covered = (0..g.pixel_count())
+            .filter(|&i| !g.is_empty_pixel(i))
+            .count() as f64;
+        let estimate = if culled {
+            200.0 * covered
+        } else {
+            lights as f64 * covered
+        };
+        if estimate > args.budget {
+            return Ok(Err(format!(
+                "{}: about {estimate:.1e} evaluations, over --budget",
+                describe(case, culled, bands)
+            )));
+        }
+        let options = RenderOptions {
+            culling: if culled {
+                crate::gpu::Culling::On
+            } else {
+                crate::gpu::Culling::Off
+            },
+            pixels_per_invocation: px,
+            ..RenderOptions::default()
+        };
+        let (mut device_t, mut cull_t, mut wall_t) = (Vec::new(), Vec::new(), Vec::new());
+        let mut stats = Default::default();
+        for run in 0..args.warmup + args.runs {
+            progress.run(run, args.warmup, args.runs);
+            let started = Instant::now();
+            let (_, s) = self.shader.render(scene, g, &options)?;
+            if run >= args.warmup {
+                device_t.push(s.device_time_ns as f64 / 1e6);
+                cull_t.push(s.cull_time_ns as f64 / 1e6);
+                wall_t.push(started.elapsed().as_secs_f64() * 1e3);
+            }
+            stats = s;
+        }
+        let cpu_budget = args.cpu_budget / (1 + bands) as f64;
+        let cpu_ms = (!args.no_cpu && lights as f64 * covered <= cpu_budget).then(|| {
+            progress.message("the CPU oracle");
+            let started = Instant::now();
+            let _ = crate::oracle::render(scene, g, false);
+            started.elapsed().as_secs_f64() * 1e3
+        });
+        let device_min_ms = device_t.iter().copied().fold(f64::INFINITY, f64::min);
+        let device_spread_ms = device_t.iter().copied().fold(0.0, f64::max) - device_min_ms;
+        let device_ms = median(device_t);
+        let seconds = device_ms / 1e3;
+        let r = CaseResult {
+            scene: label.clone(),
+            case: *case,
+            culled,
+            pixels_per_invocation: stats.pixels_per_invocation,
+            bands,
+            cost_vs_rgb: None,
+            runs: args.runs,
+            device_ms,
+            device_min_ms,
+            device_spread_ms,
+            cull_ms: median(cull_t),
+            wall_ms: median(wall_t),
+            evaluations: stats.light_evaluations,
+            effective_evaluations: stats.effective_evaluations,
+            evaluations_per_s: stats.light_evaluations as f64 / seconds,
+            effective_evaluations_per_s: stats.effective_evaluations as f64 / seconds,
+            cpu_ms,
+            kernel_gflops: stats.light_evaluations as f64 * flops_per_evaluation(case)
+                / seconds
+                / 1e9,
+            kernel_gbytes_per_s: covered * BYTES_PER_PIXEL / seconds / 1e9,
+        };
+        let mut lines = vec![format!(
+            "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11.2} {:>9.2} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10} {:>5}",
+            lights,
+            format!("{width}x{height}"),
+            format!("{:?}", case.kind).to_lowercase(),
+            if case.ranged { "yes" } else { "no" },
+            if culled { "yes" } else { "no" },
+            r.pixels_per_invocation,
+            r.device_ms,
+            r.cull_ms,
+            r.wall_ms,
+            r.evaluations,
+            r.evaluations_per_s / 1e9,
+            r.effective_evaluations_per_s / 1e9,
+            r.cpu_ms.map_or("-".to_string(), |c| format!("{c:.1}")),
+            if bands > 0 {
+                bands.to_string()
+            } else {
+                "-".to_string()
+            },
+        )];
+        let key = case_key(
+            r.scene.as_deref(),
+            &r.case,
+            r.culled,
+            r.pixels_per_invocation,
+            r.bands,
+        );
+        if let Some(old) = self.baseline.and_then(|b| b.get(&key)) {
+            lines.push(format!("{:>8} {}", "", against(&r, old)));
+        }
+        if let Some(roof) = self.roofline {
+            lines.push(format!(
+                "{:>8} kernel: {:.1} GFLOP/s ({:.1}% of FMA peak), {:.2} GB/s ({:.2}% of storage bandwidth)",
+                "",
+                r.kernel_gflops,
+                100.0 * r.kernel_gflops / roof.fma_gflops,
+                r.kernel_gbytes_per_s,
+                100.0 * r.kernel_gbytes_per_s / roof.storage_gbytes_per_s
+            ));
+        }
+        progress.println(&lines.join("\n"));
+        Ok(Ok(r))
+    }
+}
+
+/// A case in words, for progress and skips.
+fn describe(case: &BenchCase, culled: bool, bands: u32) -> String {
+    format!(
+        "{} {:?} lights {}x{}{}{}{}",
+        case.lights,
+        case.kind,
+        case.width,
+        case.height,
+        if case.ranged { " ranged" } else { "" },
+        if culled { " culled" } else { "" },
+        if bands > 0 {
+            format!(", {bands} bands")
+        } else {
+            String::new()
+        }
+    )
+}
+
+/// The bench's progress on stderr: on a terminal, a bar under the table
+/// with the cases done of all, the case running and its run; otherwise a
+/// line as each case starts.
+struct BenchProgress {
+    bar: Option<indicatif::ProgressBar>,
+    done: usize,
+    total: usize,
+    case: String,
+}
+
+impl BenchProgress {
+    fn new(total: usize) -> BenchProgress {
+        use std::io::IsTerminal;
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = indicatif::ProgressBar::new(total as u64);
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{bar:20} {pos}/{len} cases  {elapsed}  {wide_msg}",
+            ) {
+                bar.set_style(style);
+            }
+            bar.enable_steady_tick(std::time::Duration::from_millis(250));
+            bar
+        });
+        BenchProgress {
+            bar,
+            done: 0,
+            total,
+            case: String::new(),
+        }
+    }
+
+    /// A case begins (the one before it, if any, is done).
+    fn start(&mut self, case: &str) {
+        if !self.case.is_empty() {
+            self.done += 1;
+        }
+        self.case = case.to_string();
+        match &self.bar {
+            Some(bar) => {
+                bar.set_position(self.done as u64);
+                bar.set_message(case.to_string());
+            }
+            None => eprintln!("vkshade: case {} of {}: {case}", self.done + 1, self.total),
+        }
+    }
+
+    /// Run `run` of a case begins (the first `warmup` are not timed).
+    fn run(&self, run: usize, warmup: usize, runs: usize) {
+        if run < warmup {
+            self.message(&format!("warm-up {} of {warmup}", run + 1));
+        } else {
+            self.message(&format!("run {} of {runs}", run - warmup + 1));
+        }
+    }
+
+    fn message(&self, what: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_message(format!("{}: {what}", self.case));
+        }
+    }
+
+    /// Prints to stdout without tearing the bar.
+    fn println(&self, text: &str) {
+        match &self.bar {
+            Some(bar) => bar.suspend(|| println!("{text}")),
+            None => println!("{text}"),
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
 /// One case's scene and G-buffer, built when its turn comes.
 struct Scenario {
     case: BenchCase,
@@ -303,7 +564,13 @@ struct Scenario {
     label: Option<String>,
 }
 
-type Build = Box<dyn Fn() -> Result<Scenario>>;
+/// A scene to bench, made when its turn comes.
+struct Build {
+    /// Whether its lights have ranges (known before it is made, for the
+    /// count of cases).
+    ranged: bool,
+    make: Box<dyn Fn() -> Result<Scenario>>,
+}
 
 /// The light counts of the built-in sweeps by default.
 const DEFAULT_LIGHTS: [u32; 11] = [1, 4, 16, 64, 256, 1024, 4096, 16384, 65536, 262144, 1048576];
@@ -327,15 +594,18 @@ fn builtin_builders(args: &BenchArgs) -> Result<Vec<Build>> {
                         kind,
                         ranged: ranged == YesNo::Yes,
                     };
-                    out.push(Box::new(move || {
-                        let (scene, g) = case.build()?;
-                        Ok(Scenario {
-                            case,
-                            scene,
-                            g,
-                            label: None,
-                        })
-                    }));
+                    out.push(Build {
+                        ranged: case.ranged,
+                        make: Box::new(move || {
+                            let (scene, g) = case.build()?;
+                            Ok(Scenario {
+                                case,
+                                scene,
+                                g,
+                                label: None,
+                            })
+                        }),
+                    });
                 }
             }
         }
@@ -364,6 +634,8 @@ fn scene_builders(path: &Path, lights: Option<Vec<u32>>) -> Result<Vec<Build>> {
         Some(v) => v.into_iter().map(Some).collect(),
     };
     let file = std::sync::Arc::new(file);
+    let ranged = first.lights.iter().any(|l| l.reach().is_some())
+        || file.light_sets.iter().any(|s| s.range.is_some());
     Ok(counts
         .into_iter()
         .map(|n| {
@@ -374,7 +646,7 @@ fn scene_builders(path: &Path, lights: Option<Vec<u32>>) -> Result<Vec<Build>> {
                 label.clone(),
                 base.clone(),
             );
-            Box::new(move || {
+            let make = Box::new(move || {
                 let scene = match n {
                     None => first.clone(),
                     Some(n) => {
@@ -404,7 +676,8 @@ fn scene_builders(path: &Path, lights: Option<Vec<u32>>) -> Result<Vec<Build>> {
                     g: (*g).clone(),
                     label: Some(label.clone()),
                 })
-            }) as Build
+            });
+            Build { ranged, make }
         })
         .collect())
 }
@@ -477,7 +750,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
     };
 
     println!(
-        "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11} {:>9} {:>10} {:>13} {:>10} {:>10} {:>10}",
+        "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11} {:>9} {:>10} {:>13} {:>10} {:>10} {:>10} {:>5}",
         "lights",
         "size",
         "kind",
@@ -490,162 +763,92 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
         "evaluations",
         "Geval/s",
         "eff Geval/s",
-        "cpu ms"
+        "cpu ms",
+        "bands"
     );
-    let mut cases = Vec::new();
-    let mut skipped = Vec::new();
     let builders = match &args.scene {
         Some(path) => scene_builders(path, args.lights.clone())?,
         None => builtin_builders(&args)?,
     };
+    let pxs: Vec<Option<u32>> = if args.pixels_per_invocation.is_empty() {
+        vec![None]
+    } else {
+        args.pixels_per_invocation
+            .iter()
+            .map(|&p| Some(p))
+            .collect()
+    };
+    // The (culling, pixels per invocation) variants a scene is run with:
+    // culling on is left out for lights without a range when culling off
+    // runs too (nothing to cull: the same case).
+    let variants = |ranged: bool| -> Vec<(bool, Option<u32>)> {
+        args.culling
+            .iter()
+            .filter(|&&c| ranged || c == OnOff::Off || !args.culling.contains(&OnOff::Off))
+            .flat_map(|&c| pxs.iter().map(move |&p| (c == OnOff::On && ranged, p)))
+            .collect()
+    };
+    let spectral_bands = args
+        .spectral
+        .iter()
+        .map(|&n| {
+            crate::spectral::Bands::evenly(n)
+                .map_err(|e| anyhow::anyhow!("--spectral {n}: {}", e.message))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let per_variant = 1 + spectral_bands.len();
+    let total = builders
+        .iter()
+        .map(|b| variants(b.ranged).len() * per_variant)
+        .sum();
+    let mut progress = BenchProgress::new(total);
+    let mut cases = Vec::new();
+    let mut skipped = Vec::new();
+    let mut bench = Bench {
+        args: &args,
+        shader: &mut shader,
+        roofline: roofline.as_ref(),
+        baseline: baseline.as_ref(),
+    };
     for build in builders {
-        {
-            {
-                {
-                    let Scenario {
-                        case,
-                        scene,
-                        g,
-                        label,
-                    } = build()?;
-                    let (lights, kind, width, height) =
-                        (case.lights, case.kind, case.width, case.height);
-                    let covered = (0..g.pixel_count())
-                        .filter(|&i| !g.is_empty_pixel(i))
-                        .count() as f64;
-                    let pxs: Vec<Option<u32>> = if args.pixels_per_invocation.is_empty() {
-                        vec![None]
-                    } else {
-                        args.pixels_per_invocation
-                            .iter()
-                            .map(|&p| Some(p))
-                            .collect()
-                    };
-                    for (&culling, px) in args
-                        .culling
-                        .iter()
-                        .flat_map(|c| pxs.iter().map(move |p| (c, *p)))
-                    {
-                        let culled = culling == OnOff::On && case.ranged;
-                        if culling == OnOff::On
-                            && !case.ranged
-                            && args.culling.contains(&OnOff::Off)
-                        {
-                            continue; // nothing to cull: the same as the unculled case
-                        }
-                        let estimate = if culled {
-                            200.0 * covered
-                        } else {
-                            lights as f64 * covered
-                        };
-                        if estimate > args.budget {
-                            let why = format!(
-                                "{lights} {kind:?} lights {width}x{height}{}{}: about {estimate:.1e} evaluations, over --budget",
-                                if case.ranged { " ranged" } else { "" },
-                                if culled { " culled" } else { "" }
-                            );
-                            println!("skipped: {why}");
-                            skipped.push(why);
-                            continue;
-                        }
-                        let options = RenderOptions {
-                            culling: if culled {
-                                crate::gpu::Culling::On
-                            } else {
-                                crate::gpu::Culling::Off
-                            },
-                            pixels_per_invocation: px,
-                            ..RenderOptions::default()
-                        };
-                        let (mut device_t, mut cull_t, mut wall_t) =
-                            (Vec::new(), Vec::new(), Vec::new());
-                        let mut stats = Default::default();
-                        for run in 0..args.warmup + args.runs {
-                            let started = Instant::now();
-                            let (_, s) = shader.render(&scene, &g, &options)?;
-                            if run >= args.warmup {
-                                device_t.push(s.device_time_ns as f64 / 1e6);
-                                cull_t.push(s.cull_time_ns as f64 / 1e6);
-                                wall_t.push(started.elapsed().as_secs_f64() * 1e3);
-                            }
-                            stats = s;
-                        }
-                        let cpu_ms = (!args.no_cpu && lights as f64 * covered <= args.cpu_budget)
-                            .then(|| {
-                                let started = Instant::now();
-                                let _ = crate::oracle::render(&scene, &g, false);
-                                started.elapsed().as_secs_f64() * 1e3
-                            });
-                        let device_min_ms = device_t.iter().copied().fold(f64::INFINITY, f64::min);
-                        let device_spread_ms =
-                            device_t.iter().copied().fold(0.0, f64::max) - device_min_ms;
-                        let device_ms = median(device_t);
-                        let seconds = device_ms / 1e3;
-                        let r = CaseResult {
-                            scene: label.clone(),
-                            case,
-                            culled,
-                            pixels_per_invocation: stats.pixels_per_invocation,
-                            runs: args.runs,
-                            device_ms,
-                            device_min_ms,
-                            device_spread_ms,
-                            cull_ms: median(cull_t),
-                            wall_ms: median(wall_t),
-                            evaluations: stats.light_evaluations,
-                            effective_evaluations: stats.effective_evaluations,
-                            evaluations_per_s: stats.light_evaluations as f64 / seconds,
-                            effective_evaluations_per_s: stats.effective_evaluations as f64
-                                / seconds,
-                            cpu_ms,
-                            kernel_gflops: stats.light_evaluations as f64
-                                * flops_per_evaluation(&case)
-                                / seconds
-                                / 1e9,
-                            kernel_gbytes_per_s: covered * BYTES_PER_PIXEL / seconds / 1e9,
-                        };
-                        println!(
-                            "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11.2} {:>9.2} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10}",
-                            lights,
-                            format!("{width}x{height}"),
-                            format!("{kind:?}").to_lowercase(),
-                            if case.ranged { "yes" } else { "no" },
-                            if culled { "yes" } else { "no" },
-                            r.pixels_per_invocation,
-                            r.device_ms,
-                            r.cull_ms,
-                            r.wall_ms,
-                            r.evaluations,
-                            r.evaluations_per_s / 1e9,
-                            r.effective_evaluations_per_s / 1e9,
-                            r.cpu_ms.map_or("-".to_string(), |c| format!("{c:.1}")),
-                        );
-                        if let Some(old) = baseline.as_ref().and_then(|b| {
-                            b.get(&case_key(
-                                r.scene.as_deref(),
-                                &r.case,
-                                r.culled,
-                                r.pixels_per_invocation,
-                            ))
-                        }) {
-                            println!("{:>8} {}", "", against(&r, old));
-                        }
-                        if let Some(roof) = &roofline {
-                            println!(
-                                "{:>8} kernel: {:.1} GFLOP/s ({:.1}% of FMA peak), {:.2} GB/s ({:.2}% of storage bandwidth)",
-                                "",
-                                r.kernel_gflops,
-                                100.0 * r.kernel_gflops / roof.fma_gflops,
-                                r.kernel_gbytes_per_s,
-                                100.0 * r.kernel_gbytes_per_s / roof.storage_gbytes_per_s
-                            );
+        let scenario = (build.make)()?;
+        if !spectral_bands.is_empty() && scenario.scene.spectral.is_some() {
+            bail!("--spectral shades an RGB scene per band, and the scene is spectral already");
+        }
+        let spectral: Vec<crate::scene::Scene> = spectral_bands
+            .iter()
+            .map(|&b| crate::spectral::upsampled(&scenario.scene, b))
+            .collect();
+        for variant in variants(scenario.case.ranged) {
+            let mut rgb_ms = None;
+            for scene in std::iter::once(None).chain(spectral.iter().map(Some)) {
+                let bands = scene
+                    .and_then(|s| s.spectral.as_ref())
+                    .map_or(0, |s| s.bands.count);
+                progress.start(&describe(&scenario.case, variant.0, bands));
+                match bench.case(&scenario, scene, variant, &mut progress)? {
+                    Ok(mut r) => {
+                        if bands == 0 {
+                            rgb_ms = Some(r.device_ms);
+                        } else if let Some(rgb) = rgb_ms {
+                            let ratio = r.device_ms / rgb;
+                            r.cost_vs_rgb = Some(ratio);
+                            progress.println(&format!(
+                                "{:>8} spectral, {bands} bands: {ratio:.2}x the RGB case's device time",
+                                ""
+                            ));
                         }
                         cases.push(r);
+                    }
+                    Err(why) => {
+                        progress.println(&format!("skipped: {why}"));
+                        skipped.push(why);
                     }
                 }
             }
         }
     }
+    progress.finish();
     ctx.check_validation()?;
     if let Some(old) = &baseline {
         print_baseline_summary(old, &cases);
