@@ -566,6 +566,44 @@ fn compare_checks_band_channels_and_the_cli_renders_spectral_exrs() {
     assert_eq!(code(&o), 0, "{out}");
     assert!(out.contains("band channels compared: 36"), "{out}");
 
+    // luminance.Y is the CIE Y of each pixel's bands.
+    let gpu = vkshade::ExrImage::read(&d.join("gpu.exr")).unwrap();
+    let bands = gpu.spectrum().unwrap();
+    let observer = Observer::new(&Bands::new(380.0, 730.0, 10.0).unwrap());
+    let mut covered = 0;
+    for (i, y) in gpu.channels["luminance.Y"].iter().enumerate() {
+        if gpu.channels["A"][i] == 0.0 {
+            assert_eq!(*y, 0.0);
+            continue;
+        }
+        covered += 1;
+        let values: Vec<f64> = bands.values[i * 36..(i + 1) * 36]
+            .iter()
+            .map(|&v| v as f64)
+            .collect();
+        let want = observer.luminance(&values);
+        assert!(
+            (*y as f64 - want).abs() <= 1e-4 * (1.0 + want),
+            "pixel {i}: {y} against {want}"
+        );
+    }
+    assert!(covered > 100);
+
+    // A batch of spectral frames writes the same bands.
+    std::fs::write(
+        d.join("frames.json"),
+        r#"[{"scene": "s.json", "output": "b/one.exr"}, {"scene": "s.json", "output": "b/two.exr"}]"#,
+    )
+    .unwrap();
+    let o = run(d, "batch frames.json");
+    assert_eq!(code(&o), 0, "{:?}", text(&o));
+    for f in ["b/one.exr", "b/two.exr"] {
+        let o = run(d, &format!("compare {f} cpu.exr"));
+        let (out, _) = text(&o);
+        assert_eq!(code(&o), 0, "{f}: {out}");
+        assert!(out.contains("band channels compared: 36"), "{out}");
+    }
+
     // One band of the covered pixels moved by 1%: RGB barely, the band
     // channel past the tolerance.
     let mut img = vkshade::ExrImage::read(&d.join("cpu.exr")).unwrap();

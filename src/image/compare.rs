@@ -30,17 +30,9 @@ impl Tolerance {
     /// `(rtol, atol, peak)` against `reference`: the given values or the
     /// rule's defaults, `peak` being the reference's largest finite colour
     /// value.
-    pub(crate) fn bounds(&self, reference: &[[f32; 4]]) -> (f64, f64, f64) {
-        self.bounds_with_bands(reference, &[])
-    }
-
-    /// [`bounds`](Self::bounds) with a spectral reference's band values,
-    /// whose largest value counts for `peak` too (docs/spectral.md).
-    pub(crate) fn bounds_with_bands(
-        &self,
-        reference: &[[f32; 4]],
-        bands: &[f32],
-    ) -> (f64, f64, f64) {
+    /// A spectral reference's band values (`bands`, empty for RGB) count
+    /// for `peak` too (docs/spectral.md).
+    pub(crate) fn bounds(&self, reference: &[[f32; 4]], bands: &[f32]) -> (f64, f64, f64) {
         let peak = reference
             .iter()
             .filter(|p| p.iter().all(|v| v.is_finite()))
@@ -161,8 +153,7 @@ pub fn compare_with_bands(
     );
     let finite = |p: &[f32; 4]| p.iter().all(|v| v.is_finite());
     let n = bands.map_or(0, |(_, r)| r.band_count());
-    let (rtol, atol, peak) =
-        tol.bounds_with_bands(reference, bands.map_or(&[], |(_, r)| &r.values));
+    let (rtol, atol, peak) = tol.bounds(reference, bands.map_or(&[][..], |(_, r)| &r.values[..]));
     let mut max_band = None;
 
     let (mut sum, mut sum_sq, mut max_err, mut max_at) =

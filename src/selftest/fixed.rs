@@ -30,6 +30,8 @@ struct Spec {
     lights: Vec<String>,
     sets: Vec<String>,
     size: (u32, u32),
+    /// The `spectral` block of a spectral case (docs/spectral.md).
+    spectral: Option<&'static str>,
 }
 
 impl Spec {
@@ -41,6 +43,7 @@ impl Spec {
             lights: lights.iter().map(|l| l.to_string()).collect(),
             sets: Vec::new(),
             size: (W, H),
+            spectral: None,
         }
     }
 
@@ -61,8 +64,11 @@ impl Spec {
             ])
             .map(|(n, d)| format!(r#"{{"diffuse": {d}, "exponent": {n}, "ks": 0.6}}"#))
             .collect();
+        let spectral = self
+            .spectral
+            .map_or(String::new(), |b| format!(r#""spectral": {b}, "#));
         let json = format!(
-            r#"{{"camera": {}, "ambient": [0.02, 0.02, 0.025], "background": [0.05, 0.05, 0.06],
+            r#"{{{spectral}"camera": {}, "ambient": [0.02, 0.02, 0.025], "background": [0.05, 0.05, 0.06],
                 "specular_model": "{}", "materials": [{}], "lights": [{}], "light_sets": [{}],
                 "gbuffer": {{"procedural": {{"preset": "demo", "width": {}, "height": {},
                              "view_height": 7}}}}}}"#,
@@ -327,6 +333,44 @@ pub fn fixed_suite() -> Vec<Case> {
     }
     let many = b.add("many-mixed", "2,489 lights of every kind, with AOVs", many);
     many.aovs = true;
+
+    // Spectral mode: every form of spectrum, culled blackbody sets, and
+    // the most bands past one light window.
+    let mut spectral = Spec::new(&[POINT, PARALLEL, SPOT]);
+    spectral.spectral = Some(r#"{"start_nm": 380, "end_nm": 730, "step_nm": 10}"#);
+    spectral.lights.extend([
+        r#"{"type": "spot", "position": [-1.5, 4, 1.5], "direction": [0.3, -1, -0.2], "cone_angle": 70,
+            "color": {"illuminant": "D65"}, "luminance": 2}"#
+            .to_string(),
+        r#"{"type": "point", "position": [2, 1.5, 1], "color": {"blackbody_k": 2700}, "luminance": 1.5,
+            "falloff": "inverse_square", "range": 6}"#
+            .to_string(),
+        r#"{"type": "point", "position": [-2, 1.2, 2], "color": {"samples": [[575, 0], [589, 1], [600, 0]]},
+            "luminance": 1}"#
+            .to_string(),
+    ]);
+    spectral
+        .sets
+        .push(set("point", 300, 15, r#", "range": [0.5, 1.5]"#));
+    let sp = b.add(
+        "spectral-36",
+        "36 bands: illuminants, a blackbody, a table, RGB upsampled, culled blackbody sets, AOVs",
+        spectral,
+    );
+    (sp.aovs, sp.culling) = (true, Culling::On);
+    sp.expects.culled = Some(true);
+    let mut wide = Spec::new(&[]);
+    wide.spectral = Some(r#"{"start_nm": 380, "end_nm": 695, "step_nm": 5}"#);
+    wide.sets
+        .push(dim_set("point", 40_000, 16, 0.0005, 0.003, ""));
+    wide.size = (24, 16);
+    let wide = b.add(
+        "spectral-64-windows",
+        "64 bands, the most allowed, over 40,000 lights in several dispatches",
+        wide,
+    );
+    wide.culling = Culling::Off;
+    wide.expects.light_windows = 2;
     b.0
 }
 

@@ -260,7 +260,13 @@ struct Judge {
 
 impl Judge {
     fn new(case: &Case, reference: &Rendered) -> Judge {
-        let (rtol, atol, _) = Tolerance::for_scene(&case.scene).bounds(&reference.rgba);
+        // A spectral reference's band values count for atol too, as in
+        // `compare`.
+        let bands = reference
+            .spectrum
+            .as_ref()
+            .map_or(&[][..], |s| &s.values[..]);
+        let (rtol, atol, _) = Tolerance::for_scene(&case.scene).bounds(&reference.rgba, bands);
         let g = &case.gbuffer;
         let uncertainty = (0..g.pixel_count())
             .map(|i| {
