@@ -723,3 +723,27 @@ fn the_metamers_example_matches_the_oracle_and_its_pair_parts_under_sodium() {
     std::fs::write(&file, doc.to_string()).unwrap();
     run_check_script(&file);
 }
+
+/// Lights whose spectra would not fit one texel buffer are refused before
+/// any is generated, with the limit and how many would fit.
+#[test]
+fn lights_whose_spectra_would_not_fit_are_refused_early() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(
+        d,
+        "huge.json",
+        r#"{"spectral": {"start_nm": 380, "end_nm": 730, "step_nm": 10}, "camera": {"position": [0, 2, 8]},
+        "materials": [{}], "light_sets": [{"kind": "point", "count": 16000000, "seed": 1,
+        "bounds": {"min": [-4, 0.3, -4], "max": [4, 3, 4]}, "luminance": [0.1, 0.5]}],
+        "gbuffer": {"procedural": {"preset": "demo", "width": 8, "height": 8}}}"#,
+    );
+    let o = run(d, "render huge.json -o h.exr");
+    let (_, err) = text(&o);
+    assert_eq!(code(&o), 1, "{err}");
+    assert!(
+        err.contains("spectra of 36 bands") && err.contains("maxTexelBufferElements"),
+        "{err}"
+    );
+    assert!(!d.join("h.exr").exists());
+}

@@ -267,6 +267,25 @@ fn check_light_count_early(scene: &Path, opening: &mut Opening) -> Result<()> {
     let ctx = opening.get()?;
     crate::gpu::check_light_count(&ctx, points, spots, directional)
         .with_context(|| format!("{label}: lights and light_sets"))?;
+    // A spectral scene's lights also take their spectra, four bands a
+    // texel, in a texel buffer of their own.
+    if let Some(b) = file
+        .spectral
+        .and_then(|s| crate::spectral::Bands::new(s.start_nm, s.end_nm, s.step_nm).ok())
+    {
+        let lights = points + spots + directional;
+        let texels = lights * b.count.div_ceil(4) as u64;
+        let limit = ctx.device_info().max_texel_buffer_elements;
+        if texels > limit {
+            anyhow::bail!(
+                "{label}: lights and light_sets: {lights} lights' spectra of {} bands need \
+                 {texels} texels, more than the device's maxTexelBufferElements of {limit} \
+                 (at most {} lights at these bands)",
+                b.count,
+                limit / b.count.div_ceil(4) as u64
+            );
+        }
+    }
     Ok(())
 }
 
