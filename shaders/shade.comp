@@ -187,8 +187,8 @@ uvec2 window(uint slot, uint n) {
 #define APPLY_PAIRS_SPECTRAL(N, OFFSETS, LIGHT, FETCH, WEIGHTS, PLAIN)         \
     APPLY_SPECTRAL(N, LIGHT, uvec2 o = OFFSETS; a = FETCH(o.x); b = FETCH(o.y), WEIGHTS, PLAIN)
 
-// Linear sRGB of band sums `v` (BAND_TEXELS texels from `at` of sd or ss,
-// or a spectrum), through the CIE 1931 observer's band weights.
+// CIE XYZ to linear sRGB (IEC 61966-2-1; src/spectral/mod.rs has the
+// same matrix), column-major.
 const mat3 XYZ_TO_SRGB = mat3(3.2404542, -0.9692660, 0.0556434,
                               -1.5371385, 1.8760108, -0.2040259,
                               -0.4985314, 0.0415560, 1.0572252);
