@@ -206,9 +206,9 @@ pub struct SpectralShade {
 
 /// Shades one covered pixel of a spectral scene: each light's geometry
 /// once, applied to every band (docs/spectral.md).
-pub fn shade_pixel_spectral(
+pub fn shade_pixel_spectral<'a>(
     scene: &Scene,
-    spectral: &SpectralScene,
+    spectral: &'a SpectralScene,
     p: DVec3,
     n_raw: DVec3,
     material_id: u32,
@@ -218,15 +218,16 @@ pub fn shade_pixel_spectral(
     let n = n_raw.normalize();
     let material = &scene.materials[material_id as usize];
     let spectra = &spectral.materials[material_id as usize];
-    // Per-pixel colours are RGB, upsampled by Smits' method.
-    let diffuse = colors.diffuse.map_or_else(
-        || spectra.diffuse.clone(),
-        |c| crate::spectral::smits(c, bands),
-    );
-    let specular = colors.specular.map_or_else(
-        || spectra.specular.clone(),
-        |c| crate::spectral::smits(c, bands),
-    );
+    // Per-pixel colours are RGB, upsampled by Smits' method; otherwise the
+    // material's own spectra, borrowed.
+    use std::borrow::Cow;
+    let own = |c: Option<DVec3>, material: &'a [f64]| -> Cow<'a, [f64]> {
+        c.map_or(Cow::Borrowed(material), |c| {
+            Cow::Owned(crate::spectral::smits(c, bands))
+        })
+    };
+    let diffuse = own(colors.diffuse, &spectra.diffuse);
+    let specular = own(colors.specular, &spectra.specular);
     let v = view_vector(&scene.camera, p);
     let count = bands.count as usize;
     let (mut sum_d, mut sum_s) = (vec![0.0; count], vec![0.0; count]);

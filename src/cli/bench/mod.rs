@@ -163,6 +163,19 @@ pub struct CaseResult {
     pub kernel_gbytes_per_s: f64,
 }
 
+impl CaseResult {
+    /// The case's key in a baseline report.
+    fn key(&self) -> String {
+        case_key(
+            self.scene.as_deref(),
+            &self.case,
+            self.culled,
+            self.pixels_per_invocation,
+            self.bands,
+        )
+    }
+}
+
 /// What a benchmark ran on and with, so that two reports can be compared.
 #[derive(Debug, Clone, Serialize)]
 struct Report {
@@ -270,13 +283,7 @@ fn print_baseline_summary(old: &std::collections::HashMap<String, Baseline>, cas
     let (mut faster, mut slower, mut same) = (0, 0, 0);
     let mut ran = std::collections::HashSet::new();
     for r in cases {
-        let key = case_key(
-            r.scene.as_deref(),
-            &r.case,
-            r.culled,
-            r.pixels_per_invocation,
-            r.bands,
-        );
+        let key = r.key();
         if let Some(b) = old.get(&key) {
             if (r.device_ms - b.device_ms).abs() <= r.device_spread_ms + b.spread_ms {
                 same += 1;
@@ -436,14 +443,7 @@ impl Bench<'_> {
                 "-".to_string()
             },
         )];
-        let key = case_key(
-            r.scene.as_deref(),
-            &r.case,
-            r.culled,
-            r.pixels_per_invocation,
-            r.bands,
-        );
-        if let Some(old) = self.baseline.and_then(|b| b.get(&key)) {
+        if let Some(old) = self.baseline.and_then(|b| b.get(&r.key())) {
             lines.push(format!("{:>8} {}", "", against(&r, old)));
         }
         if let Some(roof) = self.roofline {
