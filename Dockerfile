@@ -10,12 +10,14 @@ ARG RUST_IMAGE=rust:1-bookworm
 ARG RUNTIME_IMAGE=debian:bookworm-slim
 
 FROM ${RUST_IMAGE} AS build
+# shaderc, glslang and SPIRV-Tools as static libraries: the build links
+# them into its shader compiler, so only the build stage needs them.
 RUN apt-get update \
- && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends cmake ninja-build python3 \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+        libshaderc-dev glslang-dev spirv-tools pkg-config \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
-# glslang is compiled from source (build-from-source): about 10 minutes.
 RUN cargo build --release --locked --bin vkshade \
  && install -m 755 target/release/vkshade /usr/local/bin/vkshade
 

@@ -15,6 +15,12 @@ fn main() {
     let shader_dir = manifest.join("shaders");
     let include_dir = shader_dir.join("inc");
     git_commit(&manifest);
+    // Which glslang compiles the shaders: the system's, or built from
+    // source (crates/shaderc-link decides). Said once here, and kept for
+    // `vkshade --version` and `devices --json`.
+    let glslang = vkshade_shaderc_link::GLSLANG;
+    println!("cargo:warning=glslang: {glslang}");
+    println!("cargo:rustc-env=VKSHADE_GLSLANG={glslang}");
     println!("cargo:rerun-if-changed={}", shader_dir.display());
     println!("cargo:rerun-if-changed={}", include_dir.display());
 

@@ -1,7 +1,8 @@
 # What .ci/run does, on a hosted Ubuntu runner with lavapipe (Mesa's CPU
 # Vulkan driver): the packages, then the README's test command with the
 # validation layer on; plus clippy, rustfmt, the library without the
-# command line, the docs, the package, and the container image.
+# command line, the docs, the package, the build with glslang compiled from
+# source (the system's libraries hidden), and the container image.
 name: CI
 
 on:
@@ -21,7 +22,7 @@ jobs:
       - uses: dtolnay/rust-toolchain@stable
         with:
           components: clippy, rustfmt
-      - name: Cache the target folder (glslang takes about 10 minutes to build)
+      - name: Cache the target folder
         uses: actions/cache@v4
         with:
           path: |
@@ -30,7 +31,7 @@ jobs:
             target
           key: target-${{ runner.os }}-${{ hashFiles('Cargo.lock') }}
           restore-keys: target-${{ runner.os }}-
-      - name: Packages
+      - name: Packages (with Ubuntu's shaderc, glslang and SPIRV-Tools)
         run: |
           bash scripts/setup.sh
           sudo apt-get install -y slurm-wlm munge
@@ -39,7 +40,7 @@ jobs:
       - name: Clippy
         run: cargo clippy --release --all-targets -- -D warnings
       - name: The library without the command line
-        run: cargo build --release --no-default-features --features build-from-source
+        run: cargo build --release --no-default-features
       - name: Tests (lavapipe, validation on)
         # The real-Slurm test needs root: it runs last, under sudo.
         run: VKSHADE_VALIDATION=1 cargo test --release -- --skip batch_arrays_on_a_real_slurm
@@ -56,10 +57,31 @@ jobs:
           if-no-files-found: ignore
       - name: Docs
         run: RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps
-      - name: Package
-        run: cargo package --locked
+      - name: Package (vkshade and the crate that links glslang, verified together)
+        run: cargo package --workspace --locked
       - name: Batch arrays on a real single-node Slurm (root)
         run: sudo -E env "PATH=$PATH" VKSHADE_VALIDATION=1 cargo test --release --test slurm
+
+  source-build:
+    # The fallback: SHADERC_LIB_DIR at an empty folder hides the system's
+    # libraries, and the build must compile glslang from source by itself.
+    runs-on: ubuntu-24.04
+    timeout-minutes: 90
+    steps:
+      - uses: actions/checkout@v4
+      - uses: dtolnay/rust-toolchain@stable
+      - name: Cache the target folder (glslang takes about 13 minutes to build)
+        uses: actions/cache@v4
+        with:
+          path: |
+            ~/.cargo/registry
+            target-source
+          key: source-${{ runner.os }}-${{ hashFiles('Cargo.lock') }}
+          restore-keys: source-${{ runner.os }}-
+      - name: Packages
+        run: bash scripts/setup.sh
+      - name: Build from source, then the selftest on lavapipe
+        run: bash scripts/source-build.sh target-source
 
   container:
     runs-on: ubuntu-24.04

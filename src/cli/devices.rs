@@ -20,7 +20,12 @@ pub fn run(args: DevicesArgs) -> Result<Exit> {
         .filter(|s| !s.is_empty());
     let chosen = gpu::choose_device(&devices, selector.as_deref()).ok();
     if args.json {
-        let doc = serde_json::json!({ "devices": devices, "default": chosen });
+        let build = serde_json::json!({
+            "version": env!("CARGO_PKG_VERSION"),
+            "commit": env!("VKSHADE_GIT_COMMIT"),
+            "glslang": env!("VKSHADE_GLSLANG"),
+        });
+        let doc = serde_json::json!({ "devices": devices, "default": chosen, "build": build });
         println!("{}", serde_json::to_string_pretty(&doc)?);
         return Ok(Exit(EXIT_OK));
     }

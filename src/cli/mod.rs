@@ -27,10 +27,21 @@ pub const EXIT_MISMATCH: u8 = 3;
 pub const EXIT_NO_VULKAN: u8 = 4;
 pub const EXIT_USAGE: u8 = 64;
 
+/// `vkshade --version`: the release, the commit and which glslang compiled
+/// the shaders (the system's static libraries or a build from source).
+const LONG_VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    "\ncommit: ",
+    env!("VKSHADE_GIT_COMMIT"),
+    "\nglslang: ",
+    env!("VKSHADE_GLSLANG")
+);
+
 #[derive(Parser)]
 #[command(
     name = "vkshade",
     version,
+    long_version = LONG_VERSION,
     about = "Many-light G-buffer shading on Vulkan compute, checked against a CPU oracle."
 )]
 #[command(
