@@ -88,14 +88,14 @@ fn oracle(c: &mut Criterion) {
     let mut group = c.benchmark_group("oracle");
     group.sample_size(10);
     group.bench_function("oracle 64 unranged 480x270", |b| {
-        b.iter(|| vkshade::render_oracle(&scene, &g, false))
+        b.iter(|| vkshade::render_oracle(&scene, &g, false).unwrap())
     });
     group.finish();
 }
 
 fn exr(c: &mut Criterion) {
     let (scene, g) = case(16, false).build().expect("bench scene");
-    let img = vkshade::render_oracle(&scene, &g, true);
+    let img = vkshade::render_oracle(&scene, &g, true).unwrap();
     let dir = tempfile::tempdir().expect("a temporary folder");
     let info = HeaderInfo::default();
     let mut group = c.benchmark_group("exr");

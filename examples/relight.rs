@@ -49,7 +49,7 @@ fn relight() -> vkshade::Result<bool> {
     let context = Context::new(&ContextOptions::from_env())?;
     let mut shader = GpuShader::new(&context)?;
     let (image, stats) = shader.render(&scene, &gbuffer, &RenderOptions::default())?;
-    let oracle = vkshade::render_oracle(&scene, &gbuffer, false);
+    let oracle = vkshade::render_oracle(&scene, &gbuffer, false)?;
     let report = vkshade::compare_images(&image, &oracle, &Tolerance::for_scene(&scene))?;
 
     let info = HeaderInfo {

@@ -40,7 +40,7 @@
 //! let context = Context::new(&ContextOptions::from_env())?;
 //! let mut shader = GpuShader::new(&context)?;
 //! let (image, stats) = shader.render(&scene, &gbuffer, &RenderOptions::default())?;
-//! let oracle = vkshade::render_oracle(&scene, &gbuffer, false);
+//! let oracle = vkshade::render_oracle(&scene, &gbuffer, false)?;
 //! let report = vkshade::compare_images(&image, &oracle, &Tolerance::for_scene(&scene))?;
 //! assert!(report.matches, "{report:?}");
 //! assert_eq!(stats.light_evaluations, image.covered_pixels() as u64);
@@ -69,6 +69,7 @@ mod exr;
 mod gbuffer;
 mod gpu;
 mod image;
+mod inputs;
 mod oracle;
 mod output;
 mod scene;
@@ -82,14 +83,15 @@ pub use glam;
 
 pub use bench_scenes::{BenchCase, BenchKind};
 pub use error::{Error, Result};
-pub use exr::gbuffer::{
-    BLENDER_DEFAULT_LAYER, Layout as GBufferLayout, WriteOptions as GBufferWriteOptions,
-};
 pub use exr::{MAX_PIXELS, set_max_pixels};
 pub use gbuffer::GBuffer;
+pub use gbuffer::{
+    BLENDER_DEFAULT_LAYER, ExrLayers as GBufferLayers, Layout as GBufferLayout,
+    WriteOptions as GBufferWriteOptions,
+};
 pub use gpu::{
-    AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, Culling, DeviceInfo, FrameStats, GpuShader,
-    MessageHook, ProgressHook, RenderOptions, RenderProgress, Severity, choose_device,
+    AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, Culling, DeviceInfo, DeviceType, FrameStats,
+    GpuShader, MessageHook, ProgressHook, RenderOptions, RenderProgress, Severity, choose_device,
     list_devices,
 };
 pub use image::{

@@ -9,6 +9,7 @@ use std::ops::Range;
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::error::Result;
 use crate::gbuffer::GBuffer;
 use crate::image::{Aovs, Rendered, SpectralImage};
 use crate::scene::{
@@ -190,11 +191,6 @@ pub fn shade_pixel(
     out
 }
 
-/// Shades a whole G-buffer; `aovs` keeps the separated components.
-pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Rendered {
-    render_rows(scene, g, 0..g.height, aovs)
-}
-
 /// One covered pixel of a spectral scene, per band, split as the AOVs.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SpectralShade {
@@ -259,53 +255,140 @@ pub fn shade_pixel_spectral<'a>(
     }
 }
 
+/// Shades a whole G-buffer; `aovs` keeps the separated components. The
+/// inputs are checked as the GPU path checks them (the same errors).
+pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Result<Rendered> {
+    render_rows(scene, g, 0..g.height, aovs)
+}
+
 /// Shades the rows `rows` of a G-buffer only (the image is `rows.len()`
 /// rows tall), so that a sample of a frame too large for the oracle can
 /// still be checked.
-pub fn render_rows(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> Rendered {
+pub fn render_rows(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> Result<Rendered> {
+    crate::inputs::check(scene, g)?;
     let rows = rows.start.min(g.height)..rows.end.min(g.height);
     let height = rows.len() as u32;
-    if let Some(spectral) = &scene.spectral {
-        return render_rows_spectral(scene, spectral, g, rows, aovs);
-    }
-    let shades = shade_rows(g, rows, |p, n, material, colors| {
-        shade_pixel(scene, p, n, material, colors)
-    });
+    let image = match &scene.spectral {
+        None => {
+            let shades = shade_rows(g, rows, |p, n, material, colors| {
+                Stored::rgb(&shade_pixel(scene, p, n, material, colors), aovs)
+            });
+            let background = Stored::background(scene.background, Vec::new());
+            assemble(g.width, height, shades, background, aovs, None)
+        }
+        Some(spectral) => {
+            let observer = crate::spectral::Observer::new(&spectral.bands);
+            let shades = shade_rows(g, rows, |p, n, material, colors| {
+                let shade = shade_pixel_spectral(scene, spectral, p, n, material, colors);
+                Stored::spectral(&shade, &observer, aovs)
+            });
+            let bands = spectral.background.iter().map(|&v| v as f32).collect();
+            let background = Stored::background(observer.rgb(&spectral.background), bands);
+            let bands_nm = spectral.bands.centres();
+            assemble(g.width, height, shades, background, aovs, Some(bands_nm))
+        }
+    };
+    Ok(image)
+}
 
-    let bg = scene.background.as_vec3();
+/// One pixel as the image keeps it: its colour, its AOVs (when asked
+/// for) and a spectral frame's band values, in f32.
+struct Stored {
+    color: [f32; 3],
+    /// Ambient, diffuse, specular.
+    parts: [[f32; 3]; 3],
+    lightcount: u32,
+    bands: Vec<f32>,
+}
+
+impl Stored {
+    fn rgb(s: &PixelShade, aovs: bool) -> Stored {
+        let f = |c: DVec3| c.as_vec3().to_array();
+        Stored {
+            color: f(s.total()),
+            parts: if aovs {
+                [f(s.ambient), f(s.diffuse), f(s.specular)]
+            } else {
+                [[0.0; 3]; 3]
+            },
+            lightcount: s.lightcount,
+            bands: Vec::new(),
+        }
+    }
+
+    /// A spectral pixel: its bands' sum and each AOV converted to RGB in
+    /// f64, through the observer.
+    fn spectral(s: &SpectralShade, observer: &crate::spectral::Observer, aovs: bool) -> Stored {
+        let total: Vec<f64> = (0..s.ambient.len())
+            .map(|b| s.ambient[b] + s.diffuse[b] + s.specular[b])
+            .collect();
+        let f = |bands: &[f64]| observer.rgb(bands).as_vec3().to_array();
+        Stored {
+            color: f(&total),
+            parts: if aovs {
+                [f(&s.ambient), f(&s.diffuse), f(&s.specular)]
+            } else {
+                [[0.0; 3]; 3]
+            },
+            lightcount: s.lightcount,
+            bands: total.iter().map(|&v| v as f32).collect(),
+        }
+    }
+
+    /// An empty pixel: the background, no AOVs.
+    fn background(rgb: DVec3, bands: Vec<f32>) -> Stored {
+        Stored {
+            color: rgb.as_vec3().to_array(),
+            parts: [[0.0; 3]; 3],
+            lightcount: 0,
+            bands,
+        }
+    }
+}
+
+/// The image of `shades` (`None` for an empty pixel, which gets
+/// `background` and alpha 0), the same way for RGB and spectral frames.
+fn assemble(
+    width: u32,
+    height: u32,
+    shades: Vec<Option<Stored>>,
+    background: Stored,
+    aovs: bool,
+    bands_nm: Option<Vec<f64>>,
+) -> Rendered {
+    fn or<'a>(s: &'a Option<Stored>, background: &'a Stored) -> &'a Stored {
+        s.as_ref().unwrap_or(background)
+    }
+    let at = |s| or(s, &background);
     let rgba = shades
         .iter()
-        .map(|s| match s {
-            None => [bg.x, bg.y, bg.z, 0.0],
-            Some(s) => {
-                let c = s.total().as_vec3();
-                [c.x, c.y, c.z, 1.0]
-            }
+        .map(|s| {
+            let [r, g, b] = at(s).color;
+            [r, g, b, if s.is_some() { 1.0 } else { 0.0 }]
         })
         .collect();
     let aovs = aovs.then(|| {
-        let part = |f: fn(&PixelShade) -> DVec3| {
-            shades
-                .iter()
-                .map(|s| s.as_ref().map_or([0.0; 3], |s| f(s).as_vec3().to_array()))
-                .collect()
-        };
+        let part = |k: usize| shades.iter().map(|s| at(s).parts[k]).collect();
         Aovs {
-            ambient: part(|s| s.ambient),
-            diffuse: part(|s| s.diffuse),
-            specular: part(|s| s.specular),
-            lightcount: shades
-                .iter()
-                .map(|s| s.map_or(0, |s| s.lightcount))
-                .collect(),
+            ambient: part(0),
+            diffuse: part(1),
+            specular: part(2),
+            lightcount: shades.iter().map(|s| at(s).lightcount).collect(),
         }
     });
+    let spectrum = bands_nm.map(|bands_nm| SpectralImage {
+        bands_nm,
+        values: shades
+            .iter()
+            .flat_map(|s| at(s).bands.iter().copied())
+            .collect(),
+    });
     Rendered {
-        width: g.width,
+        width,
         height,
         rgba,
         aovs,
-        spectrum: None,
+        spectrum,
     }
 }
 
@@ -332,74 +415,6 @@ fn shade_rows<T: Send>(
             })
         })
         .collect()
-}
-
-/// [`render_rows`] of a spectral scene: bands in f64, converted to RGB in
-/// f64.
-fn render_rows_spectral(
-    scene: &Scene,
-    spectral: &SpectralScene,
-    g: &GBuffer,
-    rows: Range<u32>,
-    aovs: bool,
-) -> Rendered {
-    let observer = crate::spectral::Observer::new(&spectral.bands);
-    let count = spectral.bands.count as usize;
-    let shades = shade_rows(g, rows.clone(), |p, n, material, colors| {
-        shade_pixel_spectral(scene, spectral, p, n, material, colors)
-    });
-    let total = |s: &SpectralShade| -> Vec<f64> {
-        (0..count)
-            .map(|b| s.ambient[b] + s.diffuse[b] + s.specular[b])
-            .collect()
-    };
-    let mut values = Vec::with_capacity(shades.len() * count);
-    let mut rgba = Vec::with_capacity(shades.len());
-    let background = observer.rgb(&spectral.background).as_vec3();
-    for s in &shades {
-        match s {
-            None => {
-                values.extend(spectral.background.iter().map(|&v| v as f32));
-                rgba.push([background.x, background.y, background.z, 0.0]);
-            }
-            Some(s) => {
-                let t = total(s);
-                values.extend(t.iter().map(|&v| v as f32));
-                let c = observer.rgb(&t).as_vec3();
-                rgba.push([c.x, c.y, c.z, 1.0]);
-            }
-        }
-    }
-    let aovs = aovs.then(|| {
-        let part = |f: fn(&SpectralShade) -> &Vec<f64>| {
-            shades
-                .iter()
-                .map(|s| {
-                    s.as_ref()
-                        .map_or([0.0; 3], |s| observer.rgb(f(s)).as_vec3().to_array())
-                })
-                .collect()
-        };
-        Aovs {
-            ambient: part(|s| &s.ambient),
-            diffuse: part(|s| &s.diffuse),
-            specular: part(|s| &s.specular),
-            lightcount: shades
-                .iter()
-                .map(|s| s.as_ref().map_or(0, |s| s.lightcount))
-                .collect(),
-        }
-    });
-    Rendered {
-        width: g.width,
-        height: rows.len() as u32,
-        rgba,
-        aovs,
-        spectrum: Some(SpectralImage {
-            bands_nm: spectral.bands.centres(),
-            values,
-        }),
-    }
 }
 
 /// How far f32 may legitimately take a pixel from the oracle's answer

@@ -737,27 +737,40 @@ fn the_library_checks_what_it_is_handed() {
         }
     };
 
+    // Both renderers refuse the same inputs with the same error (one check
+    // that both call); the oracle, too, is a public entry point.
+    let both = |s: &vkshade::Scene, g: &GBuffer, says: &[&str]| {
+        let gpu = render(s, g)
+            .map(|_| ())
+            .expect_err("the GPU path refuses it");
+        let oracle = vkshade::render_oracle(s, g, false)
+            .map(|_| ())
+            .expect_err("the oracle refuses it");
+        assert_eq!(
+            gpu.to_string(),
+            oracle.to_string(),
+            "the same error from both"
+        );
+        let rows = vkshade::render_oracle_rows(s, g, 0..1, true).map(|_| ());
+        assert_eq!(
+            rows.expect_err("and for some rows").to_string(),
+            oracle.to_string()
+        );
+        fails(Err::<(), _>(gpu), says);
+    };
+
     // No material: the shader would index materials[-1].
     let mut none = scene.clone();
     none.materials.clear();
-    fails(
-        render(&none, &g).map(|_| ()),
-        &["materials", "at least one material"],
-    );
+    both(&none, &g, &["materials", "at least one material"]);
 
     // G-buffer arrays that do not match the size, or one another.
     let mut short = g.clone();
     short.normal.pop();
-    fails(
-        render(&scene, &short).map(|_| ()),
-        &["channel lengths do not match"],
-    );
+    both(&scene, &short, &["channel lengths do not match"]);
     let mut wide = g.clone();
     wide.width += 1;
-    fails(
-        render(&scene, &wide).map(|_| ()),
-        &["channel lengths do not match"],
-    );
+    both(&scene, &wide, &["channel lengths do not match"]);
 
     // A covered pixel whose material does not exist.
     let mut bad_id = g.clone();
@@ -765,10 +778,24 @@ fn the_library_checks_what_it_is_handed() {
         .find(|&i| !bad_id.is_empty_pixel(i))
         .unwrap();
     bad_id.material[i] = 7;
-    fails(
-        render(&scene, &bad_id).map(|_| ()),
-        &["material ID 7 has no material"],
-    );
+    both(&scene, &bad_id, &["material ID 7 has no material"]);
+
+    // A spectral scene built in code whose spectra do not match it: one
+    // band short, a light's spectrum missing, a material's missing.
+    let mut json = scene.to_json();
+    json["spectral"] = serde_json::json!({"start_nm": 400, "end_nm": 700, "step_nm": 20});
+    let spectral = vkshade::Scene::parse(&json.to_string(), "spectral.json", Path::new("."))
+        .expect("the spectral scene");
+    let mut bands = spectral.clone();
+    bands.spectral.as_mut().unwrap().lights[0].pop();
+    both(&bands, &g, &["spectral", "15 bands each"]);
+    let mut lights = spectral.clone();
+    lights.spectral.as_mut().unwrap().lights.clear();
+    both(&lights, &g, &["one per light (0 for 1)"]);
+    let mut materials = spectral.clone();
+    materials.spectral.as_mut().unwrap().materials.pop();
+    both(&materials, &g, &["per material"]);
+    assert!(render(&spectral, &g).is_ok() && vkshade::render_oracle(&spectral, &g, false).is_ok());
 
     // From arrays: lengths checked when the G-buffer is made.
     fails(
@@ -803,7 +830,7 @@ fn the_library_checks_what_it_is_handed() {
     assert!(render(&v, &g).is_ok());
 
     // Images: compared only when their sizes agree and hold their pixels.
-    let img = vkshade::render_oracle(&scene, &g, false);
+    let img = vkshade::render_oracle(&scene, &g, false).unwrap();
     let tolerance = vkshade::Tolerance::for_scene(&scene);
     let mut smaller = img.clone();
     smaller.height -= 1;

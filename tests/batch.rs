@@ -126,7 +126,7 @@ fn banded_rendering_equals_unbanded() {
         assert_eq!(a.lightcount, b.lightcount, "{rows} rows a band");
     }
     // And the banded image is right, not merely consistent.
-    let cpu = vkshade::render_oracle(&scene, &g, false);
+    let cpu = vkshade::render_oracle(&scene, &g, false).unwrap();
     assert!(common::check(&reference, &cpu, &scene).matches);
 }
 
@@ -184,7 +184,7 @@ fn one_shader_renders_frames_of_different_sizes_and_leaves_nothing_alive() {
         let (gpu, _) = shader
             .render(&scene, &g, &RenderOptions::default())
             .unwrap();
-        let cpu = vkshade::render_oracle(&scene, &g, false);
+        let cpu = vkshade::render_oracle(&scene, &g, false).unwrap();
         assert!(common::check(&gpu, &cpu, &scene).matches, "frame {k}");
     }
     assert!(ctx.live_objects() > 0);

@@ -65,7 +65,7 @@ fn random_colors_on_the_gpu_match_the_oracle_culled_unculled_banded() {
     let scene = small_scene(lights());
     for (albedo, gloss) in [(true, true), (true, false), (false, true)] {
         let g = colored(&scene, albedo, gloss);
-        let oracle = vkshade::render_oracle(&scene, &g, true);
+        let oracle = vkshade::render_oracle(&scene, &g, true).unwrap();
         for (culling, band_rows) in [
             (Culling::On, None),
             (Culling::Off, None),
@@ -109,7 +109,7 @@ fn random_colors_on_the_gpu_match_the_oracle_culled_unculled_banded() {
             gloss: None,
             ..g.clone()
         };
-        let flat = vkshade::render_oracle(&scene, &plain, false);
+        let flat = vkshade::render_oracle(&scene, &plain, false).unwrap();
         assert!(!check(&flat, &oracle, &scene).matches);
     }
 }
@@ -125,8 +125,8 @@ fn scaling_a_pixels_albedo_scales_its_diffuse_and_leaves_its_specular() {
     }
     for (before, after) in [
         (
-            vkshade::render_oracle(&scene, &g, true),
-            vkshade::render_oracle(&scene, &scaled, true),
+            vkshade::render_oracle(&scene, &g, true).unwrap(),
+            vkshade::render_oracle(&scene, &scaled, true).unwrap(),
         ),
         (render_gpu(&scene, &g), render_gpu(&scene, &scaled)),
     ] {

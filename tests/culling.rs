@@ -29,7 +29,7 @@ fn ranged(mut l: Light, r: f64) -> Light {
 fn assert_exact(name: &str, s: &Scene, g: &GBuffer, culled_options: RenderOptions) -> FrameStats {
     let (culled, stats) = render_gpu_stats(s, g, &culled_options);
     let unculled = render_gpu_with(s, g, &opts(false));
-    let cpu = vkshade::render_oracle(s, g, true);
+    let cpu = vkshade::render_oracle(s, g, true).unwrap();
     for (what, img) in [("culled", &culled), ("unculled", &unculled)] {
         let r = check(img, &cpu, s);
         assert!(r.matches, "{name}: {what} differs from the oracle: {r:#?}");
@@ -275,7 +275,7 @@ fn more_lights_per_pixel_than_one_dispatch_may_loop_over() {
         .collect();
     let s = scene_with(lights, perspective(), 24, 16);
     let g = gbuffer_of(&s);
-    let cpu = vkshade::render_oracle(&s, &g, true);
+    let cpu = vkshade::render_oracle(&s, &g, true).unwrap();
     // The loop budget is per group of 8 invocations: 8 pixels with one
     // pixel an invocation, 64 with eight.
     for (culling, px) in [(false, 1), (false, 8), (true, 1), (true, 8)] {

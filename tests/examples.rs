@@ -59,7 +59,7 @@ fn the_many_light_example_uses_light_sets_and_sees_many_lights_per_pixel() {
         (p.width, p.height) = (96, 54);
     }
     let g = gbuffer_of(&s);
-    let img = vkshade::render_oracle(&s, &g, true);
+    let img = vkshade::render_oracle(&s, &g, true).unwrap();
     let counts = &img.aovs.unwrap().lightcount;
     assert!(counts.iter().copied().max().unwrap() >= 10);
 }

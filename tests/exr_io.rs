@@ -14,7 +14,7 @@ fn rendered() -> (vkshade::Scene, vkshade::Rendered) {
         directional([-0.3, -1.0, -0.2], [0.5, 0.5, 0.5]),
     ]);
     let g = gbuffer_of(&s);
-    let img = vkshade::render_oracle(&s, &g, true);
+    let img = vkshade::render_oracle(&s, &g, true).unwrap();
     (s, img)
 }
 
@@ -118,7 +118,7 @@ fn a_gbuffer_written_and_read_back_is_identical_and_shades_identically() {
     let raw = vkshade::ExrImage::read(&path).unwrap();
     assert_eq!(raw.sample_types["materialID"], SampleType::U32);
     assert_eq!(raw.sample_types["P.X"], SampleType::F32);
-    assert_eq!(vkshade::render_oracle(&s, &back, true), img);
+    assert_eq!(vkshade::render_oracle(&s, &back, true).unwrap(), img);
     assert_eq!(render_gpu(&s, &back), render_gpu(&s, &g));
 }
 

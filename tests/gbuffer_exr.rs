@@ -58,8 +58,8 @@ fn assert_shades_identically(s: &Scene, a: &GBuffer, b: &GBuffer) {
         "nothing covered: the test would prove nothing"
     );
     assert_eq!(
-        vkshade::render_oracle(s, a, true),
-        vkshade::render_oracle(s, b, true)
+        vkshade::render_oracle(s, a, true).unwrap(),
+        vkshade::render_oracle(s, b, true).unwrap()
     );
     assert_eq!(render_gpu(s, a), render_gpu(s, b));
 }
@@ -584,6 +584,38 @@ fn without_a_layer_name_the_first_is_used_with_a_note() {
     assert!(!err.contains("note"), "a chosen layer needs no note: {err}");
     let read = |f: &str| vkshade::ExrImage::read(&d.join(f)).unwrap().rgba().unwrap();
     assert_eq!(read("default.exr"), read("picked.exr"));
+
+    // The choice comes from the library, which says it and prints nothing.
+    let layers = vkshade::GBuffer::exr_layers(&path(d, "layers.exr")).unwrap();
+    assert!(!layers.canonical && layers.is_ambiguous(), "{layers:?}");
+    assert_eq!(layers.view_layers, ["View Layer.001", "ViewLayer"]);
+    assert_eq!(layers.default_layer(), Some("View Layer.001"));
+    let library = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "reads_a_file_for_the_parent_test",
+            "--ignored",
+            "--nocapture",
+        ])
+        .env("VKSHADE_TEST_READ", path(d, "layers.exr"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&library.stderr);
+    assert!(library.status.success(), "{stderr}");
+    assert!(
+        String::from_utf8_lossy(&library.stdout).contains("1 passed"),
+        "the child test ran"
+    );
+    assert!(stderr.trim().is_empty(), "the library printed: {stderr}");
+}
+
+/// Not a test of its own: the child process of the test above, which reads
+/// the file it names with the library.
+#[test]
+#[ignore = "run by without_a_layer_name_the_first_is_used_with_a_note"]
+fn reads_a_file_for_the_parent_test() {
+    let p = std::env::var_os("VKSHADE_TEST_READ").expect("run by the parent test");
+    vkshade::GBuffer::read_exr(std::path::Path::new(&p), None).unwrap();
 }
 
 #[test]

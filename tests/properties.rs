@@ -12,7 +12,10 @@ use vkshade::{Falloff, LightKind, Scene};
 /// Both renders of a scene, with AOVs.
 fn both(s: &Scene) -> [Rendered; 2] {
     let g = gbuffer_of(s);
-    [vkshade::render_oracle(s, &g, true), render_gpu(s, &g)]
+    [
+        vkshade::render_oracle(s, &g, true).unwrap(),
+        render_gpu(s, &g),
+    ]
 }
 
 fn position(g: &GBuffer, i: usize) -> Option<DVec3> {
@@ -352,7 +355,7 @@ fn lightcount_equals_the_oracles_exactly_away_from_cutoffs() {
             lights: vec![*l],
             ..s.clone()
         };
-        let one = vkshade::render_oracle(&alone, &g, true);
+        let one = vkshade::render_oracle(&alone, &g, true).unwrap();
         for (d, c) in direct.iter_mut().zip(&one.aovs.unwrap().lightcount) {
             *d += c;
         }

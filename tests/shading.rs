@@ -461,7 +461,7 @@ fn every_pixels_per_invocation_matches_the_oracle() {
     use vkshade::{Culling, RenderOptions};
     let s = every_light_group();
     let g = gbuffer_of(&s);
-    let cpu = vkshade::render_oracle(&s, &g, true);
+    let cpu = vkshade::render_oracle(&s, &g, true).unwrap();
     let llvmpipe = with_gpu(|s| s.context().device_info().name.contains("llvmpipe"));
     for culling in [Culling::On, Culling::Off] {
         let mut first = None;
@@ -535,7 +535,7 @@ fn the_renderer_chooses_culling_per_frame() {
             };
             let (img, stats) = render_gpu_stats(s, &g, &options);
             assert_eq!(stats.culled, expected, "{name}, {culling:?}");
-            assert!(check(&img, &vkshade::render_oracle(s, &g, false), s).matches);
+            assert!(check(&img, &vkshade::render_oracle(s, &g, false).unwrap(), s).matches);
         }
     }
 }
@@ -560,6 +560,6 @@ fn a_wide_frame_stays_within_the_workgroup_count() {
     }
     let (img, stats) = render_gpu_stats(&s, &g, &vkshade::RenderOptions::default());
     assert!(stats.bands >= 2, "{stats:?}");
-    let r = check(&img, &vkshade::render_oracle(&s, &g, false), &s);
+    let r = check(&img, &vkshade::render_oracle(&s, &g, false).unwrap(), &s);
     assert!(r.matches, "{r:#?}");
 }

@@ -72,7 +72,7 @@ fn options(culling: Culling, px: Option<u32>, band_rows: Option<u32>) -> RenderO
 /// GPU against oracle with the band channels compared too.
 fn assert_matches(name: &str, s: &Scene, g: &GBuffer, o: &RenderOptions) -> (Rendered, Rendered) {
     let (gpu, stats) = render_gpu_stats(s, g, o);
-    let cpu = vkshade::render_oracle(s, g, true);
+    let cpu = vkshade::render_oracle(s, g, true).unwrap();
     let r = check(&gpu, &cpu, s);
     let bands = s.spectral.as_ref().unwrap().bands.count as usize;
     assert_eq!(r.bands_compared, bands, "{name}: band channels compared");

@@ -1,7 +1,7 @@
 // GPU data shared with Rust: src/gpu/types.rs defines the same structs,
 // field for field, in std430 layout, and the same constants. Change both
-// together; the layout test (`gpu::types::tests`) reads this file's
-// compiled SPIR-V and fails on any difference.
+// together; the layout tests (`gpu::types::tests`) read the compiled
+// SPIR-V and this file, and fail on any difference.
 
 #ifndef VKSHADE_TYPES_GLSL
 #define VKSHADE_TYPES_GLSL
@@ -33,6 +33,25 @@ const uint LOOP_PLAIN_SPOTS = 8u;    // plain spot lights, every pixel
 const uint LOOP_SPOTS = 16u;         // other spot lights, every pixel
 const uint LOOP_LISTED_POINTS = 32u; // the tile's list of point lights
 const uint LOOP_LISTED_SPOTS = 64u;  // the tile's list of spot lights
+
+// The rows of a spectral frame's constants (shade.comp's spectral_data),
+// BAND_TEXELS texels each, in the order src/gpu/pack/spectral.rs writes
+// them.
+const uint SD_CMF = 0u;               // x̄, ȳ, z̄: each band's weight in X, Y, Z
+const uint SD_SMITS = 3u;             // Smits' seven basis spectra
+const uint SD_BACKGROUND = 10u;       // the background spectrum
+const uint SD_MATERIALS = 11u;        // then per material:
+const uint SD_ROWS_PER_MATERIAL = 3u; // k_d C_d, k_s C_s, k_a (C_a o I_a)
+
+// Normals shorter than this mark an empty pixel (src/gbuffer/mod.rs's
+// EMPTY_NORMAL_LENGTH).
+const float EMPTY_NORMAL_LENGTH = 1e-6;
+
+// CIE XYZ to linear sRGB (IEC 61966-2-1), column-major: the transpose of
+// src/spectral/mod.rs's row-major XYZ_TO_SRGB.
+const mat3 XYZ_TO_SRGB = mat3(3.2404542, -0.9692660, 0.0556434,
+                              -1.5371385, 1.8760108, -0.2040259,
+                              -0.4985314, 0.0415560, 1.0572252);
 
 // Lights are records of RGBA32F texels in one texel buffer, each kind in
 // runs of its own record (src/gpu/types.rs lays them out). Every run has

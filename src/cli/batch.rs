@@ -480,8 +480,6 @@ fn shade_stage(
             },
             Ok(f) => {
                 let shading = Instant::now();
-                let (w, h) = (f.gbuffer.width, f.gbuffer.height);
-                let band_rows = shader.band_rows(w, h, options);
                 match shader.render(&f.scene, &f.gbuffer, options) {
                     Ok((image, stats)) => Shaded::Done {
                         info: HeaderInfo {
@@ -497,7 +495,7 @@ fn shade_stage(
                         shade: shading.elapsed(),
                         device_time_ns: stats.device_time_ns,
                         bands: stats.bands,
-                        band_rows,
+                        band_rows: stats.band_rows,
                         gbuffer_reused: f.gbuffer_reused,
                     },
                     Err(e) => Shaded::Failed {

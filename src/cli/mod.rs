@@ -239,6 +239,34 @@ pub struct PreviewArgs {
 /// How a command ended without an error.
 pub struct Exit(pub u8);
 
+/// Says on stderr which view layer a G-buffer file is read from when the
+/// scene names none and the file has several (the library chooses the
+/// first; `GBuffer::exr_layers`).
+pub fn note_view_layer(scene: &crate::Scene) {
+    let crate::scene::GBufferSource::Exr {
+        path, layer: None, ..
+    } = &scene.gbuffer
+    else {
+        return;
+    };
+    let Ok(layers) = crate::GBuffer::exr_layers(path) else {
+        return; // reading it will say why
+    };
+    if let (true, Some(chosen)) = (layers.is_ambiguous(), layers.default_layer()) {
+        let all: Vec<String> = layers
+            .view_layers
+            .iter()
+            .map(|l| format!("{l:?}"))
+            .collect();
+        eprintln!(
+            "note: {} has view layers {}; using {chosen:?} \
+             (pick one with \"gbuffer\": {{\"exr\": ..., \"layer\": NAME}})",
+            path.display(),
+            all.join(", ")
+        );
+    }
+}
+
 pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,

@@ -192,7 +192,7 @@ fn shade(
     match backend {
         Backend::Cpu => {
             let started = Instant::now();
-            let image = crate::oracle::render(scene, g, options.aovs);
+            let image = crate::oracle::render(scene, g, options.aovs)?;
             Ok(Frame {
                 image,
                 device: "CPU oracle (f64)".into(),
@@ -229,63 +229,13 @@ fn shade(
     }
 }
 
-/// Light counts below this always fit: Vulkan guarantees a
-/// maxTexelBufferElements of at least 65536, and a light takes at most
-/// three texels.
-const LIGHTS_THAT_ALWAYS_FIT: u64 = 65536 / 3 - 8;
-
 /// Counts the lights a scene file asks for (explicit and generated) and,
-/// past what every device holds, waits for the device and checks them
-/// against its limits. A file that does not parse is left to
-/// `Scene::load`, which reports it.
+/// past what every device holds, waits for the device and checks them and
+/// their spectra against its limits, before any light set is generated.
 fn check_light_count_early(scene: &Path, opening: &mut Opening) -> Result<()> {
-    let Ok(text) = std::fs::read_to_string(scene) else {
-        return Ok(());
-    };
-    let label = scene.display().to_string();
-    let Ok(file) = crate::scene::parse_file(&text, &label) else {
-        return Ok(());
-    };
-    use crate::scene::format::{LightSetKind, LightType};
-    let (mut points, mut spots, mut directional) = (0u64, 0u64, 0u64);
-    for l in &file.lights {
-        *match l.kind {
-            LightType::Point => &mut points,
-            LightType::Spot => &mut spots,
-            LightType::Directional => &mut directional,
-        } += 1;
-    }
-    for s in &file.light_sets {
-        *match s.kind {
-            LightSetKind::Point => &mut points,
-            LightSetKind::Spot => &mut spots,
-        } += s.count.min(crate::scene::MAX_SET_COUNT);
-    }
-    if points + spots + directional <= LIGHTS_THAT_ALWAYS_FIT {
-        return Ok(());
-    }
-    let ctx = opening.get()?;
-    crate::gpu::check_light_count(&ctx, points, spots, directional)
-        .with_context(|| format!("{label}: lights and light_sets"))?;
-    // A spectral scene's lights also take their spectra, four bands a
-    // texel, in a texel buffer of their own.
-    if let Some(b) = file
-        .spectral
-        .and_then(|s| crate::spectral::Bands::new(s.start_nm, s.end_nm, s.step_nm).ok())
-    {
-        let lights = points + spots + directional;
-        let texels = lights * b.count.div_ceil(4) as u64;
-        let limit = ctx.device_info().max_texel_buffer_elements;
-        if texels > limit {
-            anyhow::bail!(
-                "{label}: lights and light_sets: {lights} lights' spectra of {} bands need \
-                 {texels} texels, more than the device's maxTexelBufferElements of {limit} \
-                 (at most {} lights at these bands)",
-                b.count,
-                limit / b.count.div_ceil(4) as u64
-            );
-        }
-    }
+    crate::gpu::check_scene_file_lights(scene, || {
+        opening.get().map(|ctx| ctx.device_info().clone())
+    })?;
     Ok(())
 }
 
@@ -354,7 +304,7 @@ fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs
             Some(PreviewAov::Luminance) => heatmap::linear(
                 img.width,
                 img.height,
-                &image::luminance(&img.rgba),
+                &img.luminance(),
                 |i| img.rgba[i][3] > 0.0,
                 "luminance (rec. 709)",
             )
@@ -473,6 +423,7 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     let scene = Scene::load(&args.scene)?;
     phases.scene = ms_since(t);
     let t = Instant::now();
+    super::note_view_layer(&scene);
     let g = GBuffer::for_scene(&scene)?;
     phases.gbuffer = ms_since(t);
     let mut frame = shade(&scene, &g, args.backend, &args.device, &options, opening)

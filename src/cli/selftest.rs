@@ -52,6 +52,16 @@ pub struct SelftestArgs {
     /// the tolerance, to prove that a wrong pixel fails the case.
     #[arg(long, hide = true, value_name = "NAME")]
     pub perturb: Option<String>,
+    /// Development: keep every case as --keep-failures keeps a failure,
+    /// passed or not, so that two builds can render the same cases
+    /// (scripts/same-renders.sh).
+    #[arg(
+        long,
+        hide = true,
+        value_name = "DIR",
+        conflicts_with = "keep_failures"
+    )]
+    pub keep_all: Option<PathBuf>,
 }
 
 /// One device's results.
@@ -101,16 +111,20 @@ pub fn run(args: SelftestArgs) -> Result<Exit> {
     let mut runs = Vec::new();
     for selector in selectors {
         options.device = selector;
-        let keep = args.keep_failures.as_ref().map(|dir| {
-            if all {
-                dir.join(format!(
-                    "device-{}",
-                    options.device.as_deref().unwrap_or("")
-                ))
-            } else {
-                dir.clone()
-            }
-        });
+        let keep = args
+            .keep_failures
+            .as_ref()
+            .or(args.keep_all.as_ref())
+            .map(|dir| {
+                if all {
+                    dir.join(format!(
+                        "device-{}",
+                        options.device.as_deref().unwrap_or("")
+                    ))
+                } else {
+                    dir.clone()
+                }
+            });
         runs.push(run_device(&args, &options, &cases, keep)?);
     }
 
@@ -198,7 +212,7 @@ fn run_device(
         if text {
             print_line(case, &outcome);
         }
-        if !outcome.passed
+        if (!outcome.passed || args.keep_all.is_some())
             && let Some(dir) = &keep
         {
             let command = case
@@ -282,7 +296,7 @@ fn junit(runs: &[DeviceRun]) -> String {
             ("device", run.device.name.as_str()),
             ("driver", run.device.driver.as_str()),
             ("vulkan", run.device.api_version.as_str()),
-            ("device_type", run.device.device_type.as_str()),
+            ("device_type", run.device.device_type.name()),
             ("vkshade", env!("CARGO_PKG_VERSION")),
         ] {
             x += &format!(

@@ -1,8 +1,8 @@
-//! Every EXR file vkshade reads or writes: rendered images (`image.rs`)
-//! and G-buffers (`gbuffer.rs`), on the `exr` crate, and here what they
-//! share: the size limit checked before any pixel is allocated, the
-//! mapping of the `exr` crate's errors, names and attributes as UTF-8, and
-//! the atomic write of a finished image.
+//! What every EXR file vkshade reads or writes shares, on the `exr` crate:
+//! the size limit checked before any pixel is allocated, the mapping of
+//! the `exr` crate's errors, names and attributes as UTF-8, and the atomic
+//! write of a finished image. The files themselves live with what they
+//! hold: rendered images in `image/exr.rs`, G-buffers in `gbuffer/exr.rs`.
 //!
 //! OpenEXR stores names and text attributes as bytes; Blender and OpenEXR's
 //! own tools put UTF-8 there. The `exr` crate's `Text` conversions read
@@ -18,9 +18,6 @@ use ::exr::meta::attribute::Text;
 
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
-
-pub mod gbuffer;
-pub mod image;
 
 /// The default largest image accepted, in pixels (16384 × 16384), for the
 /// display window and for every part's data window.

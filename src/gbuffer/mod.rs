@@ -6,12 +6,14 @@
 //! before any shading: finite values, and a material for every covered
 //! pixel.
 
+mod exr;
 mod procedural;
 
 use std::path::Path;
 
-pub use crate::exr::gbuffer::{
-    BLENDER_DEFAULT_LAYER, Layout, WriteOptions, read_exr, read_exr_bytes, write_exr_with,
+pub use exr::{
+    BLENDER_DEFAULT_LAYER, ExrLayers, Layout, WriteOptions, read_exr, read_exr_bytes,
+    write_exr_with,
 };
 pub use procedural::render as render_procedural;
 
@@ -258,6 +260,14 @@ impl GBuffer {
     /// or by [`GBuffer::check`].
     pub fn read_exr(path: &Path, blender_layer: Option<&str>) -> Result<GBuffer> {
         read_exr(path, blender_layer)
+    }
+
+    /// The G-buffers an EXR file holds (its canonical channels, its Blender
+    /// view layers), read from its headers alone: which one
+    /// [`GBuffer::read_exr`] takes without a layer, and whether it had a
+    /// choice to make.
+    pub fn exr_layers(path: &Path) -> Result<ExrLayers> {
+        exr::layers(path)
     }
 
     /// [`GBuffer::read_exr`] for a file held in memory; `label` names it in

@@ -5,6 +5,46 @@ use ash::vk;
 use super::instance::{Instance, no_device_message};
 use crate::error::{Error, Result};
 
+/// What kind of device it is; written `discrete GPU`, `integrated GPU`,
+/// `virtual GPU`, `CPU` or `other` (in `vkshade devices` and its JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum DeviceType {
+    /// A GPU of its own.
+    #[serde(rename = "discrete GPU")]
+    DiscreteGpu,
+    /// A GPU sharing the CPU's memory.
+    #[serde(rename = "integrated GPU")]
+    IntegratedGpu,
+    /// A virtualised GPU.
+    #[serde(rename = "virtual GPU")]
+    VirtualGpu,
+    /// A CPU driver, such as Mesa's lavapipe.
+    #[serde(rename = "CPU")]
+    Cpu,
+    /// Anything else.
+    #[serde(rename = "other")]
+    Other,
+}
+
+impl DeviceType {
+    /// Its name, as `vkshade devices` writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            DeviceType::DiscreteGpu => "discrete GPU",
+            DeviceType::IntegratedGpu => "integrated GPU",
+            DeviceType::VirtualGpu => "virtual GPU",
+            DeviceType::Cpu => "CPU",
+            DeviceType::Other => "other",
+        }
+    }
+}
+
+impl std::fmt::Display for DeviceType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// What `vkshade devices` shows about one physical device.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct DeviceInfo {
@@ -14,8 +54,8 @@ pub struct DeviceInfo {
     pub index: usize,
     /// The device's name, such as `llvmpipe (LLVM 15.0.6, 256 bits)`.
     pub name: String,
-    /// `discrete GPU`, `integrated GPU`, `virtual GPU`, `CPU` or `other`.
-    pub device_type: String,
+    /// A GPU of some kind, a CPU (lavapipe), or other.
+    pub device_type: DeviceType,
     /// The Vulkan version it supports, `major.minor.patch`.
     pub api_version: String,
     /// The driver's name and version.
@@ -63,11 +103,11 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
         .max()
         .unwrap_or(0);
     let (device_type, rank) = match p.device_type {
-        vk::PhysicalDeviceType::DISCRETE_GPU => ("discrete GPU", 0),
-        vk::PhysicalDeviceType::INTEGRATED_GPU => ("integrated GPU", 1),
-        vk::PhysicalDeviceType::VIRTUAL_GPU => ("virtual GPU", 2),
-        vk::PhysicalDeviceType::CPU => ("CPU", 3),
-        _ => ("other", 4),
+        vk::PhysicalDeviceType::DISCRETE_GPU => (DeviceType::DiscreteGpu, 0),
+        vk::PhysicalDeviceType::INTEGRATED_GPU => (DeviceType::IntegratedGpu, 1),
+        vk::PhysicalDeviceType::VIRTUAL_GPU => (DeviceType::VirtualGpu, 2),
+        vk::PhysicalDeviceType::CPU => (DeviceType::Cpu, 3),
+        _ => (DeviceType::Other, 4),
     };
     let v = p.api_version;
     let usable = v >= vk::API_VERSION_1_2
@@ -80,7 +120,7 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
             .device_name_as_c_str()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default(),
-        device_type: device_type.into(),
+        device_type,
         api_version: format!(
             "{}.{}.{}",
             vk::api_version_major(v),

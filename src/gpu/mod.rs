@@ -4,19 +4,26 @@
 //! messenger), `adapter` (the physical devices and the choice among them),
 //! `context` (logical device, queue, allocator), `buffer`, `pipeline` and
 //! `submit` (one kind of Vulkan object each), `bindings` (each pipeline's
-//! bindings, declared once). `types` defines the data that crosses to the
-//! GPU and packs it; `cull` builds the tile lists on the host; `plan`
-//! decides what a frame shades, `frame` holds the buffers it shades with,
-//! and `shade` shades it band by band. No `ash` type appears in the public
-//! API.
+//! bindings, declared once). The frame on top of them: `options` (what a
+//! caller asks for and the stats it gets back), `types` (the data that
+//! crosses to the GPU, its layout checked against the shaders), `pack`
+//! (the scene in that layout), `limits` (what a frame needs of the
+//! device's limits), `cull` (the tile lists, built on the host), `plan`
+//! (what a frame shades, decided once), `frame` (the buffers it shades
+//! with), `band` (one band's steps) and `shade` (`GpuShader`, a frame band
+//! by band). No `ash` type appears in the public API.
 
 mod adapter;
+mod band;
 mod bindings;
 mod buffer;
 mod context;
 mod cull;
 mod frame;
 mod instance;
+mod limits;
+mod options;
+mod pack;
 mod pipeline;
 mod plan;
 mod roofline;
@@ -27,12 +34,13 @@ mod spirv;
 mod submit;
 mod types;
 
-pub use adapter::{DeviceInfo, choose_device, list_devices};
+pub use adapter::{DeviceInfo, DeviceType, choose_device, list_devices};
 pub use buffer::human_bytes;
 pub use context::{Context, ContextOptions, device_abandoned};
 pub use instance::{MessageHook, Severity};
-pub use plan::AUTO_CULLING_MIN_LIGHTS;
-pub use roofline::{Roofline, measure as measure_roofline};
-pub use shade::{
-    Culling, FrameStats, GpuShader, ProgressHook, RenderOptions, RenderProgress, check_light_count,
+pub use limits::check_scene_file_lights;
+pub use options::{
+    AUTO_CULLING_MIN_LIGHTS, Culling, FrameStats, ProgressHook, RenderOptions, RenderProgress,
 };
+pub use roofline::{Roofline, measure as measure_roofline};
+pub use shade::GpuShader;

@@ -23,13 +23,13 @@ pub struct ComputePipeline {
 
 impl ComputePipeline {
     /// Builds the pipeline for `spirv` with the bindings of table `T` in
-    /// set 0, `push_bytes` of push constants, and `constants[i]` as
-    /// specialization constant `i`.
+    /// set 0, `push_bytes` of push constants, and each `(id, value)` of
+    /// `constants` as the specialization constant of that `constant_id`.
     pub fn new<T: Table>(
         ctx: &Arc<Context>,
         spirv: &[u8],
         push_bytes: u32,
-        constants: &[u32],
+        constants: &[(u32, u32)],
     ) -> Result<ComputePipeline> {
         let bindings = T::DECLARED;
         let code = ash::util::read_spv(&mut Cursor::new(spirv))
@@ -82,15 +82,18 @@ impl ComputePipeline {
             let module = device
                 .create_shader_module(&info, None)
                 .map_err(Error::vk("vkCreateShaderModule"))?;
-            let entries: Vec<vk::SpecializationMapEntry> = (0..constants.len() as u32)
-                .map(|i| {
+            let entries: Vec<vk::SpecializationMapEntry> = constants
+                .iter()
+                .enumerate()
+                .map(|(i, &(id, _))| {
                     vk::SpecializationMapEntry::default()
-                        .constant_id(i)
-                        .offset(4 * i)
+                        .constant_id(id)
+                        .offset(4 * i as u32)
                         .size(4)
                 })
                 .collect();
-            let data: &[u8] = bytemuck::cast_slice(constants);
+            let values: Vec<u32> = constants.iter().map(|&(_, v)| v).collect();
+            let data: &[u8] = bytemuck::cast_slice(&values);
             let specialization = vk::SpecializationInfo::default()
                 .map_entries(&entries)
                 .data(data);

@@ -1,26 +1,27 @@
-//! What a frame shades and how, decided before any band: its lights packed
-//! in runs, whether it culls them (and, if so, the light grid), and the
-//! pipeline it needs: the light loops it has lights for, the pixels an
-//! invocation shades, the specular model, the AOVs.
+//! What a frame shades and how, decided before any band and not changed
+//! after: its lights packed in runs, whether it culls them (and, if so,
+//! the light grid), the pixels an invocation shades, the rows of a band,
+//! and the pipeline it needs (the light loops it has lights for, the
+//! specular model, the AOVs, a spectral frame's band texels).
 
 use std::time::Instant;
 
 use glam::DVec3;
 
+use super::adapter::{DeviceInfo, DeviceType};
 use super::cull::LightGrid;
-use super::shade::{Culling, FrameStats, RenderOptions};
+use super::limits::band_rows;
+use super::options::{FrameStats, RenderOptions};
+use super::pack::lights::{PackedLights, Run, kind_groups};
+use super::pack::spectral::{band_texels, lights_by_spectrum_row};
 use super::types::{
     LOOP_DIRECTIONAL, LOOP_LISTED_POINTS, LOOP_LISTED_SPOTS, LOOP_PLAIN_POINTS, LOOP_PLAIN_SPOTS,
-    LOOP_POINTS, LOOP_SPOTS, PackedLights, Run, SPECULAR_BLINN, SPECULAR_PHONG, ShadeConstants,
-    kind_groups,
+    LOOP_POINTS, LOOP_SPOTS, SPEC_AOVS, SPEC_BAND_TEXELS, SPEC_COUNT_LIGHTS, SPEC_LOOPS, SPEC_PX,
+    SPEC_SPECULAR_MODEL, SPEC_WORKGROUP_ROWS, SPECULAR_BLINN, SPECULAR_PHONG, ShadeConstants, TILE,
 };
+use crate::error::{Error, Result};
 use crate::gbuffer::GBuffer;
 use crate::scene::{Light, Scene, SpecularModel};
-
-/// Below this many ranged lights, [`Culling::Auto`] shades without lists:
-/// building and walking them costs more than the lights they skip
-/// (measured on lavapipe at 1080p: even at 16; see docs/performance.md).
-pub const AUTO_CULLING_MIN_LIGHTS: u32 = 16;
 
 /// Which specialisation of `shade.comp` a frame uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -33,30 +34,19 @@ pub(super) struct PipelineKey {
     pub band_texels: u32,
 }
 
-/// Texels of four bands a spectrum of `scene` takes (0: an RGB scene).
-pub(super) fn band_texels(scene: &Scene) -> u32 {
-    scene
-        .spectral
-        .as_ref()
-        .map_or(0, |s| s.bands.count.div_ceil(4))
-}
-
-/// The lights as the GPU packs them: a spectral scene's carry the index
-/// of their spectrum in place of a colour (`color.x`; exact in f32 for
-/// the light counts allowed).
-fn packed_lights(scene: &Scene) -> std::borrow::Cow<'_, [Light]> {
-    if scene.spectral.is_none() {
-        return std::borrow::Cow::Borrowed(&scene.lights);
+impl PipelineKey {
+    /// Its specialization constants, as (`constant_id`, value).
+    pub fn specialization(&self) -> [(u32, u32); 7] {
+        [
+            (SPEC_SPECULAR_MODEL, self.specular_model),
+            (SPEC_PX, self.pixels_per_invocation),
+            (SPEC_LOOPS, self.loops),
+            (SPEC_WORKGROUP_ROWS, TILE / self.pixels_per_invocation),
+            (SPEC_COUNT_LIGHTS, u32::from(self.aovs)),
+            (SPEC_AOVS, u32::from(self.aovs)),
+            (SPEC_BAND_TEXELS, self.band_texels),
+        ]
     }
-    scene
-        .lights
-        .iter()
-        .enumerate()
-        .map(|(k, l)| Light {
-            color: DVec3::new(k as f64, 0.0, 0.0),
-            ..*l
-        })
-        .collect()
 }
 
 /// A frame, planned.
@@ -71,39 +61,81 @@ pub(super) struct FramePlan {
     /// come on top).
     pub every_pixel_lights: u32,
     pub every_pixel_pairs: u32,
+    /// Rows a band has (the last may have fewer).
+    pub band_rows: u32,
     /// The stats known before shading: the choices, and the grid's time.
     pub stats: FrameStats,
-    /// Whether the frame's lights and materials have gone to the device
-    /// (with the first band that is submitted).
-    pub uploaded: bool,
+}
+
+/// The pixels an invocation shades on a device by default: 8 on a CPU
+/// device, where they share each light's fetch and the loop's overhead
+/// (lavapipe: 1.5x over 1 on unculled points), 1 on a GPU, where more
+/// pixels per invocation only add registers.
+pub fn default_pixels_per_invocation(info: &DeviceInfo) -> u32 {
+    if info.device_type == DeviceType::Cpu {
+        8
+    } else {
+        1
+    }
+}
+
+/// The pixels an invocation shades: as asked, or the device's choice,
+/// which a spectral frame lowers until `px × band texels ≤ 18`: each pixel
+/// keeps two sums per band texel, and lavapipe's compile time grows with
+/// their number (36 bands: 2 pixels, about 2 s to compile; 4 pixels take
+/// 7 s for 1.4× the speed, docs/performance.md).
+fn pixels_per_invocation(info: &DeviceInfo, options: &RenderOptions, scene: &Scene) -> Result<u32> {
+    let t = band_texels(scene);
+    let px = options.pixels_per_invocation.unwrap_or_else(|| {
+        let px = default_pixels_per_invocation(info);
+        if t == 0 {
+            px
+        } else {
+            [8, 4, 2, 1]
+                .into_iter()
+                .find(|&p| p <= px && p * t <= 18)
+                .unwrap_or(1)
+        }
+    });
+    if ![1, 2, 4, 8].contains(&px) {
+        return Err(Error::input(
+            "the render options",
+            "pixels_per_invocation",
+            format!("must be 1, 2, 4 or 8, not {px}"),
+        ));
+    }
+    Ok(px)
 }
 
 impl FramePlan {
-    /// Plans `scene` over `g`, `px` pixels an invocation.
-    pub fn new(scene: &Scene, g: &GBuffer, options: &RenderOptions, px: u32) -> FramePlan {
-        let packed = packed_lights(scene);
+    /// Plans `scene` over `g` on a device described by `info`.
+    pub fn new(
+        info: &DeviceInfo,
+        scene: &Scene,
+        g: &GBuffer,
+        options: &RenderOptions,
+    ) -> Result<FramePlan> {
+        let px = pixels_per_invocation(info, options, scene)?;
+        let packed = lights_by_spectrum_row(scene);
         let groups = kind_groups(&packed);
         let lights = PackedLights::from_groups(&groups);
         let ranged = lights.ranged();
-        let bounds = if ranged > 0 && options.culling != Culling::Off {
+        let bounds = if options.culling.culls(ranged) {
             covered_bounds(g)
         } else {
             None
         };
-        let culled = bounds.is_some() && culls(options.culling, ranged);
+        let culled = bounds.is_some();
         let mut stats = FrameStats {
             culled,
             pixels_per_invocation: px,
             ..FrameStats::default()
         };
         let started = Instant::now();
-        let grid = match bounds {
-            Some((lo, hi)) if culled => {
-                let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
-                Some(LightGrid::build(&ranged, lo, hi))
-            }
-            _ => None,
-        };
+        let grid = bounds.map(|(lo, hi)| {
+            let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
+            LightGrid::build(&ranged, lo, hi)
+        });
         stats.cull_time_ns += started.elapsed().as_nanos() as u64;
 
         let runs = every_pixel_runs(&lights, culled);
@@ -116,34 +148,44 @@ impl FramePlan {
             (push.spot_texel, push.spot_pairs),
         ] = runs.map(|run| (run.texel, run.pairs));
         let key = pipeline_key(scene, options, px, &runs, culled.then_some(&lights));
-        FramePlan {
+        let band_rows = band_rows(info, g.width, g.height, options, key.band_texels);
+        stats.band_rows = band_rows;
+        Ok(FramePlan {
             every_pixel_lights: runs.iter().map(|r| r.lights).sum(),
             every_pixel_pairs: runs.iter().map(|r| r.pairs).sum(),
             lights,
             grid,
             key,
             push,
+            band_rows,
             stats,
-            uploaded: false,
-        }
+        })
     }
 
     /// The pipeline a frame of `scene` will need, planned from the light
     /// counts alone (over a G-buffer with covered pixels).
-    pub fn key_for(scene: &Scene, options: &RenderOptions, px: u32) -> PipelineKey {
+    pub fn key_for(
+        info: &DeviceInfo,
+        scene: &Scene,
+        options: &RenderOptions,
+    ) -> Result<PipelineKey> {
+        let px = pixels_per_invocation(info, options, scene)?;
         let lights = PackedLights::layout_of(&scene.lights);
-        let culled = culls(options.culling, lights.ranged());
+        let culled = options.culling.culls(lights.ranged());
         let runs = every_pixel_runs(&lights, culled);
-        pipeline_key(scene, options, px, &runs, culled.then_some(&lights))
+        Ok(pipeline_key(
+            scene,
+            options,
+            px,
+            &runs,
+            culled.then_some(&lights),
+        ))
     }
-}
 
-/// Whether a frame with `ranged` lights that have a range culls them.
-fn culls(culling: Culling, ranged: u32) -> bool {
-    match culling {
-        Culling::Auto => ranged >= AUTO_CULLING_MIN_LIGHTS,
-        Culling::On => ranged > 0,
-        Culling::Off => false,
+    /// The frame's bands: (first row, rows) from the top.
+    pub fn bands(&self, height: u32) -> impl Iterator<Item = (u32, u32)> {
+        let rows = self.band_rows.max(1);
+        (0..height.div_ceil(rows)).map(move |b| (b * rows, rows.min(height - b * rows)))
     }
 }
 

@@ -99,7 +99,7 @@ pub fn measure(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
             ctx,
             shaders::ROOFLINE_BANDWIDTH,
             4,
-            &[mode as u32],
+            &[(0, mode as u32)],
         )?;
         copy.bind(&RooflineBandwidth {
             src: Binding::storage(&src),

@@ -1,6 +1,7 @@
 //! A reader of SPIR-V instructions, for the tests that check the Rust side
-//! of the GPU interface (struct layouts, constants, bindings) against the
-//! shaders' debug SPIR-V, which keeps every name.
+//! of the GPU interface (struct layouts, bindings, specialization
+//! constants, the workgroup size) against the shaders' debug SPIR-V, which
+//! keeps every name.
 
 /// The instructions of a module: each opcode with its operand words.
 pub fn instructions(spirv: &[u8]) -> Vec<(u32, Vec<u32>)> {
@@ -27,6 +28,9 @@ pub fn string(words: &[u32]) -> String {
 }
 
 pub const OP_NAME: u32 = 5;
+pub const OP_CONSTANT: u32 = 43;
+pub const OP_CONSTANT_COMPOSITE: u32 = 44;
+pub const OP_SPEC_CONSTANT_COMPOSITE: u32 = 51;
 pub const OP_MEMBER_NAME: u32 = 6;
 pub const OP_TYPE_IMAGE: u32 = 25;
 pub const OP_TYPE_SAMPLED_IMAGE: u32 = 27;
@@ -36,6 +40,9 @@ pub const OP_TYPE_POINTER: u32 = 32;
 pub const OP_VARIABLE: u32 = 59;
 pub const OP_DECORATE: u32 = 71;
 pub const OP_MEMBER_DECORATE: u32 = 72;
+pub const DECORATION_SPEC_ID: u32 = 1;
 pub const DECORATION_ARRAY_STRIDE: u32 = 6;
+pub const DECORATION_BUILT_IN: u32 = 11;
+pub const BUILT_IN_WORKGROUP_SIZE: u32 = 25;
 pub const DECORATION_BINDING: u32 = 33;
 pub const DECORATION_OFFSET: u32 = 35;

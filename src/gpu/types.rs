@@ -5,15 +5,12 @@
 //! explicit padding, and each constant the GLSL constant of the same name.
 //! The `const` assertions catch a size change at compile time; the unit
 //! tests below read the shader's SPIR-V and check every offset, array
-//! stride and constant against these definitions. Packing from the scene
-//! model lives here too, next to the types it fills.
+//! stride and constant against these definitions. What fills them from the
+//! scene model is in `pack/`.
 
 use std::mem::{offset_of, size_of};
 
 use bytemuck::{Pod, Zeroable};
-
-use crate::gbuffer::GBuffer;
-use crate::scene::{Camera, Falloff, Light, LightKind, Material, Scene};
 
 pub const CAMERA_PERSPECTIVE: u32 = 0;
 pub const CAMERA_ORTHOGRAPHIC: u32 = 1;
@@ -36,6 +33,24 @@ pub const LOOP_PLAIN_SPOTS: u32 = 8;
 pub const LOOP_SPOTS: u32 = 16;
 pub const LOOP_LISTED_POINTS: u32 = 32;
 pub const LOOP_LISTED_SPOTS: u32 = 64;
+/// The rows of a spectral frame's constants, each a spectrum
+/// (`pack::spectral::constants` writes them in this order).
+pub const SD_CMF: u32 = 0;
+pub const SD_SMITS: u32 = 3;
+pub const SD_BACKGROUND: u32 = 10;
+pub const SD_MATERIALS: u32 = 11;
+pub const SD_ROWS_PER_MATERIAL: u32 = 3;
+
+/// `shade.comp`'s specialization constants, by `constant_id` (the test
+/// reads each id from the shader's SPIR-V by the constant's name).
+pub const SPEC_SPECULAR_MODEL: u32 = 0;
+pub const SPEC_PX: u32 = 1;
+pub const SPEC_LOOPS: u32 = 2;
+/// The workgroup's rows, `TILE / PX` (`local_size_y_id`).
+pub const SPEC_WORKGROUP_ROWS: u32 = 3;
+pub const SPEC_COUNT_LIGHTS: u32 = 4;
+pub const SPEC_AOVS: u32 = 5;
+pub const SPEC_BAND_TEXELS: u32 = 6;
 
 /// A directional light: two texels.
 #[repr(C)]
@@ -60,7 +75,8 @@ pub struct GpuPoint {
 }
 
 /// Two plain point lights (no range, no falloff) in three texels. Plain
-/// points only come in pairs (see [`kind_groups`]), so they need no code.
+/// points only come in pairs (see `pack::lights::kind_groups`), so they
+/// need no code.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuPointPair {
@@ -209,34 +225,7 @@ pub const fn texels_of<T>() -> u32 {
     (size_of::<T>() / size_of::<Texel>()) as u32
 }
 
-fn f3(v: glam::DVec3) -> [f32; 3] {
-    v.as_vec3().to_array()
-}
-
-fn falloff_sign(falloff: Falloff) -> f32 {
-    match falloff {
-        Falloff::None => 1.0,
-        Falloff::InverseSquare => -1.0,
-    }
-}
-
-fn inv_range_sq(l: &Light) -> f32 {
-    l.reach().map_or(0.0, |r| (1.0 / (r * r)) as f32)
-}
-
 impl GpuDirectional {
-    pub fn pack(l: &Light) -> GpuDirectional {
-        let LightKind::Directional { direction } = l.kind else {
-            unreachable!("packed by kind")
-        };
-        GpuDirectional {
-            direction: f3(direction),
-            weight: 1.0,
-            color: f3(l.color),
-            pad0: 0.0,
-        }
-    }
-
     /// Adds nothing: `weight` 0.
     pub const PADDING: GpuDirectional = GpuDirectional {
         direction: [0.0; 3],
@@ -247,18 +236,6 @@ impl GpuDirectional {
 }
 
 impl GpuPoint {
-    pub fn pack(l: &Light) -> GpuPoint {
-        let LightKind::Point { position } = l.kind else {
-            unreachable!("packed by kind")
-        };
-        GpuPoint {
-            position: f3(position),
-            inv_range_sq: inv_range_sq(l),
-            color: f3(l.color),
-            code: falloff_sign(l.falloff),
-        }
-    }
-
     /// Adds nothing: `code` 0.
     pub const PADDING: GpuPoint = GpuPoint {
         position: [0.0; 3],
@@ -268,50 +245,7 @@ impl GpuPoint {
     };
 }
 
-impl GpuPointPair {
-    pub fn pack(l0: &Light, l1: &Light) -> GpuPointPair {
-        let (LightKind::Point { position: p0 }, LightKind::Point { position: p1 }) =
-            (l0.kind, l1.kind)
-        else {
-            unreachable!("packed by kind")
-        };
-        let ([x1, y1, z1], [r0, g0, b0], [r1, g1, b1]) = (f3(p1), f3(l0.color), f3(l1.color));
-        GpuPointPair {
-            position0: f3(p0),
-            color0_r: r0,
-            color0_g: g0,
-            color0_b: b0,
-            position1_x: x1,
-            position1_y: y1,
-            position1_z: z1,
-            color1_r: r1,
-            color1_g: g1,
-            color1_b: b1,
-        }
-    }
-}
-
 impl GpuSpot {
-    pub fn pack(l: &Light) -> GpuSpot {
-        let LightKind::Spot {
-            position,
-            direction,
-            cone_angle_deg,
-            exponent,
-        } = l.kind
-        else {
-            unreachable!("packed by kind")
-        };
-        GpuSpot {
-            position: f3(position),
-            inv_range_sq: inv_range_sq(l),
-            color: f3(l.color),
-            code: falloff_sign(l.falloff) * (1.0 + exponent as f32),
-            direction: f3(direction),
-            cos_half_angle: (cone_angle_deg.to_radians() / 2.0).cos() as f32,
-        }
-    }
-
     /// Adds nothing: outside any cone. Read as a point or directional
     /// light it adds nothing either (code and weight 0), so one such
     /// record pads the tile lists of every kind.
@@ -323,336 +257,6 @@ impl GpuSpot {
         direction: [0.0; 3],
         cos_half_angle: 2.0,
     };
-}
-
-/// The order the shader wants lights in (each group in scene order):
-/// directional; points that are plain (no range, no falloff), with falloff
-/// only, with a range; spots with a range, with falloff only, plain. Each
-/// group is a run with its own loop, the points but the plain ones are one
-/// run and so are the spots, and the ranged lights, which culling may take
-/// from a tile's list instead, are a run within each.
-pub fn kind_order(light: &Light) -> u8 {
-    let ranged = light.reach().is_some();
-    let plain = !ranged && light.falloff == Falloff::None;
-    match (light.kind, ranged, plain) {
-        (LightKind::Directional { .. }, _, _) => 0,
-        (LightKind::Point { .. }, _, true) => 1,
-        (LightKind::Point { .. }, false, false) => 2,
-        (LightKind::Point { .. }, true, _) => 3,
-        (LightKind::Spot { .. }, true, _) => 4,
-        (LightKind::Spot { .. }, false, false) => 5,
-        (LightKind::Spot { .. }, _, true) => 6,
-    }
-}
-
-/// The scene's lights in [`kind_order`]: one group per order, each in
-/// scene order, except that an odd plain point light out goes to the end
-/// of the points with falloff (where it is exact too, with F = W = 1), so
-/// that plain points always come in pairs.
-pub fn kind_groups(lights: &[Light]) -> [Vec<&Light>; 7] {
-    let orders: Vec<u8> = lights.iter().map(kind_order).collect();
-    let mut counts = [0usize; 7];
-    for &o in &orders {
-        counts[o as usize] += 1;
-    }
-    let mut groups = counts.map(Vec::with_capacity);
-    for (l, &o) in lights.iter().zip(&orders) {
-        groups[o as usize].push(l);
-    }
-    if groups[1].len() % 2 == 1 {
-        let odd = groups[1].pop().expect("odd, so not empty");
-        groups[2].push(odd);
-    }
-    groups
-}
-
-/// A run of lights of one kind in the light buffer: `pairs` pairs of
-/// records from texel `texel` (the last record is padding when `lights`
-/// is odd).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Run {
-    pub texel: u32,
-    pub lights: u32,
-    pub pairs: u32,
-}
-
-/// The scene's lights as the shader reads them: records of texels in
-/// [`kind_order`], each of the seven groups of [`kind_groups`] in a run of
-/// its own padded to an even length (plain points are pair records, and
-/// even already), then one [`GpuSpot::PADDING`] record for the lists.
-#[derive(Debug, Clone, Default)]
-pub struct PackedLights {
-    pub texels: Vec<Texel>,
-    pub directional: Run,
-    pub plain_points: Run,
-    pub falloff_points: Run,
-    pub ranged_points: Run,
-    pub ranged_spots: Run,
-    pub falloff_spots: Run,
-    pub plain_spots: Run,
-    /// The record that pads odd tile lists.
-    pub padding_texel: u32,
-}
-
-/// The most texels [`PackedLights`] takes for lights of these kinds.
-pub fn light_texels(points: u64, spots: u64, directional: u64) -> u64 {
-    let record = |n: u64, texels: u32| n.saturating_mul(texels as u64);
-    // Per run at most one padding record, of at most three texels, and
-    // the list padding.
-    record(points, texels_of::<GpuPoint>())
-        .saturating_add(record(spots, texels_of::<GpuSpot>()))
-        .saturating_add(record(directional, texels_of::<GpuDirectional>()))
-        .saturating_add(8 * 3)
-}
-
-/// The texels of one record of each group of [`kind_groups`] (a plain
-/// point record holds two lights).
-const RECORD_TEXELS: [u32; 7] = [
-    texels_of::<GpuDirectional>(),
-    texels_of::<GpuPointPair>(),
-    texels_of::<GpuPoint>(),
-    texels_of::<GpuPoint>(),
-    texels_of::<GpuSpot>(),
-    texels_of::<GpuSpot>(),
-    texels_of::<GpuSpot>(),
-];
-
-impl PackedLights {
-    /// The lights packed into records, in kind order.
-    #[cfg(test)]
-    pub fn pack(lights: &[Light]) -> PackedLights {
-        PackedLights::from_groups(&kind_groups(lights))
-    }
-
-    /// Where every run lies for groups of these sizes, with no texels:
-    /// enough to plan a frame.
-    pub fn layout(sizes: [usize; 7]) -> PackedLights {
-        let mut runs = [Run::default(); 7];
-        let mut texel = 0u32;
-        for (g, run) in runs.iter_mut().enumerate() {
-            let lights = sizes[g] as u32;
-            // Plain points are pairs already; other odd runs end in padding.
-            let records = if g == 1 {
-                lights / 2
-            } else {
-                lights.div_ceil(2) * 2
-            };
-            *run = Run {
-                texel,
-                lights,
-                pairs: lights.div_ceil(2),
-            };
-            texel += records * RECORD_TEXELS[g];
-        }
-        let [
-            directional,
-            plain_points,
-            falloff_points,
-            ranged_points,
-            ranged_spots,
-            falloff_spots,
-            plain_spots,
-        ] = runs;
-        PackedLights {
-            texels: Vec::new(),
-            directional,
-            plain_points,
-            falloff_points,
-            ranged_points,
-            ranged_spots,
-            falloff_spots,
-            plain_spots,
-            padding_texel: texel,
-        }
-    }
-
-    /// The runs of `layout` for a scene's lights, without packing them.
-    pub fn layout_of(lights: &[Light]) -> PackedLights {
-        let mut sizes = [0usize; 7];
-        for l in lights {
-            sizes[kind_order(l) as usize] += 1;
-        }
-        if sizes[1] % 2 == 1 {
-            // As kind_groups moves it.
-            sizes[1] -= 1;
-            sizes[2] += 1;
-        }
-        PackedLights::layout(sizes)
-    }
-
-    /// Packs lights already grouped by [`kind_groups`], each run in
-    /// parallel.
-    pub fn from_groups(groups: &[Vec<&Light>; 7]) -> PackedLights {
-        assert!(groups[1].len() % 2 == 0, "plain points come in pairs");
-        let mut packed = PackedLights::layout(groups.each_ref().map(|g| g.len()));
-        let total = packed.padding_texel as usize + texels_of::<GpuSpot>() as usize;
-        let mut texels = vec![[0.0f32; 4]; total];
-        let (runs, padding) = texels.split_at_mut(packed.padding_texel as usize);
-        padding.copy_from_slice(&bytemuck::cast::<GpuSpot, [Texel; 3]>(GpuSpot::PADDING));
-        // Split the texels at the runs' ends, then fill each run's records.
-        let ends = [
-            packed.plain_points.texel,
-            packed.falloff_points.texel,
-            packed.ranged_points.texel,
-            packed.ranged_spots.texel,
-            packed.falloff_spots.texel,
-            packed.plain_spots.texel,
-            packed.padding_texel,
-        ];
-        let mut slices = Vec::with_capacity(7);
-        let (mut rest, mut at) = (runs, 0u32);
-        for end in ends {
-            let (run, tail) = rest.split_at_mut((end - at) as usize);
-            slices.push(run);
-            (rest, at) = (tail, end);
-        }
-        let [d, pp, fp, rp, rs, fs, ps]: [&mut [Texel]; 7] = slices.try_into().expect("seven runs");
-        fill(d, &groups[0], GpuDirectional::pack, GpuDirectional::PADDING);
-        for (out, pair) in pp.chunks_exact_mut(3).zip(groups[1].chunks_exact(2)) {
-            out.copy_from_slice(&bytemuck::cast::<GpuPointPair, [Texel; 3]>(
-                GpuPointPair::pack(pair[0], pair[1]),
-            ));
-        }
-        fill(fp, &groups[2], GpuPoint::pack, GpuPoint::PADDING);
-        fill(rp, &groups[3], GpuPoint::pack, GpuPoint::PADDING);
-        fill(rs, &groups[4], GpuSpot::pack, GpuSpot::PADDING);
-        fill(fs, &groups[5], GpuSpot::pack, GpuSpot::PADDING);
-        fill(ps, &groups[6], GpuSpot::pack, GpuSpot::PADDING);
-        packed.texels = texels;
-        packed
-    }
-
-    /// The point lights that are not plain: with falloff, then ranged.
-    pub fn attenuated_points(&self) -> Run {
-        join(self.falloff_points, self.ranged_points)
-    }
-
-    /// The spot lights that are not plain: ranged, then with falloff.
-    pub fn attenuated_spots(&self) -> Run {
-        join(self.ranged_spots, self.falloff_spots)
-    }
-
-    /// The ranged lights' index in the scene's sorted lights.
-    #[cfg(test)]
-    pub fn ranged_begin(&self) -> u32 {
-        self.directional.lights + self.plain_points.lights + self.falloff_points.lights
-    }
-
-    /// Lights with a range, which culling may list per tile.
-    pub fn ranged(&self) -> u32 {
-        self.ranged_points.lights + self.ranged_spots.lights
-    }
-
-    /// The texel of ranged light `local`: the ranged points, then the
-    /// ranged spots, in [`kind_order`].
-    #[cfg(test)]
-    pub fn ranged_texel(&self, local: u32) -> u32 {
-        self.ranged_record(local).0 as u32
-    }
-
-    /// Where the record of ranged light `local` is in `texels`, and its
-    /// length.
-    pub fn ranged_record(&self, local: u32) -> (usize, usize) {
-        let p = self.ranged_points.lights;
-        if local < p {
-            let n = texels_of::<GpuPoint>();
-            ((self.ranged_points.texel + local * n) as usize, n as usize)
-        } else {
-            let n = texels_of::<GpuSpot>();
-            (
-                (self.ranged_spots.texel + (local - p) * n) as usize,
-                n as usize,
-            )
-        }
-    }
-}
-
-/// Writes the records of `lights` into `out`, which has room for them and
-/// for a padding record after an odd count; in parallel.
-fn fill<T: Pod + Send + Sync>(
-    out: &mut [Texel],
-    lights: &[&Light],
-    pack: fn(&Light) -> T,
-    padding: T,
-) {
-    use rayon::prelude::*;
-    let n = std::mem::size_of::<T>() / std::mem::size_of::<Texel>();
-    let (records, tail) = out.split_at_mut(lights.len() * n);
-    records
-        .par_chunks_exact_mut(n)
-        .zip(lights.par_iter())
-        .with_min_len(4096)
-        .for_each(|(o, l)| o.copy_from_slice(bytemuck::cast_slice(std::slice::from_ref(&pack(l)))));
-    tail.copy_from_slice(bytemuck::cast_slice(
-        &std::slice::from_ref(&padding)[..tail.len() / n],
-    ));
-}
-
-/// Two runs one after the other in the buffer, as one.
-fn join(a: Run, b: Run) -> Run {
-    Run {
-        texel: a.texel,
-        lights: a.lights + b.lights,
-        pairs: a.pairs + b.pairs,
-    }
-}
-
-impl GpuMaterial {
-    pub fn pack(m: &Material, scene_ambient: glam::DVec3) -> GpuMaterial {
-        GpuMaterial {
-            kd_diffuse: f3(m.kd * m.diffuse),
-            exponent: m.exponent as f32,
-            ks_specular: f3(m.ks * m.specular),
-            kd: m.kd as f32,
-            ka_ambient: f3(m.ka * (scene_ambient * m.ambient)),
-            ks: m.ks as f32,
-        }
-    }
-}
-
-impl GpuPixel {
-    /// Pixels `start..start + out.len()` of a G-buffer, written into `out`
-    /// (in parallel).
-    pub fn pack_into(g: &GBuffer, start: usize, out: &mut [GpuPixel]) {
-        use rayon::prelude::*;
-        const CHUNK: usize = 1 << 14;
-        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
-            let from = start + c * CHUNK;
-            let to = from + out.len();
-            for (((o, p), n), m) in out
-                .iter_mut()
-                .zip(&g.position[from..to])
-                .zip(&g.normal[from..to])
-                .zip(&g.material[from..to])
-            {
-                *o = GpuPixel {
-                    position: *p,
-                    material: *m,
-                    normal: *n,
-                    pad0: 0,
-                };
-            }
-        });
-    }
-}
-
-impl ShadeConstants {
-    /// Everything but the band and the window, which are set per dispatch,
-    /// and the light runs, set from the frame's culling choice.
-    pub fn for_scene(scene: &Scene, width: u32) -> ShadeConstants {
-        let (camera, camera_kind) = match scene.camera {
-            Camera::Perspective { position } => (f3(position), CAMERA_PERSPECTIVE),
-            Camera::Orthographic { direction } => (f3(-direction), CAMERA_ORTHOGRAPHIC),
-        };
-        ShadeConstants {
-            camera,
-            camera_kind,
-            background: f3(scene.background),
-            width,
-            material_count: scene.materials.len() as u32,
-            ..ShadeConstants::zeroed()
-        }
-    }
 }
 
 #[cfg(test)]
@@ -826,8 +430,32 @@ mod tests {
         );
     }
 
-    /// Every `const uint NAME = Nu;` of types.glsl against the Rust
-    /// constant of the same name.
+    /// The `const` declarations of types.glsl: name -> the literal text.
+    fn glsl_constants() -> HashMap<String, (String, String)> {
+        let glsl = include_str!("../../shaders/inc/types.glsl");
+        // Statements may span lines (the matrix): split at `;`, without
+        // the comments.
+        let code: String = glsl
+            .lines()
+            .map(|l| l.split("//").next().unwrap_or(""))
+            .collect::<Vec<_>>()
+            .join(" ");
+        code.split(';')
+            .filter_map(|statement| {
+                let rest = statement.trim().strip_prefix("const ")?;
+                let (declared, value) = rest.split_once('=')?;
+                let (ty, name) = declared.trim().split_once(' ')?;
+                Some((
+                    name.trim().to_string(),
+                    (ty.to_string(), value.trim().to_string()),
+                ))
+            })
+            .collect()
+    }
+
+    /// Every `const` of types.glsl against the Rust constant of the same
+    /// name: the `uint`s, the empty-normal threshold and the XYZ-to-sRGB
+    /// matrix.
     #[test]
     fn every_shared_constant_matches_the_shader() {
         let rust: HashMap<&str, u32> = [
@@ -848,30 +476,129 @@ mod tests {
             ("LOOP_SPOTS", LOOP_SPOTS),
             ("LOOP_LISTED_POINTS", LOOP_LISTED_POINTS),
             ("LOOP_LISTED_SPOTS", LOOP_LISTED_SPOTS),
+            ("SD_CMF", SD_CMF),
+            ("SD_SMITS", SD_SMITS),
+            ("SD_BACKGROUND", SD_BACKGROUND),
+            ("SD_MATERIALS", SD_MATERIALS),
+            ("SD_ROWS_PER_MATERIAL", SD_ROWS_PER_MATERIAL),
         ]
         .into_iter()
         .collect();
-        let glsl = include_str!("../../shaders/inc/types.glsl");
-        let mut seen = 0;
-        for line in glsl.lines() {
-            let Some(rest) = line.trim().strip_prefix("const uint ") else {
+        let glsl = glsl_constants();
+        let mut uints = 0;
+        for (name, (ty, value)) in &glsl {
+            match ty.as_str() {
+                "uint" => {
+                    let value: u32 = value.trim_end_matches('u').parse().unwrap_or_else(|_| {
+                        panic!("types.glsl: {name}: {value:?} is not a uint literal")
+                    });
+                    let expected = rust.get(name.as_str()).unwrap_or_else(|| {
+                        panic!("types.glsl's {name} has no Rust constant in the test")
+                    });
+                    assert_eq!(value, *expected, "{name}: GLSL and Rust differ");
+                    uints += 1;
+                }
+                "float" if name == "EMPTY_NORMAL_LENGTH" => {
+                    let v: f32 = value.parse().expect("a float literal");
+                    assert_eq!(v, crate::gbuffer::EMPTY_NORMAL_LENGTH, "{name}");
+                }
+                "mat3" if name == "XYZ_TO_SRGB" => {
+                    let inner = value
+                        .strip_prefix("mat3(")
+                        .and_then(|v| v.strip_suffix(')'))
+                        .expect("mat3(...)");
+                    let columns: Vec<f64> = inner
+                        .split(',')
+                        .map(|x| x.trim().parse().expect("a float literal"))
+                        .collect();
+                    assert_eq!(columns.len(), 9, "{name}");
+                    // GLSL's mat3 is column-major, the Rust table row-major.
+                    for (k, v) in columns.iter().enumerate() {
+                        let (col, row) = (k / 3, k % 3);
+                        assert_eq!(
+                            *v,
+                            crate::spectral::XYZ_TO_SRGB[row][col],
+                            "{name}[row {row}][column {col}]: the same literal on both sides"
+                        );
+                    }
+                }
+                _ => panic!("types.glsl's {ty} {name} is not checked against Rust"),
+            }
+        }
+        assert_eq!(uints, rust.len(), "every Rust constant is in types.glsl");
+        assert!(glsl.contains_key("EMPTY_NORMAL_LENGTH") && glsl.contains_key("XYZ_TO_SRGB"));
+    }
+
+    /// shade.comp's specialization constants: each one's `constant_id`
+    /// against the Rust id of the same name, and the workgroup: `TILE`
+    /// wide, its rows the constant `SPEC_WORKGROUP_ROWS`.
+    #[test]
+    fn specialization_ids_and_workgroup_match_the_shader() {
+        use crate::gpu::spirv::*;
+        let spirv = include_bytes!(concat!(env!("OUT_DIR"), "/shade.debug.spv"));
+        let (mut names, mut spec_ids, mut constants) =
+            (HashMap::new(), HashMap::new(), HashMap::new());
+        let mut workgroup = None;
+        let mut composites = HashMap::new();
+        for (op, ins) in instructions(spirv) {
+            match op {
+                OP_NAME => {
+                    names.insert(ins[0], string(&ins[1..]));
+                }
+                OP_DECORATE if ins[1] == DECORATION_SPEC_ID => {
+                    spec_ids.insert(ins[0], ins[2]);
+                }
+                OP_DECORATE
+                    if ins[1] == DECORATION_BUILT_IN && ins[2] == BUILT_IN_WORKGROUP_SIZE =>
+                {
+                    workgroup = Some(ins[0]);
+                }
+                OP_CONSTANT => {
+                    constants.insert(ins[1], ins[2]);
+                }
+                OP_SPEC_CONSTANT_COMPOSITE | OP_CONSTANT_COMPOSITE => {
+                    composites.insert(ins[1], ins[2..].to_vec());
+                }
+                _ => {}
+            }
+        }
+        let rust: HashMap<&str, u32> = [
+            ("SPECULAR_MODEL", SPEC_SPECULAR_MODEL),
+            ("PX", SPEC_PX),
+            ("LOOPS", SPEC_LOOPS),
+            ("COUNT_LIGHTS", SPEC_COUNT_LIGHTS),
+            ("AOVS", SPEC_AOVS),
+            ("BAND_TEXELS", SPEC_BAND_TEXELS),
+        ]
+        .into_iter()
+        .collect();
+        let size = composites[&workgroup.expect("shade.comp declares its workgroup size")].clone();
+        assert_eq!(constants.get(&size[0]), Some(&TILE), "local_size_x is TILE");
+        assert_eq!(
+            spec_ids.get(&size[1]),
+            Some(&SPEC_WORKGROUP_ROWS),
+            "local_size_y_id is SPEC_WORKGROUP_ROWS"
+        );
+        let mut seen = 1;
+        for (id, spec) in &spec_ids {
+            if *id == size[1] {
                 continue;
-            };
-            let (name, value) = rest
-                .split_once('=')
-                .unwrap_or_else(|| panic!("types.glsl: {line:?}"));
-            let (name, value) = (name.trim(), value.split(';').next().unwrap().trim());
-            let value: u32 = value
-                .trim_end_matches('u')
-                .parse()
-                .unwrap_or_else(|_| panic!("types.glsl: {name}: {value:?} is not a uint literal"));
-            let expected = rust
-                .get(name)
-                .unwrap_or_else(|| panic!("types.glsl's {name} has no Rust constant in the test"));
-            assert_eq!(value, *expected, "{name}: GLSL and Rust differ");
+            }
+            let name = names
+                .get(id)
+                .unwrap_or_else(|| panic!("constant_id {spec} has no name"));
+            assert_eq!(
+                rust.get(name.as_str()),
+                Some(spec),
+                "{name}: its constant_id in shade.comp against SPEC_{name}"
+            );
             seen += 1;
         }
-        assert_eq!(seen, rust.len(), "every Rust constant is in types.glsl");
+        assert_eq!(
+            seen,
+            rust.len() + 1,
+            "every SPEC_ constant is in shade.comp"
+        );
     }
 
     #[test]
@@ -881,112 +608,5 @@ mod tests {
         let as_directional: GpuDirectional = bytemuck::cast([spot[0], spot[1]]);
         assert_eq!(as_point.code, 0.0, "a point with code 0 weighs nothing");
         assert_eq!(as_directional.weight, 0.0);
-    }
-
-    #[test]
-    fn runs_are_padded_to_pairs_and_contiguous() {
-        use glam::DVec3;
-        let point = |range: Option<f64>| Light {
-            kind: LightKind::Point {
-                position: DVec3::ZERO,
-            },
-            color: DVec3::ONE,
-            range,
-            falloff: Falloff::InverseSquare,
-        };
-        let spot = |range: Option<f64>| Light {
-            kind: LightKind::Spot {
-                position: DVec3::ZERO,
-                direction: DVec3::NEG_Y,
-                cone_angle_deg: 60.0,
-                exponent: 3.0,
-            },
-            color: DVec3::ONE,
-            range,
-            falloff: Falloff::None,
-        };
-        let lights = vec![
-            spot(None),
-            point(Some(2.0)),
-            point(None),
-            point(Some(1.0)),
-            point(None),
-            point(None),
-            spot(Some(3.0)),
-        ];
-        let p = PackedLights::pack(&lights);
-        assert_eq!(p.directional, Run::default());
-        assert_eq!(p.plain_points, Run::default());
-        assert_eq!((p.falloff_points.lights, p.falloff_points.pairs), (3, 2));
-        assert_eq!((p.ranged_points.lights, p.ranged_points.pairs), (2, 1));
-        assert_eq!(p.ranged_points.texel, p.falloff_points.texel + 8);
-        assert_eq!(p.ranged_spots.texel, p.ranged_points.texel + 4);
-        assert_eq!(p.falloff_spots.texel, p.ranged_spots.texel + 6);
-        assert_eq!(p.plain_spots.texel, p.falloff_spots.texel);
-        assert_eq!(p.plain_spots.lights, 1);
-        assert_eq!(p.padding_texel, p.plain_spots.texel + 6);
-        assert_eq!(p.texels.len() as u32, p.padding_texel + 3);
-        assert_eq!(p.attenuated_points().pairs, 3);
-        assert_eq!(p.attenuated_spots().pairs, 1);
-        assert_eq!(p.ranged_begin(), 3);
-        assert!(p.texels.len() as u64 <= light_texels(5, 2, 0));
-        // The fourth falloff point record is padding.
-        let t = p.falloff_points.texel as usize + 6;
-        let pad: GpuPoint = bytemuck::cast([p.texels[t], p.texels[t + 1]]);
-        assert_eq!(pad, GpuPoint::PADDING);
-        // Ranged-local indices: points, then spots.
-        assert_eq!(p.ranged_texel(1), p.ranged_points.texel + 2);
-        assert_eq!(p.ranged_texel(2), p.ranged_spots.texel);
-        let at = p.ranged_texel(2) as usize;
-        let s: GpuSpot = bytemuck::cast([p.texels[at], p.texels[at + 1], p.texels[at + 2]]);
-        assert_eq!(s.code, 4.0, "1 + n_L, positive without falloff");
-    }
-
-    /// Plain points pack two to a record; an odd one joins the points
-    /// with falloff, as a light whose falloff factor is 1.
-    #[test]
-    fn plain_points_come_in_pairs() {
-        use glam::DVec3;
-        let plain = |x: f64| Light {
-            kind: LightKind::Point {
-                position: DVec3::new(x, 1.0, 2.0),
-            },
-            color: DVec3::new(0.1, 0.2, x),
-            range: None,
-            falloff: Falloff::None,
-        };
-        let lights: Vec<Light> = (0..5).map(|i| plain(i as f64)).collect();
-        let groups = kind_groups(&lights);
-        assert_eq!((groups[1].len(), groups[2].len()), (4, 1));
-        let p = PackedLights::from_groups(&groups);
-        assert_eq!((p.plain_points.lights, p.plain_points.pairs), (4, 2));
-        assert_eq!(p.falloff_points.texel, p.plain_points.texel + 6);
-        let t = p.plain_points.texel as usize + 3;
-        let pair: GpuPointPair = bytemuck::cast([p.texels[t], p.texels[t + 1], p.texels[t + 2]]);
-        assert_eq!(pair.position0, [2.0, 1.0, 2.0]);
-        assert_eq!([pair.position1_x, pair.color1_b], [3.0, 3.0]);
-        let odd: GpuPoint = bytemuck::cast([
-            p.texels[p.falloff_points.texel as usize],
-            p.texels[p.falloff_points.texel as usize + 1],
-        ]);
-        assert_eq!(
-            (odd.position[0], odd.code, odd.inv_range_sq),
-            (4.0, 1.0, 0.0)
-        );
-    }
-
-    #[test]
-    fn a_point_light_packs_its_range_and_falloff() {
-        let l = Light {
-            kind: LightKind::Point {
-                position: glam::DVec3::ZERO,
-            },
-            color: glam::DVec3::ONE,
-            range: Some(2.0),
-            falloff: Falloff::InverseSquare,
-        };
-        let g = GpuPoint::pack(&l);
-        assert_eq!(g.inv_range_sq, 0.25);
-        assert_eq!(g.code, -1.0);
     }
 }

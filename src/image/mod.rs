@@ -2,6 +2,7 @@
 //! the comparison of two images under docs/model.md's precision rule.
 
 mod compare;
+mod exr;
 mod font;
 pub mod heatmap;
 mod preview;
@@ -9,12 +10,12 @@ mod preview;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-pub use crate::exr::image::{
-    ExrImage, ExrOutput, HeaderInfo, OutputCompression, SampleType, read_exr, write_exr,
-    write_exr_with,
-};
 pub use compare::{
     CompareReport, Comparison, Incomparable, Tolerance, compare_exr, difference, pixel_errors,
+};
+pub use exr::{
+    ExrImage, ExrOutput, HeaderInfo, OutputCompression, SampleType, read_exr, write_exr,
+    write_exr_with,
 };
 pub(crate) use preview::srgb_encode;
 
@@ -74,24 +75,32 @@ pub struct Aovs {
     pub lightcount: Vec<u32>,
 }
 
-/// Rec. 709 luminance `0.2126 R + 0.7152 G + 0.0722 B` of each covered
-/// pixel's colour, 0 in empty ones: the `luminance.Y` AOV.
-pub fn luminance(rgba: &[[f32; 4]]) -> Vec<f32> {
-    rgba.iter()
-        .map(|p| {
-            if p[3] > 0.0 {
-                0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
-            } else {
-                0.0
-            }
-        })
-        .collect()
-}
-
 impl Rendered {
     /// `width × height`.
     pub fn pixel_count(&self) -> usize {
         self.width as usize * self.height as usize
+    }
+
+    /// The luminance of each covered pixel's colour, 0 in empty ones: the
+    /// `luminance.Y` AOV. Rec. 709's `0.2126 R + 0.7152 G + 0.0722 B`; in
+    /// a spectral frame the same row of the inverse of the XYZ-to-sRGB
+    /// matrix the colours were converted with, so that it is the CIE Y of
+    /// the pixel's spectrum.
+    pub fn luminance(&self) -> Vec<f32> {
+        let w = match self.spectrum {
+            Some(_) => crate::spectral::srgb_luminance_weights().as_vec3(),
+            None => glam::Vec3::new(0.2126, 0.7152, 0.0722),
+        };
+        self.rgba
+            .iter()
+            .map(|p| {
+                if p[3] > 0.0 {
+                    w.x * p[0] + w.y * p[1] + w.z * p[2]
+                } else {
+                    0.0
+                }
+            })
+            .collect()
     }
 
     /// Pixels with geometry (alpha > 0).
@@ -103,7 +112,7 @@ impl Rendered {
     /// the AOVs when present, and `info` in the header. The file appears
     /// complete under `path` or not at all.
     pub fn write_exr(&self, path: &Path, info: &HeaderInfo, output: &ExrOutput) -> Result<()> {
-        crate::exr::image::write_exr_with(self, info, output, path)
+        exr::write_exr_with(self, info, output, path)
     }
 
     /// Reads the colour of an EXR file written by vkshade or any other

@@ -242,6 +242,33 @@ impl Scene {
         validate::validate(&self.to_file(), &self.label, Path::new(""))
     }
 
+    /// The scene made spectral at `bands`, every colour upsampled from its
+    /// RGB by Smits' method, as if each had been written `[r, g, b]` (for
+    /// `bench --spectral`: the same scene, shaded per band). A scene that
+    /// is spectral already is re-upsampled from its RGB colours.
+    pub fn upsampled(&self, bands: crate::spectral::Bands) -> Scene {
+        let up = |c: DVec3| crate::spectral::smits(c, &bands);
+        let spectral = SpectralScene {
+            bands,
+            ambient: up(self.ambient),
+            background: up(self.background),
+            materials: self
+                .materials
+                .iter()
+                .map(|m| SpectralMaterial {
+                    diffuse: up(m.diffuse),
+                    specular: up(m.specular),
+                    ambient: up(m.ambient),
+                })
+                .collect(),
+            lights: self.lights.iter().map(|l| up(l.color)).collect(),
+        };
+        Scene {
+            spectral: Some(spectral),
+            ..self.clone()
+        }
+    }
+
     /// `n_max` of docs/model.md's precision rule: the largest specular or spot
     /// exponent in the scene.
     pub fn max_exponent(&self) -> f64 {
@@ -253,9 +280,16 @@ impl Scene {
         materials.chain(spots).fold(0.0, f64::max)
     }
 
-    /// The scene written out with every light explicit and every default
-    /// filled in (`vkshade scene expand`).
-    pub fn to_file(&self) -> format::SceneFile {
+    /// The scene as a scene file's JSON (`docs/scene-format.md`), with
+    /// every light explicit and every default filled in: what `vkshade
+    /// scene expand` writes, and what [`Scene::parse`] reads back to the
+    /// same scene.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self.to_file()).expect("the scene file model has string keys only")
+    }
+
+    /// The scene in the file model, for writing it out or checking it.
+    pub(crate) fn to_file(&self) -> format::SceneFile {
         expand::to_file(self)
     }
 }

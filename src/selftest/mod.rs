@@ -26,8 +26,8 @@ use glam::DVec3;
 use serde::Serialize;
 
 use crate::error::Result;
-use crate::exr::gbuffer::WriteOptions;
 use crate::gbuffer::GBuffer;
+use crate::gbuffer::WriteOptions;
 use crate::gpu::{Culling, FrameStats, GpuShader, RenderOptions};
 use crate::image::{ExrOutput, HeaderInfo, Rendered, Tolerance, compare_images};
 use crate::oracle;
@@ -186,7 +186,15 @@ impl Case {
             }
         };
         outcome.stats = Some(stats);
-        let reference = oracle::render(&self.scene, &self.gbuffer, self.aovs);
+        let reference = match oracle::render(&self.scene, &self.gbuffer, self.aovs) {
+            Ok(r) => r,
+            Err(e) => {
+                outcome.message = format!("the oracle failed: {e}");
+                outcome.error = Some(e.to_string());
+                outcome.seconds = start.elapsed().as_secs_f64();
+                return outcome;
+            }
+        };
         let judge = Judge::new(self, &reference);
         if perturb {
             judge.perturb(&mut device, &reference);
@@ -224,7 +232,7 @@ impl Case {
         let reference = match oracle {
             Some(r) => r,
             None => {
-                rendered = oracle::render(&self.scene, &self.gbuffer, self.aovs);
+                rendered = oracle::render(&self.scene, &self.gbuffer, self.aovs)?;
                 &rendered
             }
         };

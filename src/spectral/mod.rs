@@ -405,34 +405,6 @@ pub fn srgb_luminance_weights() -> DVec3 {
     xyz_to_srgb_matrix().inverse().row(1)
 }
 
-/// `scene` made spectral at `bands`, every colour upsampled from its RGB
-/// by Smits' method, as if each had been written `[r, g, b]` (for `bench
-/// --spectral`: the same scene, shaded per band). A scene that is spectral
-/// already is re-upsampled from its RGB colours.
-pub fn upsampled(scene: &crate::scene::Scene, bands: Bands) -> crate::scene::Scene {
-    use crate::scene::{SpectralMaterial, SpectralScene};
-    let up = |c: DVec3| smits(c, &bands);
-    let spectral = SpectralScene {
-        bands,
-        ambient: up(scene.ambient),
-        background: up(scene.background),
-        materials: scene
-            .materials
-            .iter()
-            .map(|m| SpectralMaterial {
-                diffuse: up(m.diffuse),
-                specular: up(m.specular),
-                ambient: up(m.ambient),
-            })
-            .collect(),
-        lights: scene.lights.iter().map(|l| up(l.color)).collect(),
-    };
-    crate::scene::Scene {
-        spectral: Some(spectral),
-        ..scene.clone()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

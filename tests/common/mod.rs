@@ -228,7 +228,7 @@ pub fn assert_gpu_matches_oracle_on(
     g: &GBuffer,
 ) -> (Rendered, Rendered) {
     let gpu = render_gpu(scene, g);
-    let cpu = vkshade::render_oracle(scene, g, true);
+    let cpu = vkshade::render_oracle(scene, g, true).unwrap();
     let report = check(&gpu, &cpu, scene);
     if !report.matches {
         let dir = out_dir();
@@ -462,7 +462,7 @@ pub fn write_scene(dir: &Path, name: &str, json: &str) -> PathBuf {
 pub fn slow_enough_for(test: &str) -> bool {
     let devices = vkshade::list_devices().unwrap_or_default();
     let chosen = vkshade::choose_device(&devices, std::env::var("VKSHADE_DEVICE").ok().as_deref());
-    let cpu = chosen.is_ok_and(|i| devices[i].device_type == "CPU");
+    let cpu = chosen.is_ok_and(|i| devices[i].device_type == vkshade::DeviceType::Cpu);
     if !cpu {
         eprintln!("skipped {test}: it relies on a CPU Vulkan device's speed");
     }

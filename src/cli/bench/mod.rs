@@ -817,7 +817,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
         }
         let spectral: Vec<crate::scene::Scene> = spectral_bands
             .iter()
-            .map(|&b| crate::spectral::upsampled(&scenario.scene, b))
+            .map(|&b| scenario.scene.upsampled(b))
             .collect();
         for variant in variants(scenario.case.ranged) {
             let mut rgb_ms = None;
@@ -860,7 +860,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
         git_commit: env!("VKSHADE_GIT_COMMIT"),
         date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
         device,
-        device_type: info.device_type.clone(),
+        device_type: info.device_type.name().to_string(),
         driver: info.driver.clone(),
         vulkan_api: info.api_version.clone(),
         cpu_model: cpu_model(),

@@ -8,9 +8,9 @@ use std::path::Path;
 use ::exr::prelude::*;
 use smallvec::SmallVec;
 
-use super::{check_size, read_error};
 use crate::error::Result;
 use crate::exr as exrfile;
+use crate::exr::{check_size, read_error};
 use crate::image::{Aovs, Rendered, SpectralImage};
 
 /// Header attribute names.
@@ -106,7 +106,7 @@ pub fn write_exr_with(
         list.push(AnyChannel::new(*name, color(c)));
     }
     if let Some(aovs) = &img.aovs {
-        push_aovs(&mut list, aovs, &img.rgba, img.spectrum.is_some());
+        push_aovs(&mut list, aovs, img);
     }
     if let Some(spectrum) = &img.spectrum {
         for (b, &nm) in spectrum.bands_nm.iter().enumerate() {
@@ -155,14 +155,8 @@ pub fn write_exr_with(
     exrfile::write_image(path, &Image::from_layer(layer))
 }
 
-/// The AOV channels; `luminance.Y` is CIE Y of a spectral frame's RGB
-/// (the Y of its spectrum), Rec. 709's weights of an RGB one.
-fn push_aovs(
-    list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>,
-    aovs: &Aovs,
-    rgba: &[[f32; 4]],
-    spectral: bool,
-) {
+/// The AOV channels, and `luminance.Y` ([`Rendered::luminance`]).
+fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs, img: &Rendered) {
     for (prefix, data) in [
         ("ambient", &aovs.ambient),
         ("diffuse", &aovs.diffuse),
@@ -175,21 +169,7 @@ fn push_aovs(
     }
     let count = FlatSamples::F32(aovs.lightcount.iter().map(|&n| n as f32).collect());
     list.push(AnyChannel::new("lightcount.Y", count));
-    let luminance = if spectral {
-        let w = crate::spectral::srgb_luminance_weights().as_vec3();
-        rgba.iter()
-            .map(|p| {
-                if p[3] > 0.0 {
-                    w.x * p[0] + w.y * p[1] + w.z * p[2]
-                } else {
-                    0.0
-                }
-            })
-            .collect()
-    } else {
-        crate::image::luminance(rgba)
-    };
-    let luminance = FlatSamples::F32(luminance);
+    let luminance = FlatSamples::F32(img.luminance());
     list.push(AnyChannel::new("luminance.Y", luminance));
 }
 

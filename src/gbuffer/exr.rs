@@ -12,10 +12,10 @@ use std::path::Path;
 use ::exr::prelude::*;
 use smallvec::SmallVec;
 
-use super::{check_size, check_size_of, read_error};
+use super::GBuffer;
 use crate::error::{Error, Result};
 use crate::exr as exrfile;
-use crate::gbuffer::GBuffer;
+use crate::exr::{check_size, check_size_of, read_error};
 
 /// Blender's default view layer name.
 pub const BLENDER_DEFAULT_LAYER: &str = "ViewLayer";
@@ -28,8 +28,6 @@ struct Names {
     material: String,
     albedo: [String; 3],
     gloss: [String; 3],
-    /// The Blender view layer, `None` for the canonical names.
-    layer: Option<String>,
 }
 
 impl Names {
@@ -40,7 +38,6 @@ impl Names {
             material: "materialID".into(),
             albedo: ["albedo.R".into(), "albedo.G".into(), "albedo.B".into()],
             gloss: ["gloss.R".into(), "gloss.G".into(), "gloss.B".into()],
-            layer: None,
         }
     }
 
@@ -52,7 +49,6 @@ impl Names {
             material: c("IndexMA", "X"),
             albedo: [c("DiffCol", "R"), c("DiffCol", "G"), c("DiffCol", "B")],
             gloss: [c("GlossCol", "R"), c("GlossCol", "G"), c("GlossCol", "B")],
-            layer: Some(layer.to_string()),
         }
     }
 
@@ -75,10 +71,65 @@ fn blender_layers(names: &[String]) -> Vec<&str> {
     layers
 }
 
+/// The G-buffers an EXR file holds, from its headers alone: whether it
+/// has the canonical channels, and the Blender view layers that have
+/// every pass, in the order of the file's parts and channels.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ExrLayers {
+    /// `P.*`, `N.*` and `materialID` are all there (in one part).
+    pub canonical: bool,
+    /// The view layers with `Position`, `Normal` and `IndexMA` passes.
+    pub view_layers: Vec<String>,
+    /// What a read without a layer takes: the first part's canonical
+    /// channels, else its first view layer, else the next part's.
+    first: Option<Option<String>>,
+}
+
+impl ExrLayers {
+    /// The view layer a read without a layer takes: `None` for the
+    /// canonical channels (or a file with no G-buffer at all).
+    pub fn default_layer(&self) -> Option<&str> {
+        self.first.as_ref().and_then(|l| l.as_deref())
+    }
+
+    /// Whether a read without a layer chooses among several view layers
+    /// (a caller may want to say which it took).
+    pub fn is_ambiguous(&self) -> bool {
+        self.default_layer().is_some() && self.view_layers.len() > 1
+    }
+}
+
+/// The G-buffers `path` holds ([`ExrLayers`]), reading only its headers.
+pub fn layers(path: &Path) -> Result<ExrLayers> {
+    let meta = ::exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| crate::exr::read_error(path, e))?;
+    let mut out = ExrLayers::default();
+    for header in &meta.headers {
+        let names: Vec<String> = header
+            .channels
+            .list
+            .iter()
+            .map(|c| exrfile::to_string(&c.name))
+            .collect();
+        if Names::canonical().all().all(|n| names.contains(n)) {
+            out.canonical = true;
+            out.first.get_or_insert(None);
+        }
+        for layer in blender_layers(&names) {
+            if Names::blender(layer).all().all(|n| names.contains(n))
+                && !out.view_layers.iter().any(|l| l == layer)
+            {
+                out.view_layers.push(layer.to_string());
+                out.first.get_or_insert(Some(layer.to_string()));
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// Reads a G-buffer; `layer` picks a Blender view layer by name, and then
 /// only that layer will do. Without it, the canonical channels are
-/// preferred, then the first view layer found, with a note on stderr when
-/// the file has several.
+/// preferred, then the first view layer found ([`ExrLayers::default_layer`]).
 pub fn read_exr(path: &Path, layer: Option<&str>) -> Result<GBuffer> {
     check_size(path)?;
     let image = read_image(Source::File(path)).map_err(|e| read_error(path, e))?;
@@ -140,19 +191,6 @@ fn from_image(path: &Path, image: AnyImage, layer: Option<&str>) -> Result<GBuff
         for cand in candidates {
             if !cand.all().all(|n| names.contains(n)) {
                 continue;
-            }
-            if let (None, Some(chosen)) = (layer, &cand.layer) {
-                if layers.len() > 1 {
-                    eprintln!(
-                        "note: {label} has view layers {}; using {chosen:?} \
-                         (pick one with \"gbuffer\": {{\"exr\": ..., \"layer\": NAME}})",
-                        layers
-                            .iter()
-                            .map(|l| format!("{l:?}"))
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                    );
-                }
             }
             return assemble(&label, part, display, &cand);
         }

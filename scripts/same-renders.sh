@@ -1,0 +1,77 @@
+#!/usr/bin/env bash
+# Whether two vkshade binaries render the same bits: every example scene,
+# with and without AOVs, and every fixed selftest case (kept with the new
+# binary's hidden `selftest --keep-all`, each rendered by both with the
+# flags its case uses). A refactoring that must not change any output is
+# checked with it against the build before it.
+#
+#   bash scripts/same-renders.sh OLD_BINARY NEW_BINARY [OUT_DIR]
+#
+# Prints a line per render and ends with the count of renders that
+# differ; exits 1 if any does. Pixels are compared as bits, channel by
+# channel (header attributes such as the version are not compared).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+old=$(realpath "$1")
+new=$(realpath "$2")
+out=${3:-$(mktemp -d)}
+mkdir -p "$out"
+out=$(realpath "$out")
+
+same() { # a.exr b.exr -> exit 0 when every channel holds the same bits
+    python3 - "$1" "$2" <<'PY'
+import sys, OpenEXR
+def channels(path):
+    f = OpenEXR.InputFile(path)
+    names = sorted(f.header()["channels"])
+    return {n: f.channel(n) for n in names}
+a, b = channels(sys.argv[1]), channels(sys.argv[2])
+if a.keys() != b.keys():
+    print("  channels differ:", sorted(a), sorted(b))
+    sys.exit(1)
+bad = [n for n in a if a[n] != b[n]]
+if bad:
+    print("  bits differ in", ", ".join(bad))
+    sys.exit(1)
+PY
+}
+
+differ=0
+total=0
+render_both() { # name scene flags...
+    local name=$1 scene=$2
+    shift 2
+    "$old" render "$scene" -o "$out/$name-old.exr" --compression none "$@" > /dev/null 2> "$out/$name-old.log"
+    "$new" render "$scene" -o "$out/$name-new.exr" --compression none "$@" > /dev/null 2> "$out/$name-new.log"
+    total=$((total + 1))
+    if same "$out/$name-old.exr" "$out/$name-new.exr"; then
+        echo "same   $name"
+    else
+        echo "DIFFER $name"
+        differ=$((differ + 1))
+    fi
+}
+
+for scene in examples/*.json examples/blender/scene.json; do
+    name=$(basename "$(dirname "$scene")")-$(basename "$scene" .json)
+    render_both "$name" "$scene"
+    render_both "$name-aovs" "$scene" --aovs
+done
+
+"$new" selftest --keep-all "$out/cases" > "$out/selftest.txt" || true
+while read -r line; do
+    # "reproduce: vkshade render CASE.json -o CASE-device.exr FLAGS --check ORACLE"
+    set -- $line
+    shift 3 # "reproduce:", "vkshade", "render"
+    scene=$1
+    shift 3 # the scene, "-o", the output
+    flags=()
+    while [ $# -gt 0 ] && [ "$1" != "--check" ]; do
+        flags+=("$1")
+        shift
+    done
+    render_both "case-$(basename "$scene" .json)" "$scene" "${flags[@]}"
+done < <(grep "reproduce:" "$out/selftest.txt")
+
+echo "$differ of $total renders differ ($out)"
+[ "$differ" -eq 0 ]

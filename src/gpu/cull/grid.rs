@@ -1,0 +1,331 @@
+//! The light grid: ranged lights binned by the size and place of their
+//! bounding spheres, so that a tile walks only the cells near it.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::scene::{Light, LightKind};
+
+/// The bounding sphere of everything a ranged light can reach, inflated
+/// for f32: centre and radius.
+pub fn bounding_sphere(light: &Light) -> Option<(DVec3, f64)> {
+    let r = light.reach()?;
+    let (center, radius) = match light.kind {
+        LightKind::Directional { .. } => return None,
+        LightKind::Point { position } => (position, r),
+        LightKind::Spot {
+            position,
+            direction,
+            cone_angle_deg,
+            ..
+        } => {
+            let half = (cone_angle_deg / 2.0).to_radians();
+            if half <= std::f64::consts::FRAC_PI_4 {
+                // Through the apex and the cap's rim.
+                let radius = r / (2.0 * half.cos());
+                if radius < r {
+                    (position + direction * radius, radius)
+                } else {
+                    (position, r)
+                }
+            } else if half < std::f64::consts::FRAC_PI_2 {
+                // Around the cap's rim circle; it holds the apex and the cap.
+                (position + direction * (r * half.cos()), r * half.sin())
+            } else {
+                (position, r)
+            }
+        }
+    };
+    // Relative slack for f32 positions, distances and cone tests, and an
+    // absolute one for coordinates far from the origin.
+    let slack = 1e-4 * radius + 8.0 * f32::EPSILON as f64 * center.abs().max_element();
+    Some((center, radius + slack))
+}
+
+/// One level of a [`LightGrid`]: the lights whose sphere's radius is at
+/// most `reach`, each in the cell (`cell_size` wide, half the reach) of
+/// its centre, clamped to the grid.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Level {
+    reach: f64,
+    cell_size: f64,
+    dims: glam::UVec3,
+    /// `cells + 1` offsets into `lights` and `spheres`.
+    cell_start: Vec<u32>,
+    /// Ranged-local light indices, in cell order.
+    pub lights: Vec<u32>,
+    /// Their spheres (centre, radius), in the same order.
+    pub spheres: Vec<[f32; 4]>,
+}
+
+/// Ranged lights binned for culling; all light indices are local to the
+/// ranged lights in `pack::lights::kind_order`: the ranged
+/// points, then the ranged spots.
+#[derive(Debug, Clone, Default)]
+pub struct LightGrid {
+    pub(super) origin: DVec3,
+    pub(super) levels: Vec<Level>,
+    /// Lights larger than the coarsest level, tested by every tile, with
+    /// their spheres.
+    pub(super) large: Vec<(u32, [f32; 4])>,
+    /// A tile whose pixels spread wider than this gets a box per cell of
+    /// this size: twice the median radius.
+    pub(super) group_size: f32,
+    /// Ranged lights in all (binned or not).
+    pub(super) ranged: u32,
+}
+
+/// A grid level never has more cells along an axis than this.
+const MAX_DIM: u32 = 256;
+/// Nor more cells in all.
+const MAX_CELLS: f64 = (1 << 22) as f64;
+
+impl LightGrid {
+    /// Bins `ranged` (in GPU order) over the box `lo..hi` that holds every
+    /// covered pixel's position.
+    pub fn build(ranged: &[&Light], lo: DVec3, hi: DVec3) -> LightGrid {
+        let spheres: Vec<(DVec3, f64)> = ranged
+            .par_iter()
+            .map(|l| bounding_sphere(l).expect("ranged lights have a sphere"))
+            .collect();
+        let extent = (hi - lo).max(DVec3::splat(1e-6));
+        // Slack for pixel positions far from the origin.
+        let margin = 8.0 * f32::EPSILON as f64 * lo.abs().max(hi.abs()).max_element();
+        // A light that misses the covered box reaches no pixel.
+        let reaches = |(c, r): (DVec3, f64)| {
+            let d = (lo - margin - c).max(c - hi - margin).max(DVec3::ZERO);
+            d.length_squared() <= r * r
+        };
+        let mut grid = LightGrid {
+            origin: lo,
+            ranged: ranged.len() as u32,
+            ..LightGrid::default()
+        };
+        if spheres.is_empty() {
+            return grid;
+        }
+        // The median of at most 4096 radii, evenly spaced: it only sizes
+        // the levels.
+        let step = spheres.len().div_ceil(4096);
+        let mut radii: Vec<f64> = spheres.iter().step_by(step).map(|s| s.1).collect();
+        let mid = radii.len() / 2;
+        let median = *radii.select_nth_unstable_by(mid, f64::total_cmp).1;
+        // Levels reach the median radius times 2^k, so that a set of equal
+        // lights sits in one level that reaches exactly its radius. Cells
+        // half the reach wide make a tile walk about 2.5 times the lights
+        // that can touch it (cells as wide as the reach: about 6 times),
+        // but no finer than the bound that keeps the grid small; the
+        // coarsest level covers the whole box in one cell.
+        let finest = (extent.max_element() / MAX_DIM as f64)
+            .max((extent.x * extent.y * extent.z / MAX_CELLS).cbrt())
+            .max(1e-9);
+        let k_min = (2.0 * finest / median).log2().ceil() as i32;
+        let k_max = ((extent.max_element() / median).log2().ceil() as i32).max(k_min);
+        let cell_of_level = |k: i32| median * 2f64.powi(k);
+        grid.group_size = (2.0 * median) as f32;
+        let mut levels: Vec<Level> = (k_min..=k_max)
+            .map(|k| {
+                let reach = cell_of_level(k);
+                let cell_size = (reach / 2.0).max(finest);
+                let dims = (extent / cell_size)
+                    .ceil()
+                    .max(DVec3::ONE)
+                    .as_uvec3()
+                    .min(glam::UVec3::splat(MAX_DIM));
+                Level {
+                    reach,
+                    cell_size,
+                    dims,
+                    ..Level::default()
+                }
+            })
+            .collect();
+        // The level of a sphere: the first that reaches its radius.
+        let sizes: Vec<f64> = levels.iter().map(|l| l.reach).collect();
+        let level_of = |r: f64| sizes.iter().position(|&c| c >= r);
+
+        // Each light's level and cell, then a counting sort per level
+        // (only the levels that hold lights get cells).
+        #[derive(Clone, Copy)]
+        enum Place {
+            Missed,
+            Large,
+            Cell(u32, u32),
+        }
+        let placed: Vec<Place> = spheres
+            .par_iter()
+            .map(|&(c, r)| {
+                if !reaches((c, r)) {
+                    return Place::Missed;
+                }
+                match level_of(r) {
+                    Some(level) => Place::Cell(level as u32, levels[level].cell_index(c - lo)),
+                    None => Place::Large,
+                }
+            })
+            .collect();
+        let mut used = vec![false; levels.len()];
+        for (i, p) in placed.iter().enumerate() {
+            match *p {
+                Place::Cell(level, _) => used[level as usize] = true,
+                Place::Large => {
+                    let (c, r) = spheres[i];
+                    grid.large.push((i as u32, sphere_f32(c, r)));
+                }
+                Place::Missed => {}
+            }
+        }
+        for (level, _) in levels.iter_mut().zip(&used).filter(|(_, u)| **u) {
+            level.cell_start = vec![0; level.cell_count() + 1];
+        }
+        for p in &placed {
+            if let Place::Cell(level, cell) = *p {
+                levels[level as usize].cell_start[cell as usize + 1] += 1;
+            }
+        }
+        for level in &mut levels {
+            for c in 1..level.cell_start.len() {
+                level.cell_start[c] += level.cell_start[c - 1];
+            }
+            let n = *level.cell_start.last().unwrap_or(&0) as usize;
+            level.lights = vec![0; n];
+            level.spheres = vec![[0.0; 4]; n];
+        }
+        let mut cursor: Vec<Vec<u32>> = levels.iter().map(|l| l.cell_start.clone()).collect();
+        for (i, p) in placed.iter().enumerate() {
+            if let Place::Cell(level, cell) = *p {
+                let at = &mut cursor[level as usize][cell as usize];
+                let (c, r) = spheres[i];
+                let level = &mut levels[level as usize];
+                level.lights[*at as usize] = i as u32;
+                level.spheres[*at as usize] = sphere_f32(c, r);
+                *at += 1;
+            }
+        }
+        levels.retain(|l| !l.lights.is_empty());
+        grid.levels = levels;
+        grid
+    }
+}
+
+fn sphere_f32(c: DVec3, r: f64) -> [f32; 4] {
+    // Rounding the radius up keeps the f32 sphere around the f64 one.
+    [
+        c.x as f32,
+        c.y as f32,
+        c.z as f32,
+        (r as f32) * (1.0 + f32::EPSILON),
+    ]
+}
+
+impl Level {
+    fn cell_count(&self) -> usize {
+        (self.dims.x * self.dims.y * self.dims.z) as usize
+    }
+
+    /// The cell of a point `local` to the grid's origin, clamped.
+    fn cell_index(&self, local: DVec3) -> u32 {
+        let c = self.cell_xyz(local);
+        (c.z as u32 * self.dims.y + c.y as u32) * self.dims.x + c.x as u32
+    }
+
+    /// Calls `visit` with the ranges of entries whose lights may touch the
+    /// box `lo..hi` (local to the grid's origin): those of the cells within
+    /// the level's reach of it. Cells at the grid's faces also hold the
+    /// lights beyond them, so they reach out to infinity.
+    pub(super) fn walk(&self, lo: DVec3, hi: DVec3, mut visit: impl FnMut(std::ops::Range<usize>)) {
+        let reach = self.reach;
+        let a = self.cell_xyz(lo - reach);
+        let b = self.cell_xyz(hi + reach);
+        let c = self.cell_size;
+        let top = self.dims.as_ivec3() - glam::IVec3::ONE;
+        // The distance from [lo, hi] to the slab of cell `i` along an axis.
+        let gap = |i: i32, top: i32, lo: f64, hi: f64| -> f64 {
+            let below = if i == 0 { f64::MIN } else { i as f64 * c };
+            let above = if i == top {
+                f64::MAX
+            } else {
+                (i + 1) as f64 * c
+            };
+            (below - hi).max(lo - above).max(0.0)
+        };
+        let reach_sq = reach * reach;
+        for z in a.z..=b.z {
+            let dz = gap(z, top.z, lo.z, hi.z);
+            for y in a.y..=b.y {
+                let dy = gap(y, top.y, lo.y, hi.y);
+                let left = reach_sq - dz * dz - dy * dy;
+                if left < 0.0 {
+                    continue;
+                }
+                let dx = left.sqrt();
+                let x0 = self.cell_xyz(DVec3::new(lo.x - dx, 0.0, 0.0)).x;
+                let x1 = self.cell_xyz(DVec3::new(hi.x + dx, 0.0, 0.0)).x;
+                let row = (z as u32 * self.dims.y + y as u32) * self.dims.x;
+                let begin = self.cell_start[(row + x0 as u32) as usize] as usize;
+                let end = self.cell_start[(row + x1 as u32) as usize + 1] as usize;
+                visit(begin..end);
+            }
+        }
+    }
+
+    fn cell_xyz(&self, local: DVec3) -> glam::IVec3 {
+        // Truncating a non-negative number floors it (and `f64::floor` is
+        // a library call on baseline x86-64).
+        let c = (local / self.cell_size).max(DVec3::ZERO);
+        let top = self.dims - glam::UVec3::ONE;
+        glam::UVec3::new(c.x as u32, c.y as u32, c.z as u32)
+            .min(top)
+            .as_ivec3()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Falloff;
+
+    fn spot(cone: f64) -> Light {
+        Light {
+            kind: LightKind::Spot {
+                position: DVec3::ZERO,
+                direction: DVec3::new(0.0, -1.0, 0.0),
+                cone_angle_deg: cone,
+                exponent: 1.0,
+            },
+            color: DVec3::ONE,
+            range: Some(2.0),
+            falloff: Falloff::None,
+        }
+    }
+
+    /// Every point of a spot's cone, out to its range, lies in its sphere.
+    #[test]
+    fn cone_spheres_hold_their_cones() {
+        for cone in [1.0, 10.0, 45.0, 89.0, 90.0, 91.0, 120.0, 179.0, 180.0] {
+            let light = spot(cone);
+            let (c, r) = bounding_sphere(&light).unwrap();
+            assert!(
+                r <= 2.0 * (1.0 + 2e-4),
+                "never larger than the range sphere"
+            );
+            let half = (cone / 2.0f64).to_radians();
+            for i in 0..=20 {
+                for j in 0..=20 {
+                    let phi = half * i as f64 / 20.0;
+                    let dist = 2.0 * j as f64 / 20.0;
+                    let p = DVec3::new(phi.sin(), -phi.cos(), 0.0) * dist;
+                    assert!(
+                        (p - c).length() <= r,
+                        "cone {cone}: point at φ={phi} d={dist} outside"
+                    );
+                }
+            }
+        }
+        let narrow = bounding_sphere(&spot(20.0)).unwrap().1;
+        assert!(
+            narrow < 1.1,
+            "a narrow cone's sphere is much smaller than its range: {narrow}"
+        );
+    }
+}

@@ -1,0 +1,39 @@
+//! Exact light culling, on the host: the light grid (`grid.rs`), built
+//! once a frame, and the tile lists (`lists.rs`), built per band from it.
+//!
+//! Only lights with a range are culled; docs/model.md makes their contribution
+//! exactly zero at `dist ≥ r`, so a light whose bounding sphere misses a
+//! tile's surface points cannot change any of its pixels. Each frame:
+//!
+//! 1. Each ranged light gets a bounding sphere (the range sphere, or for a
+//!    spot the smaller sphere around its cone), inflated so that f32
+//!    rounding on the GPU can never make it too small, and goes into a
+//!    [`LightGrid`]: a few uniform grids over the G-buffer's covered
+//!    positions, their cells the median radius times a power of two. A
+//!    light is binned once, in the cell of its centre at the level whose
+//!    cells are at least as wide as its sphere (a counting sort, so every
+//!    cell's list is exactly sized, and stored with the spheres in cell
+//!    order, so a walk reads memory forwards). Lights larger than the
+//!    coarsest level go to a short list that every tile tests.
+//! 2. Per 8×8 tile of each band ([`TileLists::build`]): the tile's
+//!    surface points come from its own pixels (there is no depth buffer),
+//!    in one box, or, where they spread wider than a grid cell (a
+//!    silhouette against the ground behind it), in a box per cell. A
+//!    light can touch a box only if its centre lies within one cell width
+//!    of it, so each level's cells there are walked, and every light whose
+//!    sphere touches a box is listed once. Lists hold pairs of light texel
+//!    offsets, padded to whole pairs with a light that adds nothing, so
+//!    the shader takes them two at a time.
+//! 3. `shade.comp` applies the unranged lights to every pixel and each
+//!    tile's list to its pixels.
+//!
+//! This was a two-pass compute shader until the lists moved here: on a CPU
+//! driver it cost 35-280 ms a frame, and a round trip to the host between
+//! its passes; on the host, in parallel over tile rows, it is a few
+//! milliseconds (docs in the README's performance section).
+
+mod grid;
+mod lists;
+
+pub use grid::LightGrid;
+pub use lists::{TileLists, covered_per_tile};

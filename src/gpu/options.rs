@@ -1,0 +1,147 @@
+//! How a frame is shaded, as a caller asks for it ([`RenderOptions`],
+//! [`Culling`]), and what it cost ([`FrameStats`], told as it goes through
+//! [`RenderProgress`]). The planning and the band loop both read these;
+//! they import nothing from either.
+
+use std::time::Duration;
+
+/// Below this many ranged lights, [`Culling::Auto`] shades without lists:
+/// building and walking them costs more than the lights they skip
+/// (measured on lavapipe at 1080p: even at 16; see docs/performance.md).
+pub const AUTO_CULLING_MIN_LIGHTS: u32 = 16;
+
+/// Whether a frame's ranged lights are culled per tile.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Culling {
+    /// Cull when the frame has at least [`AUTO_CULLING_MIN_LIGHTS`] ranged
+    /// lights.
+    #[default]
+    Auto,
+    /// Cull whenever the frame has a ranged light.
+    On,
+    /// Apply every light to every pixel.
+    Off,
+}
+
+impl Culling {
+    /// Whether a frame with `ranged` lights that have a range culls them.
+    pub(crate) fn culls(self, ranged: u32) -> bool {
+        match self {
+            Culling::Auto => ranged >= AUTO_CULLING_MIN_LIGHTS,
+            Culling::On => ranged > 0,
+            Culling::Off => false,
+        }
+    }
+}
+
+/// Where a frame's shading stands: told to a [`ProgressHook`] after each
+/// light window of each band (a band's light loop is cut into windows of
+/// at most 16384 light pairs, one submission each).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RenderProgress {
+    /// The band in progress, from 1.
+    pub band: u32,
+    /// The frame's bands.
+    pub bands: u32,
+    /// The light windows of this band shaded so far.
+    pub window: u32,
+    /// This band's light windows.
+    pub windows: u32,
+}
+
+impl RenderProgress {
+    /// The part of the frame shaded, from 0 to 1 (bands count alike).
+    pub fn fraction(&self) -> f64 {
+        let band = self.window as f64 / self.windows.max(1) as f64;
+        ((self.band.max(1) - 1) as f64 + band) / self.bands.max(1) as f64
+    }
+
+    /// Whether this is the frame's last report.
+    pub fn is_done(&self) -> bool {
+        self.band == self.bands && self.window == self.windows
+    }
+}
+
+/// Called with the frame's [`RenderProgress`] after each light window of
+/// each band, from the thread that renders.
+pub type ProgressHook = std::sync::Arc<dyn Fn(&RenderProgress) + Send + Sync>;
+
+/// How [`GpuShader::render`] shades a frame.
+#[derive(Clone)]
+pub struct RenderOptions {
+    /// Also produce the separated components.
+    pub aovs: bool,
+    /// Rows per band, at most; `None` lets the device's limits decide.
+    pub band_rows: Option<u32>,
+    /// How long one dispatch may take before the render fails.
+    pub timeout: Duration,
+    /// Cull lights that have a range per tile (exact either way).
+    pub culling: Culling,
+    /// The most light-list entries the tiles' own lists may use in one
+    /// band; beyond it the tiles with the longest lists take every ranged
+    /// light instead. `None`: as many as one texel buffer holds.
+    pub max_list_entries: Option<u64>,
+    /// Pixels one invocation shades (1, 2, 4 or 8); `None`: the device's
+    /// choice ([`GpuShader::default_pixels_per_invocation`](crate::GpuShader::default_pixels_per_invocation)).
+    pub pixels_per_invocation: Option<u32>,
+    /// Told of each light window of each band as it completes, for a
+    /// progress display.
+    pub progress: Option<ProgressHook>,
+}
+
+impl std::fmt::Debug for RenderOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RenderOptions")
+            .field("aovs", &self.aovs)
+            .field("band_rows", &self.band_rows)
+            .field("timeout", &self.timeout)
+            .field("culling", &self.culling)
+            .field("max_list_entries", &self.max_list_entries)
+            .field("pixels_per_invocation", &self.pixels_per_invocation)
+            .field("progress", &self.progress.as_ref().map(|_| "hook"))
+            .finish()
+    }
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            aovs: false,
+            band_rows: None,
+            timeout: Duration::from_secs(600),
+            culling: Culling::Auto,
+            max_list_entries: None,
+            pixels_per_invocation: None,
+            progress: None,
+        }
+    }
+}
+
+/// Timings and counts of one frame.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct FrameStats {
+    /// Device time of all dispatches, from timestamp queries.
+    pub device_time_ns: u64,
+    /// Host time spent building the light grid and the tile lists.
+    pub cull_time_ns: u64,
+    /// Bands of rows the frame was cut into, to stay within the device's
+    /// limits (a submission or more each).
+    pub bands: u32,
+    /// Rows a band has (the last may have fewer).
+    pub band_rows: u32,
+    /// Whether the frame culled its ranged lights.
+    pub culled: bool,
+    /// Pixels an invocation shaded.
+    pub pixels_per_invocation: u32,
+    /// Light evaluations the shader did: for each covered pixel, the
+    /// lights it looped over.
+    pub light_evaluations: u64,
+    /// Lights × covered pixels: what an unculled shader would do.
+    pub effective_evaluations: u64,
+    /// Tiles whose list did not fit and that applied every ranged light.
+    pub fallback_tiles: u64,
+    /// The most dispatches one band's light loop was split into (past
+    /// the shader's loop budget of 16,384 light pairs a dispatch).
+    pub light_windows: u32,
+}

@@ -1,0 +1,103 @@
+//! A frame's materials and push constants, and a band's pixels and
+//! per-pixel colours, as the shader reads them.
+
+use bytemuck::Zeroable;
+use rayon::prelude::*;
+
+use super::lights::f3;
+use crate::gbuffer::GBuffer;
+use crate::gpu::types::{
+    CAMERA_ORTHOGRAPHIC, CAMERA_PERSPECTIVE, FLAG_ALBEDO, FLAG_GLOSS, GpuMaterial, GpuPixel,
+    ShadeConstants, Texel,
+};
+use crate::scene::{Camera, Material, Scene};
+
+/// Pixels packed per parallel task.
+const CHUNK: usize = 1 << 14;
+
+impl GpuMaterial {
+    pub fn pack(m: &Material, scene_ambient: glam::DVec3) -> GpuMaterial {
+        GpuMaterial {
+            kd_diffuse: f3(m.kd * m.diffuse),
+            exponent: m.exponent as f32,
+            ks_specular: f3(m.ks * m.specular),
+            kd: m.kd as f32,
+            ka_ambient: f3(m.ka * (scene_ambient * m.ambient)),
+            ks: m.ks as f32,
+        }
+    }
+}
+
+/// The scene's materials, in material-ID order.
+pub fn materials(scene: &Scene) -> Vec<GpuMaterial> {
+    scene
+        .materials
+        .iter()
+        .map(|m| GpuMaterial::pack(m, scene.ambient))
+        .collect()
+}
+
+impl GpuPixel {
+    /// Pixels `start..start + out.len()` of a G-buffer, written into `out`
+    /// (in parallel).
+    pub fn pack_into(g: &GBuffer, start: usize, out: &mut [GpuPixel]) {
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+            let from = start + c * CHUNK;
+            let to = from + out.len();
+            for (((o, p), n), m) in out
+                .iter_mut()
+                .zip(&g.position[from..to])
+                .zip(&g.normal[from..to])
+                .zip(&g.material[from..to])
+            {
+                *o = GpuPixel {
+                    position: *p,
+                    material: *m,
+                    normal: *n,
+                    pad0: 0,
+                };
+            }
+        });
+    }
+}
+
+/// Which per-pixel colours the G-buffer has (`FLAG_ALBEDO`, `FLAG_GLOSS`).
+pub fn color_flags(g: &GBuffer) -> u32 {
+    let albedo = if g.albedo.is_some() { FLAG_ALBEDO } else { 0 };
+    let gloss = if g.gloss.is_some() { FLAG_GLOSS } else { 0 };
+    albedo | gloss
+}
+
+/// Pixels `start..` of the G-buffer's per-pixel colours, two texels a
+/// pixel (diffuse, specular; zero for the one it lacks), written into
+/// `out` (in parallel).
+pub fn pixel_colors_into(g: &GBuffer, start: usize, out: &mut [Texel]) {
+    out.par_chunks_mut(2).enumerate().for_each(|(k, pair)| {
+        let i = start + k;
+        let rgb = |c: &Option<Vec<[f32; 3]>>| {
+            c.as_ref()
+                .map_or([0.0; 4], |c| [c[i][0], c[i][1], c[i][2], 0.0])
+        };
+        pair[0] = rgb(&g.albedo);
+        pair[1] = rgb(&g.gloss);
+    });
+}
+
+impl ShadeConstants {
+    /// Everything but the band and the window, which are set per dispatch,
+    /// and the light runs, set from the frame's culling choice.
+    pub fn for_scene(scene: &Scene, width: u32) -> ShadeConstants {
+        let (camera, camera_kind) = match scene.camera {
+            Camera::Perspective { position } => (f3(position), CAMERA_PERSPECTIVE),
+            Camera::Orthographic { direction } => (f3(-direction), CAMERA_ORTHOGRAPHIC),
+        };
+        ShadeConstants {
+            camera,
+            camera_kind,
+            background: f3(scene.background),
+            width,
+            material_count: scene.materials.len() as u32,
+            ..ShadeConstants::zeroed()
+        }
+    }
+}
