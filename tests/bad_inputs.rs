@@ -788,7 +788,7 @@ fn the_library_checks_what_it_is_handed() {
         .expect("the spectral scene");
     let mut bands = spectral.clone();
     bands.spectral.as_mut().unwrap().lights[0].pop();
-    both(&bands, &g, &["spectral", "15 bands each"]);
+    both(&bands, &g, &["spectral", "16 bands each"]);
     let mut lights = spectral.clone();
     lights.spectral.as_mut().unwrap().lights.clear();
     both(&lights, &g, &["one per light (0 for 1)"]);

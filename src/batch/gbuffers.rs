@@ -87,7 +87,6 @@ impl GBufferCache {
             }
         }
         self.last = None;
-        crate::cli::note_view_layer(scene);
         let g = Arc::new(GBuffer::for_scene(scene)?);
         if let Some(key) = key {
             self.last = Some((key, g.clone()));

@@ -441,6 +441,9 @@ fn load_stage(frames: Vec<FrameEntry>, to_shader: SyncSender<LoadResult>, in_fli
             Scene::load(&entry.scene).and_then(|scene| gbuffers.load(&scene).map(|g| (scene, g)));
         let message = match loaded {
             Ok((scene, (gbuffer, gbuffer_reused))) => Ok({
+                if !gbuffer_reused {
+                    super::note_view_layer(&scene);
+                }
                 // Counted per frame even when shared: a bound, not a tally.
                 in_flight.hold(gbuffer.pixel_count() as u64);
                 Loaded {

@@ -437,6 +437,7 @@ mod tests {
         // the comments.
         let code: String = glsl
             .lines()
+            .filter(|l| !l.trim_start().starts_with('#'))
             .map(|l| l.split("//").next().unwrap_or(""))
             .collect::<Vec<_>>()
             .join(" ");

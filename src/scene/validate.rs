@@ -110,46 +110,49 @@ struct Palette<'a> {
     spectral: Option<(Bands, Observer)>,
 }
 
-/// A colour read: its RGB, and its spectrum in a spectral scene.
-struct Colour {
-    rgb: DVec3,
-    spectrum: Option<Vec<f64>>,
+/// A colour as the validated scene holds it: RGB, or in a spectral scene a
+/// spectrum at its bands, with the linear sRGB it shows as.
+enum Colour {
+    Rgb(DVec3),
+    Spectrum { rgb: DVec3, values: Vec<f64> },
+}
+
+impl Colour {
+    /// What the scene's RGB fields hold: the colour, or a spectrum's sRGB.
+    fn rgb(&self) -> DVec3 {
+        match self {
+            Colour::Rgb(rgb) | Colour::Spectrum { rgb, .. } => *rgb,
+        }
+    }
+
+    /// A spectral scene's spectrum (a palette gives spectra in a spectral
+    /// scene and RGB in an RGB one, so this is `Some` exactly there).
+    fn into_spectrum(self) -> Option<Vec<f64>> {
+        match self {
+            Colour::Rgb(_) => None,
+            Colour::Spectrum { values, .. } => Some(values),
+        }
+    }
 }
 
 impl Palette<'_> {
     /// The colour at `place`, or `default` (a grey: a flat spectrum in a
     /// spectral scene, not Smits' upsampling of it) when it is not given.
+    /// Every form a file may write goes through here: `[r, g, b]` in
+    /// either kind of scene (upsampled by Smits' method in a spectral
+    /// one), and per-band values, tables, blackbodies and illuminants in a
+    /// spectral one.
     fn colour(&self, place: &str, v: Option<&ColorFile>, default: DVec3) -> Result<Colour> {
         let c = self.c;
-        let Some((bands, observer)) = &self.spectral else {
-            return match v {
-                None => Ok(Colour {
-                    rgb: default,
-                    spectrum: None,
-                }),
-                Some(ColorFile::Values(v)) if v.len() == 3 => Ok(Colour {
-                    rgb: c.color(place, [v[0], v[1], v[2]])?,
-                    spectrum: None,
-                }),
-                Some(ColorFile::Values(v)) => Err(c.err(
-                    place,
-                    format!(
-                        "expected an RGB colour [r, g, b], got {} numbers (per-band values need \
-                         the scene's `spectral` bands)",
-                        v.len()
-                    ),
-                )),
-                Some(_) => Err(c.err(
-                    place,
-                    "a spectrum needs the scene's `spectral` bands (docs/spectral.md); \
-                     an RGB scene takes [r, g, b]",
-                )),
-            };
+        let n = self.spectral.as_ref().map(|(b, _)| b.count as usize);
+        let Some(v) = v else {
+            return Ok(match &self.spectral {
+                None => Colour::Rgb(default),
+                Some((bands, _)) => self.spectrum(bands.flat(default.x)),
+            });
         };
-        let n = bands.count as usize;
-        let spectrum = match v {
-            None => bands.flat(default.x),
-            Some(ColorFile::Values(v)) if v.len() == n => {
+        let bands = match (&self.spectral, v) {
+            (Some(_), ColorFile::Values(v)) if Some(v.len()) == n => {
                 for (i, x) in v.iter().enumerate() {
                     let at = format!("{place}[{i}]");
                     c.finite(&at, *x)?;
@@ -157,22 +160,47 @@ impl Palette<'_> {
                         return Err(c.err(at, format!("spectra must not be negative, got {x}")));
                     }
                 }
-                v.clone()
+                return Ok(self.spectrum(v.clone()));
             }
-            Some(ColorFile::Values(v)) if v.len() == 3 => {
-                spectral::smits(c.color(place, [v[0], v[1], v[2]])?, bands)
+            (spectral, ColorFile::Values(v)) if v.len() == 3 => {
+                let rgb = c.color(place, [v[0], v[1], v[2]])?;
+                return Ok(match spectral {
+                    None => Colour::Rgb(rgb),
+                    Some((bands, _)) => self.spectrum(spectral::smits(rgb, bands)),
+                });
             }
-            Some(ColorFile::Values(v)) => {
+            (None, ColorFile::Values(v)) => {
                 return Err(c.err(
                     place,
                     format!(
-                        "expected {n} values (one per band of `spectral`) or 3 (RGB, upsampled \
-                         by Smits' method), got {}",
+                        "expected an RGB colour [r, g, b], got {} numbers (per-band values need \
+                         the scene's `spectral` bands)",
                         v.len()
                     ),
                 ));
             }
-            Some(ColorFile::Samples(t)) => {
+            (None, _) => {
+                return Err(c.err(
+                    place,
+                    "a spectrum needs the scene's `spectral` bands (docs/spectral.md); \
+                     an RGB scene takes [r, g, b]",
+                ));
+            }
+            (Some((bands, _)), _) => bands,
+        };
+        let values = match v {
+            ColorFile::Values(v) => {
+                return Err(c.err(
+                    place,
+                    format!(
+                        "expected {} values (one per band of `spectral`) or 3 (RGB, upsampled \
+                         by Smits' method), got {}",
+                        bands.count,
+                        v.len()
+                    ),
+                ));
+            }
+            ColorFile::Samples(t) => {
                 let at = format!("{place}.samples");
                 if t.samples.is_empty() {
                     return Err(c.err(at, "a table needs at least one [nm, value] sample"));
@@ -198,7 +226,7 @@ impl Palette<'_> {
                 }
                 spectral::from_samples(&t.samples, bands)
             }
-            Some(ColorFile::Blackbody(b)) => {
+            ColorFile::Blackbody(b) => {
                 let at = format!("{place}.blackbody_k");
                 let t = c.finite(&at, b.blackbody_k)?;
                 if t < 100.0 {
@@ -206,7 +234,7 @@ impl Palette<'_> {
                 }
                 spectral::blackbody(bands, t)
             }
-            Some(ColorFile::Illuminant(i)) => {
+            ColorFile::Illuminant(i) => {
                 let Some(illuminant) = Illuminant::from_name(&i.illuminant) else {
                     return Err(c.err(
                         format!("{place}.illuminant"),
@@ -219,16 +247,56 @@ impl Palette<'_> {
                 illuminant.spectrum(bands)
             }
         };
-        Ok(Colour {
-            rgb: observer.rgb(&spectrum),
-            spectrum: Some(spectrum),
-        })
+        Ok(self.spectrum(values))
+    }
+
+    /// A spectrum of the scene's bands, with its sRGB.
+    fn spectrum(&self, values: Vec<f64>) -> Colour {
+        let rgb = self
+            .spectral
+            .as_ref()
+            .map_or(DVec3::ZERO, |(_, observer)| observer.rgb(&values));
+        Colour::Spectrum { rgb, values }
+    }
+
+    /// `colour` times `k`: a spectrum's sRGB is that of the scaled one.
+    fn scaled(&self, colour: Colour, k: f64) -> Colour {
+        match colour {
+            Colour::Rgb(rgb) => Colour::Rgb(rgb * k),
+            Colour::Spectrum { mut values, .. } => {
+                values.iter_mut().for_each(|v| *v *= k);
+                self.spectrum(values)
+            }
+        }
+    }
+}
+
+/// The scene's spectra as they are read, light by light and material by
+/// material, beside the lights and materials themselves (`None` in an RGB
+/// scene).
+struct Spectra(Option<SpectralScene>);
+
+impl Spectra {
+    fn push_material(&mut self, [diffuse, specular, ambient]: [Colour; 3]) {
+        if let Some(s) = &mut self.0 {
+            s.materials.push(SpectralMaterial {
+                diffuse: diffuse.into_spectrum().unwrap_or_default(),
+                specular: specular.into_spectrum().unwrap_or_default(),
+                ambient: ambient.into_spectrum().unwrap_or_default(),
+            });
+        }
+    }
+
+    fn push_light(&mut self, colour: Colour) {
+        if let Some(s) = &mut self.0 {
+            s.lights.push(colour.into_spectrum().unwrap_or_default());
+        }
     }
 }
 
 pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result<Scene> {
     let c = Checker { label };
-    let spectral = file
+    let bands = file
         .spectral
         .map(|s| {
             Bands::new(s.start_nm, s.end_nm, s.step_nm)
@@ -237,7 +305,7 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
         .transpose()?;
     let palette = Palette {
         c: &c,
-        spectral: spectral.map(|b| (b, Observer::new(&b))),
+        spectral: bands.map(|b| (b, Observer::new(&b))),
     };
 
     let camera = match (file.camera.position, file.camera.direction) {
@@ -263,27 +331,31 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
 
     let ambient = palette.colour("ambient", file.ambient.as_ref(), DVec3::ZERO)?;
     let background = palette.colour("background", file.background.as_ref(), DVec3::ZERO)?;
+    let (ambient_rgb, background_rgb) = (ambient.rgb(), background.rgb());
+    let mut spectra = Spectra(bands.map(|bands| SpectralScene {
+        bands,
+        ambient: ambient.into_spectrum().unwrap_or_default(),
+        background: background.into_spectrum().unwrap_or_default(),
+        materials: Vec::new(),
+        lights: Vec::new(),
+    }));
 
     if file.materials.is_empty() {
         return Err(c.err("materials", "at least one material is needed"));
     }
-    let (materials, material_spectra): (Vec<_>, Vec<_>) = file
-        .materials
-        .iter()
-        .enumerate()
-        .map(|(i, m)| material(&palette, &format!("materials[{i}]"), m))
-        .collect::<Result<Vec<_>>>()?
-        .into_iter()
-        .unzip();
+    let mut materials = Vec::with_capacity(file.materials.len());
+    for (i, m) in file.materials.iter().enumerate() {
+        let (material, colours) = material(&palette, &format!("materials[{i}]"), m)?;
+        materials.push(material);
+        spectra.push_material(colours);
+    }
 
-    let (mut lights, mut light_spectra): (Vec<_>, Vec<_>) = file
-        .lights
-        .iter()
-        .enumerate()
-        .map(|(i, l)| light(&palette, &format!("lights[{i}]"), l))
-        .collect::<Result<Vec<_>>>()?
-        .into_iter()
-        .unzip();
+    let mut lights = Vec::with_capacity(file.lights.len());
+    for (i, l) in file.lights.iter().enumerate() {
+        let (light, colour) = light(&palette, &format!("lights[{i}]"), l)?;
+        lights.push(light);
+        spectra.push_light(colour);
+    }
     for (i, set) in file.light_sets.iter().enumerate() {
         let place = format!("light_sets[{i}]");
         light_sets::check(&|p, m| c.err(p, m), &place, set)?;
@@ -298,45 +370,33 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
                 for d in light_sets::drawn(set) {
                     let s = spectral::blackbody(bands, d.temperature_k);
                     let k = d.luminance / observer.luminance(&s).max(f64::MIN_POSITIVE);
-                    let s: Vec<f64> = s.iter().map(|v| v * k).collect();
+                    let colour = palette.scaled(palette.spectrum(s), k);
                     lights.push(Light {
-                        color: observer.rgb(&s),
+                        color: colour.rgb(),
                         ..d.light
                     });
-                    light_spectra.push(Some(s));
+                    spectra.push_light(colour);
                 }
             }
         }
     }
-    let spectral = spectral.map(|bands| SpectralScene {
-        bands,
-        ambient: ambient.spectrum.clone().unwrap_or_default(),
-        background: background.spectrum.clone().unwrap_or_default(),
-        materials: material_spectra.into_iter().flatten().collect(),
-        lights: light_spectra.into_iter().flatten().collect(),
-    });
-    let (ambient, background) = (ambient.rgb, background.rgb);
 
     let gbuffer = gbuffer(&c, &file.gbuffer, base_dir, &camera)?;
 
     Ok(Scene {
         camera,
-        ambient,
-        background,
+        ambient: ambient_rgb,
+        background: background_rgb,
         specular_model: file.specular_model.unwrap_or(SpecularModel::Phong),
         materials,
         lights,
         gbuffer,
         label: label.to_string(),
-        spectral,
+        spectral: spectra.0,
     })
 }
 
-fn material(
-    palette: &Palette,
-    at: &str,
-    m: &MaterialFile,
-) -> Result<(Material, Option<SpectralMaterial>)> {
+fn material(palette: &Palette, at: &str, m: &MaterialFile) -> Result<(Material, [Colour; 3])> {
     let c = palette.c;
     let d = Material::default();
     let get = |name: &str, v: Option<f64>, default: f64| -> Result<f64> {
@@ -349,26 +409,18 @@ fn material(
     let specular = colour("specular", &m.specular, d.specular)?;
     let ambient = colour("ambient", &m.ambient, d.ambient)?;
     let material = Material {
-        diffuse: diffuse.rgb,
-        specular: specular.rgb,
+        diffuse: diffuse.rgb(),
+        specular: specular.rgb(),
         exponent: get("exponent", m.exponent, d.exponent)?,
         ka: get("ka", m.ka, d.ka)?,
         kd: get("kd", m.kd, d.kd)?,
         ks: get("ks", m.ks, d.ks)?,
-        ambient: ambient.rgb,
+        ambient: ambient.rgb(),
     };
-    let spectra = match (diffuse.spectrum, specular.spectrum, ambient.spectrum) {
-        (Some(diffuse), Some(specular), Some(ambient)) => Some(SpectralMaterial {
-            diffuse,
-            specular,
-            ambient,
-        }),
-        _ => None,
-    };
-    Ok((material, spectra))
+    Ok((material, [diffuse, specular, ambient]))
 }
 
-fn light(palette: &Palette, at: &str, l: &LightFile) -> Result<(Light, Option<Vec<f64>>)> {
+fn light(palette: &Palette, at: &str, l: &LightFile) -> Result<(Light, Colour)> {
     let c = palette.c;
     let f = |name: &str| format!("{at}.{name}");
     let kind_name = match l.kind {
@@ -413,6 +465,22 @@ fn light(palette: &Palette, at: &str, l: &LightFile) -> Result<(Light, Option<Ve
     let intensity = c.non_negative(&f("intensity"), l.intensity.unwrap_or(1.0))?;
     let range = l.range.map(|r| c.range(&f("range"), r)).transpose()?;
     let falloff = l.falloff.unwrap_or(Falloff::None);
+    let colour = light_colour(palette, at, l, intensity)?;
+    let light = Light {
+        kind,
+        color: colour.rgb(),
+        range,
+        falloff,
+    };
+    Ok((light, colour))
+}
+
+/// A light's `c_L`, intensity applied. RGB scenes take `color`, or
+/// `luminance` with an optional `chroma`; spectral scenes take a `color`
+/// (any colour form), optionally scaled to a `luminance` (CIE Y).
+fn light_colour(palette: &Palette, at: &str, l: &LightFile, intensity: f64) -> Result<Colour> {
+    let c = palette.c;
+    let f = |name: &str| format!("{at}.{name}");
     if let Some((_, observer)) = &palette.spectral {
         if l.chroma.is_some() {
             return Err(c.err(
@@ -428,14 +496,14 @@ fn light(palette: &Palette, at: &str, l: &LightFile) -> Result<(Light, Option<Ve
                  optionally with `luminance`",
             ));
         };
-        let mut s = palette
-            .colour(&f("color"), Some(color), DVec3::ZERO)?
-            .spectrum
-            .unwrap_or_default();
+        let colour = palette.colour(&f("color"), Some(color), DVec3::ZERO)?;
         let mut k = intensity;
         if let Some(y) = l.luminance {
             let y = c.non_negative(&f("luminance"), y)?;
-            let own = observer.luminance(&s);
+            let own = match &colour {
+                Colour::Spectrum { values, .. } => observer.luminance(values),
+                Colour::Rgb(_) => 0.0,
+            };
             if own <= 0.0 {
                 return Err(c.err(
                     f("color"),
@@ -445,18 +513,10 @@ fn light(palette: &Palette, at: &str, l: &LightFile) -> Result<(Light, Option<Ve
             }
             k *= y / own;
         }
-        s.iter_mut().for_each(|v| *v *= k);
-        let light = Light {
-            kind,
-            color: observer.rgb(&s),
-            range,
-            falloff,
-        };
-        return Ok((light, Some(s)));
+        return Ok(palette.scaled(colour, k));
     }
-
     let base = match (&l.color, l.luminance, l.chroma) {
-        (Some(color), None, None) => palette.colour(&f("color"), Some(color), DVec3::ZERO)?.rgb,
+        (Some(color), None, None) => palette.colour(&f("color"), Some(color), DVec3::ZERO)?,
         (None, Some(y), chroma) => {
             let y = c.non_negative(&f("luminance"), y)?;
             let chroma = c.color(&f("chroma"), chroma.unwrap_or([1.0; 3]))?;
@@ -465,7 +525,7 @@ fn light(palette: &Palette, at: &str, l: &LightFile) -> Result<(Light, Option<Ve
             if !(sum > 0.0) {
                 return Err(c.err(f("chroma"), "a chroma must have a positive sum"));
             }
-            y * chroma / sum
+            Colour::Rgb(y * chroma / sum)
         }
         (Some(_), Some(_), _) => {
             return Err(c.err(
@@ -483,15 +543,7 @@ fn light(palette: &Palette, at: &str, l: &LightFile) -> Result<(Light, Option<Ve
             return Err(c.err(at, "a light needs `color` or `luminance` (with `chroma`)"));
         }
     };
-    Ok((
-        Light {
-            kind,
-            color: base * intensity,
-            range,
-            falloff,
-        },
-        None,
-    ))
+    Ok(palette.scaled(base, intensity))
 }
 
 fn gbuffer(
