@@ -81,13 +81,16 @@ pub mod spectral;
 /// do not depend on `glam` themselves.
 pub use glam;
 
+/// The benchmark scenes `vkshade bench` and `benches/shading.rs` share:
+/// public for that crate-external bench, not part of the library's API.
+#[doc(hidden)]
 pub use bench_scenes::{BenchCase, BenchKind};
 pub use error::{Error, Result};
 pub use exr::{MAX_PIXELS, set_max_pixels};
 pub use gbuffer::GBuffer;
 pub use gbuffer::{
     BLENDER_DEFAULT_LAYER, ExrLayers as GBufferLayers, Layout as GBufferLayout,
-    WriteOptions as GBufferWriteOptions,
+    WriteOptions as GBufferOutput,
 };
 pub use gpu::{
     AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, Culling, DeviceInfo, DeviceType, FrameStats,

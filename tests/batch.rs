@@ -694,3 +694,53 @@ fn slurm_array_forms_through_the_command_line() {
         text(&o)
     );
 }
+
+/// A spectral frame in a batch is cut into the bands its spectra need
+/// (smaller than an RGB frame's of the same size) and reports them; and a
+/// frame whose lights' spectra would not fit the device fails on its own,
+/// before its light sets are generated, as `render` refuses it.
+#[test]
+fn spectral_frames_get_their_own_band_rows_and_light_limits() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let spectral = |json: String| {
+        json.replacen(
+            "{\n",
+            "{\n  \"spectral\": { \"start_nm\": 380, \"end_nm\": 695, \"step_nm\": 5 },\n",
+            1,
+        )
+    };
+    // 64 bands: 16 texels a spectrum, 512 bytes of partial sums a pixel,
+    // so a band of a 1024-wide frame holds 256 rows under the 128 MiB cap;
+    // an RGB frame's band holds the whole frame.
+    let rgb = scene_json(1024, 300, 8, 1);
+    let huge = spectral(scene_json(16, 8, 16_000_000, 2));
+    let manifest = batch_dir(d, &[spectral(rgb.clone()), rgb, huge]);
+    let o = vkshade(d, &["batch", manifest.to_str().unwrap(), "--json"]);
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 1, "{err}");
+    let (frames, _) = lines(&out);
+    let frame = |k: u64| frames.iter().find(|f| f["frame"] == k).expect("frame line");
+    assert_eq!(frame(0)["status"], "rendered", "{err}");
+    assert_eq!(frame(1)["status"], "rendered", "{err}");
+    let limit = vkshade::list_devices()
+        .ok()
+        .and_then(|d| d.into_iter().find(|d| d.usable))
+        .map_or(0, |d| d.max_storage_buffer_range)
+        .min(128 << 20);
+    let rows = (limit / (512 * 1024)).min(300);
+    assert_eq!(
+        frame(0)["band_rows"],
+        rows,
+        "the spectral frame's band rows"
+    );
+    assert_eq!(frame(0)["bands"], 300u64.div_ceil(rows));
+    assert_eq!(frame(1)["band_rows"], 300, "an RGB frame's: all of it");
+    assert_eq!(frame(2)["status"], "failed");
+    assert!(
+        err.contains("frame 2")
+            && err.contains("spectra of 64 bands")
+            && err.contains("maxTexelBufferElements"),
+        "{err}"
+    );
+}

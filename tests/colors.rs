@@ -10,7 +10,7 @@ mod common;
 use std::path::Path;
 
 use common::*;
-use vkshade::{Culling, GBuffer, GBufferLayout, GBufferWriteOptions, RenderOptions, Scene};
+use vkshade::{Culling, GBuffer, GBufferLayout, GBufferOutput, RenderOptions, Scene};
 
 /// The lights every test here shades with: ranged and unranged, all kinds.
 fn lights() -> Vec<vkshade::Light> {
@@ -149,8 +149,7 @@ fn scaling_a_pixels_albedo_scales_its_diffuse_and_leaves_its_specular() {
 }
 
 fn write(g: &GBuffer, path: &Path, layout: GBufferLayout, half: bool) {
-    g.write_exr(path, &GBufferWriteOptions { layout, half })
-        .unwrap();
+    g.write_exr(path, &GBufferOutput { layout, half }).unwrap();
 }
 
 #[test]

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use common::*;
 use exr::prelude::*;
 use vkshade::{Camera, Scene};
-use vkshade::{GBuffer, GBufferLayout, GBufferWriteOptions, SampleType};
+use vkshade::{GBuffer, GBufferLayout, GBufferOutput, SampleType};
 
 fn scene() -> Scene {
     small_scene(vec![
@@ -74,8 +74,8 @@ fn rounded_to_half(g: &GBuffer) -> GBuffer {
     }
 }
 
-fn blender(layer: &str, half: bool) -> GBufferWriteOptions {
-    GBufferWriteOptions {
+fn blender(layer: &str, half: bool) -> GBufferOutput {
+    GBufferOutput {
         layout: GBufferLayout::Blender {
             layer: layer.into(),
         },
@@ -137,7 +137,7 @@ fn half_files_blender_and_canonical_hold_the_half_rounded_gbuffer() {
     assert!(raw.sample_types.values().all(|t| *t == SampleType::F16));
 
     let c = path(dir.path(), "canonical-half.exr");
-    let half_canonical = GBufferWriteOptions {
+    let half_canonical = GBufferOutput {
         layout: GBufferLayout::Canonical,
         half: true,
     };

@@ -353,6 +353,79 @@ fn resolve(modules: &BTreeMap<ModPath, Module>, path: &[String]) -> ModPath {
     at
 }
 
+/// The strongly connected components of a graph given as edges (Tarjan's
+/// algorithm): each a set of nodes that all reach one another.
+fn strongly_connected(edges: Vec<(String, String)>) -> Vec<Vec<String>> {
+    struct Walk {
+        names: Vec<String>,
+        succ: Vec<Vec<usize>>,
+        index: Vec<Option<usize>>,
+        low: Vec<usize>,
+        stack: Vec<usize>,
+        on_stack: Vec<bool>,
+        next: usize,
+        components: Vec<Vec<String>>,
+    }
+    impl Walk {
+        fn visit(&mut self, v: usize) {
+            self.index[v] = Some(self.next);
+            self.low[v] = self.next;
+            self.next += 1;
+            self.stack.push(v);
+            self.on_stack[v] = true;
+            for w in self.succ[v].clone() {
+                match self.index[w] {
+                    None => {
+                        self.visit(w);
+                        self.low[v] = self.low[v].min(self.low[w]);
+                    }
+                    Some(iw) if self.on_stack[w] => self.low[v] = self.low[v].min(iw),
+                    Some(_) => {}
+                }
+            }
+            if Some(self.low[v]) == self.index[v] {
+                let mut component = Vec::new();
+                while let Some(w) = self.stack.pop() {
+                    self.on_stack[w] = false;
+                    component.push(self.names[w].clone());
+                    if w == v {
+                        break;
+                    }
+                }
+                self.components.push(component);
+            }
+        }
+    }
+    let names: Vec<String> = edges
+        .iter()
+        .flat_map(|(a, b)| [a.clone(), b.clone()])
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let at = |n: &String| names.iter().position(|m| m == n).unwrap();
+    let mut succ = vec![Vec::new(); names.len()];
+    for (a, b) in &edges {
+        succ[at(a)].push(at(b));
+    }
+    let n = names.len();
+    let mut walk = Walk {
+        names,
+        succ,
+        index: vec![None; n],
+        low: vec![0; n],
+        stack: Vec::new(),
+        on_stack: vec![false; n],
+        next: 0,
+        components: Vec::new(),
+    };
+    for v in 0..n {
+        if walk.index[v].is_none() {
+            walk.visit(v);
+        }
+    }
+    walk.components
+}
+
 /// Loops among the child modules of every module: each as the modules in
 /// it and, per import between two of them, the file and line.
 fn loops(modules: &BTreeMap<ModPath, Module>) -> Vec<String> {
@@ -381,78 +454,9 @@ fn loops(modules: &BTreeMap<ModPath, Module>) -> Vec<String> {
     }
     let mut found = Vec::new();
     for (parent, graph) in &edges {
-        // Strongly connected components (Tarjan), over child names.
-        let nodes: BTreeSet<&String> = graph.keys().flat_map(|(a, b)| [a, b]).collect();
-        let succ = |n: &String| -> Vec<&String> {
-            graph
-                .keys()
-                .filter(|(a, _)| a == n)
-                .map(|(_, b)| b)
-                .collect()
-        };
-        let mut index = HashMap::new();
-        let mut low = HashMap::new();
-        let mut stack: Vec<&String> = Vec::new();
-        let mut on_stack = BTreeSet::new();
-        let mut next = 0;
-        let mut components: Vec<Vec<&String>> = Vec::new();
-        fn connect<'a>(
-            v: &'a String,
-            succ: &dyn Fn(&String) -> Vec<&'a String>,
-            state: &mut (
-                &mut HashMap<&'a String, usize>,
-                &mut HashMap<&'a String, usize>,
-                &mut Vec<&'a String>,
-                &mut BTreeSet<&'a String>,
-                &mut usize,
-                &mut Vec<Vec<&'a String>>,
-            ),
-        ) {
-            let i = *state.4;
-            state.0.insert(v, i);
-            state.1.insert(v, i);
-            *state.4 += 1;
-            state.2.push(v);
-            state.3.insert(v);
-            for w in succ(v) {
-                if !state.0.contains_key(w) {
-                    connect(w, succ, state);
-                    let lw = state.1[w];
-                    let lv = state.1.get_mut(v).unwrap();
-                    *lv = (*lv).min(lw);
-                } else if state.3.contains(w) {
-                    let iw = state.0[w];
-                    let lv = state.1.get_mut(v).unwrap();
-                    *lv = (*lv).min(iw);
-                }
-            }
-            if state.1[v] == state.0[v] {
-                let mut component = Vec::new();
-                while let Some(w) = state.2.pop() {
-                    state.3.remove(w);
-                    component.push(w);
-                    if w == v {
-                        break;
-                    }
-                }
-                state.5.push(component);
-            }
-        }
-        for v in &nodes {
-            if !index.contains_key(*v) {
-                let mut state = (
-                    &mut index,
-                    &mut low,
-                    &mut stack,
-                    &mut on_stack,
-                    &mut next,
-                    &mut components,
-                );
-                connect(v, &succ, &mut state);
-            }
-        }
+        let components = strongly_connected(graph.keys().cloned().collect());
         for component in components.into_iter().filter(|c| c.len() > 1) {
-            let members: BTreeSet<&String> = component.into_iter().collect();
+            let members: BTreeSet<String> = component.into_iter().collect();
             let name = |c: &String| {
                 let mut p = parent.clone();
                 p.push(c.clone());
@@ -460,11 +464,7 @@ fn loops(modules: &BTreeMap<ModPath, Module>) -> Vec<String> {
             };
             let mut text = format!(
                 "a loop among {}:",
-                members
-                    .iter()
-                    .map(|c| name(c))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                members.iter().map(&name).collect::<Vec<_>>().join(", ")
             );
             for ((a, b), evidence) in graph {
                 if members.contains(a) && members.contains(b) {

@@ -653,7 +653,10 @@ fn bench_measures_spectral_cases_against_rgb() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("b.json")).unwrap()).unwrap();
     let cases = report["cases"].as_array().unwrap();
-    let bands: Vec<u64> = cases.iter().map(|c| c["bands"].as_u64().unwrap()).collect();
+    let bands: Vec<u64> = cases
+        .iter()
+        .map(|c| c["spectral_bands"].as_u64().unwrap())
+        .collect();
     assert_eq!(bands, [0, 8, 36]);
     assert!(cases[0]["cost_vs_rgb"].is_null());
     for c in &cases[1..] {

@@ -175,7 +175,10 @@ impl Context {
         self.instance.messages.count()
     }
 
-    /// The first validation messages reported (up to 32).
+    /// The first validation messages reported (up to 32): what
+    /// [`Context::check_validation`]'s error counts, for a program that
+    /// reports them in its own way (vkshade's tests print them with the
+    /// failing test).
     pub fn validation_log(&self) -> Vec<String> {
         self.instance.messages.kept()
     }
@@ -190,7 +193,9 @@ impl Context {
 
     /// Vulkan objects created through this context and not yet destroyed
     /// (buffers, memory allocations, pipelines and their parts, command
-    /// buffers, fences, query pools).
+    /// buffers, fences, query pools). Public for a program's own leak
+    /// checks: 0 once every [`GpuShader`](crate::GpuShader) made on it is
+    /// dropped, which vkshade's tests and `batch --json` check.
     pub fn live_objects(&self) -> i64 {
         self.live_objects.load(Ordering::Relaxed)
     }
@@ -198,7 +203,9 @@ impl Context {
     /// Whether a submission ran past its timeout and the device was given
     /// up on: its objects are left alive (destroying what a running
     /// submission uses is illegal, and waiting for it may never end), and
-    /// every later submission fails with [`Error::Abandoned`].
+    /// every later submission fails with [`Error::Abandoned`]. Public so
+    /// that a program that caught a [`Error::Timeout`] knows not to use
+    /// the context again (a batch fails its remaining frames at once).
     pub fn is_stalled(&self) -> bool {
         self.stalled.load(Ordering::SeqCst)
     }

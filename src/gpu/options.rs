@@ -67,7 +67,7 @@ impl RenderProgress {
 /// each band, from the thread that renders.
 pub type ProgressHook = std::sync::Arc<dyn Fn(&RenderProgress) + Send + Sync>;
 
-/// How [`GpuShader::render`] shades a frame.
+/// How [`GpuShader::render`](crate::GpuShader::render) shades a frame.
 #[derive(Clone)]
 pub struct RenderOptions {
     /// Also produce the separated components.

@@ -7,7 +7,7 @@ use std::path::Path;
 use anyhow::{Context as _, Result, bail};
 use plotters::prelude::*;
 
-use super::CaseResult;
+use super::result::CaseResult;
 
 /// Fonts tried for the labels, in order (Debian's fonts-dejavu-core).
 const FONTS: &[&str] = &[
