@@ -176,24 +176,20 @@ impl Case {
         let rendered = shader
             .render(&self.scene, &self.gbuffer, &self.options())
             .and_then(|r| shader.context().check_validation().map(|()| r));
+        let failed = |mut outcome: Outcome, what: &str, e: crate::Error| {
+            outcome.message = format!("{what} failed: {e}");
+            outcome.error = Some(e.to_string());
+            outcome.seconds = start.elapsed().as_secs_f64();
+            outcome
+        };
         let (mut device, stats) = match rendered {
             Ok(r) => r,
-            Err(e) => {
-                outcome.message = format!("the render failed: {e}");
-                outcome.error = Some(e.to_string());
-                outcome.seconds = start.elapsed().as_secs_f64();
-                return outcome;
-            }
+            Err(e) => return failed(outcome, "the render", e),
         };
         outcome.stats = Some(stats);
         let reference = match oracle::render(&self.scene, &self.gbuffer, self.aovs) {
             Ok(r) => r,
-            Err(e) => {
-                outcome.message = format!("the oracle failed: {e}");
-                outcome.error = Some(e.to_string());
-                outcome.seconds = start.elapsed().as_secs_f64();
-                return outcome;
-            }
+            Err(e) => return failed(outcome, "the oracle", e),
         };
         let judge = Judge::new(self, &reference);
         if perturb {
