@@ -6,12 +6,15 @@
 //! fixed order per light (position x, y, z; luminance; chroma weights r, g,
 //! b; then range if given; for spots the aim's cosine and azimuth, the cone
 //! angle and the exponent), so a seed gives the same lights on every
-//! platform and with any thread count. A test pins the first lights of a
-//! set, so that a change to this order or to the generator is caught.
+//! platform and with any thread count: sets are generated in parallel,
+//! each task jumping its generator ahead to its first light. Tests pin the
+//! first lights of a set and a digest of every light of two large sets,
+//! so that a change to this order or to the generator is caught.
 
 use glam::DVec3;
 use rand_core::Rng;
 use rand_pcg::Pcg32;
+use rayon::prelude::*;
 
 use super::format::{Falloff, LightSetFile, LightSetKind};
 use super::{Light, LightKind};
@@ -135,11 +138,17 @@ impl Draw {
 
 /// The lights of one (already checked) set.
 pub fn generate(set: &LightSetFile) -> Vec<Light> {
-    lights_of(set).collect()
+    let mut lights = Vec::new();
+    lights.par_extend(lights_of(set));
+    lights
 }
 
-/// The lights of one (already checked) set, one at a time.
-pub(super) fn lights_of(set: &LightSetFile) -> impl Iterator<Item = Light> + '_ {
+/// The lights of one (already checked) set, in order, generated in
+/// parallel: light `i`'s draws start at draw `i × draws_per_light` of the
+/// stream, so each thread's run of lights starts its generator there
+/// (PCG jumps ahead in O(log n)) and the lights are the same as drawn one
+/// after another.
+pub(super) fn lights_of(set: &LightSetFile) -> impl IndexedParallelIterator<Item = Light> + '_ {
     drawn(set).map(|d| d.light)
 }
 
@@ -154,18 +163,73 @@ pub(super) struct Drawn {
     pub temperature_k: f64,
 }
 
-/// The lights of one (already checked) set with their draws.
-pub(super) fn drawn(set: &LightSetFile) -> impl Iterator<Item = Drawn> + '_ {
-    let mut rng = Draw(Pcg32::new(set.seed, STREAM));
-    let (min, max) = (DVec3::from(set.bounds.min), DVec3::from(set.bounds.max));
-    let falloff = set.falloff.unwrap_or(Falloff::None);
-    let cone = set.cone_angle.unwrap_or(DEFAULT_CONE_ANGLE);
-    let spot_exponent = set.exponent.unwrap_or(DEFAULT_SPOT_EXPONENT);
-    (0..set.count).map(move |_| {
+/// Lights a parallel task generates at least.
+const LIGHTS_PER_TASK: usize = 4096;
+
+/// The lights of one (already checked) set with their draws, in order,
+/// in parallel (see [`lights_of`]).
+pub(super) fn drawn(set: &LightSetFile) -> impl IndexedParallelIterator<Item = Drawn> + '_ {
+    (0..set.count as usize)
+        .into_par_iter()
+        .with_min_len(LIGHTS_PER_TASK)
+        .map_init(
+            || None::<Generator>,
+            move |generator, i| {
+                let i = i as u64;
+                let g = match generator {
+                    Some(g) if g.next == i => g,
+                    _ => generator.insert(Generator::at(set, i)),
+                };
+                g.light()
+            },
+        )
+}
+
+/// A set's generator, at light `next`.
+struct Generator<'a> {
+    set: &'a LightSetFile,
+    rng: Draw,
+    next: u64,
+    falloff: Falloff,
+    cone: [f64; 2],
+    spot_exponent: [f64; 2],
+}
+
+impl Generator<'_> {
+    /// The draws one light of `set` takes: position (3), luminance,
+    /// chroma (3), the range if the set has one, and a spot's aim (2),
+    /// cone angle and exponent.
+    fn draws_per_light(set: &LightSetFile) -> u64 {
+        let range = u64::from(set.range.is_some());
+        let spot = match set.kind {
+            LightSetKind::Point => 0,
+            LightSetKind::Spot => 4,
+        };
+        7 + range + spot
+    }
+
+    /// The generator of `set` at light `i`.
+    fn at(set: &LightSetFile, i: u64) -> Generator<'_> {
+        let mut rng = Pcg32::new(set.seed, STREAM);
+        rng.advance(i.wrapping_mul(Generator::draws_per_light(set)));
+        Generator {
+            set,
+            rng: Draw(rng),
+            next: i,
+            falloff: set.falloff.unwrap_or(Falloff::None),
+            cone: set.cone_angle.unwrap_or(DEFAULT_CONE_ANGLE),
+            spot_exponent: set.exponent.unwrap_or(DEFAULT_SPOT_EXPONENT),
+        }
+    }
+
+    /// Light `next`, drawn in the format's order; moves to the next.
+    fn light(&mut self) -> Drawn {
+        let (set, rng) = (self.set, &mut self.rng);
+        let (min, max) = (set.bounds.min, set.bounds.max);
         let position = DVec3::new(
-            rng.between(min.x, max.x),
-            rng.between(min.y, max.y),
-            rng.between(min.z, max.z),
+            rng.between(min[0], max[0]),
+            rng.between(min[1], max[1]),
+            rng.between(min[2], max[2]),
         );
         let luminance = rng.between(set.luminance[0], set.luminance[1]);
         // Weights in [0.05, 1) keep every chroma's sum well away from zero.
@@ -192,22 +256,23 @@ pub(super) fn drawn(set: &LightSetFile) -> impl Iterator<Item = Drawn> + '_ {
                 LightKind::Spot {
                     position,
                     direction: direction.normalize(),
-                    cone_angle_deg: rng.between(cone[0], cone[1]),
-                    exponent: rng.between(spot_exponent[0], spot_exponent[1]),
+                    cone_angle_deg: rng.between(self.cone[0], self.cone[1]),
+                    exponent: rng.between(self.spot_exponent[0], self.spot_exponent[1]),
                 }
             }
         };
+        self.next += 1;
         Drawn {
             light: Light {
                 kind,
                 color,
                 range,
-                falloff,
+                falloff: self.falloff,
             },
             luminance,
             temperature_k: 2500.0 + 6500.0 * (chroma.x - 0.05) / 0.95,
         }
-    })
+    }
 }
 
 #[cfg(test)]
@@ -323,10 +388,108 @@ mod tests {
         }
     }
 
+    /// FNV-1a over every f64 a light holds: position, colour, range,
+    /// and a spot's aim, cone angle and exponent.
+    fn digest(lights: &[Light]) -> u64 {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut add = |v: f64| {
+            h ^= v.to_bits();
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        };
+        for l in lights {
+            let position = match l.kind {
+                LightKind::Point { position } | LightKind::Spot { position, .. } => position,
+                LightKind::Directional { .. } => panic!("sets have no directional lights"),
+            };
+            position.to_array().into_iter().for_each(&mut add);
+            l.color.to_array().into_iter().for_each(&mut add);
+            l.range.into_iter().for_each(&mut add);
+            if let LightKind::Spot {
+                direction,
+                cone_angle_deg,
+                exponent,
+                ..
+            } = l.kind
+            {
+                direction.to_array().into_iter().for_each(&mut add);
+                add(cone_angle_deg);
+                add(exponent);
+            }
+        }
+        h
+    }
+
+    /// Every light of two large sets, as the generator drew them one after
+    /// another before it ran in parallel (digests recorded from `scene
+    /// expand` of 7276123), and a few of them in full.
     #[test]
-    fn a_million_lights_generate_quickly_enough_to_be_usable() {
-        let mut s = set("point", 9);
-        s.count = 1 << 20;
-        assert_eq!(generate(&s).len(), 1 << 20);
+    fn large_sets_give_the_lights_they_gave_before() {
+        let points: LightSetFile = serde_json::from_str(
+            r#"{"kind": "point", "count": 1048576, "seed": 42,
+                "bounds": {"min": [-6, 0.05, -6], "max": [6, 2.5, 6]},
+                "range": [0.15, 0.2], "luminance": [0.0005, 0.0015], "falloff": "inverse_square"}"#,
+        )
+        .unwrap();
+        let spots: LightSetFile = serde_json::from_str(
+            r#"{"kind": "spot", "count": 100000, "seed": 7,
+                "bounds": {"min": [-1, 0, -1], "max": [1, 2, 1]},
+                "luminance": [1, 2], "cone_angle": [10, 80], "exponent": [1, 9]}"#,
+        )
+        .unwrap();
+        let (p, s) = (generate(&points), generate(&spots));
+        assert_eq!((p.len(), s.len()), (1 << 20, 100_000));
+        assert_eq!(digest(&p), 0x0a42_2e15_9ae4_0392, "the million points");
+        assert_eq!(digest(&s), 0xd66f_7e6a_08ce_595e, "the spots");
+        // Light 1048575 of the points, past every task's first light.
+        let LightKind::Point { position } = p[1_048_575].kind else {
+            panic!("a point")
+        };
+        assert_eq!(
+            position.to_array(),
+            [-3.048000798560679, 1.5309103457257154, -4.6018408024683595]
+        );
+        assert_eq!(p[1_048_575].range, Some(0.17647647236008196));
+        let LightKind::Spot {
+            direction,
+            cone_angle_deg,
+            exponent,
+            ..
+        } = s[4096].kind
+        else {
+            panic!("a spot")
+        };
+        assert_eq!(
+            direction.to_array(),
+            [0.22061966615904524, -0.950921464478597, 0.2169685030085053]
+        );
+        assert_eq!(
+            (cone_angle_deg, exponent),
+            (19.17226197430864, 8.091862428933382)
+        );
+        assert_eq!(
+            s[99_999].color.to_array(),
+            [0.27100855672636376, 0.6128861040496572, 0.5606826455001664]
+        );
+    }
+
+    /// Generated in parallel or drawn one light after another from the
+    /// start of the stream: the same lights, for every kind of set.
+    #[test]
+    fn parallel_generation_draws_what_one_generator_draws() {
+        for (kind, range) in [
+            ("point", true),
+            ("point", false),
+            ("spot", true),
+            ("spot", false),
+        ] {
+            let mut s = set(kind, 11);
+            s.count = 3 * LIGHTS_PER_TASK as u64 + 77;
+            if !range {
+                s.range = None;
+            }
+            let mut one = Generator::at(&s, 0);
+            let sequential: Vec<Light> = (0..s.count).map(|_| one.light().light).collect();
+            assert_eq!(generate(&s), sequential, "{kind}, range {range}");
+        }
     }
 }

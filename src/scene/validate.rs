@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use super::format::{
     ColorFile, Falloff, GBufferFile, LightFile, LightType, MaterialFile, ProceduralFile, SceneFile,
@@ -364,17 +365,23 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
     lights.reserve(generated as usize);
     for set in &file.light_sets {
         match &palette.spectral {
-            None => lights.extend(light_sets::lights_of(set)),
+            None => lights.par_extend(light_sets::lights_of(set)),
             Some((bands, observer)) => {
                 // A blackbody per light, at the luminance drawn.
-                for d in light_sets::drawn(set) {
-                    let s = spectral::blackbody(bands, d.temperature_k);
-                    let k = d.luminance / observer.luminance(&s).max(f64::MIN_POSITIVE);
-                    let colour = palette.scaled(palette.spectrum(s), k);
-                    lights.push(Light {
-                        color: colour.rgb(),
-                        ..d.light
-                    });
+                let coloured: Vec<(Light, Colour)> = light_sets::drawn(set)
+                    .map(|d| {
+                        let s = spectral::blackbody(bands, d.temperature_k);
+                        let k = d.luminance / observer.luminance(&s).max(f64::MIN_POSITIVE);
+                        let colour = palette.scaled(palette.spectrum(s), k);
+                        let light = Light {
+                            color: colour.rgb(),
+                            ..d.light
+                        };
+                        (light, colour)
+                    })
+                    .collect();
+                for (light, colour) in coloured {
+                    lights.push(light);
                     spectra.push_light(colour);
                 }
             }

@@ -4,7 +4,6 @@
 
 use std::time::Instant;
 
-use anyhow::Result;
 use super::args::BenchArgs;
 use super::baseline::{Baseline, against};
 use super::progress::BenchProgress;
@@ -12,6 +11,7 @@ use super::result::CaseResult;
 use super::scenarios::Scenario;
 use crate::bench_scenes::{BenchCase, BenchKind};
 use crate::gpu::{GpuShader, RenderOptions, Roofline};
+use anyhow::Result;
 
 /// Arithmetic of one light evaluation in `shaders/inc/shading.glsl`,
 /// counted from the source (`pow` as four operations, `inversesqrt` as

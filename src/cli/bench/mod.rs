@@ -25,8 +25,8 @@ pub use args::BenchArgs;
 use args::OnOff;
 use baseline::{print_baseline_summary, read_baseline};
 use case::{Bench, describe};
-use result::CaseResult;
 use progress::BenchProgress;
+use result::CaseResult;
 use scenarios::{builtin_builders, scene_builders};
 
 /// What a benchmark ran on and with, so that two reports can be compared.
