@@ -50,29 +50,81 @@ pub(super) struct Level {
     reach: f64,
     cell_size: f64,
     dims: glam::UVec3,
-    /// `cells + 1` offsets into `lights` and `spheres`.
+    /// `cells + 1` offsets into the grid's [`Spheres`]: cell `c`'s lights
+    /// are entries `cell_start[c]..cell_start[c + 1]`.
     cell_start: Vec<u32>,
-    /// Ranged-local light indices, in cell order.
-    pub lights: Vec<u32>,
-    /// Their spheres (centre, radius), in the same order.
-    pub spheres: Vec<[f32; 4]>,
+}
+
+/// Bounding spheres as the tile walk tests them, structure of arrays so
+/// that a run of entries is tested eight at a time: centres, squared
+/// radii (f32, rounded up from f64), and each one's light, ranged-local.
+/// Eight entries of padding follow the last, so a chunk of eight may
+/// always be read whole.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Spheres {
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+    pub z: Vec<f32>,
+    pub r2: Vec<f32>,
+    pub light: Vec<u32>,
+}
+
+/// The entries of padding after the last sphere.
+pub(super) const PADDING: usize = 8;
+
+impl Spheres {
+    /// The spheres of lights `order` (indices into `placed`, each light's
+    /// place and sphere), in that order, then the padding: spheres of
+    /// radius 0 whose lights no test keeps. Filled in parallel.
+    fn gathered(order: &[u32], placed: &[(u32, [f32; 4])]) -> Spheres {
+        let n = order.len() + PADDING;
+        let mut s = Spheres {
+            x: vec![0.0; n],
+            y: vec![0.0; n],
+            z: vec![0.0; n],
+            r2: vec![0.0; n],
+            light: vec![u32::MAX; n],
+        };
+        const CHUNK: usize = 1 << 14;
+        order
+            .par_chunks(CHUNK)
+            .zip(s.x.par_chunks_mut(CHUNK))
+            .zip(s.y.par_chunks_mut(CHUNK))
+            .zip(s.z.par_chunks_mut(CHUNK))
+            .zip(s.r2.par_chunks_mut(CHUNK))
+            .zip(s.light.par_chunks_mut(CHUNK))
+            .for_each(|(((((order, x), y), z), r2), light)| {
+                for (k, &i) in order.iter().enumerate() {
+                    let sphere = placed[i as usize].1;
+                    (x[k], y[k], z[k]) = (sphere[0], sphere[1], sphere[2]);
+                    r2[k] = sphere[3] * sphere[3];
+                    light[k] = i;
+                }
+            });
+        s
+    }
+
+    /// Entries, without the padding.
+    pub fn len(&self) -> usize {
+        self.light.len().saturating_sub(PADDING)
+    }
 }
 
 /// Ranged lights binned for culling; all light indices are local to the
-/// ranged lights in `pack::lights::kind_order`: the ranged
-/// points, then the ranged spots.
+/// ranged lights in `pack::lights::kind_order`: the ranged points, then
+/// the ranged spots.
 #[derive(Debug, Clone, Default)]
 pub struct LightGrid {
     pub(super) origin: DVec3,
+    /// The levels that hold lights, finest first.
     pub(super) levels: Vec<Level>,
-    /// Lights larger than the coarsest level, tested by every tile, with
-    /// their spheres.
-    pub(super) large: Vec<(u32, [f32; 4])>,
+    /// Every level's lights, cell after cell, level after level.
+    pub(super) spheres: Spheres,
+    /// Lights larger than the coarsest level, tested by every tile.
+    pub(super) large: Spheres,
     /// A tile whose pixels spread wider than this gets a box per cell of
     /// this size: twice the median radius.
     pub(super) group_size: f32,
-    /// Ranged lights in all (binned or not).
-    pub(super) ranged: u32,
 }
 
 /// A grid level never has more cells along an axis than this.
@@ -80,14 +132,16 @@ const MAX_DIM: u32 = 256;
 /// Nor more cells in all.
 const MAX_CELLS: f64 = (1 << 22) as f64;
 
+/// Where a light goes: a cell of all levels' cells, numbered level after
+/// level, or one of these.
+const LARGE: u32 = u32::MAX - 1;
+const MISSED: u32 = u32::MAX;
+
 impl LightGrid {
     /// Bins `ranged` (in GPU order) over the box `lo..hi` that holds every
     /// covered pixel's position.
     pub fn build(ranged: &[&Light], lo: DVec3, hi: DVec3) -> LightGrid {
-        let spheres: Vec<(DVec3, f64)> = ranged
-            .par_iter()
-            .map(|l| bounding_sphere(l).expect("ranged lights have a sphere"))
-            .collect();
+        let sphere = |l: &Light| bounding_sphere(l).expect("ranged lights have a sphere");
         let extent = (hi - lo).max(DVec3::splat(1e-6));
         // Slack for pixel positions far from the origin.
         let margin = 8.0 * f32::EPSILON as f64 * lo.abs().max(hi.abs()).max_element();
@@ -98,16 +152,17 @@ impl LightGrid {
         };
         let mut grid = LightGrid {
             origin: lo,
-            ranged: ranged.len() as u32,
             ..LightGrid::default()
         };
-        if spheres.is_empty() {
+        if ranged.is_empty() {
+            grid.spheres = Spheres::gathered(&[], &[]);
+            grid.large = Spheres::gathered(&[], &[]);
             return grid;
         }
         // The median of at most 4096 radii, evenly spaced: it only sizes
         // the levels.
-        let step = spheres.len().div_ceil(4096);
-        let mut radii: Vec<f64> = spheres.iter().step_by(step).map(|s| s.1).collect();
+        let step = ranged.len().div_ceil(4096);
+        let mut radii: Vec<f64> = ranged.iter().step_by(step).map(|l| sphere(l).1).collect();
         let mid = radii.len() / 2;
         let median = *radii.select_nth_unstable_by(mid, f64::total_cmp).1;
         // Levels reach the median radius times 2^k, so that a set of equal
@@ -140,69 +195,66 @@ impl LightGrid {
                 }
             })
             .collect();
-        // The level of a sphere: the first that reaches its radius.
-        let sizes: Vec<f64> = levels.iter().map(|l| l.reach).collect();
-        let level_of = |r: f64| sizes.iter().position(|&c| c >= r);
-
-        // Each light's level and cell, then a counting sort per level
-        // (only the levels that hold lights get cells).
-        #[derive(Clone, Copy)]
-        enum Place {
-            Missed,
-            Large,
-            Cell(u32, u32),
+        // Where each level's cells start among all levels' cells.
+        let mut first_cell = Vec::with_capacity(levels.len() + 1);
+        first_cell.push(0u32);
+        for level in &levels {
+            first_cell.push(first_cell.last().unwrap() + level.cell_count() as u32);
         }
-        let placed: Vec<Place> = spheres
+        let cells = *first_cell.last().unwrap() as usize;
+
+        // Each light's place and f32 sphere, in parallel.
+        let placed: Vec<(u32, [f32; 4])> = ranged
             .par_iter()
-            .map(|&(c, r)| {
-                if !reaches((c, r)) {
-                    return Place::Missed;
-                }
-                match level_of(r) {
-                    Some(level) => Place::Cell(level as u32, levels[level].cell_index(c - lo)),
-                    None => Place::Large,
-                }
+            .with_min_len(1 << 12)
+            .map(|l| {
+                let (c, r) = sphere(l);
+                let place = if !reaches((c, r)) {
+                    MISSED
+                } else {
+                    match levels.iter().position(|level| level.reach >= r) {
+                        Some(k) => first_cell[k] + levels[k].cell_index(c - lo),
+                        None => LARGE,
+                    }
+                };
+                (place, sphere_f32(c, r))
             })
             .collect();
-        let mut used = vec![false; levels.len()];
-        for (i, p) in placed.iter().enumerate() {
-            match *p {
-                Place::Cell(level, _) => used[level as usize] = true,
-                Place::Large => {
-                    let (c, r) = spheres[i];
-                    grid.large.push((i as u32, sphere_f32(c, r)));
-                }
-                Place::Missed => {}
+
+        // A counting sort by cell: counts, then where each cell starts,
+        // then every light's entry in cell order (in light order within a
+        // cell), then the spheres gathered in that order.
+        let mut start = vec![0u32; cells + 1];
+        for &(place, _) in &placed {
+            if place < LARGE {
+                start[place as usize + 1] += 1;
             }
         }
-        for (level, _) in levels.iter_mut().zip(&used).filter(|(_, u)| **u) {
-            level.cell_start = vec![0; level.cell_count() + 1];
+        for c in 1..start.len() {
+            start[c] += start[c - 1];
         }
-        for p in &placed {
-            if let Place::Cell(level, cell) = *p {
-                levels[level as usize].cell_start[cell as usize + 1] += 1;
-            }
-        }
-        for level in &mut levels {
-            for c in 1..level.cell_start.len() {
-                level.cell_start[c] += level.cell_start[c - 1];
-            }
-            let n = *level.cell_start.last().unwrap_or(&0) as usize;
-            level.lights = vec![0; n];
-            level.spheres = vec![[0.0; 4]; n];
-        }
-        let mut cursor: Vec<Vec<u32>> = levels.iter().map(|l| l.cell_start.clone()).collect();
-        for (i, p) in placed.iter().enumerate() {
-            if let Place::Cell(level, cell) = *p {
-                let at = &mut cursor[level as usize][cell as usize];
-                let (c, r) = spheres[i];
-                let level = &mut levels[level as usize];
-                level.lights[*at as usize] = i as u32;
-                level.spheres[*at as usize] = sphere_f32(c, r);
+        let binned = start[cells] as usize;
+        let mut order = vec![0u32; binned];
+        let mut cursor = start.clone();
+        for (i, &(place, _)) in placed.iter().enumerate() {
+            if place < LARGE {
+                let at = &mut cursor[place as usize];
+                order[*at as usize] = i as u32;
                 *at += 1;
             }
         }
-        levels.retain(|l| !l.lights.is_empty());
+        drop(cursor);
+        grid.spheres = Spheres::gathered(&order, &placed);
+        let large: Vec<u32> = (0..placed.len() as u32)
+            .filter(|&i| placed[i as usize].0 == LARGE)
+            .collect();
+        grid.large = Spheres::gathered(&large, &placed);
+        // Each level its cells' starts; the levels that hold no light go.
+        for (k, level) in levels.iter_mut().enumerate() {
+            let cells = first_cell[k] as usize..=first_cell[k + 1] as usize;
+            level.cell_start = start[cells].to_vec();
+        }
+        levels.retain(|l| l.cell_start.first() != l.cell_start.last());
         grid.levels = levels;
         grid
     }

@@ -3,26 +3,62 @@
 //! written as copies of the lights' records in the layout `shade.comp`
 //! reads.
 
+use std::ops::Range;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::grid::LightGrid;
+use super::grid::{LightGrid, Spheres};
 use crate::gbuffer::GBuffer;
 use crate::gpu::pack::lights::PackedLights;
 use crate::gpu::types::{GpuPoint, GpuSpot, TILE, Texel, TileInfo, texels_of};
 
-/// Whether a sphere (centre, radius) touches the box `lo..hi`.
+/// Appends to `out` the lights of entries `range` of `spheres` whose
+/// sphere touches the box `lo..hi`: the gap from the box to the centre
+/// along each axis (0 inside), squared and summed, against the squared
+/// radius. Eight entries at a time, branch-free, so that the compiler
+/// keeps them in SIMD lanes; the padding after the last entry lets the
+/// last chunk be read whole, and only the range's own entries are kept.
 #[inline]
-fn touches(sphere: [f32; 4], lo: [f32; 3], hi: [f32; 3]) -> bool {
-    // Plain compares rather than `f32::max`, whose NaN rules cost
-    // instructions (nothing here is NaN).
-    let gap = |k: usize| {
-        let (below, above) = (lo[k] - sphere[k], sphere[k] - hi[k]);
-        let d = if below > above { below } else { above };
-        if d > 0.0 { d } else { 0.0 }
-    };
-    let (dx, dy, dz) = (gap(0), gap(1), gap(2));
-    dx * dx + dy * dy + dz * dz <= sphere[3] * sphere[3]
+fn touching(
+    spheres: &Spheres,
+    range: Range<usize>,
+    lo: [f32; 3],
+    hi: [f32; 3],
+    out: &mut Vec<u32>,
+) {
+    let mut at = range.start;
+    while at < range.end {
+        let (x, y, z) = (
+            &spheres.x[at..at + 8],
+            &spheres.y[at..at + 8],
+            &spheres.z[at..at + 8],
+        );
+        let r2 = &spheres.r2[at..at + 8];
+        let mut hit = [false; 8];
+        for j in 0..8 {
+            // Plain compares rather than `f32::max`, whose NaN rules cost
+            // instructions (nothing here is NaN).
+            let gap = |c: f32, lo: f32, hi: f32| {
+                let (below, above) = (lo - c, c - hi);
+                let d = if below > above { below } else { above };
+                if d > 0.0 { d } else { 0.0 }
+            };
+            let (dx, dy, dz) = (
+                gap(x[j], lo[0], hi[0]),
+                gap(y[j], lo[1], hi[1]),
+                gap(z[j], lo[2], hi[2]),
+            );
+            hit[j] = dx * dx + dy * dy + dz * dz <= r2[j];
+        }
+        let n = (range.end - at).min(8);
+        for j in 0..n {
+            if hit[j] {
+                out.push(spheres.light[at + j]);
+            }
+        }
+        at += 8;
+    }
 }
 
 /// One band's light lists, as the shader reads them.
@@ -73,12 +109,12 @@ struct Row {
     locals: Vec<u32>,
 }
 
-/// Scratch for one thread: a tile's pixel boxes, and a stamp per light so
-/// that one found from several boxes is listed once.
+/// Scratch for one thread: a tile's pixel boxes, the lights found, and
+/// the tile's points and spots.
+#[derive(Default)]
 struct Scratch {
     boxes: Vec<(u32, [f32; 3], [f32; 3])>,
-    stamp: Vec<u32>,
-    tile: u32,
+    found: Vec<u32>,
     points: Vec<u32>,
     spots: Vec<u32>,
 }
@@ -168,31 +204,22 @@ impl TileLists {
         let ranged_points = lights.ranged_points.lights;
         let mut found: Vec<Row> = (0..tile_rows)
             .into_par_iter()
-            .map_init(
-                || Scratch {
-                    boxes: Vec::new(),
-                    stamp: vec![0; grid.ranged as usize],
-                    tile: 0,
-                    points: Vec::new(),
-                    spots: Vec::new(),
-                },
-                |scratch, ty| {
-                    let mut row = Row::default();
-                    let top = y0 + ty * TILE;
-                    for tx in 0..tiles_x {
-                        let covered = tile_boxes(grid, g, top, y0 + rows, tx, &mut scratch.boxes);
-                        find(grid, ranged_points, scratch);
-                        row.tiles.push(Found {
-                            covered,
-                            points: scratch.points.len() as u32,
-                            spots: scratch.spots.len() as u32,
-                        });
-                        row.locals.extend_from_slice(&scratch.points);
-                        row.locals.extend_from_slice(&scratch.spots);
-                    }
-                    row
-                },
-            )
+            .map_init(Scratch::default, |scratch, ty| {
+                let mut row = Row::default();
+                let top = y0 + ty * TILE;
+                for tx in 0..tiles_x {
+                    let covered = tile_boxes(grid, g, top, y0 + rows, tx, &mut scratch.boxes);
+                    find(grid, ranged_points, scratch);
+                    row.tiles.push(Found {
+                        covered,
+                        points: scratch.points.len() as u32,
+                        spots: scratch.spots.len() as u32,
+                    });
+                    row.locals.extend_from_slice(&scratch.points);
+                    row.locals.extend_from_slice(&scratch.spots);
+                }
+                row
+            })
             .collect();
 
         // A list's length in lights, with its padding.
@@ -340,32 +367,17 @@ fn tile_boxes(
 }
 
 /// Fills `scratch.points` and `scratch.spots` with the ranged-local
-/// lights whose spheres touch one of `scratch.boxes`.
+/// lights whose spheres touch one of `scratch.boxes`, each once, in light
+/// order. A light sits in one cell of one level, and one box walks each
+/// cell once, so only a tile of several boxes can find a light twice.
 fn find(grid: &LightGrid, ranged_points: u32, scratch: &mut Scratch) {
-    scratch.points.clear();
-    scratch.spots.clear();
-    scratch.tile = scratch.tile.wrapping_add(1);
-    if scratch.tile == 0 {
-        // Once in 2^32 tiles: stamps from long ago could read as this one.
-        scratch.stamp.fill(0);
-        scratch.tile = 1;
-    }
-    let stamp = scratch.tile;
     let Scratch {
         boxes,
-        stamp: stamps,
+        found,
         points,
         spots,
-        ..
     } = scratch;
-    let mut take = |local: u32, stamps: &mut [u32]| {
-        stamps[local as usize] = stamp;
-        if local < ranged_points {
-            points.push(local);
-        } else {
-            spots.push(local);
-        }
-    };
+    found.clear();
     for &(_, lo, hi) in boxes.iter() {
         let (lo64, hi64) = (
             DVec3::from(lo.map(f64::from)) - grid.origin,
@@ -373,25 +385,21 @@ fn find(grid: &LightGrid, ranged_points: u32, scratch: &mut Scratch) {
         );
         for level in &grid.levels {
             level.walk(lo64, hi64, |range| {
-                let lights = &level.lights[range.clone()];
-                for (&local, &sphere) in lights.iter().zip(&level.spheres[range]) {
-                    if touches(sphere, lo, hi) && stamps[local as usize] != stamp {
-                        take(local, stamps);
-                    }
-                }
+                touching(&grid.spheres, range, lo, hi, found);
             });
         }
-    }
-    for &(local, sphere) in &grid.large {
-        if stamps[local as usize] != stamp
-            && boxes.iter().any(|&(_, lo, hi)| touches(sphere, lo, hi))
-        {
-            take(local, stamps);
-        }
+        touching(&grid.large, 0..grid.large.len(), lo, hi, found);
     }
     // In light order, so that fetches walk the light buffer forwards.
-    points.sort_unstable();
-    spots.sort_unstable();
+    found.sort_unstable();
+    if boxes.len() > 1 {
+        found.dedup();
+    }
+    let split = found.partition_point(|&l| l < ranged_points);
+    points.clear();
+    spots.clear();
+    points.extend_from_slice(&found[..split]);
+    spots.extend_from_slice(&found[split..]);
 }
 
 #[cfg(test)]
@@ -469,7 +477,7 @@ mod tests {
         let grid = LightGrid::build(&ranged, lo, hi);
         assert!(grid.levels.len() >= 3, "the sizes span several levels");
         assert!(
-            !grid.large.is_empty(),
+            grid.large.len() > 0,
             "and some lights are larger than the grid"
         );
         // Records are copies: a light is known by its position (all differ).
@@ -563,5 +571,99 @@ mod tests {
             "the longest lists fall back first"
         );
         assert!(tight.listed_evaluations >= roomy.listed_evaluations);
+    }
+
+    /// What `lists_are_the_ones_recorded_before` digested at 7276123.
+    const RECORDED_CROWD: [u64; 4] = [
+        0x8553_3b98_26da_4a61,
+        0x5f39_3449_b997_14da,
+        0x23dd_52cc_5ef6_70e8,
+        0xb582_5319_a762_2516,
+    ];
+    const RECORDED_DENSE: [u64; 4] = [
+        0x105b_21af_342e_d9f8,
+        0x24ee_ea09_36a2_cef7,
+        0x286e_82d3_c505_f732,
+        0xe861_a660_fda0_cf8b,
+    ];
+
+    /// FNV-1a over a band's lists: each tile's info, then every texel of
+    /// the lists' records, as bits.
+    fn lists_digest(lists: &TileLists, lights: &PackedLights) -> u64 {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut add = |v: u64| {
+            h ^= v;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        };
+        for t in &lists.tiles {
+            add(t.first_texel as u64);
+            add(t.point_pairs as u64);
+            add(t.spot_pairs as u64);
+        }
+        for texel in lists.texels(lights) {
+            for v in texel {
+                add(v.to_bits() as u64);
+            }
+        }
+        add(lists.fallback_tiles);
+        add(lists.listed_evaluations);
+        h
+    }
+
+    /// The lists of `lights` over `g` for bands `bands`, digested, with
+    /// room for every list and with room for half of them.
+    fn digests(lights: &[Light], g: &GBuffer, bands: &[(u32, u32)]) -> Vec<u64> {
+        let groups = crate::gpu::pack::lights::kind_groups(lights);
+        let packed = PackedLights::from_groups(&groups);
+        let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
+        let (mut lo, mut hi) = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
+        for i in (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i)) {
+            let p = DVec3::from(g.position[i].map(f64::from));
+            (lo, hi) = (lo.min(p), hi.max(p));
+        }
+        let grid = LightGrid::build(&ranged, lo, hi);
+        let mut out = Vec::new();
+        for &(y0, rows) in bands {
+            let roomy = TileLists::build(&grid, &packed, g, y0, rows, u64::MAX);
+            let listed: u64 = roomy
+                .tiles
+                .iter()
+                .map(|t| 2 * (t.point_pairs + t.spot_pairs) as u64)
+                .sum();
+            let tight = TileLists::build(&grid, &packed, g, y0, rows, listed / 2);
+            out.push(lists_digest(&roomy, &packed));
+            out.push(lists_digest(&tight, &packed));
+        }
+        out
+    }
+
+    /// The lists are exactly what they were before culling was made
+    /// faster (digests recorded at 7276123): the same lights per tile, in
+    /// the same order, with the same fallbacks.
+    #[test]
+    fn lists_are_the_ones_recorded_before() {
+        let (lights, g) = crowd();
+        let crowd = digests(&lights, &g, &[(0, 29), (3, 17)]);
+        let bench = |kind, count| {
+            crate::BenchCase {
+                lights: count,
+                width: 320,
+                height: 180,
+                kind,
+                ranged: true,
+            }
+            .build()
+            .unwrap()
+        };
+        let (points, g) = bench(crate::BenchKind::Point, 65536);
+        let (spots, _) = bench(crate::BenchKind::Spot, 4096);
+        let mut mixed = points.lights.clone();
+        mixed.extend(spots.lights.iter().map(|l| Light {
+            range: l.range.map(|r| r * 0.5),
+            ..*l
+        }));
+        let dense = digests(&mixed, &g, &[(0, 180), (40, 77)]);
+        assert_eq!(crowd, RECORDED_CROWD);
+        assert_eq!(dense, RECORDED_DENSE);
     }
 }
