@@ -52,9 +52,9 @@ fn touching(
             hit[j] = dx * dx + dy * dy + dz * dz <= r2[j];
         }
         let n = (range.end - at).min(8);
-        for j in 0..n {
-            if hit[j] {
-                out.push(spheres.light[at + j]);
+        for (&hit, &light) in hit[..n].iter().zip(&spheres.light[at..at + n]) {
+            if hit {
+                out.push(light);
             }
         }
         at += 8;
