@@ -6,9 +6,8 @@
 #   bash benches/compare.sh [OLD_REV] [OUT_DIR]
 #
 # OLD_REV defaults to f9e67c5 (before the kernel work of issue 9). The old
-# revision is checked out with `git worktree` under OUT_DIR and built
-# without `build-from-source`, linking the glslang that this tree's release
-# build already compiled (about 10 minutes saved). Each case is rendered
+# revision is checked out with `git worktree` under OUT_DIR and built by
+# benches/old-build.sh against the system's glslang, in minutes. Each case is rendered
 # ROUNDS times (default 5) by each binary in turn (CASES, a regular
 # expression, picks cases by name), so that both see the
 # same machine; the figures are the median and the fastest run. The
@@ -28,17 +27,7 @@ cargo build --release --quiet
 new="$CARGO_TARGET_DIR/release/vkshade"
 
 echo "== building $old_rev"
-lib=$(ls "$CARGO_TARGET_DIR"/release/build/shaderc-sys-*/out/lib/libshaderc_combined.a | head -1)
-mkdir -p "$out/shaderc"
-ln -sf "$lib" "$out/shaderc/"
-if [ ! -d "$out/old-src" ]; then
-    git worktree add --detach "$out/old-src" "$old_rev" > /dev/null
-else
-    git -C "$out/old-src" checkout --quiet --detach "$old_rev"
-fi
-(cd "$out/old-src" && SHADERC_LIB_DIR="$out/shaderc" CARGO_TARGET_DIR="$out/old-target" \
-    cargo build --release --quiet --no-default-features --bin vkshade)
-old="$out/old-target/release/vkshade"
+old=$(bash benches/old-build.sh "$old_rev" "$out")
 
 # name | scene | extra flags | what the ratio is of (device or wall)
 cases=(

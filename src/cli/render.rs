@@ -103,7 +103,8 @@ struct Phases {
     scene: f64,
     /// Reading or ray-casting the G-buffer.
     gbuffer: f64,
-    /// Opening the device and making the pipeline.
+    /// Opening the device and making the pipeline, at the same time as
+    /// the G-buffer is read (the two overlap in the wall time).
     setup: f64,
     /// Shading, with everything on the host it takes (packing, culling,
     /// reading back).
@@ -135,8 +136,7 @@ struct Frame {
     device: String,
     device_time: Option<Duration>,
     stats: Option<crate::gpu::FrameStats>,
-    /// Wall time opening the device, and shading.
-    setup_ms: f64,
+    /// Wall time shading.
     shade_ms: f64,
 }
 
@@ -181,52 +181,121 @@ impl Drop for Opening {
     }
 }
 
-fn shade(
-    scene: &Scene,
-    g: &GBuffer,
+/// The renderer, ready to shade a frame of its scene: the CPU oracle, or
+/// a device with its shading pipeline compiled.
+enum Renderer {
+    Cpu,
+    Gpu {
+        ctx: Arc<Context>,
+        shader: Box<GpuShader>,
+        /// Wall time opening the device and compiling the pipeline.
+        setup_ms: f64,
+    },
+}
+
+impl Renderer {
+    /// Opens the device (or takes the one `opening` opens) and compiles
+    /// the pipeline `scene` needs.
+    fn new(
+        scene: &Scene,
+        backend: Backend,
+        device: &DeviceArgs,
+        options: &RenderOptions,
+        opening: Option<Opening>,
+    ) -> crate::Result<Renderer> {
+        if backend == Backend::Cpu {
+            return Ok(Renderer::Cpu);
+        }
+        let started = Instant::now();
+        let ctx = match opening {
+            Some(mut o) => o.get()?,
+            None => Context::new(&device.options())?,
+        };
+        let mut shader = Box::new(GpuShader::new(&ctx)?);
+        shader.prepare(scene, options)?;
+        Ok(Renderer::Gpu {
+            ctx,
+            shader,
+            setup_ms: ms_since(started),
+        })
+    }
+
+    fn setup_ms(&self) -> f64 {
+        match self {
+            Renderer::Cpu => 0.0,
+            Renderer::Gpu { setup_ms, .. } => *setup_ms,
+        }
+    }
+
+    fn shade(self, scene: &Scene, g: &GBuffer, options: &RenderOptions) -> crate::Result<Frame> {
+        let started = Instant::now();
+        match self {
+            Renderer::Cpu => {
+                let image = crate::oracle::render(scene, g, options.aovs)?;
+                Ok(Frame {
+                    image,
+                    device: "CPU oracle (f64)".into(),
+                    device_time: None,
+                    stats: None,
+                    shade_ms: ms_since(started),
+                })
+            }
+            Renderer::Gpu {
+                ctx, mut shader, ..
+            } => {
+                let (image, stats) = shader.render(scene, g, options)?;
+                let shade_ms = ms_since(started);
+                // Teardown can be validated too: check once everything is
+                // gone.
+                drop(shader);
+                ctx.check_validation()?;
+                Ok(Frame {
+                    image,
+                    device: ctx.device_info().name.clone(),
+                    device_time: Some(Duration::from_nanos(stats.device_time_ns)),
+                    stats: Some(stats),
+                    shade_ms,
+                })
+            }
+        }
+    }
+}
+
+/// Loads the scene at `path`, then reads (or ray-casts) its G-buffer on
+/// a thread of its own while the device opens and the pipeline compiles:
+/// the serial steps of setting up overlap the read. (Reading the EXR
+/// while the light sets are generated was measured too: both use every
+/// core, and the two together took longer than one after the other.)
+/// Each phase's own wall time goes to `phases`. A bad scene is reported
+/// first, then a bad G-buffer, then a device that failed.
+fn load_and_set_up(
+    path: &Path,
     backend: Backend,
     device: &DeviceArgs,
     options: &RenderOptions,
     opening: Option<Opening>,
-) -> Result<Frame> {
-    match backend {
-        Backend::Cpu => {
+    phases: &mut Phases,
+) -> Result<(Scene, GBuffer, Renderer)> {
+    let started = Instant::now();
+    let scene = Scene::load(path)?;
+    phases.scene = ms_since(started);
+    super::note_view_layer(&scene);
+    let (g, renderer) = std::thread::scope(|scope| {
+        let reading = scope.spawn(|| {
             let started = Instant::now();
-            let image = crate::oracle::render(scene, g, options.aovs)?;
-            Ok(Frame {
-                image,
-                device: "CPU oracle (f64)".into(),
-                device_time: None,
-                stats: None,
-                setup_ms: 0.0,
-                shade_ms: ms_since(started),
-            })
-        }
-        Backend::Gpu => {
-            let started = Instant::now();
-            let ctx = match opening {
-                Some(mut o) => o.get()?,
-                None => Context::new(&device.options())?,
-            };
-            let mut shader = GpuShader::new(&ctx)?;
-            shader.prepare(scene, options)?;
-            let setup_ms = ms_since(started);
-            let started = Instant::now();
-            let (image, stats) = shader.render(scene, g, options)?;
-            let shade_ms = ms_since(started);
-            // Teardown can be validated too: check once everything is gone.
-            drop(shader);
-            ctx.check_validation()?;
-            Ok(Frame {
-                image,
-                device: ctx.device_info().name.clone(),
-                device_time: Some(Duration::from_nanos(stats.device_time_ns)),
-                stats: Some(stats),
-                setup_ms,
-                shade_ms,
-            })
-        }
-    }
+            GBuffer::for_scene(&scene).map(|g| (g, ms_since(started)))
+        });
+        let renderer = Renderer::new(&scene, backend, device, options, opening);
+        let g = reading
+            .join()
+            .unwrap_or_else(|p| std::panic::resume_unwind(p));
+        (g, renderer)
+    });
+    let (g, gbuffer_ms) = g?;
+    phases.gbuffer = gbuffer_ms;
+    let renderer = renderer.with_context(|| format!("rendering {}", path.display()))?;
+    phases.setup = renderer.setup_ms();
+    Ok((scene, g, renderer))
 }
 
 /// Counts the lights a scene file asks for (explicit and generated) and,
@@ -419,16 +488,18 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         check_light_count_early(&args.scene, o)?;
     }
     let mut phases = Phases::default();
-    let t = Instant::now();
-    let scene = Scene::load(&args.scene)?;
-    phases.scene = ms_since(t);
-    let t = Instant::now();
-    super::note_view_layer(&scene);
-    let g = GBuffer::for_scene(&scene)?;
-    phases.gbuffer = ms_since(t);
-    let mut frame = shade(&scene, &g, args.backend, &args.device, &options, opening)
+    let (scene, g, renderer) = load_and_set_up(
+        &args.scene,
+        args.backend,
+        &args.device,
+        &options,
+        opening,
+        &mut phases,
+    )?;
+    let mut frame = renderer
+        .shade(&scene, &g, &options)
         .with_context(|| format!("rendering {}", args.scene.display()))?;
-    (phases.setup, phases.shade) = (frame.setup_ms, frame.shade_ms);
+    phases.shade = frame.shade_ms;
     let mut outputs = Outputs::default();
     let to = WriteArgs {
         output: &args.output,
@@ -536,16 +607,10 @@ fn print_summary(s: &Summary) {
 pub fn demo() -> Result<Exit> {
     let started = Instant::now();
     let scene = Scene::demo()?;
+    let options = RenderOptions::default();
     let g = GBuffer::for_scene(&scene)?;
-    let device = DeviceArgs::default();
-    let mut frame = shade(
-        &scene,
-        &g,
-        Backend::Gpu,
-        &device,
-        &RenderOptions::default(),
-        None,
-    )?;
+    let renderer = Renderer::new(&scene, Backend::Gpu, &DeviceArgs::default(), &options, None)?;
+    let mut frame = renderer.shade(&scene, &g, &options)?;
     let (exr, png) = (
         PathBuf::from("vkshade-demo.exr"),
         PathBuf::from("vkshade-demo.png"),

@@ -5,8 +5,6 @@
 //! light windows recorded and submitted ([`Shading::submit`]), and its
 //! results copied into the frame's image ([`read_back`]).
 
-use std::time::Instant;
-
 use ash::vk;
 use bytemuck::Zeroable;
 
@@ -14,7 +12,7 @@ use super::buffer::DeviceBuffer;
 use super::context::Context;
 use super::cull::{TileLists, covered_per_tile};
 use super::frame::FrameBuffers;
-use super::options::{FrameStats, RenderOptions, RenderProgress};
+use super::options::{FrameStats, RenderOptions, RenderProgress, timed};
 use super::pack::frame::{color_flags, pixel_colors_into};
 use super::pipeline::ComputePipeline;
 use super::plan::FramePlan;
@@ -118,12 +116,13 @@ pub fn tile_lists(
     let capacity = options.max_list_entries.unwrap_or(u64::MAX).min(
         (ctx.info.max_texel_buffer_elements / 3).saturating_sub(plan.lights.ranged() as u64 + 2),
     );
-    let started = Instant::now();
-    let lists = TileLists::build(grid, &plan.lights, g, band.y0, band.rows, capacity);
-    frame.tile_info.fill(ctx, &lists.tiles)?;
-    let texels = frame.tile_lights.reserve(ctx, lists.texel_count() as u64)?;
-    lists.write_texels(&plan.lights, bytemuck::cast_slice_mut(texels));
-    stats.cull_time_ns += started.elapsed().as_nanos() as u64;
+    let lists = timed(&mut stats.cull_time_ns, || -> Result<TileLists> {
+        let lists = TileLists::build(grid, &plan.lights, g, band.y0, band.rows, capacity);
+        frame.tile_info.fill(ctx, &lists.tiles)?;
+        let texels = frame.tile_lights.reserve(ctx, lists.texel_count() as u64)?;
+        lists.write_texels(&plan.lights, bytemuck::cast_slice_mut(texels));
+        Ok(lists)
+    })?;
     let covered: u64 = lists.covered.iter().map(|&c| c as u64).sum();
     stats.light_evaluations += lists.listed_evaluations + covered * every_pixel;
     stats.fallback_tiles += lists.fallback_tiles;

@@ -125,6 +125,10 @@ pub struct FrameStats {
     pub device_time_ns: u64,
     /// Host time spent building the light grid and the tile lists.
     pub cull_time_ns: u64,
+    /// Host time spent packing the frame into the device's layouts:
+    /// lights, materials and spectra once, each band's pixels and tile
+    /// records. With `cull_time_ns`, the host's share of a frame.
+    pub pack_time_ns: u64,
     /// Bands of rows the frame was cut into, to stay within the device's
     /// limits (a submission or more each).
     pub bands: u32,
@@ -144,4 +148,12 @@ pub struct FrameStats {
     /// The most dispatches one band's light loop was split into (past
     /// the shader's loop budget of 16,384 light pairs a dispatch).
     pub light_windows: u32,
+}
+
+/// Runs `f`, adding the host time it took to `ns`.
+pub(crate) fn timed<T>(ns: &mut u64, f: impl FnOnce() -> T) -> T {
+    let started = std::time::Instant::now();
+    let result = f();
+    *ns += started.elapsed().as_nanos() as u64;
+    result
 }

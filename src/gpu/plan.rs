@@ -4,14 +4,12 @@
 //! and the pipeline it needs (the light loops it has lights for, the
 //! specular model, the AOVs, a spectral frame's band texels).
 
-use std::time::Instant;
-
 use glam::DVec3;
 
 use super::adapter::{DeviceInfo, DeviceType};
 use super::cull::LightGrid;
 use super::limits::band_rows;
-use super::options::{FrameStats, RenderOptions};
+use super::options::{FrameStats, RenderOptions, timed};
 use super::pack::lights::{PackedLights, Run, kind_groups};
 use super::pack::spectral::{band_texels, lights_by_spectrum_row};
 use super::types::{
@@ -116,9 +114,13 @@ impl FramePlan {
         options: &RenderOptions,
     ) -> Result<FramePlan> {
         let px = pixels_per_invocation(info, options, scene)?;
-        let packed = lights_by_spectrum_row(scene);
-        let groups = kind_groups(&packed);
-        let lights = PackedLights::from_groups(&groups);
+        let mut pack_time_ns = 0;
+        let packed = timed(&mut pack_time_ns, || lights_by_spectrum_row(scene));
+        let (groups, lights) = timed(&mut pack_time_ns, || {
+            let groups = kind_groups(&packed);
+            let lights = PackedLights::from_groups(&groups);
+            (groups, lights)
+        });
         let ranged = lights.ranged();
         let bounds = if options.culling.culls(ranged) {
             covered_bounds(g)
@@ -129,14 +131,15 @@ impl FramePlan {
         let mut stats = FrameStats {
             culled,
             pixels_per_invocation: px,
+            pack_time_ns,
             ..FrameStats::default()
         };
-        let started = Instant::now();
         let grid = bounds.map(|(lo, hi)| {
-            let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
-            LightGrid::build(&ranged, lo, hi)
+            timed(&mut stats.cull_time_ns, || {
+                let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
+                LightGrid::build(&ranged, lo, hi)
+            })
         });
-        stats.cull_time_ns += started.elapsed().as_nanos() as u64;
 
         let runs = every_pixel_runs(&lights, culled);
         let mut push = ShadeConstants::for_scene(scene, g.width);

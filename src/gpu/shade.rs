@@ -23,7 +23,7 @@ use super::bindings;
 use super::context::Context;
 use super::frame::FrameBuffers;
 use super::limits::LightCounts;
-use super::options::{FrameStats, RenderOptions, RenderProgress};
+use super::options::{FrameStats, RenderOptions, RenderProgress, timed};
 use super::pack;
 use super::pipeline::ComputePipeline;
 use super::plan::{FramePlan, PipelineKey};
@@ -125,7 +125,8 @@ impl GpuShader {
         LightCounts::of_scene(scene).check(&self.ctx.info)?;
         let plan = FramePlan::new(&self.ctx.info, scene, g, options)?;
         self.pipeline(plan.key)?;
-        self.upload_frame(scene, &plan)?;
+        let mut stats = plan.stats;
+        timed(&mut stats.pack_time_ns, || self.upload_frame(scene, &plan))?;
         let band_pixels = plan.band_rows as u64 * g.width as u64;
         self.frame
             .size_outputs(&self.ctx, band_pixels, options.aovs)?;
@@ -134,7 +135,6 @@ impl GpuShader {
         let mut aovs = options
             .aovs
             .then(|| vec![GpuAov::zeroed(); g.pixel_count()]);
-        let mut stats = plan.stats;
         let bands: Vec<Band> = plan
             .bands(g.height)
             .map(|(y0, rows)| Band { y0, rows })
@@ -153,10 +153,14 @@ impl GpuShader {
             crate::cancel::check()?;
             progress.band += 1;
             let ctx = &self.ctx;
-            let flags = band::upload_pixels(ctx, &mut self.frame, g, band)?;
+            let flags = timed(&mut stats.pack_time_ns, || {
+                band::upload_pixels(ctx, &mut self.frame, g, band)
+            })?;
             let tiles =
                 band::tile_lists(ctx, &mut self.frame, &plan, g, band, options, &mut stats)?;
-            let push = band::prepare(ctx, &mut self.frame, &plan, band, g, &tiles, flags)?;
+            let push = timed(&mut stats.pack_time_ns, || {
+                band::prepare(ctx, &mut self.frame, &plan, band, g, &tiles, flags)
+            })?;
             stats.bands += 1;
             covered += tiles.covered.iter().map(|&c| c as u64).sum::<u64>();
             if tiles.occupied.is_empty() {

@@ -31,6 +31,12 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
             c["evaluations"].as_u64().unwrap(),
             c["effective_evaluations"].as_u64().unwrap(),
         );
+        // The host's share: packing in every frame, culling only in a
+        // culled one.
+        let ms = |k: &str| c[k].as_f64().unwrap_or_else(|| panic!("{k} in {c}"));
+        assert!(ms("pack_ms") > 0.0, "{c}");
+        assert!(ms("host_ms") >= ms("pack_ms").min(ms("cull_ms")), "{c}");
+        assert_eq!(ms("cull_ms") > 0.0, c["culled"].as_bool().unwrap(), "{c}");
         if c["culled"].as_bool().unwrap() {
             assert!(done <= effective);
         } else {
@@ -43,11 +49,12 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
     let png = ::image::open(d.join("b.png"))
         .expect("a readable plot")
         .to_rgb8();
-    assert_eq!(png.dimensions(), (1200, 1000));
+    assert_eq!(png.dimensions(), (1200, 1400));
     // Three series (ranged culled, ranged unculled, unranged): the second
-    // and third colours of the palette are drawn in both panels.
+    // and third colours of the palette are drawn in all three panels
+    // (device time, host time, throughput).
     for colour in [[0u8, 114, 178], [213, 94, 0]] {
-        for (top, bottom) in [(0, 500), (500, 1000)] {
+        for (top, bottom) in [(0, 466), (466, 933), (933, 1400)] {
             let found = (top..bottom)
                 .flat_map(|y| (0..900).map(move |x| (x, y)))
                 .any(|(x, y)| png.get_pixel(x, y).0 == colour);

@@ -81,7 +81,8 @@ impl Bench<'_> {
             pixels_per_invocation: px,
             ..RenderOptions::default()
         };
-        let (mut device_t, mut cull_t, mut wall_t) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut device_t, mut cull_t, mut pack_t, mut wall_t) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut stats = Default::default();
         for run in 0..args.warmup + args.runs {
             progress.run(run, args.warmup, args.runs);
@@ -90,6 +91,7 @@ impl Bench<'_> {
             if run >= args.warmup {
                 device_t.push(s.device_time_ns as f64 / 1e6);
                 cull_t.push(s.cull_time_ns as f64 / 1e6);
+                pack_t.push(s.pack_time_ns as f64 / 1e6);
                 wall_t.push(started.elapsed().as_secs_f64() * 1e3);
             }
             stats = s;
@@ -116,7 +118,9 @@ impl Bench<'_> {
             device_ms,
             device_min_ms,
             device_spread_ms,
+            host_ms: median(cull_t.iter().zip(&pack_t).map(|(c, p)| c + p).collect()),
             cull_ms: median(cull_t),
+            pack_ms: median(pack_t),
             wall_ms: median(wall_t),
             evaluations: stats.light_evaluations,
             effective_evaluations: stats.effective_evaluations,
@@ -129,7 +133,7 @@ impl Bench<'_> {
             kernel_gbytes_per_s: covered * BYTES_PER_PIXEL / seconds / 1e9,
         };
         let mut lines = vec![format!(
-            "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11.2} {:>9.2} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10} {:>5}",
+            "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11.2} {:>9.2} {:>9.2} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10} {:>5}",
             lights,
             format!("{width}x{height}"),
             format!("{:?}", case.kind).to_lowercase(),
@@ -138,6 +142,7 @@ impl Bench<'_> {
             r.pixels_per_invocation,
             r.device_ms,
             r.cull_ms,
+            r.pack_ms,
             r.wall_ms,
             r.evaluations,
             r.evaluations_per_s / 1e9,

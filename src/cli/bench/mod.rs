@@ -81,7 +81,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
     };
 
     println!(
-        "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11} {:>9} {:>10} {:>13} {:>10} {:>10} {:>10} {:>5}",
+        "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11} {:>9} {:>9} {:>10} {:>13} {:>10} {:>10} {:>10} {:>5}",
         "lights",
         "size",
         "kind",
@@ -90,6 +90,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
         "px",
         "device ms",
         "cull ms",
+        "pack ms",
         "wall ms",
         "evaluations",
         "Geval/s",

@@ -1,6 +1,8 @@
-//! The benchmark plot: device time and throughput against light count,
-//! log-log, one line per configuration (resolution, kind, ranged, culled),
-//! each in its own colour and marker, the legend beside the panels.
+//! The benchmark plot: device time, host time and throughput against
+//! light count, log-log, one line per configuration (resolution, kind,
+//! ranged, culled), each in its own colour and marker, the legend beside
+//! the panels. The device and host panels share their axes, so that a
+//! frame bound by the host shows at a glance.
 
 use std::path::Path;
 
@@ -96,19 +98,29 @@ macro_rules! with_marker {
     }};
 }
 
+/// The smallest and largest `y` of `series`.
+fn y_range(series: &[(String, Vec<(f64, f64)>)]) -> (f64, f64) {
+    series
+        .iter()
+        .flat_map(|(_, p)| p)
+        .fold((f64::MAX, 0.0f64), |(lo, hi), &(_, y)| {
+            (lo.min(y), hi.max(y))
+        })
+}
+
 /// One panel: `y(case)` against light count, log-log, a line and markers
-/// per series.
+/// per series, its y axis spanning `(y_min, y_max)` in whole decades.
 fn panel(
     area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
     series: &[(String, Vec<(f64, f64)>)],
     caption: &str,
     y_desc: &str,
+    (y_min, y_max): (f64, f64),
 ) -> Result<()> {
-    let points = series.iter().flat_map(|(_, p)| p.iter());
-    let (x_max, y_min, y_max) = points
-        .fold((1.0f64, f64::MAX, 0.0f64), |(x, lo, hi), &(px, py)| {
-            (x.max(px), lo.min(py), hi.max(py))
-        });
+    let x_max = series
+        .iter()
+        .flat_map(|(_, p)| p)
+        .fold(1.0f64, |x, &(px, _)| x.max(px));
     // Whole decades, so that the log axis labels every 1-2-5 step inside.
     let decade_below = |v: f64| 10f64.powf(v.log10().floor());
     let decade_above = |v: f64| 10f64.powf(v.log10().ceil());
@@ -147,14 +159,16 @@ fn panel(
     Ok(())
 }
 
-/// Two panels, device time and throughput (evaluations a second) against
-/// light count, and the legend to their right, outside the data.
+/// Three panels, device time, host time (culling and packing) and
+/// throughput (evaluations a second) against light count, and the legend
+/// to their right, outside the data.
 pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Result<()> {
     if cases.is_empty() {
         bail!("--plot: no case was measured");
     }
     register_font()?;
     let mut time: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut host: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     let mut rate: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in cases {
         let name = format!(
@@ -172,6 +186,7 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
         let x = c.case.lights.max(1) as f64;
         for (list, y) in [
             (&mut time, c.device_ms.max(1e-3)),
+            (&mut host, c.host_ms.max(1e-3)),
             (&mut rate, c.effective_evaluations_per_s.max(1.0)),
         ] {
             match list.iter_mut().find(|(n, _)| *n == name) {
@@ -180,20 +195,38 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
             }
         }
     }
-    let (width, height) = (1200, 1000);
+    // The device and host panels on one time axis.
+    let ((device_lo, device_hi), (host_lo, host_hi)) = (y_range(&time), y_range(&host));
+    let (lo, hi) = (device_lo.min(host_lo), device_hi.max(host_hi));
+    let (width, height) = (1200, 1400);
     let mut pixels = vec![0u8; width as usize * height as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
         let root = root.titled(&format!("vkshade on {device}"), ("sans-serif", 24))?;
         let (plots, legend) = root.split_horizontally(width - 300);
-        let (top, bottom) = plots.split_vertically((height - 40) / 2);
-        panel(&top, &time, "device time per frame", "ms (log)")?;
+        let panels = plots.split_evenly((3, 1));
         panel(
-            &bottom,
+            &panels[0],
+            &time,
+            "device time per frame",
+            "ms (log)",
+            (lo, hi),
+        )?;
+        panel(
+            &panels[1],
+            &host,
+            "host time per frame: culling and packing",
+            "ms (log)",
+            (lo, hi),
+        )?;
+        let (rate_lo, rate_hi) = y_range(&rate);
+        panel(
+            &panels[2],
             &rate,
             "throughput: lights x covered pixels a second",
             "evaluations/s (log)",
+            (rate_lo, rate_hi),
         )?;
         for (i, (name, _)) in time.iter().enumerate() {
             let (colour, shape) = style(i);

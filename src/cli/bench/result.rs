@@ -27,7 +27,14 @@ pub struct CaseResult {
     pub device_min_ms: f64,
     /// The slowest run's less the fastest's.
     pub device_spread_ms: f64,
+    /// The median host time of building the light grid and tile lists.
     pub cull_ms: f64,
+    /// The median host time of packing lights, materials, pixels and tile
+    /// records into the device's layouts.
+    pub pack_ms: f64,
+    /// The median of culling and packing together: the host's share,
+    /// beside `device_ms`.
+    pub host_ms: f64,
     pub wall_ms: f64,
     /// Light evaluations done per frame.
     pub evaluations: u64,
