@@ -83,12 +83,19 @@ fn main() {
 /// --short=12 HEAD`), or `unknown` outside a git checkout (a packaged
 /// crate), for `vkshade bench`'s records.
 fn git_commit(manifest: &Path) {
-    let git = manifest.join(".git");
-    if git.exists() {
-        println!("cargo:rerun-if-changed={}", git.join("HEAD").display());
-        if let Ok(head) = std::fs::read_to_string(git.join("HEAD")) {
-            if let Some(reference) = head.trim().strip_prefix("ref: ") {
-                println!("cargo:rerun-if-changed={}", git.join(reference).display());
+    // Rebuilt when HEAD moves: HEAD itself, and the branch it names (a
+    // loose ref, or packed-refs). Only files that exist are named, since
+    // cargo reruns a build script every time for one that does not.
+    if let Some((git_dir, common_dir)) = git_dirs(manifest) {
+        let head = git_dir.join("HEAD");
+        println!("cargo:rerun-if-changed={}", head.display());
+        if let Ok(text) = std::fs::read_to_string(&head) {
+            if let Some(reference) = text.trim().strip_prefix("ref: ") {
+                let loose = common_dir.join(reference);
+                let packed = common_dir.join("packed-refs");
+                for file in [loose, packed].iter().filter(|f| f.exists()) {
+                    println!("cargo:rerun-if-changed={}", file.display());
+                }
             }
         }
     }
@@ -103,6 +110,23 @@ fn git_commit(manifest: &Path) {
         .filter(|s| !s.is_empty())
         .unwrap_or_else(|| "unknown".into());
     println!("cargo:rustc-env=VKSHADE_GIT_COMMIT={commit}");
+}
+
+/// The repository's git directory (where HEAD is) and its common
+/// directory (where refs are): the same for a clone, apart in a worktree,
+/// whose `.git` is a file naming its git directory.
+fn git_dirs(manifest: &Path) -> Option<(PathBuf, PathBuf)> {
+    let dot_git = manifest.join(".git");
+    if dot_git.is_dir() {
+        return Some((dot_git.clone(), dot_git));
+    }
+    let text = std::fs::read_to_string(&dot_git).ok()?;
+    let git_dir = manifest.join(text.trim().strip_prefix("gitdir:")?.trim());
+    let common_dir = match std::fs::read_to_string(git_dir.join("commondir")) {
+        Ok(c) => git_dir.join(c.trim()),
+        Err(_) => git_dir.clone(),
+    };
+    Some((git_dir, common_dir))
 }
 
 fn options(include_dir: &Path, optimise: bool) -> shaderc::CompileOptions<'static> {
