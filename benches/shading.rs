@@ -34,7 +34,7 @@ fn gpu(c: &mut Criterion) {
     ] {
         let (scene, g) = case(lights, ranged).build().expect("bench scene");
         let options = RenderOptions {
-            culling: if culling { Culling::On } else { Culling::Off },
+            culling: if culling { Culling::Host } else { Culling::Off },
             ..RenderOptions::default()
         };
         let (_, stats) = shader.render(&scene, &g, &options).expect("render");
@@ -59,7 +59,7 @@ fn culling(c: &mut Criterion) {
     let mut group = c.benchmark_group("culling");
     group.sample_size(10);
     let options = RenderOptions {
-        culling: Culling::On,
+        culling: Culling::Host,
         ..RenderOptions::default()
     };
     for lights in [4096, 65_536, 1_048_576] {

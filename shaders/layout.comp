@@ -18,6 +18,8 @@ layout(std430, set = 0, binding = 5) buffer Aovs { GpuAov aovs[]; };
 layout(std430, set = 0, binding = 6) buffer Constants { ShadeConstants constants[]; };
 layout(std430, set = 0, binding = 7) buffer Tiles { TileInfo tiles[]; };
 layout(std430, set = 0, binding = 8) buffer Partial { GpuSums partial[]; };
+layout(std430, set = 0, binding = 10) buffer CullPush { CullConstants cull_constants[]; };
+layout(std430, set = 0, binding = 11) buffer Totals { CullTotals totals[]; };
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
@@ -31,4 +33,6 @@ void main() {
     constants[i + 1u] = constants[i];
     tiles[i + 1u] = tiles[i];
     partial[i + 1u] = partial[i];
+    cull_constants[i + 1u] = cull_constants[i];
+    totals[i + 1u] = totals[i];
 }

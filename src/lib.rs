@@ -93,9 +93,9 @@ pub use gbuffer::{
     WriteOptions as GBufferOutput,
 };
 pub use gpu::{
-    AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, Culling, DeviceInfo, DeviceType, FrameStats,
-    GpuShader, MessageHook, ProgressHook, RenderOptions, RenderProgress, Severity, choose_device,
-    list_devices,
+    AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, CullMethod, Culling, DeviceInfo, DeviceType,
+    FrameStats, GpuShader, MessageHook, ProgressHook, RenderOptions, RenderProgress, Severity,
+    auto_culls_on_device, choose_device, list_devices,
 };
 pub use image::{
     Aovs, CompareReport, ExrImage, ExrOutput, HeaderInfo, OutputCompression, Rendered, SampleType,

@@ -67,9 +67,9 @@ fn random_colors_on_the_gpu_match_the_oracle_culled_unculled_banded() {
         let g = colored(&scene, albedo, gloss);
         let oracle = vkshade::render_oracle(&scene, &g, true).unwrap();
         for (culling, band_rows) in [
-            (Culling::On, None),
+            (Culling::Host, None),
             (Culling::Off, None),
-            (Culling::On, Some(7)),
+            (Culling::Host, Some(7)),
             (Culling::Off, Some(5)),
         ] {
             let gpu = render_with(

@@ -1,6 +1,8 @@
 //! Light culling is exact: culled, unculled and oracle renders agree under
 //! docs/model.md's rule on scenes built to break it, and culling does skip
-//! work where it can.
+//! work where it can. Every culled render is made twice, with host and
+//! with device lists, which must give the same image bit for bit and the
+//! same lists (the same light-pixel pairs listed and contributing).
 
 mod common;
 
@@ -8,13 +10,13 @@ use common::*;
 use glam::DVec3;
 use vkshade::GBuffer;
 use vkshade::{Camera, Falloff, Light, Scene};
-use vkshade::{Culling, FrameStats, RenderOptions};
+use vkshade::{CullMethod, Culling, FrameStats, RenderOptions};
 
 /// Culling forced on or off.
 fn opts(culling: bool) -> RenderOptions {
     RenderOptions {
         aovs: true,
-        culling: if culling { Culling::On } else { Culling::Off },
+        culling: if culling { Culling::Host } else { Culling::Off },
         ..RenderOptions::default()
     }
 }
@@ -25,8 +27,52 @@ fn ranged(mut l: Light, r: f64) -> Light {
     l
 }
 
-/// Culled against unculled against the oracle; returns the culled stats.
+/// The same render with device lists: the same image, bit for bit, as
+/// with host lists, and the same lists (counted in pairs); returns the
+/// device render's stats.
+fn assert_device_equals_host(
+    name: &str,
+    s: &Scene,
+    g: &GBuffer,
+    host: RenderOptions,
+) -> FrameStats {
+    let measured = |culling| RenderOptions {
+        culling,
+        measure_lists: true,
+        ..host.clone()
+    };
+    let (host_img, host_stats) = render_gpu_stats(s, g, &measured(Culling::Host));
+    let (device_img, device_stats) = render_gpu_stats(s, g, &measured(Culling::Device));
+    assert_eq!(host_stats.cull_method, CullMethod::Host, "{name}");
+    assert_eq!(device_stats.cull_method, CullMethod::Device, "{name}");
+    assert!(
+        host_img == device_img,
+        "{name}: device lists shade differently from host lists"
+    );
+    assert_eq!(
+        (host_stats.listed_pairs, host_stats.contributing_pairs),
+        (device_stats.listed_pairs, device_stats.contributing_pairs),
+        "{name}: device lists list other pairs than host lists"
+    );
+    assert_eq!(
+        host_stats.light_evaluations, device_stats.light_evaluations,
+        "{name}"
+    );
+    assert_eq!(host_stats.culled_tiles, device_stats.culled_tiles, "{name}");
+    assert_eq!(host_stats.list_entries, device_stats.list_entries, "{name}");
+    assert!(
+        0 < device_stats.contributing_pairs
+            && device_stats.contributing_pairs <= device_stats.listed_pairs,
+        "{name}: {device_stats:?}"
+    );
+    assert!(device_stats.cull_device_time_ns <= device_stats.device_time_ns);
+    device_stats
+}
+
+/// Culled against unculled against the oracle, and host lists against
+/// device lists; returns the host-culled stats.
 fn assert_exact(name: &str, s: &Scene, g: &GBuffer, culled_options: RenderOptions) -> FrameStats {
+    assert_device_equals_host(name, s, g, culled_options.clone());
     let (culled, stats) = render_gpu_stats(s, g, &culled_options);
     let unculled = render_gpu_with(s, g, &opts(false));
     let cpu = vkshade::render_oracle(s, g, true).unwrap();
@@ -190,13 +236,36 @@ fn lists_that_do_not_fit_fall_back_to_every_light_and_stay_exact() {
         max_list_entries: Some(500),
         ..opts(true)
     };
-    let stats = assert_exact("fallback", &s, &g, tight);
+    let stats = assert_exact("fallback", &s, &g, tight.clone());
     assert!(
         stats.fallback_tiles > 0,
         "the tiny list budget forces a fallback: {stats:?}"
     );
     let roomy = render_gpu_stats(&s, &g, &opts(true)).1;
     assert_eq!(roomy.fallback_tiles, 0);
+    // On the device the same budget overflows the lists' buffer: detected
+    // there, and the band shaded again from host lists (checked above to
+    // be the host image), for every band.
+    let banded = |culling| RenderOptions {
+        culling,
+        band_rows: Some(16),
+        ..tight.clone()
+    };
+    let (device, stats) = render_gpu_stats(&s, &g, &banded(Culling::Device));
+    assert_eq!(stats.cull_method, CullMethod::Device);
+    assert!(stats.device_cull_overflows > 0, "{stats:?}");
+    assert!(stats.device_cull_overflows <= stats.bands);
+    assert!(device == render_gpu_with(&s, &g, &banded(Culling::Host)));
+    let roomy = render_gpu_stats(
+        &s,
+        &g,
+        &RenderOptions {
+            culling: Culling::Device,
+            ..opts(true)
+        },
+    )
+    .1;
+    assert_eq!(roomy.device_cull_overflows, 0, "{roomy:?}");
 }
 
 #[test]
@@ -278,7 +347,14 @@ fn more_lights_per_pixel_than_one_dispatch_may_loop_over() {
     let cpu = vkshade::render_oracle(&s, &g, true).unwrap();
     // The loop budget is per group of 8 invocations: 8 pixels with one
     // pixel an invocation, 64 with eight.
-    for (culling, px) in [(false, 1), (false, 8), (true, 1), (true, 8)] {
+    for (culling, px) in [
+        (Culling::Off, 1),
+        (Culling::Off, 8),
+        (Culling::Host, 1),
+        (Culling::Host, 8),
+        (Culling::Device, 1),
+        (Culling::Device, 8),
+    ] {
         let told = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
         let hook = told.clone();
         let options = RenderOptions {
@@ -287,7 +363,8 @@ fn more_lights_per_pixel_than_one_dispatch_may_loop_over() {
             progress: Some(std::sync::Arc::new(move |p: &vkshade::RenderProgress| {
                 hook.lock().unwrap().push(*p)
             })),
-            ..opts(culling)
+            culling,
+            ..opts(true)
         };
         let (gpu, stats) = render_gpu_stats(&s, &g, &options);
         // Progress is told after every light window of every band, in
@@ -307,16 +384,88 @@ fn more_lights_per_pixel_than_one_dispatch_may_loop_over() {
         assert!(told.last().unwrap().is_done() && told.last().unwrap().fraction() == 1.0);
         assert_eq!(told.iter().filter(|p| p.is_done()).count(), 1);
         let r = check(&gpu, &cpu, &s);
-        assert!(r.matches, "culling {culling}, {px} px: {r:#?}");
+        assert!(r.matches, "culling {culling:?}, {px} px: {r:#?}");
         let counts = &gpu.aovs.as_ref().unwrap().lightcount;
         assert!(
             counts.iter().any(|&c| c > 65_535),
-            "culling {culling}, {px} px: no pixel saw more than 65535 lights"
+            "culling {culling:?}, {px} px: no pixel saw more than 65535 lights"
         );
         assert_eq!(
             counts,
             &cpu.aovs.as_ref().unwrap().lightcount,
-            "culling {culling}, {px} px"
+            "culling {culling:?}, {px} px"
         );
     }
+}
+
+/// On a discrete GPU the device lists, their counts and totals come back
+/// through staging buffers: the same image and the same lists as host
+/// lists without staging, banded, over several frames of one shader.
+#[test]
+fn device_lists_through_the_staging_path_of_discrete_gpus() {
+    use vkshade::{Context, ContextOptions, GpuShader};
+    let ctx = Context::new(&ContextOptions {
+        device: std::env::var("VKSHADE_DEVICE").ok(),
+        validation: true,
+        force_staging: true,
+        ..ContextOptions::default()
+    })
+    .unwrap();
+    let mut staged = GpuShader::new(&ctx).unwrap();
+    let s0 = small_scene(vec![]);
+    let g = gbuffer_of(&s0);
+    let s = small_scene(lights_on_pixels(&g, 9, 0.5, 0.05));
+    for rows in [13, 64] {
+        let options = |culling| RenderOptions {
+            culling,
+            band_rows: Some(rows),
+            measure_lists: true,
+            ..opts(true)
+        };
+        let (img, stats) = staged.render(&s, &g, &options(Culling::Device)).unwrap();
+        let (host, host_stats) = render_gpu_stats(&s, &g, &options(Culling::Host));
+        assert_eq!(stats.cull_method, CullMethod::Device);
+        assert_eq!(stats.device_cull_overflows, 0);
+        assert!(img == host, "{rows} rows a band");
+        assert_eq!(stats.listed_pairs, host_stats.listed_pairs);
+        assert_eq!(stats.contributing_pairs, host_stats.contributing_pairs);
+        assert!(stats.contributing_pairs > 0);
+    }
+    assert_eq!(ctx.validation_messages(), 0, "{:#?}", ctx.validation_log());
+}
+
+/// `auto` culls on the host on a CPU device (lavapipe) and on the device
+/// on a GPU, and says which.
+#[test]
+fn auto_culls_on_the_host_on_a_cpu_device_and_on_the_device_on_a_gpu() {
+    use vkshade::DeviceType;
+    assert!(!vkshade::auto_culls_on_device(DeviceType::Cpu));
+    assert!(!vkshade::auto_culls_on_device(DeviceType::Other));
+    for gpu in [
+        DeviceType::DiscreteGpu,
+        DeviceType::IntegratedGpu,
+        DeviceType::VirtualGpu,
+    ] {
+        assert!(vkshade::auto_culls_on_device(gpu), "{gpu:?}");
+    }
+    let s0 = small_scene(vec![]);
+    let g = gbuffer_of(&s0);
+    let s = small_scene(lights_on_pixels(&g, 9, 0.5, 0.05));
+    let auto = RenderOptions {
+        culling: Culling::Auto,
+        ..opts(true)
+    };
+    let (_, stats) = render_gpu_stats(&s, &g, &auto);
+    let device_type = with_gpu(|shader| shader.context().device_info().device_type);
+    let expected = if vkshade::auto_culls_on_device(device_type) {
+        CullMethod::Device
+    } else {
+        CullMethod::Host
+    };
+    assert_eq!(stats.cull_method, expected);
+    let few = small_scene(lights_on_pixels(&g, 900, 0.5, 0.05));
+    assert_eq!(
+        render_gpu_stats(&few, &g, &auto).1.cull_method,
+        CullMethod::None
+    );
 }

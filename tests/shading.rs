@@ -463,7 +463,7 @@ fn every_pixels_per_invocation_matches_the_oracle() {
     let g = gbuffer_of(&s);
     let cpu = vkshade::render_oracle(&s, &g, true).unwrap();
     let llvmpipe = with_gpu(|s| s.context().device_info().name.contains("llvmpipe"));
-    for culling in [Culling::On, Culling::Off] {
+    for culling in [Culling::Host, Culling::Off] {
         let mut first = None;
         for px in [1, 2, 4, 8] {
             let options = RenderOptions {
@@ -474,7 +474,7 @@ fn every_pixels_per_invocation_matches_the_oracle() {
             };
             let (img, stats) = render_gpu_stats(&s, &g, &options);
             assert_eq!(stats.pixels_per_invocation, px);
-            assert_eq!(stats.culled, culling == Culling::On);
+            assert_eq!(stats.culled, culling == Culling::Host);
             let r = check(&img, &cpu, &s);
             assert!(r.matches, "{px} pixels an invocation, {culling:?}: {r:#?}");
             if llvmpipe {
@@ -526,7 +526,7 @@ fn the_renderer_chooses_culling_per_frame() {
         let g = gbuffer_of(s);
         for (culling, expected) in [
             (Culling::Auto, auto),
-            (Culling::On, name != "unranged"),
+            (Culling::Host, name != "unranged"),
             (Culling::Off, false),
         ] {
             let options = RenderOptions {

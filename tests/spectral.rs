@@ -110,10 +110,10 @@ fn every_spectral_form_and_light_type_matches_the_oracle() {
     assert_eq!(sp.lights.len(), 85);
     for (culling, px, rows) in [
         (Culling::Off, None, None),
-        (Culling::On, None, None),
-        (Culling::On, Some(1), Some(8)),
+        (Culling::Host, None, None),
+        (Culling::Host, Some(1), Some(8)),
         (Culling::Off, Some(4), Some(24)),
-        (Culling::On, Some(8), None),
+        (Culling::Host, Some(8), None),
     ] {
         let name = format!("culling {culling:?}, px {px:?}, band rows {rows:?}");
         let (gpu, _) = assert_matches(&name, &s, &g, &options(culling, px, rows));

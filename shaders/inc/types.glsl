@@ -181,4 +181,44 @@ struct TileInfo {
     uint pad0;
 };
 
+// Device culling (shaders/cull.comp, src/gpu/cull/device.rs): the pass a
+// dispatch runs, and the ranged lights one counting or filling dispatch
+// tests (64 batches of one light an invocation, which keeps every
+// invocation's loops inside lavapipe's budget of 65535 iterations).
+const uint CULL_PASS_COUNT = 0u;    // count each tile's lights, a window of them
+const uint CULL_PASS_ALLOCATE = 1u; // place each tile's list; pad it
+const uint CULL_PASS_FILL = 2u;     // copy each tile's lights, a window of them
+const uint CULL_PASS_RESET = 3u;    // zero the totals (and compile the shader)
+const uint CULL_LIGHTS_PER_DISPATCH = 4096u;
+
+// The push constants of one culling dispatch.
+struct CullConstants {
+    vec3 origin;           // where the host grid's cells start (its split boxes)
+    float group_size;      // a tile wider than this gets a box per cell
+    uint pass;             // CULL_PASS_*
+    uint width;            // pixels per row
+    uint rows;             // rows in this band
+    uint tiles_x;          // tiles per row
+    uint tile_count;       // tiles in this band
+    uint light_begin;      // the window of ranged lights, ranged-local
+    uint light_end;
+    uint first_window;     // 1: counts start from zero
+    uint ranged_points;    // ranged-local lights below this are points
+    uint point_texel;      // the first ranged point record in the light buffer
+    uint spot_texel;       // the first ranged spot record
+    uint padding_texel;    // the padding record (GpuSpot's, read as either kind)
+    uint capacity_texels;  // the lists' room
+    uint pad0;
+    uint pad1;
+    uint pad2;
+};
+
+// What the culling of one band left for the host.
+struct CullTotals {
+    uint texels;           // the list texels placed
+    uint overflowed_tiles; // tiles whose list found no room (listed nothing)
+    uint longest_pairs;    // the most pairs of any tile's list
+    uint pad0;
+};
+
 #endif

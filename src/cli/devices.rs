@@ -25,7 +25,16 @@ pub fn run(args: DevicesArgs) -> Result<Exit> {
             "commit": env!("VKSHADE_GIT_COMMIT"),
             "glslang": env!("VKSHADE_GLSLANG"),
         });
-        let doc = serde_json::json!({ "devices": devices, "default": chosen, "build": build });
+        // Each device with where `--culling auto` builds its tile lists.
+        let listed: Vec<serde_json::Value> = devices
+            .iter()
+            .map(|d| {
+                let mut v = serde_json::to_value(d)?;
+                v["auto_culling"] = auto_culling(d).into();
+                Ok(v)
+            })
+            .collect::<Result<_>>()?;
+        let doc = serde_json::json!({ "devices": listed, "default": chosen, "build": build });
         println!("{}", serde_json::to_string_pretty(&doc)?);
         return Ok(Exit(EXIT_OK));
     }
@@ -44,6 +53,10 @@ pub fn run(args: DevicesArgs) -> Result<Exit> {
             d.subgroup_size,
             human_bytes(d.device_local_heap)
         );
+        println!(
+            "    --culling auto builds tile lists on the {}",
+            auto_culling(d)
+        );
         if !d.usable {
             println!("    not usable: vkshade needs Vulkan 1.2 and a compute queue");
         }
@@ -52,4 +65,14 @@ pub fn run(args: DevicesArgs) -> Result<Exit> {
         println!("no Vulkan devices");
     }
     Ok(Exit(EXIT_OK))
+}
+
+/// Where `--culling auto` builds a device's tile lists: `host` or
+/// `device` (docs/design.md says why).
+fn auto_culling(d: &gpu::DeviceInfo) -> &'static str {
+    if gpu::auto_culls_on_device(d.device_type) {
+        "device"
+    } else {
+        "host"
+    }
 }

@@ -148,8 +148,10 @@ pub struct ShadeArgs {
     #[arg(long, value_name = "ROWS", value_parser = clap::value_parser!(u32).range(1..))]
     pub band_rows: Option<u32>,
     /// Cull lights that have a range per 8x8 tile: auto (when the frame
-    /// has enough of them to pay), on, or off (every light on every pixel).
-    /// The result is the same either way.
+    /// has enough of them to pay: on the host on a CPU device, on the
+    /// device on a GPU), host (`on` is the same), device (compute passes
+    /// on the device), or off (every light on every pixel). The result is
+    /// the same either way.
     #[arg(long, value_enum, default_value_t = CullingArg::Auto, value_name = "WHEN")]
     pub culling: CullingArg,
     /// The same as --culling off.
@@ -174,6 +176,7 @@ impl ShadeArgs {
             max_list_entries: None,
             pixels_per_invocation: None,
             progress: None,
+            measure_lists: false,
         }
     }
 }
@@ -203,7 +206,11 @@ pub struct Usage(pub String);
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum CullingArg {
     Auto,
-    On,
+    /// On the host (`on`: the same, kept for existing scripts).
+    #[value(alias = "on")]
+    Host,
+    /// On the device.
+    Device,
     Off,
 }
 
@@ -211,7 +218,8 @@ impl From<CullingArg> for crate::gpu::Culling {
     fn from(c: CullingArg) -> Self {
         match c {
             CullingArg::Auto => crate::gpu::Culling::Auto,
-            CullingArg::On => crate::gpu::Culling::On,
+            CullingArg::Host => crate::gpu::Culling::Host,
+            CullingArg::Device => crate::gpu::Culling::Device,
             CullingArg::Off => crate::gpu::Culling::Off,
         }
     }

@@ -12,9 +12,9 @@ use bytemuck::Zeroable;
 
 use super::buffer::DeviceBuffer;
 use super::context::Context;
-use super::cull::{TileLists, covered_per_tile};
+use super::cull::{DeviceLists, LightGrid, TileLists, covered_per_tile, list_pairs};
 use super::frame::FrameBuffers;
-use super::options::{FrameStats, RenderOptions, RenderProgress};
+use super::options::{CullMethod, FrameStats, RenderOptions, RenderProgress};
 use super::pack::frame::{color_flags, pixel_colors_into};
 use super::pipeline::ComputePipeline;
 use super::plan::FramePlan;
@@ -60,8 +60,30 @@ pub struct Tiles {
     /// The tiles with a covered pixel: the ones shaded.
     pub occupied: Vec<u32>,
     /// The light pairs of the longest pixel sequence: every pixel's runs
-    /// and the longest list.
+    /// and the longest list (with device lists, a list of every ranged
+    /// light: the host does not know their lengths before shading).
     pub sequence: u32,
+    /// Whether the lists are built on the device, before the shading.
+    pub device: bool,
+}
+
+/// Where a band's lists come from.
+pub enum Lists<'a> {
+    /// None: the frame does not cull.
+    None,
+    /// The host, from the frame's grid.
+    Host(&'a LightGrid),
+    /// The device, in passes before the shading.
+    Device(&'a mut DeviceLists),
+}
+
+/// The lights the tiles' own host lists may hold: at most three texels
+/// each, in one texel buffer that may also hold the list of every ranged
+/// light (and at most `max_list_entries`).
+pub fn host_capacity(ctx: &Context, plan: &FramePlan, options: &RenderOptions) -> u64 {
+    options.max_list_entries.unwrap_or(u64::MAX).min(
+        (ctx.info.max_texel_buffer_elements / 3).saturating_sub(plan.lights.ranged() as u64 + 2),
+    )
 }
 
 impl Tiles {
@@ -94,43 +116,100 @@ pub fn upload_pixels(
     Ok(flags)
 }
 
-/// The band's tiles: with culling, their lists built and written into the
-/// frame's list buffers (the time counted as culling); the light
-/// evaluations and fallback tiles counted into `stats`.
+/// The band's tiles: with host culling, their lists built and written
+/// into the frame's list buffers (the time counted as culling; the light
+/// evaluations and fallback tiles counted into `stats`); with device
+/// culling, the device's buffers sized and bound for the band's passes
+/// (counted after the band, [`device_stats`]).
+#[allow(clippy::too_many_arguments)] // the band's inputs, each an argument
 pub fn tile_lists(
     ctx: &std::sync::Arc<Context>,
     frame: &mut FrameBuffers,
     plan: &FramePlan,
+    lists: Lists,
     g: &GBuffer,
     band: Band,
     options: &RenderOptions,
     stats: &mut FrameStats,
 ) -> Result<Tiles> {
     let every_pixel = plan.every_pixel_lights as u64;
-    let Some(grid) = &plan.grid else {
-        let covered = covered_per_tile(g, band.y0, band.rows);
-        let sum: u64 = covered.iter().map(|&c| c as u64).sum();
-        stats.light_evaluations += sum * every_pixel;
-        return Ok(Tiles::new(covered, plan.every_pixel_pairs));
+    let grid = match lists {
+        Lists::Host(grid) => grid,
+        Lists::None => {
+            let covered = covered_per_tile(g, band.y0, band.rows);
+            let sum: u64 = covered.iter().map(|&c| c as u64).sum();
+            stats.light_evaluations += sum * every_pixel;
+            return Ok(Tiles::new(covered, plan.every_pixel_pairs));
+        }
+        Lists::Device(device) => {
+            let covered = covered_per_tile(g, band.y0, band.rows);
+            let room = host_capacity(ctx, plan, options);
+            let size = (g.width, band.rows);
+            device.prepare_band(ctx, &frame.pixels, &frame.lights, size, room)?;
+            let every = plan.lights.ranged_points.pairs + plan.lights.ranged_spots.pairs;
+            let mut tiles = Tiles::new(covered, plan.every_pixel_pairs + every);
+            tiles.device = true;
+            return Ok(tiles);
+        }
     };
-    // Lights the tiles' own lists may hold: at most three texels each, in
-    // one texel buffer that may also hold the list of every ranged light.
-    let capacity = options.max_list_entries.unwrap_or(u64::MAX).min(
-        (ctx.info.max_texel_buffer_elements / 3).saturating_sub(plan.lights.ranged() as u64 + 2),
-    );
+    let capacity = host_capacity(ctx, plan, options);
     let started = Instant::now();
     let lists = TileLists::build(grid, &plan.lights, g, band.y0, band.rows, capacity);
     frame.tile_info.fill(ctx, &lists.tiles)?;
     let texels = frame.tile_lights.reserve(ctx, lists.texel_count() as u64)?;
-    lists.write_texels(&plan.lights, bytemuck::cast_slice_mut(texels));
+    let texels: &mut [Texel] = bytemuck::cast_slice_mut(texels);
+    lists.write_texels(&plan.lights, texels);
     stats.cull_time_ns += started.elapsed().as_nanos() as u64;
+    if options.measure_lists {
+        let (listed, contributing) = list_pairs(&lists.tiles, texels, g, band.y0, band.rows);
+        stats.listed_pairs += listed;
+        stats.contributing_pairs += contributing;
+    }
     let covered: u64 = lists.covered.iter().map(|&c| c as u64).sum();
     stats.light_evaluations += lists.listed_evaluations + covered * every_pixel;
     stats.fallback_tiles += lists.fallback_tiles;
+    stats.culled_tiles += lists.covered.iter().filter(|&&c| c > 0).count() as u64;
+    stats.list_entries += lists
+        .tiles
+        .iter()
+        .zip(&lists.covered)
+        .filter(|(_, c)| **c > 0)
+        .map(|(t, _)| 2 * (t.point_pairs + t.spot_pairs) as u64)
+        .sum::<u64>();
     Ok(Tiles::new(
         lists.covered,
         plan.every_pixel_pairs + lists.longest_pairs,
     ))
+}
+
+/// Counts a band's device lists into `stats`, as [`tile_lists`] counts
+/// host lists (and, with `measure_lists`, their pairs): after the band,
+/// when they fitted.
+pub fn device_stats(
+    device: &mut DeviceLists,
+    plan: &FramePlan,
+    g: &GBuffer,
+    band: Band,
+    tiles: &Tiles,
+    options: &RenderOptions,
+    stats: &mut FrameStats,
+) -> Result<()> {
+    let outcome = device.outcome()?;
+    let every_pixel = plan.every_pixel_lights as u64;
+    for (&(p, s), &c) in outcome.counts.iter().zip(&tiles.covered) {
+        stats.light_evaluations += c as u64 * (every_pixel + (p + s) as u64);
+        if c > 0 {
+            stats.culled_tiles += 1;
+            stats.list_entries += 2 * (p.div_ceil(2) + s.div_ceil(2)) as u64;
+        }
+    }
+    if options.measure_lists {
+        let (info, texels) = device.lists()?;
+        let (listed, contributing) = list_pairs(&info, &texels, g, band.y0, band.rows);
+        stats.listed_pairs += listed;
+        stats.contributing_pairs += contributing;
+    }
+    Ok(())
 }
 
 impl Tiles {
@@ -142,6 +221,7 @@ impl Tiles {
             covered,
             occupied,
             sequence,
+            device: false,
         }
     }
 }
@@ -178,6 +258,8 @@ pub struct Shading<'a> {
     pub frame: &'a FrameBuffers,
     pub submit: &'a Submitter,
     pub pipeline: &'a ComputePipeline,
+    /// The device lists, when the band's are built there.
+    pub device: Option<&'a DeviceLists>,
 }
 
 impl Shading<'_> {
@@ -201,7 +283,8 @@ impl Shading<'_> {
         let s = self.submit;
         let windows = tiles.windows();
         stats.light_windows = stats.light_windows.max(windows);
-        self.pipeline.bind(&self.frame.bindings()?)?;
+        let device = self.device.filter(|_| tiles.device);
+        self.pipeline.bind(&self.frame.bindings(device)?)?;
         for w in 0..windows {
             if w > 0 {
                 crate::cancel::check()?;
@@ -209,12 +292,17 @@ impl Shading<'_> {
             // `begin` orders this submission after the last one: a window
             // reads the sums the one before wrote.
             s.begin()?;
+            let culls = w == 0 && device.is_some();
             if w == 0 {
-                let lists = plan.grid.is_some() || upload_frame;
-                if self
-                    .frame
-                    .record_uploads(&self.ctx.device, s.cmd, upload_frame, lists)
-                {
+                let culled = plan.cull != CullMethod::None;
+                let lists = !tiles.device && (culled || upload_frame);
+                let mut staged =
+                    self.frame
+                        .record_uploads(&self.ctx.device, s.cmd, upload_frame, lists);
+                if let Some(d) = device.filter(|_| upload_frame) {
+                    staged |= d.record_upload(&self.ctx.device, s.cmd);
+                }
+                if staged {
                     s.barrier(
                         vk::PipelineStageFlags::TRANSFER,
                         vk::AccessFlags::TRANSFER_WRITE,
@@ -223,20 +311,34 @@ impl Shading<'_> {
                     );
                 }
                 self.record_warm_up();
+                if let Some(d) = device {
+                    d.record_reset(s)?;
+                }
             }
             s.timestamp(0);
+            if let Some(d) = device.filter(|_| culls) {
+                d.record_passes(s)?;
+                s.timestamp(1);
+            }
             self.record_window(&mut push, tiles.sequence, (w, windows));
-            s.timestamp(1);
+            let stamps = if culls { 3 } else { 2 };
+            s.timestamp(stamps - 1);
             if w + 1 == windows {
-                let outputs =
+                let mut outputs =
                     self.frame
                         .outputs(band_pixels, options.aovs, plan.key.band_texels)?;
+                if let Some(d) = device {
+                    outputs.extend(d.downloads(options.measure_lists)?);
+                }
                 for (buffer, bytes) in outputs {
                     self.record_download(buffer, bytes);
                 }
             }
-            stats.device_time_ns +=
-                s.submit_and_wait("the shading dispatch", options.timeout, 2)?[0];
+            let times = s.submit_and_wait("the shading dispatch", options.timeout, stamps)?;
+            if culls {
+                stats.cull_device_time_ns += times[0];
+            }
+            stats.device_time_ns += times.iter().sum::<u64>();
             progress.tell(w + 1, windows, options);
         }
         Ok(())

@@ -109,6 +109,19 @@ table! {
 }
 
 table! {
+    /// `shaders/cull.comp`.
+    Cull {
+        pixel_texels: Texels,
+        light_texels: Texels,
+        spheres: Texels,
+        tile_info: Storage,
+        tile_lights: Storage,
+        counts: Storage,
+        totals: Storage,
+    }
+}
+
+table! {
     /// `shaders/roofline_fma.comp`.
     RooflineFma {
         result: Storage,
@@ -200,6 +213,10 @@ mod tests {
         check::<Shade>(
             "shade.comp",
             include_bytes!(concat!(env!("OUT_DIR"), "/shade.debug.spv")),
+        );
+        check::<Cull>(
+            "cull.comp",
+            include_bytes!(concat!(env!("OUT_DIR"), "/cull.debug.spv")),
         );
         check::<RooflineFma>(
             "roofline_fma.comp",

@@ -370,19 +370,39 @@ impl TexelBuffer {
 }
 
 /// A storage buffer that grows when asked for more than it holds (never
-/// shrinks), within the device's `maxStorageBufferRange`.
+/// shrinks), within the device's `maxStorageBufferRange`; made with
+/// [`StorageBuffer::texels`], also read as texels through a view of its
+/// own (a shader writes it, another reads it as a texel buffer).
 pub struct StorageBuffer {
+    // Fields drop in order: the view before its buffer.
+    view: Option<TexelView>,
     buffer: Option<DeviceBuffer>,
     name: &'static str,
     direction: Direction,
+    texels: Option<(vk::Format, u64)>,
 }
 
 impl StorageBuffer {
     pub fn new(name: &'static str, direction: Direction) -> StorageBuffer {
         StorageBuffer {
+            view: None,
             buffer: None,
             name,
             direction,
+            texels: None,
+        }
+    }
+
+    /// One that is also read as texels of `format`, `texel_bytes` each.
+    pub fn texels(
+        name: &'static str,
+        direction: Direction,
+        format: vk::Format,
+        texel_bytes: u64,
+    ) -> StorageBuffer {
+        StorageBuffer {
+            texels: Some((format, texel_bytes)),
+            ..StorageBuffer::new(name, direction)
         }
     }
 
@@ -406,9 +426,17 @@ impl StorageBuffer {
         if self.buffer.as_ref().is_some_and(|b| b.size() >= bytes) {
             return Ok(());
         }
+        self.view = None;
         self.buffer = None; // free the old one first
-        let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let mut usage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        if self.texels.is_some() {
+            usage |= vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
+        }
         let b = DeviceBuffer::new(ctx, self.name, bytes.max(64), usage, self.direction)?;
+        if let Some((format, texel_bytes)) = self.texels {
+            let texels = (b.size() / texel_bytes).min(ctx.info.max_texel_buffer_elements);
+            self.view = Some(TexelView::new(ctx, &b.device, format, texel_bytes, texels)?);
+        }
         self.buffer = Some(b);
         Ok(())
     }
@@ -425,5 +453,12 @@ impl StorageBuffer {
         self.buffer
             .as_mut()
             .ok_or_else(|| Error::Internal(format!("{name} was used before it was made")))
+    }
+
+    /// Its texel view (made with [`StorageBuffer::texels`]), once made.
+    pub fn view(&self) -> Result<&TexelView> {
+        self.view
+            .as_ref()
+            .ok_or_else(|| Error::Internal(format!("{} has no texel view", self.name)))
     }
 }

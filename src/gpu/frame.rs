@@ -12,6 +12,7 @@ use bytemuck::Zeroable;
 use super::bindings::{self, Binding};
 use super::buffer::{DeviceBuffer, Direction, StorageBuffer, TexelBuffer};
 use super::context::Context;
+use super::cull::DeviceLists;
 use super::types::{GpuAov, GpuSums, TEXEL_BYTES, Texel, TileInfo};
 use crate::error::Result;
 
@@ -118,16 +119,27 @@ impl FrameBuffers {
         self.tile_lights.fill(ctx, &[Texel::default()])
     }
 
-    /// The shading pipeline's bindings, to these buffers.
-    pub fn bindings(&self) -> Result<bindings::Shade> {
+    /// The shading pipeline's bindings, to these buffers (the lists to
+    /// `device`'s, when the band's are built there).
+    pub fn bindings(&self, device: Option<&DeviceLists>) -> Result<bindings::Shade> {
+        let (tile_info, tile_lights) = match device {
+            Some(d) => (
+                Binding::view(d.tile_info.view()?),
+                Binding::view(d.tile_lights.view()?),
+            ),
+            None => (
+                Binding::texels(&self.tile_info)?,
+                Binding::texels(&self.tile_lights)?,
+            ),
+        };
         Ok(bindings::Shade {
             pixel_texels: Binding::texels(&self.pixels)?,
             light_texels: Binding::texels(&self.lights)?,
             material_texels: Binding::texels(&self.materials)?,
             color: Binding::storage(self.color.get()?),
             aovs: Binding::storage(self.aovs.get()?),
-            tile_info: Binding::texels(&self.tile_info)?,
-            tile_lights: Binding::texels(&self.tile_lights)?,
+            tile_info,
+            tile_lights,
             partial: Binding::storage(self.partial.get()?),
             occupied_tiles: Binding::texels(&self.occupied)?,
             pixel_colors: Binding::texels(&self.colors)?,

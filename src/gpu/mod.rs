@@ -40,7 +40,8 @@ pub use context::{Context, ContextOptions, device_abandoned};
 pub use instance::{MessageHook, Severity};
 pub use limits::check_scene_file_lights;
 pub use options::{
-    AUTO_CULLING_MIN_LIGHTS, Culling, FrameStats, ProgressHook, RenderOptions, RenderProgress,
+    AUTO_CULLING_MIN_LIGHTS, CullMethod, Culling, FrameStats, ProgressHook, RenderOptions,
+    RenderProgress, auto_culls_on_device,
 };
 pub use roofline::{Roofline, measure as measure_roofline};
 pub use shade::GpuShader;

@@ -5,34 +5,79 @@
 
 use std::time::Duration;
 
+use super::adapter::DeviceType;
+
 /// Below this many ranged lights, [`Culling::Auto`] shades without lists:
 /// building and walking them costs more than the lights they skip
 /// (measured on lavapipe at 1080p: even at 16; see docs/performance.md).
 pub const AUTO_CULLING_MIN_LIGHTS: u32 = 16;
 
-/// Whether a frame's ranged lights are culled per tile.
+/// Whether, and where, a frame's ranged lights are culled per tile.
+/// Either way the lists are exact, and the same lists: device lists equal
+/// host lists, so the images are bit for bit the same.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Culling {
     /// Cull when the frame has at least [`AUTO_CULLING_MIN_LIGHTS`] ranged
-    /// lights.
+    /// lights: on the host on a CPU device (lavapipe), on the device on a
+    /// GPU (docs/design.md says why).
     #[default]
     Auto,
-    /// Cull whenever the frame has a ranged light.
-    On,
+    /// Cull on the host whenever the frame has a ranged light (the CLI's
+    /// `--culling on` is this too).
+    Host,
+    /// Cull on the device, in compute passes before the shading, whenever
+    /// the frame has a ranged light.
+    Device,
     /// Apply every light to every pixel.
     Off,
 }
 
+/// Where a frame's tile lists were built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CullMethod {
+    /// Not culled: every light on every pixel.
+    #[default]
+    None,
+    /// On the host (`cull/grid.rs`, `cull/lists.rs`).
+    Host,
+    /// On the device (`cull/device.rs`, `shaders/cull.comp`).
+    Device,
+}
+
 impl Culling {
-    /// Whether a frame with `ranged` lights that have a range culls them.
-    pub(crate) fn culls(self, ranged: u32) -> bool {
+    /// Where a frame with `ranged` lights that have a range culls them, on
+    /// a device of `device_type`.
+    pub(crate) fn method(self, ranged: u32, device_type: DeviceType) -> CullMethod {
+        let on_device = |device: bool| {
+            if device {
+                CullMethod::Device
+            } else {
+                CullMethod::Host
+            }
+        };
         match self {
-            Culling::Auto => ranged >= AUTO_CULLING_MIN_LIGHTS,
-            Culling::On => ranged > 0,
-            Culling::Off => false,
+            Culling::Auto if ranged >= AUTO_CULLING_MIN_LIGHTS => {
+                on_device(auto_culls_on_device(device_type))
+            }
+            Culling::Host if ranged > 0 => CullMethod::Host,
+            Culling::Device if ranged > 0 => CullMethod::Device,
+            _ => CullMethod::None,
         }
     }
+}
+
+/// Whether [`Culling::Auto`] builds the lists on a device of this type:
+/// on a GPU (discrete, integrated, virtual); not on a CPU device, where
+/// the device's compute passes run on the host's own cores, testing every
+/// light against every tile where the host grid walks only the cells
+/// near it, nor on an unknown kind (docs/design.md).
+pub fn auto_culls_on_device(device_type: DeviceType) -> bool {
+    matches!(
+        device_type,
+        DeviceType::DiscreteGpu | DeviceType::IntegratedGpu | DeviceType::VirtualGpu
+    )
 }
 
 /// Where a frame's shading stands: told to a [`ProgressHook`] after each
@@ -88,6 +133,10 @@ pub struct RenderOptions {
     /// Told of each light window of each band as it completes, for a
     /// progress display.
     pub progress: Option<ProgressHook>,
+    /// Also count, from the lists, the light-pixel pairs they list and
+    /// those that contribute ([`FrameStats::listed_pairs`],
+    /// [`FrameStats::contributing_pairs`]): exact, and slow (bench).
+    pub measure_lists: bool,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -100,6 +149,7 @@ impl std::fmt::Debug for RenderOptions {
             .field("max_list_entries", &self.max_list_entries)
             .field("pixels_per_invocation", &self.pixels_per_invocation)
             .field("progress", &self.progress.as_ref().map(|_| "hook"))
+            .field("measure_lists", &self.measure_lists)
             .finish()
     }
 }
@@ -114,6 +164,7 @@ impl Default for RenderOptions {
             max_list_entries: None,
             pixels_per_invocation: None,
             progress: None,
+            measure_lists: false,
         }
     }
 }
@@ -123,7 +174,10 @@ impl Default for RenderOptions {
 pub struct FrameStats {
     /// Device time of all dispatches, from timestamp queries.
     pub device_time_ns: u64,
-    /// Host time spent building the light grid and the tile lists.
+    /// Of it, the device time of the culling passes (device culling).
+    pub cull_device_time_ns: u64,
+    /// Host time spent building the light grid and the tile lists (or,
+    /// culling on the device, the spheres it tests).
     pub cull_time_ns: u64,
     /// Bands of rows the frame was cut into, to stay within the device's
     /// limits (a submission or more each).
@@ -132,6 +186,23 @@ pub struct FrameStats {
     pub band_rows: u32,
     /// Whether the frame culled its ranged lights.
     pub culled: bool,
+    /// Where its lists were built.
+    pub cull_method: CullMethod,
+    /// Bands whose device lists did not fit their buffer: each was shaded
+    /// again from host lists (and the buffer grown for the next).
+    pub device_cull_overflows: u32,
+    /// Tiles with a covered pixel, of the culled frame's bands.
+    pub culled_tiles: u64,
+    /// Light-list entries of those tiles, padding included.
+    pub list_entries: u64,
+    /// With [`RenderOptions::measure_lists`]: light-pixel pairs listed
+    /// (each covered pixel times its tile's ranged lights, padding not
+    /// counted).
+    pub listed_pairs: u64,
+    /// Of those, the pairs where the pixel lies inside the light's range
+    /// (and a spot's cone): the list efficiency is this over
+    /// `listed_pairs`.
+    pub contributing_pairs: u64,
     /// Pixels an invocation shaded.
     pub pixels_per_invocation: u32,
     /// Light evaluations the shader did: for each covered pixel, the

@@ -9,9 +9,9 @@ use std::time::Instant;
 use glam::DVec3;
 
 use super::adapter::{DeviceInfo, DeviceType};
-use super::cull::LightGrid;
+use super::cull::{DeviceSpheres, LightGrid};
 use super::limits::band_rows;
-use super::options::{FrameStats, RenderOptions};
+use super::options::{CullMethod, FrameStats, RenderOptions};
 use super::pack::lights::{PackedLights, Run, kind_groups};
 use super::pack::spectral::{band_texels, lights_by_spectrum_row};
 use super::types::{
@@ -52,8 +52,14 @@ impl PipelineKey {
 /// A frame, planned.
 pub(super) struct FramePlan {
     pub lights: PackedLights,
-    /// The ranged lights binned, when the frame culls.
+    /// Where the frame culls.
+    pub cull: CullMethod,
+    /// The ranged lights binned, when the frame culls on the host.
     pub grid: Option<LightGrid>,
+    /// Their spheres, when it culls on the device.
+    pub spheres: Option<DeviceSpheres>,
+    /// The box around the covered pixels, when it culls.
+    pub bounds: Option<(DVec3, DVec3)>,
     pub key: PipelineKey,
     /// The push constants but the band's and the window's fields.
     pub push: ShadeConstants,
@@ -120,22 +126,31 @@ impl FramePlan {
         let groups = kind_groups(&packed);
         let lights = PackedLights::from_groups(&groups);
         let ranged = lights.ranged();
-        let bounds = if options.culling.culls(ranged) {
+        let mut cull = options.culling.method(ranged, info.device_type);
+        let bounds = if cull != CullMethod::None {
             covered_bounds(g)
         } else {
             None
         };
+        if bounds.is_none() {
+            cull = CullMethod::None;
+        }
         let culled = bounds.is_some();
         let mut stats = FrameStats {
             culled,
+            cull_method: cull,
             pixels_per_invocation: px,
             ..FrameStats::default()
         };
         let started = Instant::now();
-        let grid = bounds.map(|(lo, hi)| {
-            let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
-            LightGrid::build(&ranged, lo, hi)
-        });
+        let ranged_lights =
+            || -> Vec<&Light> { groups[3].iter().chain(&groups[4]).copied().collect() };
+        let grid = bounds
+            .filter(|_| cull == CullMethod::Host)
+            .map(|(lo, hi)| LightGrid::build(&ranged_lights(), lo, hi));
+        let spheres = bounds
+            .filter(|_| cull == CullMethod::Device)
+            .map(|(lo, hi)| DeviceSpheres::new(&ranged_lights(), lo, hi));
         stats.cull_time_ns += started.elapsed().as_nanos() as u64;
 
         let runs = every_pixel_runs(&lights, culled);
@@ -154,7 +169,10 @@ impl FramePlan {
             every_pixel_lights: runs.iter().map(|r| r.lights).sum(),
             every_pixel_pairs: runs.iter().map(|r| r.pairs).sum(),
             lights,
+            cull,
             grid,
+            spheres,
+            bounds,
             key,
             push,
             band_rows,
@@ -171,7 +189,7 @@ impl FramePlan {
     ) -> Result<PipelineKey> {
         let px = pixels_per_invocation(info, options, scene)?;
         let lights = PackedLights::layout_of(&scene.lights);
-        let culled = options.culling.culls(lights.ranged());
+        let culled = options.culling.method(lights.ranged(), info.device_type) != CullMethod::None;
         let runs = every_pixel_runs(&lights, culled);
         Ok(pipeline_key(
             scene,
@@ -180,6 +198,16 @@ impl FramePlan {
             &runs,
             culled.then_some(&lights),
         ))
+    }
+
+    /// The host grid of a frame that culls on the device, for a band whose
+    /// device lists did not fit (`scene` the frame's).
+    pub fn fallback_grid(&self, scene: &Scene) -> Option<LightGrid> {
+        let (lo, hi) = self.bounds?;
+        let packed = lights_by_spectrum_row(scene);
+        let groups = kind_groups(&packed);
+        let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
+        Some(LightGrid::build(&ranged, lo, hi))
     }
 
     /// The frame's bands: (first row, rows) from the top.

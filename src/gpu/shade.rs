@@ -21,9 +21,10 @@ use bytemuck::Zeroable;
 use super::band::{self, Band, Shading};
 use super::bindings;
 use super::context::Context;
+use super::cull::{DeviceLists, LightGrid};
 use super::frame::FrameBuffers;
 use super::limits::LightCounts;
-use super::options::{FrameStats, RenderOptions, RenderProgress};
+use super::options::{CullMethod, FrameStats, RenderOptions, RenderProgress};
 use super::pack;
 use super::pipeline::ComputePipeline;
 use super::plan::{FramePlan, PipelineKey};
@@ -39,6 +40,8 @@ use crate::scene::Scene;
 pub struct GpuShader {
     // Fields drop in order: buffers and pipelines before the context.
     frame: FrameBuffers,
+    /// The device culling's pipeline and buffers.
+    device: DeviceLists,
     submit: Submitter,
     /// Made when a frame first needs them.
     pipelines: HashMap<PipelineKey, ComputePipeline>,
@@ -66,6 +69,7 @@ impl GpuShader {
     pub fn new(ctx: &Arc<Context>) -> Result<GpuShader> {
         Ok(GpuShader {
             frame: FrameBuffers::new(),
+            device: DeviceLists::new(),
             submit: Submitter::new(ctx)?,
             pipelines: HashMap::new(),
             ctx: ctx.clone(),
@@ -149,45 +153,65 @@ impl GpuShader {
         // band that is shaded.
         let mut frame_uploaded = false;
         let mut covered = 0u64;
+        // The host grid of a frame culled on the device, made if a band's
+        // device lists overflow.
+        let mut fallback: Option<LightGrid> = None;
         for band in bands {
             crate::cancel::check()?;
             progress.band += 1;
-            let ctx = &self.ctx;
-            let flags = band::upload_pixels(ctx, &mut self.frame, g, band)?;
-            let tiles =
-                band::tile_lists(ctx, &mut self.frame, &plan, g, band, options, &mut stats)?;
-            let push = band::prepare(ctx, &mut self.frame, &plan, band, g, &tiles, flags)?;
-            stats.bands += 1;
-            covered += tiles.covered.iter().map(|&c| c as u64).sum::<u64>();
-            if tiles.occupied.is_empty() {
-                progress.tell(1, 1, options);
-            } else {
-                let shading = Shading {
-                    ctx,
-                    frame: &self.frame,
-                    submit: &self.submit,
-                    pipeline: &self.pipelines[&plan.key],
-                };
-                let pixels = band.rows as u64 * g.width as u64;
-                let first = !frame_uploaded;
-                shading.submit(
-                    &plan,
-                    push,
-                    &tiles,
-                    pixels,
-                    first,
-                    options,
-                    &mut progress,
-                    &mut stats,
-                )?;
-                frame_uploaded = true;
+            let on_device = plan.cull == CullMethod::Device;
+            let mut shaded = self.shade_band(
+                &plan,
+                g,
+                band,
+                on_device,
+                fallback.as_ref(),
+                !frame_uploaded,
+                options,
+                (&mut progress, &mut stats),
+            )?;
+            if shaded.device && !shaded.occupied.is_empty() {
+                if self.device.outcome()?.overflowed_tiles > 0 {
+                    // Never silently wrong: the band again, from host lists,
+                    // and more room for the next band.
+                    stats.device_cull_overflows += 1;
+                    self.device.grow(&self.ctx);
+                    if fallback.is_none() {
+                        let started = std::time::Instant::now();
+                        fallback = plan.fallback_grid(scene);
+                        stats.cull_time_ns += started.elapsed().as_nanos() as u64;
+                    }
+                    shaded = self.shade_band(
+                        &plan,
+                        g,
+                        band,
+                        false,
+                        fallback.as_ref(),
+                        false,
+                        options,
+                        (&mut progress, &mut stats),
+                    )?;
+                } else {
+                    band::device_stats(
+                        &mut self.device,
+                        &plan,
+                        g,
+                        band,
+                        &shaded,
+                        options,
+                        &mut stats,
+                    )?;
+                }
             }
+            frame_uploaded |= !shaded.occupied.is_empty();
+            stats.bands += 1;
+            covered += shaded.covered.iter().map(|&c| c as u64).sum::<u64>();
             band::read_back(
                 &mut self.frame,
                 scene,
                 g,
                 band,
-                &tiles,
+                &shaded,
                 &mut image,
                 aovs.as_deref_mut(),
             )?;
@@ -202,6 +226,46 @@ impl GpuShader {
             lightcount: a.iter().map(|p| p.lightcount).collect(),
         });
         Ok((image, stats))
+    }
+
+    /// Uploads one band, builds or prepares its lists (on the device with
+    /// `on_device`, else from the plan's grid or `fallback`), and shades
+    /// it (the frame's lights and materials go up with it on `upload`).
+    #[allow(clippy::too_many_arguments)] // the band's inputs, each an argument
+    fn shade_band(
+        &mut self,
+        plan: &FramePlan,
+        g: &GBuffer,
+        band: Band,
+        on_device: bool,
+        fallback: Option<&LightGrid>,
+        upload: bool,
+        options: &RenderOptions,
+        (progress, stats): (&mut RenderProgress, &mut FrameStats),
+    ) -> Result<band::Tiles> {
+        let ctx = &self.ctx;
+        let flags = band::upload_pixels(ctx, &mut self.frame, g, band)?;
+        let lists = match (&plan.grid, fallback) {
+            _ if on_device => band::Lists::Device(&mut self.device),
+            (Some(grid), _) | (None, Some(grid)) => band::Lists::Host(grid),
+            (None, None) => band::Lists::None,
+        };
+        let tiles = band::tile_lists(ctx, &mut self.frame, plan, lists, g, band, options, stats)?;
+        let push = band::prepare(ctx, &mut self.frame, plan, band, g, &tiles, flags)?;
+        if tiles.occupied.is_empty() {
+            progress.tell(1, 1, options);
+            return Ok(tiles);
+        }
+        let shading = Shading {
+            ctx,
+            frame: &self.frame,
+            submit: &self.submit,
+            pipeline: &self.pipelines[&plan.key],
+            device: Some(&self.device),
+        };
+        let pixels = band.rows as u64 * g.width as u64;
+        shading.submit(plan, push, &tiles, pixels, upload, options, progress, stats)?;
+        Ok(tiles)
     }
 
     /// Fills the frame's light and material buffers (copied to the device
@@ -228,6 +292,9 @@ impl GpuShader {
         }
         if plan.grid.is_none() {
             self.frame.no_lists(ctx)?;
+        }
+        if let Some(spheres) = &plan.spheres {
+            self.device.prepare_frame(ctx, spheres, &plan.lights)?;
         }
         Ok(())
     }

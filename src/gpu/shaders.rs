@@ -9,3 +9,6 @@ pub const ROOFLINE_FMA: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/roofli
 /// `shaders/roofline_bandwidth.comp`: memory bandwidth.
 pub const ROOFLINE_BANDWIDTH: &[u8] =
     include_bytes!(concat!(env!("OUT_DIR"), "/roofline_bandwidth.spv"));
+
+/// `shaders/cull.comp`: one band's tile lists, on the device.
+pub const CULL: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cull.spv"));

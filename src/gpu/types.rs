@@ -40,6 +40,13 @@ pub const SD_SMITS: u32 = 3;
 pub const SD_BACKGROUND: u32 = 10;
 pub const SD_MATERIALS: u32 = 11;
 pub const SD_ROWS_PER_MATERIAL: u32 = 3;
+/// `cull.comp`'s passes (`CullConstants::pass`).
+pub const CULL_PASS_COUNT: u32 = 0;
+pub const CULL_PASS_ALLOCATE: u32 = 1;
+pub const CULL_PASS_FILL: u32 = 2;
+pub const CULL_PASS_RESET: u32 = 3;
+/// The ranged lights one counting or filling dispatch of `cull.comp` tests.
+pub const CULL_LIGHTS_PER_DISPATCH: u32 = 4096;
 
 /// `shade.comp`'s specialization constants, by `constant_id` (the test
 /// reads each id from the shader's SPIR-V by the constant's name).
@@ -192,6 +199,40 @@ pub struct TileInfo {
     pub first_texel: u32,
     pub point_pairs: u32,
     pub spot_pairs: u32,
+    pub pad0: u32,
+}
+
+/// The push constants of one `cull.comp` dispatch.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct CullConstants {
+    pub origin: [f32; 3],
+    pub group_size: f32,
+    pub pass: u32,
+    pub width: u32,
+    pub rows: u32,
+    pub tiles_x: u32,
+    pub tile_count: u32,
+    pub light_begin: u32,
+    pub light_end: u32,
+    pub first_window: u32,
+    pub ranged_points: u32,
+    pub point_texel: u32,
+    pub spot_texel: u32,
+    pub padding_texel: u32,
+    pub capacity_texels: u32,
+    pub pad0: u32,
+    pub pad1: u32,
+    pub pad2: u32,
+}
+
+/// What `cull.comp` left for the host after one band.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Pod, Zeroable)]
+pub struct CullTotals {
+    pub texels: u32,
+    pub overflowed_tiles: u32,
+    pub longest_pairs: u32,
     pub pad0: u32,
 }
 
@@ -399,6 +440,37 @@ mod tests {
         );
         check_struct!(
             l,
+            CullTotals,
+            true,
+            [texels, overflowed_tiles, longest_pairs, pad0]
+        );
+        check_struct!(
+            l,
+            CullConstants,
+            true,
+            [
+                origin,
+                group_size,
+                pass,
+                width,
+                rows,
+                tiles_x,
+                tile_count,
+                light_begin,
+                light_end,
+                first_window,
+                ranged_points,
+                point_texel,
+                spot_texel,
+                padding_texel,
+                capacity_texels,
+                pad0,
+                pad1,
+                pad2
+            ]
+        );
+        check_struct!(
+            l,
             ShadeConstants,
             true,
             [
@@ -482,6 +554,11 @@ mod tests {
             ("SD_BACKGROUND", SD_BACKGROUND),
             ("SD_MATERIALS", SD_MATERIALS),
             ("SD_ROWS_PER_MATERIAL", SD_ROWS_PER_MATERIAL),
+            ("CULL_PASS_COUNT", CULL_PASS_COUNT),
+            ("CULL_PASS_ALLOCATE", CULL_PASS_ALLOCATE),
+            ("CULL_PASS_FILL", CULL_PASS_FILL),
+            ("CULL_PASS_RESET", CULL_PASS_RESET),
+            ("CULL_LIGHTS_PER_DISPATCH", CULL_LIGHTS_PER_DISPATCH),
         ]
         .into_iter()
         .collect();

@@ -282,7 +282,7 @@ pub fn fixed_suite() -> Vec<Case> {
         s
     };
     let on = b.add("culled", "700 ranged lights culled per tile", many_ranged());
-    on.culling = Culling::On;
+    on.culling = Culling::Host;
     on.expects.culled = Some(true);
     let off = b.add(
         "unculled",
@@ -295,7 +295,7 @@ pub fn fixed_suite() -> Vec<Case> {
     bands.band_rows = Some(3);
     bands.expects.bands = H.div_ceil(3);
     let culled_bands = b.add("culled-bands", "culled, 5 rows at a time", many_ranged());
-    (culled_bands.culling, culled_bands.band_rows) = (Culling::On, Some(5));
+    (culled_bands.culling, culled_bands.band_rows) = (Culling::Host, Some(5));
     culled_bands.expects = Expects {
         bands: H.div_ceil(5),
         culled: Some(true),
@@ -357,7 +357,7 @@ pub fn fixed_suite() -> Vec<Case> {
         "36 bands: illuminants, a blackbody, a table, RGB upsampled, culled blackbody sets, AOVs",
         spectral,
     );
-    (sp.aovs, sp.culling) = (true, Culling::On);
+    (sp.aovs, sp.culling) = (true, Culling::Host);
     sp.expects.culled = Some(true);
     let mut wide = Spec::new(&[]);
     wide.spectral = Some(r#"{"start_nm": 380, "end_nm": 695, "step_nm": 5}"#);

@@ -134,7 +134,8 @@ impl Case {
             "--culling {}",
             match self.culling {
                 Culling::Auto => "auto",
-                Culling::On => "on",
+                Culling::Host => "host",
+                Culling::Device => "device",
                 Culling::Off => "off",
             }
         );

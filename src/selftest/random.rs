@@ -147,7 +147,8 @@ pub fn random_case(seed: u64) -> Case {
     } else {
         arrays(&mut d, w, h, scene.materials.len() as u32)
     };
-    let culling = [Culling::Auto, Culling::On, Culling::Off][d.int(0, 2) as usize];
+    let culling =
+        [Culling::Auto, Culling::Host, Culling::Device, Culling::Off][d.int(0, 3) as usize];
     let band_rows = d.chance(0.25).then(|| d.int(1, h));
     let aovs = d.chance(0.3);
     Case {
@@ -273,7 +274,7 @@ mod tests {
                 .filter(|l| matches!(l.kind, LightKind::Spot { cone_angle_deg, .. } if cone_angle_deg == 180.0))
                 .count();
         }
-        assert_eq!(culling.len(), 3);
+        assert_eq!(culling.len(), 4);
         assert!(bands > 40 && aovs > 50 && empty > 3 && spots_180 > 10);
     }
 }

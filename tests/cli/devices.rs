@@ -16,6 +16,17 @@ fn devices_lists_the_default_device() {
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(!doc["devices"].as_array().unwrap().is_empty());
     assert!(doc["devices"][0]["subgroup_size"].as_u64().unwrap() > 0);
+    for device in doc["devices"].as_array().unwrap() {
+        let expected = match device["device_type"].as_str().unwrap() {
+            "discrete GPU" | "integrated GPU" | "virtual GPU" => "device",
+            _ => "host",
+        };
+        assert_eq!(device["auto_culling"], expected, "{device}");
+    }
+    assert!(
+        out.contains("--culling auto builds tile lists on the "),
+        "{out}"
+    );
     let o = run(dir.path(), "render x.json -o y.exr --device no-such-gpu");
     assert_eq!(
         code(&o),

@@ -349,3 +349,35 @@ fn a_long_render_shows_progress_on_stderr_and_json_stays_clean() {
     );
     assert!(d.join("tty.exr").exists());
 }
+
+/// `--culling` takes host (and `on`, its old name), device, auto and off;
+/// `--json` says where the lists were built and how many bands' device
+/// lists overflowed; host and device lists give the same file.
+#[test]
+fn culling_on_the_host_or_the_device_is_reported_and_gives_the_same_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_scene(d, "scene.json", SCENE);
+    let mut files = Vec::new();
+    for (arg, method) in [
+        ("host", "host"),
+        ("on", "host"),
+        ("device", "device"),
+        ("off", "none"),
+    ] {
+        let o = run(
+            d,
+            &format!("render scene.json -o {arg}.exr --culling {arg} --json"),
+        );
+        let (out, err) = text(&o);
+        assert_eq!(code(&o), 0, "{err}");
+        let summary: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(summary["stats"]["cull_method"], method, "{out}");
+        assert_eq!(summary["stats"]["device_cull_overflows"], 0, "{out}");
+        files.push(std::fs::read(d.join(format!("{arg}.exr"))).unwrap());
+    }
+    assert!(files[0] == files[1], "on is host");
+    assert!(files[0] == files[2], "device lists give the host's image");
+    let o = run(d, "render scene.json -o x.exr --culling sideways");
+    assert_eq!(code(&o), 64, "{:?}", text(&o));
+}

@@ -29,9 +29,11 @@ pub struct BenchArgs {
     /// Ranged (constant density) lights, unranged lights, or both.
     #[arg(long, value_delimiter = ',', default_value = "yes,no")]
     pub ranged: Vec<YesNo>,
-    /// Culling on, off, or both.
-    #[arg(long, value_delimiter = ',', default_value = "on,off")]
-    pub culling: Vec<OnOff>,
+    /// Culling: host (the host's lists; `on` is the same), device (lists
+    /// built on the device), off (every light on every pixel),
+    /// comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "host,off")]
+    pub culling: Vec<CullingAxis>,
     /// Pixels an invocation shades (1, 2, 4, 8), comma-separated; by
     /// default the device's choice.
     #[arg(long, value_delimiter = ',', value_name = "N", value_parser = pixels_per_invocation)]
@@ -99,10 +101,34 @@ pub enum YesNo {
     No,
 }
 
+/// One value of `--culling`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum OnOff {
-    On,
+pub enum CullingAxis {
+    /// On the host (`on`: the same, the name it had).
+    #[value(alias = "on")]
+    Host,
+    /// On the device.
+    Device,
     Off,
+}
+
+impl CullingAxis {
+    /// Its name in the table, the JSON and the plot.
+    pub fn name(self) -> &'static str {
+        match self {
+            CullingAxis::Host => "host",
+            CullingAxis::Device => "device",
+            CullingAxis::Off => "off",
+        }
+    }
+
+    pub fn culling(self) -> crate::gpu::Culling {
+        match self {
+            CullingAxis::Host => crate::gpu::Culling::Host,
+            CullingAxis::Device => crate::gpu::Culling::Device,
+            CullingAxis::Off => crate::gpu::Culling::Off,
+        }
+    }
 }
 
 pub(super) fn parse_resolution(s: &str) -> Result<(u32, u32)> {

@@ -45,7 +45,11 @@ pub(super) fn read_baseline(path: &Path) -> Result<std::collections::HashMap<Str
             case_key(
                 c["scene"].as_str(),
                 &case,
-                culled,
+                // Reports before 0.3 said only whether lists were used
+                // (always the host's then).
+                c["culling"]
+                    .as_str()
+                    .unwrap_or(if culled { "host" } else { "off" }),
                 px as u32,
                 // Reports before 0.3 called them `bands`.
                 c.get("spectral_bands")

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use super::args::BenchArgs;
+use super::args::{BenchArgs, CullingAxis};
 use super::baseline::{Baseline, against};
 use super::progress::BenchProgress;
 use super::result::CaseResult;
@@ -45,7 +45,7 @@ impl Bench<'_> {
         &mut self,
         scenario: &Scenario,
         spectral: Option<&crate::scene::Scene>,
-        (culled, px): (bool, Option<u32>),
+        (culling, px): (CullingAxis, Option<u32>),
         progress: &mut BenchProgress,
     ) -> Result<std::result::Result<CaseResult, String>> {
         let args = self.args;
@@ -58,6 +58,7 @@ impl Bench<'_> {
         let scene = spectral.unwrap_or(scene);
         let bands = scene.spectral.as_ref().map_or(0, |s| s.bands.count);
         let (lights, width, height) = (case.lights, case.width, case.height);
+        let culled = culling != CullingAxis::Off;
         let covered = (0..g.pixel_count())
             .filter(|&i| !g.is_empty_pixel(i))
             .count() as f64;
@@ -69,19 +70,16 @@ impl Bench<'_> {
         if estimate > args.budget {
             return Ok(Err(format!(
                 "{}: about {estimate:.1e} evaluations, over --budget",
-                describe(case, culled, bands)
+                describe(case, culling, bands)
             )));
         }
         let options = RenderOptions {
-            culling: if culled {
-                crate::gpu::Culling::On
-            } else {
-                crate::gpu::Culling::Off
-            },
+            culling: culling.culling(),
             pixels_per_invocation: px,
             ..RenderOptions::default()
         };
         let (mut device_t, mut cull_t, mut wall_t) = (Vec::new(), Vec::new(), Vec::new());
+        let mut cull_device_t = Vec::new();
         let mut stats = Default::default();
         for run in 0..args.warmup + args.runs {
             progress.run(run, args.warmup, args.runs);
@@ -90,10 +88,23 @@ impl Bench<'_> {
             if run >= args.warmup {
                 device_t.push(s.device_time_ns as f64 / 1e6);
                 cull_t.push(s.cull_time_ns as f64 / 1e6);
+                cull_device_t.push(s.cull_device_time_ns as f64 / 1e6);
                 wall_t.push(started.elapsed().as_secs_f64() * 1e3);
             }
             stats = s;
         }
+        // The lists' efficiency, counted from them in one more, untimed run.
+        let list_efficiency = if stats.culled {
+            progress.message("counting the lists' pairs");
+            let measured = RenderOptions {
+                measure_lists: true,
+                ..options.clone()
+            };
+            let (_, s) = self.shader.render(scene, g, &measured)?;
+            Some(s.contributing_pairs as f64 / s.listed_pairs.max(1) as f64)
+        } else {
+            None
+        };
         let cpu_budget = args.cpu_budget / (1 + bands) as f64;
         let cpu_ms = (!args.no_cpu && lights as f64 * covered <= cpu_budget).then(|| {
             progress.message("the CPU oracle");
@@ -103,12 +114,18 @@ impl Bench<'_> {
         });
         let device_min_ms = device_t.iter().copied().fold(f64::INFINITY, f64::min);
         let device_spread_ms = device_t.iter().copied().fold(0.0, f64::max) - device_min_ms;
+        let shade_t: Vec<f64> = device_t
+            .iter()
+            .zip(&cull_device_t)
+            .map(|(d, c)| d - c)
+            .collect();
         let device_ms = median(device_t);
         let seconds = device_ms / 1e3;
         let r = CaseResult {
             scene: label.clone(),
             case: *case,
-            culled,
+            culled: stats.culled,
+            culling: if stats.culled { culling.name() } else { "off" },
             pixels_per_invocation: stats.pixels_per_invocation,
             spectral_bands: bands,
             cost_vs_rgb: None,
@@ -117,6 +134,11 @@ impl Bench<'_> {
             device_min_ms,
             device_spread_ms,
             cull_ms: median(cull_t),
+            cull_device_ms: median(cull_device_t),
+            shade_device_ms: median(shade_t),
+            entries_per_tile: stats.list_entries as f64 / stats.culled_tiles.max(1) as f64,
+            list_efficiency,
+            device_cull_overflows: stats.device_cull_overflows,
             wall_ms: median(wall_t),
             evaluations: stats.light_evaluations,
             effective_evaluations: stats.effective_evaluations,
@@ -129,15 +151,24 @@ impl Bench<'_> {
             kernel_gbytes_per_s: covered * BYTES_PER_PIXEL / seconds / 1e9,
         };
         let mut lines = vec![format!(
-            "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11.2} {:>9.2} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10} {:>5}",
+            "{:>8} {:>10} {:>5} {:>6} {:>7} {:>3} {:>11.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>6} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10} {:>5}",
             lights,
             format!("{width}x{height}"),
             format!("{:?}", case.kind).to_lowercase(),
             if case.ranged { "yes" } else { "no" },
-            if culled { "yes" } else { "no" },
+            r.culling,
             r.pixels_per_invocation,
             r.device_ms,
+            r.shade_device_ms,
+            r.cull_device_ms,
             r.cull_ms,
+            if r.culled {
+                format!("{:.1}", r.entries_per_tile)
+            } else {
+                "-".to_string()
+            },
+            r.list_efficiency
+                .map_or("-".to_string(), |e| format!("{:.1}%", 100.0 * e)),
             r.wall_ms,
             r.evaluations,
             r.evaluations_per_s / 1e9,
@@ -149,6 +180,12 @@ impl Bench<'_> {
                 "-".to_string()
             },
         )];
+        if r.device_cull_overflows > 0 {
+            lines.push(format!(
+                "{:>8} device lists overflowed in {} band(s), shaded again from host lists",
+                "", r.device_cull_overflows
+            ));
+        }
         if let Some(old) = self.baseline.and_then(|b| b.get(&r.key())) {
             lines.push(format!("{:>8} {}", "", against(&r, old)));
         }
@@ -168,7 +205,7 @@ impl Bench<'_> {
 }
 
 /// A case in words, for progress and skips.
-pub(super) fn describe(case: &BenchCase, culled: bool, bands: u32) -> String {
+pub(super) fn describe(case: &BenchCase, culling: CullingAxis, bands: u32) -> String {
     format!(
         "{} {:?} lights {}x{}{}{}{}",
         case.lights,
@@ -176,7 +213,11 @@ pub(super) fn describe(case: &BenchCase, culled: bool, bands: u32) -> String {
         case.width,
         case.height,
         if case.ranged { " ranged" } else { "" },
-        if culled { " culled" } else { "" },
+        match culling {
+            CullingAxis::Host => " culled",
+            CullingAxis::Device => " culled on the device",
+            CullingAxis::Off => "",
+        },
         if bands > 0 {
             format!(", {bands} bands")
         } else {

@@ -1,5 +1,7 @@
 //! `vkshade bench`: device time of shading over sweeps of light count,
-//! resolution, light kind, ranged or not, culled or not; optionally the
+//! resolution, light kind, ranged or not, culled on the host, on the
+//! device or not (the culling's and the shading's device time apart, the
+//! lists' entries and efficiency); optionally the
 //! CPU oracle on the same scenes, device rooflines, JSON and a plot.
 //!
 //! `args` parses the command line, `scenarios` makes what each case
@@ -22,7 +24,7 @@ mod result;
 mod scenarios;
 
 pub use args::BenchArgs;
-use args::OnOff;
+use args::CullingAxis;
 use baseline::{print_baseline_summary, read_baseline};
 use case::{Bench, describe};
 use progress::BenchProgress;
@@ -81,15 +83,19 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
     };
 
     println!(
-        "{:>8} {:>10} {:>5} {:>6} {:>6} {:>3} {:>11} {:>9} {:>10} {:>13} {:>10} {:>10} {:>10} {:>5}",
+        "{:>8} {:>10} {:>5} {:>6} {:>7} {:>3} {:>11} {:>9} {:>9} {:>9} {:>8} {:>6} {:>10} {:>13} {:>10} {:>10} {:>10} {:>5}",
         "lights",
         "size",
         "kind",
         "ranged",
-        "culled",
+        "culling",
         "px",
         "device ms",
+        "shade ms",
+        "cull dev",
         "cull ms",
+        "entries",
+        "eff",
         "wall ms",
         "evaluations",
         "Geval/s",
@@ -112,11 +118,17 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
     // The (culling, pixels per invocation) variants a scene is run with:
     // culling on is left out for lights without a range when culling off
     // runs too (nothing to cull: the same case).
-    let variants = |ranged: bool| -> Vec<(bool, Option<u32>)> {
-        args.culling
-            .iter()
-            .filter(|&&c| ranged || c == OnOff::Off || !args.culling.contains(&OnOff::Off))
-            .flat_map(|&c| pxs.iter().map(move |&p| (c == OnOff::On && ranged, p)))
+    let variants = |ranged: bool| -> Vec<(CullingAxis, Option<u32>)> {
+        let mut methods: Vec<CullingAxis> = Vec::new();
+        for &c in &args.culling {
+            let c = if ranged { c } else { CullingAxis::Off };
+            if !methods.contains(&c) {
+                methods.push(c);
+            }
+        }
+        methods
+            .into_iter()
+            .flat_map(|c| pxs.iter().map(move |&p| (c, p)))
             .collect()
     };
     let spectral_bands = args

@@ -1,6 +1,7 @@
-//! The benchmark plot: device time and throughput against light count,
-//! log-log, one line per configuration (resolution, kind, ranged, culled),
-//! each in its own colour and marker, the legend beside the panels.
+//! The benchmark plot: device time, throughput, the culling's time and the
+//! lists' efficiency against light count, log-log, one line per
+//! configuration (resolution, kind, ranged, where culled), each in its own
+//! colour and marker, the legend beside the panels.
 
 use std::path::Path;
 
@@ -104,6 +105,14 @@ fn panel(
     caption: &str,
     y_desc: &str,
 ) -> Result<()> {
+    if series.iter().all(|(_, p)| p.is_empty()) {
+        area.draw(&Text::new(
+            format!("{caption}: no case"),
+            (80, 40),
+            ("sans-serif", 18),
+        ))?;
+        return Ok(());
+    }
     let points = series.iter().flat_map(|(_, p)| p.iter());
     let (x_max, y_min, y_max) = points
         .fold((1.0f64, f64::MAX, 0.0f64), |(x, lo, hi), &(px, py)| {
@@ -156,44 +165,74 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
     register_font()?;
     let mut time: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     let mut rate: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut cull: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut efficiency: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in cases {
         let name = format!(
             "{}x{} {:?}{}",
             c.case.width,
             c.case.height,
             c.case.kind,
-            match (c.case.ranged, c.culled) {
-                (true, true) => " ranged culled",
-                (true, false) => " ranged unculled",
+            match (c.case.ranged, c.culling) {
+                (true, "host") => " ranged, host lists",
+                (true, "device") => " ranged, device lists",
+                (true, _) => " ranged unculled",
                 (false, _) => " unranged",
             },
         )
         .to_lowercase();
         let x = c.case.lights.max(1) as f64;
+        // The culling's own time: on the host, or the device's passes.
+        let cull_ms = if c.culling == "device" {
+            c.cull_device_ms
+        } else {
+            c.cull_ms
+        };
         for (list, y) in [
-            (&mut time, c.device_ms.max(1e-3)),
-            (&mut rate, c.effective_evaluations_per_s.max(1.0)),
+            (&mut time, Some(c.device_ms.max(1e-3))),
+            (&mut rate, Some(c.effective_evaluations_per_s.max(1.0))),
+            (&mut cull, c.culled.then_some(cull_ms.max(1e-3))),
+            (
+                &mut efficiency,
+                c.list_efficiency.map(|e| (100.0 * e).max(1e-3)),
+            ),
         ] {
-            match list.iter_mut().find(|(n, _)| *n == name) {
-                Some((_, pts)) => pts.push((x, y)),
-                None => list.push((name.clone(), vec![(x, y)])),
-            }
+            let at = match list.iter().position(|(n, _)| *n == name) {
+                Some(at) => at,
+                None => {
+                    list.push((name.clone(), Vec::new()));
+                    list.len() - 1
+                }
+            };
+            list[at].1.extend(y.map(|y| (x, y)));
         }
     }
-    let (width, height) = (1200, 1000);
+    let (width, height) = (1200, 1800);
     let mut pixels = vec![0u8; width as usize * height as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
         let root = root.titled(&format!("vkshade on {device}"), ("sans-serif", 24))?;
         let (plots, legend) = root.split_horizontally(width - 300);
-        let (top, bottom) = plots.split_vertically((height - 40) / 2);
-        panel(&top, &time, "device time per frame", "ms (log)")?;
+        let panels = plots.split_evenly((4, 1));
+        panel(&panels[0], &time, "device time per frame", "ms (log)")?;
         panel(
-            &bottom,
+            &panels[1],
             &rate,
             "throughput: lights x covered pixels a second",
             "evaluations/s (log)",
+        )?;
+        panel(
+            &panels[2],
+            &cull,
+            "culling per frame: host time (host lists), device time (device lists)",
+            "ms (log)",
+        )?;
+        panel(
+            &panels[3],
+            &efficiency,
+            "list efficiency: contributing / listed light-pixel pairs",
+            "% (log)",
         )?;
         for (i, (name, _)) in time.iter().enumerate() {
             let (colour, shape) = style(i);

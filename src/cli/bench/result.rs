@@ -13,6 +13,8 @@ pub struct CaseResult {
     #[serde(flatten)]
     pub case: BenchCase,
     pub culled: bool,
+    /// Where the lists were built: `host`, `device` or `off`.
+    pub culling: &'static str,
     pub pixels_per_invocation: u32,
     /// Wavelength bands of a spectral case; 0 for RGB. (`bands` in JSON
     /// elsewhere means bands of rows, as in `FrameStats`.)
@@ -27,7 +29,22 @@ pub struct CaseResult {
     pub device_min_ms: f64,
     /// The slowest run's less the fastest's.
     pub device_spread_ms: f64,
+    /// Host time of culling (the grid and the lists; with device lists,
+    /// the spheres the device tests), median.
     pub cull_ms: f64,
+    /// Device time of the culling passes (device lists), median.
+    pub cull_device_ms: f64,
+    /// Device time of the shading dispatches: `device_ms` less
+    /// `cull_device_ms`, median.
+    pub shade_device_ms: f64,
+    /// List entries (padding included) per tile with a covered pixel.
+    pub entries_per_tile: f64,
+    /// Light-pixel pairs the lists hold whose pixel lies inside the
+    /// light's range and cone, over all pairs they hold (one untimed run
+    /// counts them, exactly, from the lists); none unculled.
+    pub list_efficiency: Option<f64>,
+    /// Bands whose device lists overflowed (shaded again from host lists).
+    pub device_cull_overflows: u32,
     pub wall_ms: f64,
     /// Light evaluations done per frame.
     pub evaluations: u64,
@@ -46,7 +63,7 @@ impl CaseResult {
         case_key(
             self.scene.as_deref(),
             &self.case,
-            self.culled,
+            self.culling,
             self.pixels_per_invocation,
             self.spectral_bands,
         )
@@ -57,12 +74,12 @@ impl CaseResult {
 pub(super) fn case_key(
     scene: Option<&str>,
     case: &BenchCase,
-    culled: bool,
+    culling: &str,
     px: u32,
     bands: u32,
 ) -> String {
     format!(
-        "{}{} {:?} {}x{} ranged={} culled={culled} px={px}{}",
+        "{}{} {:?} {}x{} ranged={} culling={culling} px={px}{}",
         scene.map(|s| format!("{s}: ")).unwrap_or_default(),
         case.lights,
         case.kind,

@@ -141,15 +141,8 @@ impl LightGrid {
     /// Bins `ranged` (in GPU order) over the box `lo..hi` that holds every
     /// covered pixel's position.
     pub fn build(ranged: &[&Light], lo: DVec3, hi: DVec3) -> LightGrid {
-        let sphere = |l: &Light| bounding_sphere(l).expect("ranged lights have a sphere");
         let extent = (hi - lo).max(DVec3::splat(1e-6));
-        // Slack for pixel positions far from the origin.
-        let margin = 8.0 * f32::EPSILON as f64 * lo.abs().max(hi.abs()).max_element();
-        // A light that misses the covered box reaches no pixel.
-        let reaches = |(c, r): (DVec3, f64)| {
-            let d = (lo - margin - c).max(c - hi - margin).max(DVec3::ZERO);
-            d.length_squared() <= r * r
-        };
+        let reaches = reaches_box(lo, hi);
         let mut grid = LightGrid {
             origin: lo,
             ..LightGrid::default()
@@ -159,12 +152,7 @@ impl LightGrid {
             grid.large = Spheres::gathered(&[], &[]);
             return grid;
         }
-        // The median of at most 4096 radii, evenly spaced: it only sizes
-        // the levels.
-        let step = ranged.len().div_ceil(4096);
-        let mut radii: Vec<f64> = ranged.iter().step_by(step).map(|l| sphere(l).1).collect();
-        let mid = radii.len() / 2;
-        let median = *radii.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let median = median_radius(ranged);
         // Levels reach the median radius times 2^k, so that a set of equal
         // lights sits in one level that reaches exactly its radius. Cells
         // half the reach wide make a tile walk about 2.5 times the lights
@@ -177,7 +165,7 @@ impl LightGrid {
         let k_min = (2.0 * finest / median).log2().ceil() as i32;
         let k_max = ((extent.max_element() / median).log2().ceil() as i32).max(k_min);
         let cell_of_level = |k: i32| median * 2f64.powi(k);
-        grid.group_size = (2.0 * median) as f32;
+        grid.group_size = group_size(median);
         let mut levels: Vec<Level> = (k_min..=k_max)
             .map(|k| {
                 let reach = cell_of_level(k);
@@ -257,6 +245,75 @@ impl LightGrid {
         levels.retain(|l| l.cell_start.first() != l.cell_start.last());
         grid.levels = levels;
         grid
+    }
+}
+
+fn sphere(l: &Light) -> (DVec3, f64) {
+    bounding_sphere(l).expect("ranged lights have a sphere")
+}
+
+/// Whether a sphere can reach the covered box `lo..hi`: a light that
+/// misses it reaches no pixel.
+fn reaches_box(lo: DVec3, hi: DVec3) -> impl Fn((DVec3, f64)) -> bool + Sync {
+    // Slack for pixel positions far from the origin.
+    let margin = 8.0 * f32::EPSILON as f64 * lo.abs().max(hi.abs()).max_element();
+    move |(c, r): (DVec3, f64)| {
+        let d = (lo - margin - c).max(c - hi - margin).max(DVec3::ZERO);
+        d.length_squared() <= r * r
+    }
+}
+
+/// The median of at most 4096 radii of `ranged` (not empty), evenly
+/// spaced: it only sizes the levels (and the split boxes).
+fn median_radius(ranged: &[&Light]) -> f64 {
+    let step = ranged.len().div_ceil(4096);
+    let mut radii: Vec<f64> = ranged.iter().step_by(step).map(|l| sphere(l).1).collect();
+    let mid = radii.len() / 2;
+    *radii.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+/// The width past which a tile's pixels get a box per cell: twice the
+/// median radius.
+fn group_size(median: f64) -> f32 {
+    (2.0 * median) as f32
+}
+
+/// What device culling takes of the grid, so that its lists are the
+/// host's: every ranged light's f32 sphere as the grid tests it (centre
+/// and squared radius; -1 for a light that reaches no covered pixel,
+/// which the grid leaves out), and the grid's origin and group size, by
+/// which a tile's pixels are split into boxes.
+#[derive(Debug, Clone, Default)]
+pub struct DeviceSpheres {
+    pub spheres: Vec<[f32; 4]>,
+    pub origin: [f32; 3],
+    pub group_size: f32,
+}
+
+impl DeviceSpheres {
+    /// For `ranged` (in GPU order) over the covered box `lo..hi`, as
+    /// [`LightGrid::build`] would choose them.
+    pub fn new(ranged: &[&Light], lo: DVec3, hi: DVec3) -> DeviceSpheres {
+        let reaches = reaches_box(lo, hi);
+        let spheres = ranged
+            .par_iter()
+            .with_min_len(1 << 12)
+            .map(|l| {
+                let (c, r) = sphere(l);
+                let s = sphere_f32(c, r);
+                let r2 = if reaches((c, r)) { s[3] * s[3] } else { -1.0 };
+                [s[0], s[1], s[2], r2]
+            })
+            .collect();
+        DeviceSpheres {
+            spheres,
+            origin: lo.as_vec3().to_array(),
+            group_size: if ranged.is_empty() {
+                0.0
+            } else {
+                group_size(median_radius(ranged))
+            },
+        }
     }
 }
 

@@ -52,10 +52,8 @@ fn touching(
             hit[j] = dx * dx + dy * dy + dz * dz <= r2[j];
         }
         let n = (range.end - at).min(8);
-        for j in 0..n {
-            if hit[j] {
-                out.push(spheres.light[at + j]);
-            }
+        for (j, _) in hit.iter().enumerate().take(n).filter(|(_, h)| **h) {
+            out.push(spheres.light[at + j]);
         }
         at += 8;
     }

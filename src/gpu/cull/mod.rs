@@ -32,8 +32,10 @@
 //! its passes; on the host, in parallel over tile rows, it is a few
 //! milliseconds (docs in the README's performance section).
 
+mod device;
 mod grid;
 mod lists;
 
-pub use grid::LightGrid;
+pub use device::{DeviceLists, list_pairs};
+pub use grid::{DeviceSpheres, LightGrid};
 pub use lists::{TileLists, covered_per_tile};
