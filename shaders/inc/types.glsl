@@ -182,14 +182,17 @@ struct TileInfo {
 };
 
 // Device culling (shaders/cull.comp, src/gpu/cull/device.rs): the pass a
-// dispatch runs, and the ranged lights one counting or filling dispatch
-// tests (64 batches of one light an invocation, which keeps every
-// invocation's loops inside lavapipe's budget of 65535 iterations).
-const uint CULL_PASS_COUNT = 0u;    // count each tile's lights, a window of them
+// dispatch runs; the ranged lights (or a block's candidates) one BLOCK,
+// COUNT or FILL dispatch tests, 64 an invocation, which keeps every
+// invocation's loops inside lavapipe's budget of 65535 iterations; and
+// the tiles a block has along each side.
+const uint CULL_PASS_COUNT = 0u;    // count each tile's lights, a window of candidates
 const uint CULL_PASS_ALLOCATE = 1u; // place each tile's list; pad it
-const uint CULL_PASS_FILL = 2u;     // copy each tile's lights, a window of them
+const uint CULL_PASS_FILL = 2u;     // copy each tile's lights, a window of candidates
 const uint CULL_PASS_RESET = 3u;    // zero the totals (and compile the shader)
+const uint CULL_PASS_BLOCK = 4u;    // each block's candidates, a window of lights
 const uint CULL_LIGHTS_PER_DISPATCH = 4096u;
+const uint CULL_BLOCK_TILES = 4u;
 
 // The push constants of one culling dispatch.
 struct CullConstants {
@@ -200,17 +203,17 @@ struct CullConstants {
     uint rows;             // rows in this band
     uint tiles_x;          // tiles per row
     uint tile_count;       // tiles in this band
-    uint light_begin;      // the window of ranged lights, ranged-local
-    uint light_end;
+    uint light_begin;      // the window: of ranged lights (BLOCK), or of a
+    uint light_end;        //   block's candidates (COUNT, FILL)
     uint first_window;     // 1: counts start from zero
     uint ranged_points;    // ranged-local lights below this are points
     uint point_texel;      // the first ranged point record in the light buffer
     uint spot_texel;       // the first ranged spot record
     uint padding_texel;    // the padding record (GpuSpot's, read as either kind)
     uint capacity_texels;  // the lists' room
-    uint pad0;
-    uint pad1;
-    uint pad2;
+    uint blocks_x;         // blocks per row
+    uint block_capacity;   // candidates a block holds; past it, its tiles test every light
+    uint light_count;      // the ranged lights
 };
 
 // What the culling of one band left for the host.

@@ -118,6 +118,8 @@ table! {
         tile_lights: Storage,
         counts: Storage,
         totals: Storage,
+        candidates: Storage,
+        blocks: Storage,
     }
 }
 

@@ -45,6 +45,9 @@ pub const CULL_PASS_COUNT: u32 = 0;
 pub const CULL_PASS_ALLOCATE: u32 = 1;
 pub const CULL_PASS_FILL: u32 = 2;
 pub const CULL_PASS_RESET: u32 = 3;
+pub const CULL_PASS_BLOCK: u32 = 4;
+/// Tiles along each side of a device-culling block.
+pub const CULL_BLOCK_TILES: u32 = 4;
 /// The ranged lights one counting or filling dispatch of `cull.comp` tests.
 pub const CULL_LIGHTS_PER_DISPATCH: u32 = 4096;
 
@@ -221,9 +224,9 @@ pub struct CullConstants {
     pub spot_texel: u32,
     pub padding_texel: u32,
     pub capacity_texels: u32,
-    pub pad0: u32,
-    pub pad1: u32,
-    pub pad2: u32,
+    pub blocks_x: u32,
+    pub block_capacity: u32,
+    pub light_count: u32,
 }
 
 /// What `cull.comp` left for the host after one band.
@@ -464,9 +467,9 @@ mod tests {
                 spot_texel,
                 padding_texel,
                 capacity_texels,
-                pad0,
-                pad1,
-                pad2
+                blocks_x,
+                block_capacity,
+                light_count
             ]
         );
         check_struct!(
@@ -558,6 +561,8 @@ mod tests {
             ("CULL_PASS_ALLOCATE", CULL_PASS_ALLOCATE),
             ("CULL_PASS_FILL", CULL_PASS_FILL),
             ("CULL_PASS_RESET", CULL_PASS_RESET),
+            ("CULL_PASS_BLOCK", CULL_PASS_BLOCK),
+            ("CULL_BLOCK_TILES", CULL_BLOCK_TILES),
             ("CULL_LIGHTS_PER_DISPATCH", CULL_LIGHTS_PER_DISPATCH),
         ]
         .into_iter()

@@ -43,11 +43,13 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
     let png = ::image::open(d.join("b.png"))
         .expect("a readable plot")
         .to_rgb8();
-    assert_eq!(png.dimensions(), (1200, 1000));
+    assert_eq!(png.dimensions(), (1200, 1800));
     // Three series (ranged culled, ranged unculled, unranged): the second
-    // and third colours of the palette are drawn in both panels.
+    // and third colours of the palette are drawn in the first two of the
+    // four panels (time, throughput; culling time and list efficiency
+    // have the culled series alone).
     for colour in [[0u8, 114, 178], [213, 94, 0]] {
-        for (top, bottom) in [(0, 500), (500, 1000)] {
+        for (top, bottom) in [(0, 460), (460, 900)] {
             let found = (top..bottom)
                 .flat_map(|y| (0..900).map(move |x| (x, y)))
                 .any(|(x, y)| png.get_pixel(x, y).0 == colour);
@@ -216,4 +218,61 @@ fn bench_draws_a_bar_of_cases_on_a_terminal() {
     );
     // The table's rows still come out whole.
     assert_eq!(tty.matches("   32x18 point").count(), 2, "{tty}");
+}
+
+/// `--culling off,host,device`: a case per method, each with its culling's
+/// time (the host's, or the device passes'), its shading's device time,
+/// its lists' entries per tile and their efficiency, which is the same for
+/// host and device lists (they are the same lists).
+#[test]
+fn bench_compares_host_and_device_culling() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = run(
+        d,
+        "bench --lights 64,1024 --resolution 96x64 --ranged yes --culling off,host,device \
+         --runs 1 --warmup 0 --no-cpu --json b.json --plot b.png",
+    );
+    let (out, err) = text(&o);
+    assert_eq!(code(&o), 0, "{out}\n{err}");
+    assert!(out.contains("culling") && out.contains("eff"), "{out}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("b.json")).unwrap()).unwrap();
+    let cases = report["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 6, "{report:#}");
+    for lights in [64, 1024] {
+        let of = |method: &str| {
+            cases
+                .iter()
+                .find(|c| c["lights"] == lights && c["culling"] == method)
+                .unwrap_or_else(|| panic!("{lights} lights, {method}: {report:#}"))
+        };
+        let (off, host, device) = (of("off"), of("host"), of("device"));
+        assert!(off["list_efficiency"].is_null() && off["cull_device_ms"] == 0.0);
+        for c in [host, device] {
+            let e = c["list_efficiency"].as_f64().unwrap();
+            assert!(e > 0.0 && e <= 1.0, "{c:#}");
+            assert!(c["entries_per_tile"].as_f64().unwrap() > 0.0, "{c:#}");
+            assert_eq!(c["device_cull_overflows"], 0);
+            let (total, shade, cull) = (
+                c["device_ms"].as_f64().unwrap(),
+                c["shade_device_ms"].as_f64().unwrap(),
+                c["cull_device_ms"].as_f64().unwrap(),
+            );
+            assert!(
+                (total - shade - cull).abs() < 1e-6 * total.max(1.0),
+                "{c:#}"
+            );
+        }
+        assert_eq!(host["cull_device_ms"], 0.0);
+        assert!(
+            device["cull_device_ms"].as_f64().unwrap() > 0.0,
+            "{device:#}"
+        );
+        assert_eq!(host["list_efficiency"], device["list_efficiency"]);
+        assert_eq!(host["entries_per_tile"], device["entries_per_tile"]);
+        assert_eq!(host["evaluations"], device["evaluations"]);
+    }
+    let png = ::image::open(d.join("b.png")).expect("a readable plot");
+    assert_eq!((png.width(), png.height()), (1200, 1800));
 }

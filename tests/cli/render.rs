@@ -358,7 +358,7 @@ fn culling_on_the_host_or_the_device_is_reported_and_gives_the_same_image() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write_scene(d, "scene.json", SCENE);
-    let mut files = Vec::new();
+    let mut files: Vec<String> = Vec::new();
     for (arg, method) in [
         ("host", "host"),
         ("on", "host"),
@@ -374,10 +374,15 @@ fn culling_on_the_host_or_the_device_is_reported_and_gives_the_same_image() {
         let summary: serde_json::Value = serde_json::from_str(&out).unwrap();
         assert_eq!(summary["stats"]["cull_method"], method, "{out}");
         assert_eq!(summary["stats"]["device_cull_overflows"], 0, "{out}");
-        files.push(std::fs::read(d.join(format!("{arg}.exr"))).unwrap());
+        files.push(format!("{arg}.exr"));
     }
-    assert!(files[0] == files[1], "on is host");
-    assert!(files[0] == files[2], "device lists give the host's image");
+    // The same pixels (the headers differ: they record how it was made).
+    for other in &files[1..3] {
+        let o = run(d, &format!("compare {} {other}", files[0]));
+        let (out, err) = text(&o);
+        assert_eq!(code(&o), 0, "{other}: {out}{err}");
+        assert!(out.contains("max abs error: 0.000000e0"), "{other}: {out}");
+    }
     let o = run(d, "render scene.json -o x.exr --culling sideways");
     assert_eq!(code(&o), 64, "{:?}", text(&o));
 }

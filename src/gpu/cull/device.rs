@@ -10,11 +10,15 @@
 //! they are the host's lists, record for record (tested against them), and
 //! the image is the host-culled image bit for bit. Each band:
 //!
-//! 1. RESET the totals; COUNT each tile's lights, 4096 lights a dispatch
-//!    (lavapipe's loop budget), summing over dispatches;
-//! 2. ALLOCATE each tile's list from one counter against the buffer's room
+//! 1. RESET the totals; BLOCK: each block of 4×4 tiles keeps the lights
+//!    that touch the box of all its covered pixels, its candidates (every
+//!    light, past the block's room), 4096 lights a dispatch (lavapipe's
+//!    loop budget);
+//! 2. COUNT each tile's lights among its block's candidates, 4096 a
+//!    dispatch, summing over dispatches;
+//! 3. ALLOCATE each tile's list from one counter against the buffer's room
 //!    and write its `TileInfo` and padding;
-//! 3. FILL the lists, the same tests again, each hit at its rank.
+//! 4. FILL the lists, the same tests again, each hit at its rank.
 //!
 //! A list that finds no room lists nothing and is counted; the host sees
 //! the count when the band comes back, shades the band again from host
@@ -37,13 +41,18 @@ use crate::gpu::pipeline::ComputePipeline;
 use crate::gpu::shaders;
 use crate::gpu::submit::Submitter;
 use crate::gpu::types::{
-    CULL_LIGHTS_PER_DISPATCH, CULL_PASS_ALLOCATE, CULL_PASS_COUNT, CULL_PASS_FILL, CULL_PASS_RESET,
-    CullConstants, CullTotals, GpuPoint, GpuSpot, TEXEL_BYTES, TILE, Texel, TileInfo, texels_of,
+    CULL_BLOCK_TILES, CULL_LIGHTS_PER_DISPATCH, CULL_PASS_ALLOCATE, CULL_PASS_BLOCK,
+    CULL_PASS_COUNT, CULL_PASS_FILL, CULL_PASS_RESET, CullConstants, CullTotals, GpuPoint, GpuSpot,
+    TEXEL_BYTES, TILE, Texel, TileInfo, texels_of,
 };
 
 /// The lists' room at first, in texels (64 MiB), within the device's
 /// limits; it grows fourfold after a band overflows it.
 const FIRST_CAPACITY: u64 = 1 << 22;
+
+/// The bytes of all blocks' candidates, at most (within the device's
+/// storage-buffer range): a block's room is its share.
+const CANDIDATE_BYTES: u64 = 64 << 20;
 
 /// The device lists' pipeline and buffers, kept between frames.
 pub struct DeviceLists {
@@ -53,6 +62,8 @@ pub struct DeviceLists {
     spheres: TexelBuffer,
     counts: StorageBuffer,
     totals: StorageBuffer,
+    candidates: StorageBuffer,
+    blocks: StorageBuffer,
     pipeline: Option<ComputePipeline>,
     /// The lists' room in texels; 0 until first sized.
     capacity: u64,
@@ -96,6 +107,8 @@ impl DeviceLists {
             spheres: TexelBuffer::new("the light spheres", rgba32f, TEXEL_BYTES),
             counts: StorageBuffer::new("the tile light counts", Direction::Download),
             totals: StorageBuffer::new("the culling totals", Direction::Download),
+            candidates: StorageBuffer::new("the blocks' candidates", Direction::DeviceOnly),
+            blocks: StorageBuffer::new("the culling blocks", Direction::DeviceOnly),
             pipeline: None,
             capacity: 0,
             push: bytemuck::Zeroable::zeroed(),
@@ -142,6 +155,7 @@ impl DeviceLists {
             spot_texel: lights.ranged_spots.texel,
             padding_texel: lights.padding_texel,
             light_end: lights.ranged(),
+            light_count: lights.ranged(),
             ..bytemuck::Zeroable::zeroed()
         };
         Ok(())
@@ -172,6 +186,16 @@ impl DeviceLists {
         self.totals
             .ensure(ctx, std::mem::size_of::<CullTotals>() as u64)?;
         self.tile_lights.ensure(ctx, capacity * TEXEL_BYTES)?;
+        let blocks_x = tiles_x.div_ceil(CULL_BLOCK_TILES);
+        let blocks = blocks_x * rows.div_ceil(TILE).div_ceil(CULL_BLOCK_TILES);
+        let room =
+            CANDIDATE_BYTES.min(ctx.info.max_storage_buffer_range) / 4 / blocks.max(1) as u64;
+        let block_capacity = room.min(self.push.light_count as u64).max(1);
+        self.candidates
+            .ensure(ctx, blocks.max(1) as u64 * block_capacity * 4)?;
+        self.blocks.ensure(ctx, blocks.max(1) as u64 * 16)?;
+        self.push.blocks_x = blocks_x;
+        self.push.block_capacity = block_capacity as u32;
         self.tiles = tiles;
         self.push.width = width;
         self.push.rows = rows;
@@ -187,6 +211,8 @@ impl DeviceLists {
             tile_lights: Binding::storage(self.tile_lights.get()?),
             counts: Binding::storage(self.counts.get()?),
             totals: Binding::storage(self.totals.get()?),
+            candidates: Binding::storage(self.candidates.get()?),
+            blocks: Binding::storage(self.blocks.get()?),
         })
     }
 
@@ -241,7 +267,13 @@ impl DeviceLists {
         ];
         let lights = self.push.light_end;
         let windows = lights.div_ceil(CULL_LIGHTS_PER_DISPATCH).max(1);
-        let window = |pass: u32, w: u32| {
+        let block_groups = [
+            self.push.blocks_x,
+            tile_groups[1].div_ceil(CULL_BLOCK_TILES),
+            1,
+        ];
+        // Window `w` of a pass over lights (BLOCK) or candidates.
+        let window = |pass: u32, w: u32, groups: [u32; 3]| {
             let push = CullConstants {
                 pass,
                 light_begin: w * CULL_LIGHTS_PER_DISPATCH,
@@ -249,11 +281,14 @@ impl DeviceLists {
                 first_window: u32::from(w == 0),
                 ..self.push
             };
-            pipeline.record_dispatch(s.cmd, bytemuck::bytes_of(&push), tile_groups);
+            pipeline.record_dispatch(s.cmd, bytemuck::bytes_of(&push), groups);
             after();
         };
         for w in 0..windows {
-            window(CULL_PASS_COUNT, w);
+            window(CULL_PASS_BLOCK, w, block_groups);
+        }
+        for w in 0..windows {
+            window(CULL_PASS_COUNT, w, tile_groups);
         }
         let push = CullConstants {
             pass: CULL_PASS_ALLOCATE,
@@ -263,7 +298,7 @@ impl DeviceLists {
         pipeline.record_dispatch(s.cmd, bytemuck::bytes_of(&push), [groups, 1, 1]);
         after();
         for w in 0..windows {
-            window(CULL_PASS_FILL, w);
+            window(CULL_PASS_FILL, w, tile_groups);
         }
         Ok(())
     }
