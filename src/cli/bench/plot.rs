@@ -1,8 +1,9 @@
-//! The benchmark plot: device time, host time and throughput against
-//! light count, log-log, one line per configuration (resolution, kind,
-//! ranged, culled), each in its own colour and marker, the legend beside
-//! the panels. The device and host panels share their axes, so that a
-//! frame bound by the host shows at a glance.
+//! The benchmark plot: device time, host time, the culling's time,
+//! throughput and the lists' efficiency against light count, log-log, one
+//! line per configuration (resolution, kind, ranged, where culled), each
+//! in its own colour and marker, the legend beside the panels. The device
+//! and host panels share their time axis, so that a frame bound by the
+//! host shows at a glance.
 
 use std::path::Path;
 
@@ -109,18 +110,28 @@ fn y_range(series: &[(String, Vec<(f64, f64)>)]) -> (f64, f64) {
 }
 
 /// One panel: `y(case)` against light count, log-log, a line and markers
-/// per series, its y axis spanning `(y_min, y_max)` in whole decades.
+/// per series; its y axis spans `y_span` (the series' own range where
+/// `None`) in whole decades.
 fn panel(
     area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
     series: &[(String, Vec<(f64, f64)>)],
     caption: &str,
     y_desc: &str,
-    (y_min, y_max): (f64, f64),
+    y_span: Option<(f64, f64)>,
 ) -> Result<()> {
+    if series.iter().all(|(_, p)| p.is_empty()) {
+        area.draw(&Text::new(
+            format!("{caption}: no case"),
+            (80, 40),
+            ("sans-serif", 18),
+        ))?;
+        return Ok(());
+    }
     let x_max = series
         .iter()
         .flat_map(|(_, p)| p)
         .fold(1.0f64, |x, &(px, _)| x.max(px));
+    let (y_min, y_max) = y_span.unwrap_or_else(|| y_range(series));
     // Whole decades, so that the log axis labels every 1-2-5 step inside.
     let decade_below = |v: f64| 10f64.powf(v.log10().floor());
     let decade_above = |v: f64| 10f64.powf(v.log10().ceil());
@@ -159,9 +170,10 @@ fn panel(
     Ok(())
 }
 
-/// Three panels, device time, host time (culling and packing) and
-/// throughput (evaluations a second) against light count, and the legend
-/// to their right, outside the data.
+/// Five panels against light count, device time, host time (culling and
+/// packing), the culling's own time, throughput (evaluations a second)
+/// and the lists' efficiency, and the legend to their right, outside the
+/// data.
 pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Result<()> {
     if cases.is_empty() {
         bail!("--plot: no case was measured");
@@ -170,63 +182,88 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
     let mut time: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     let mut host: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     let mut rate: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut cull: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut efficiency: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in cases {
         let name = format!(
             "{}x{} {:?}{}",
             c.case.width,
             c.case.height,
             c.case.kind,
-            match (c.case.ranged, c.culled) {
-                (true, true) => " ranged culled",
-                (true, false) => " ranged unculled",
+            match (c.case.ranged, c.culling) {
+                (true, "host") => " ranged, host lists",
+                (true, "device") => " ranged, device lists",
+                (true, _) => " ranged unculled",
                 (false, _) => " unranged",
             },
         )
         .to_lowercase();
         let x = c.case.lights.max(1) as f64;
+        // The culling's own time: on the host, or the device's passes.
+        let cull_ms = if c.culling == "device" {
+            c.cull_device_ms
+        } else {
+            c.cull_ms
+        };
         for (list, y) in [
-            (&mut time, c.device_ms.max(1e-3)),
-            (&mut host, c.host_ms.max(1e-3)),
-            (&mut rate, c.effective_evaluations_per_s.max(1.0)),
+            (&mut time, Some(c.device_ms.max(1e-3))),
+            (&mut host, Some(c.host_ms.max(1e-3))),
+            (&mut rate, Some(c.effective_evaluations_per_s.max(1.0))),
+            (&mut cull, c.culled.then_some(cull_ms.max(1e-3))),
+            (
+                &mut efficiency,
+                c.list_efficiency.map(|e| (100.0 * e).max(1e-3)),
+            ),
         ] {
-            match list.iter_mut().find(|(n, _)| *n == name) {
-                Some((_, pts)) => pts.push((x, y)),
-                None => list.push((name.clone(), vec![(x, y)])),
-            }
+            let at = match list.iter().position(|(n, _)| *n == name) {
+                Some(at) => at,
+                None => {
+                    list.push((name.clone(), Vec::new()));
+                    list.len() - 1
+                }
+            };
+            list[at].1.extend(y.map(|y| (x, y)));
         }
     }
     // The device and host panels on one time axis.
     let ((device_lo, device_hi), (host_lo, host_hi)) = (y_range(&time), y_range(&host));
-    let (lo, hi) = (device_lo.min(host_lo), device_hi.max(host_hi));
-    let (width, height) = (1200, 1400);
+    let both = Some((device_lo.min(host_lo), device_hi.max(host_hi)));
+    let (width, height) = (1200, 2000);
     let mut pixels = vec![0u8; width as usize * height as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
         let root = root.titled(&format!("vkshade on {device}"), ("sans-serif", 24))?;
         let (plots, legend) = root.split_horizontally(width - 300);
-        let panels = plots.split_evenly((3, 1));
-        panel(
-            &panels[0],
-            &time,
-            "device time per frame",
-            "ms (log)",
-            (lo, hi),
-        )?;
+        let panels = plots.split_evenly((5, 1));
+        panel(&panels[0], &time, "device time per frame", "ms (log)", both)?;
         panel(
             &panels[1],
             &host,
             "host time per frame: culling and packing",
             "ms (log)",
-            (lo, hi),
+            both,
         )?;
-        let (rate_lo, rate_hi) = y_range(&rate);
         panel(
             &panels[2],
+            &cull,
+            "culling per frame: host time (host lists), device time (device lists)",
+            "ms (log)",
+            None,
+        )?;
+        panel(
+            &panels[3],
             &rate,
             "throughput: lights x covered pixels a second",
             "evaluations/s (log)",
-            (rate_lo, rate_hi),
+            None,
+        )?;
+        panel(
+            &panels[4],
+            &efficiency,
+            "list efficiency: contributing / listed light-pixel pairs",
+            "% (log)",
+            None,
         )?;
         for (i, (name, _)) in time.iter().enumerate() {
             let (colour, shape) = style(i);
