@@ -22,8 +22,9 @@
 # (its ICD) must be installed; NVIDIA's at /usr/local/nvidia is found too.
 #
 # On a CPU device (lavapipe: a dry run) the same steps run, shrunk to fit
-# the same 8 minutes on two cores: fewer random cases, smaller frames and
-# fewer lights. Every file above is written either way. Exits 1 if any
+# the same 8 minutes on two cores: 10 random cases, 320x180 and 640x360,
+# 4096 and 16384 lights, one run a case (device culling is slow there:
+# docs/performance.md). Every file above is written either way. Exits 1 if any
 # step failed (the others still run).
 set -uo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -100,15 +101,17 @@ cat "$out/devices.txt"
 # The default device's type decides how large the steps are.
 if grep -q '(default)' "$out/devices.txt" && grep '(default)' "$out/devices.txt" | grep -q '\[CPU\]'; then
     cpu=1
-    random=20
-    lights=4096,16384,65536
-    sizes=640x360,1920x1080
-    say "a CPU device: a dry run, shrunk (selftest --random $random, lights $lights, $sizes)"
+    random=10
+    lights=4096,16384
+    sizes=320x180,640x360
+    runs=(--runs 1 --warmup 0)
+    say "a CPU device: a dry run, shrunk (selftest --random $random, lights $lights, $sizes, one run a case)"
 else
     cpu=0
     random=200
     lights=4096,16384,65536,262144,1048576
     sizes=1920x1080,3840x2160
+    runs=(--runs 3 --warmup 1)
 fi
 
 step "selftest --random $random" bash -c \
@@ -122,16 +125,16 @@ examples=$(dirname "$bin")/examples
 mkdir -p "$out/examples"
 for scene in "$examples"/*.json "$examples"/blender/scene.json; do
     [[ -f $scene ]] || continue
+    scene=$(cd "$(dirname "$scene")" && pwd)/$(basename "$scene")
     name=$(basename "$(dirname "$scene")")
     [[ $name == examples ]] && name=$(basename "$scene" .json)
     e="$out/examples/$name"
-    (cd "$(dirname "$scene")" &&
-        step "example $name (oracle)" bash -c \
-            '"$0" render "$1" -o "$2.oracle.exr" --backend cpu >/dev/null 2>"$2.oracle.txt"' \
-            "$bin" "$scene" "$e" &&
-        step "example $name --check" bash -c \
-            '"$0" render "$1" -o "$2.exr" --check "$2.oracle.exr" --json >"$2.json" 2>"$2.txt"' \
-            "$bin" "$scene" "$e")
+    step "example $name (oracle)" bash -c \
+        'cd "$(dirname "$1")" && "$0" render "$1" -o "$2.oracle.exr" --backend cpu >/dev/null 2>"$2.oracle.txt"' \
+        "$bin" "$scene" "$e"
+    step "example $name --check" bash -c \
+        'cd "$(dirname "$1")" && "$0" render "$1" -o "$2.exr" --check "$2.oracle.exr" --json >"$2.json" 2>"$2.txt"' \
+        "$bin" "$scene" "$e"
 done
 
 # The sweep: ranged points at constant density, culled on the host and on
@@ -139,8 +142,8 @@ done
 # entries and efficiency.
 step "bench (lights $lights, $sizes, culling host,device)" bash -c \
     '"$0" bench --lights "$1" --resolution "$2" --kind point --ranged yes --culling host,device \
-        --runs 3 --warmup 1 --no-cpu --json "$3/bench.json" --plot "$3/bench.png" >"$3/bench.txt" 2>&1' \
-    "$bin" "$lights" "$sizes" "$out"
+        "${@:4}" --no-cpu --json "$3/bench.json" --plot "$3/bench.png" >"$3/bench.txt" 2>&1' \
+    "$bin" "$lights" "$sizes" "$out" "${runs[@]}"
 grep -v '^vkshade: case' "$out/bench.txt" | tail -n 25
 
 for f in devices.txt devices.json selftest.xml selftest.txt bench.json bench.png bench.txt; do

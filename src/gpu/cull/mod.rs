@@ -1,5 +1,8 @@
-//! Exact light culling, on the host: the light grid (`grid.rs`), built
-//! once a frame, and the tile lists (`lists.rs`), built per band from it.
+//! Exact light culling: on the host, the light grid (`grid.rs`), built
+//! once a frame, and the tile lists (`lists.rs`), built per band from it;
+//! on the device (`device.rs`, `shaders/cull.comp`), the same lists built
+//! by compute passes before each band's shading, from the spheres and
+//! split-box size the grid would use ([`DeviceSpheres`]).
 //!
 //! Only lights with a range are culled; docs/model.md makes their contribution
 //! exactly zero at `dist ≥ r`, so a light whose bounding sphere misses a
@@ -30,7 +33,8 @@
 //! This was a two-pass compute shader until the lists moved here: on a CPU
 //! driver it cost 35-280 ms a frame, and a round trip to the host between
 //! its passes; on the host, in parallel over tile rows, it is a few
-//! milliseconds (docs in the README's performance section).
+//! milliseconds (docs in the README's performance section). Device lists
+//! came back for GPUs without the round trip (docs/design.md).
 
 mod device;
 mod grid;
