@@ -14,6 +14,13 @@ use crate::scene::Scene;
 /// G-buffer arrays of `width × height`, finite values, and a material for
 /// every covered pixel.
 pub fn check(scene: &Scene, g: &GBuffer) -> Result<()> {
+    check_scene(scene)?;
+    g.check("the G-buffer", scene.materials.len())
+}
+
+/// The scene's half of [`check`]: what a frame read band by band checks
+/// before its first band (each band's pixels are checked as they come).
+pub fn check_scene(scene: &Scene) -> Result<()> {
     if scene.materials.is_empty() {
         return Err(Error::input(
             &scene.label,
@@ -56,5 +63,5 @@ pub fn check(scene: &Scene, g: &GBuffer) -> Result<()> {
             ));
         }
     }
-    g.check("the G-buffer", scene.materials.len())
+    Ok(())
 }

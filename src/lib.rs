@@ -89,8 +89,8 @@ pub use error::{Error, Result};
 pub use exr::{MAX_PIXELS, set_max_pixels};
 pub use gbuffer::GBuffer;
 pub use gbuffer::{
-    BLENDER_DEFAULT_LAYER, ExrLayers as GBufferLayers, Layout as GBufferLayout,
-    WriteOptions as GBufferOutput,
+    BLENDER_DEFAULT_LAYER, BandPixels, ExrBands, ExrLayers as GBufferLayers, GBufferBands,
+    Layout as GBufferLayout, WriteOptions as GBufferOutput,
 };
 pub use gpu::{
     AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, Culling, DeviceInfo, DeviceType, FrameStats,
@@ -98,8 +98,9 @@ pub use gpu::{
     list_devices,
 };
 pub use image::{
-    Aovs, CompareReport, ExrImage, ExrOutput, HeaderInfo, OutputCompression, Rendered, SampleType,
-    SpectralImage, Tolerance, Tonemap, compare_images,
+    Aovs, BandLayout, BandSink, CompareReport, ExrBandWriter, ExrImage, ExrOutput, FrameBands,
+    HeaderInfo, OutputCompression, PreviewBands, Rendered, SampleType, SpectralImage, Tolerance,
+    Tonemap, compare_images,
 };
 pub use oracle::{render as render_oracle, render_rows as render_oracle_rows};
 pub use scene::format::Preset;

@@ -362,6 +362,11 @@ fn progress_display() -> crate::gpu::ProgressHook {
         } else {
             String::new()
         };
+        let reading = p.bands == 0;
+        let read = format!(
+            "first pass over the G-buffer, {:.0}% read",
+            p.first_pass.unwrap_or(0.0) * 100.0
+        );
         if terminal {
             let bar = bar.get_or_insert_with(|| {
                 let bar = indicatif::ProgressBar::new(STEPS);
@@ -372,7 +377,11 @@ fn progress_display() -> crate::gpu::ProgressHook {
                 }
                 bar
             });
-            bar.set_message(format!("band {} of {}{windows}", p.band, p.bands));
+            bar.set_message(if reading {
+                read
+            } else {
+                format!("band {} of {}{windows}", p.band, p.bands)
+            });
             bar.set_position((p.fraction() * STEPS as f64).round() as u64);
             if p.is_done() {
                 bar.finish_and_clear();
@@ -380,10 +389,13 @@ fn progress_display() -> crate::gpu::ProgressHook {
         } else if p.is_done() || last_line.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
             let fraction = p.fraction().max(1e-6);
             let left = elapsed.as_secs_f64() * (1.0 - fraction) / fraction;
+            let what = if reading {
+                read
+            } else {
+                format!("band {} of {}{windows} shaded", p.band, p.bands)
+            };
             eprintln!(
-                "vkshade: band {} of {}{windows} shaded, {:.1} s elapsed, about {left:.1} s left",
-                p.band,
-                p.bands,
+                "vkshade: {what}, {:.1} s elapsed, about {left:.1} s left",
                 elapsed.as_secs_f64()
             );
             *last_line = Some(Instant::now());
@@ -397,7 +409,6 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     if !args.json {
         options.progress = Some(progress_display());
     }
-    let tolerance = args.tolerance.tolerance();
     let given = &args.tolerance;
     if args.check.is_none()
         && (given.rtol.is_some() || given.atol.is_some() || given.fail_percent.is_some())
@@ -422,8 +433,11 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     let t = Instant::now();
     let scene = Scene::load(&args.scene)?;
     phases.scene = ms_since(t);
-    let t = Instant::now();
     super::note_view_layer(&scene);
+    if streams(&args, &scene) {
+        return run_streamed(args, scene, options, opening, phases, started, reference);
+    }
+    let t = Instant::now();
     let g = GBuffer::for_scene(&scene)?;
     phases.gbuffer = ms_since(t);
     let mut frame = shade(&scene, &g, args.backend, &args.device, &options, opening)
@@ -442,6 +456,155 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     write(&mut frame, &scene, &to, &mut outputs)
         .with_context(|| format!("writing {}", args.output.display()))?;
     phases.write = ms_since(t);
+    let done = Done {
+        width: g.width,
+        height: g.height,
+        device: frame.device.clone(),
+        device_time: frame.device_time,
+        stats: frame.stats,
+        phases,
+    };
+    finish(args, &scene, done, started, reference, outputs)
+}
+
+/// What a render did, for its summary.
+struct Done {
+    width: u32,
+    height: u32,
+    device: String,
+    device_time: Option<Duration>,
+    stats: Option<crate::gpu::FrameStats>,
+    phases: Phases,
+}
+
+/// Whether a render goes band by band from its G-buffer file to its EXR
+/// (docs/batch.md): a GPU render of an EXR G-buffer, with at most the
+/// colour preview. A procedural G-buffer, the oracle and the AOV previews
+/// take the whole frame.
+fn streams(args: &RenderArgs, scene: &Scene) -> bool {
+    args.backend == Backend::Gpu
+        && args.preview_aov.is_none()
+        && matches!(scene.gbuffer, crate::scene::GBufferSource::Exr { .. })
+}
+
+/// Where a streamed render's bands go: the EXR, and the preview's colour;
+/// the time spent handing them over is the write phase's.
+struct Sinks {
+    exr: crate::image::ExrBandWriter,
+    preview: Option<crate::image::PreviewBands>,
+    time: Duration,
+}
+
+impl crate::image::BandSink for Sinks {
+    fn band(&mut self, y0: u32, band: &Rendered) -> crate::Result<()> {
+        let t = Instant::now();
+        self.exr.band(y0, band)?;
+        self.preview.band(y0, band)?;
+        self.time += t.elapsed();
+        Ok(())
+    }
+}
+
+/// `render` band by band: the G-buffer read from its file a band at a
+/// time, each band shaded and written as it comes.
+fn run_streamed(
+    args: RenderArgs,
+    scene: Scene,
+    options: RenderOptions,
+    opening: Option<Opening>,
+    mut phases: Phases,
+    started: Instant,
+    reference: Option<image::ExrImage>,
+) -> Result<Exit> {
+    let t = Instant::now();
+    let mut source = GBuffer::bands_for_scene(&scene)?;
+    let headers_ms = ms_since(t);
+    let (width, height) = source.size();
+    let t = Instant::now();
+    let ctx = match opening {
+        Some(mut o) => o.get()?,
+        None => Context::new(&args.device.options())?,
+    };
+    let mut shader = GpuShader::new(&ctx)?;
+    shader.prepare(&scene, &options)?;
+    phases.setup = ms_since(t);
+    let info = HeaderInfo {
+        device: ctx.device_info().name.clone(),
+        scene: scene.label.clone(),
+        max_exponent: scene.max_exponent(),
+    };
+    let layout = crate::image::BandLayout {
+        aovs: options.aovs,
+        spectrum: scene.spectral.as_ref().map(|s| s.bands.centres()),
+    };
+    let mut outputs = Outputs::default();
+    let t = Instant::now();
+    let exr = crate::image::ExrBandWriter::create(
+        &args.output,
+        &info,
+        &args.exr.output(),
+        (width, height),
+        &layout,
+    )?;
+    let preview = args.preview.preview.as_ref().map(|_| {
+        crate::image::PreviewBands::new(
+            (width, height),
+            args.preview.exposure,
+            args.preview.tonemap,
+        )
+    });
+    let mut sinks = Sinks {
+        exr,
+        preview,
+        time: t.elapsed(),
+    };
+    let t = Instant::now();
+    let stats = shader
+        .render_bands(&scene, source.as_mut(), &mut sinks, &options)
+        .with_context(|| format!("rendering {}", args.scene.display()))?;
+    let loop_ms = ms_since(t);
+    drop(shader);
+    ctx.check_validation()?;
+    let t = Instant::now();
+    let Sinks {
+        exr,
+        preview,
+        time: handed,
+    } = sinks;
+    exr.finish()
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    outputs.wrote(&args.output);
+    if let (Some(p), Some(path)) = (preview, &args.preview.preview) {
+        p.write(path)
+            .with_context(|| format!("writing {}", path.display()))?;
+        outputs.wrote(path);
+    }
+    let read_ms = source.read_time().as_secs_f64() * 1e3;
+    let handed_ms = handed.as_secs_f64() * 1e3;
+    phases.gbuffer = headers_ms + read_ms;
+    phases.write = handed_ms + ms_since(t);
+    phases.shade = (loop_ms - read_ms - handed_ms).max(0.0);
+    let done = Done {
+        width,
+        height,
+        device: info.device.clone(),
+        device_time: Some(Duration::from_nanos(stats.device_time_ns)),
+        stats: Some(stats),
+        phases,
+    };
+    finish(args, &scene, done, started, reference, outputs)
+}
+
+/// The `--check` comparison, if asked for, and the summary.
+fn finish(
+    args: RenderArgs,
+    scene: &Scene,
+    done: Done,
+    started: Instant,
+    reference: Option<image::ExrImage>,
+    outputs: Outputs,
+) -> Result<Exit> {
+    let tolerance = args.tolerance.tolerance();
     let verdict = match (&args.check, &reference) {
         (Some(ref_path), Some(reference)) => {
             let written = image::read_exr(&args.output)?;
@@ -460,18 +623,18 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     let summary = Summary {
         output: args.output.clone(),
         preview: args.preview.preview.clone(),
-        width: g.width,
-        height: g.height,
+        width: done.width,
+        height: done.height,
         lights: scene.lights.len(),
         backend: match args.backend {
             Backend::Gpu => "gpu",
             Backend::Cpu => "cpu",
         },
-        device: frame.device.clone(),
-        device_time_ms: frame.device_time.map(|d| d.as_secs_f64() * 1e3),
+        device: done.device.clone(),
+        device_time_ms: done.device_time.map(|d| d.as_secs_f64() * 1e3),
         wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
-        phases_ms: phases,
-        stats: frame.stats,
+        phases_ms: done.phases,
+        stats: done.stats,
         check: None,
     };
     let Some((verdict, ref_path)) = verdict.zip(args.check) else {

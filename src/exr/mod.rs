@@ -11,6 +11,8 @@
 //! Blender is `Vue_é` in a scene file too, and a scene path in any script
 //! never makes a write panic.
 
+mod stream;
+
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -18,6 +20,7 @@ use ::exr::meta::attribute::Text;
 
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
+pub(crate) use stream::{Rows, RowsWriter};
 
 /// The default largest image accepted, in pixels (16384 × 16384), for the
 /// display window and for every part's data window.

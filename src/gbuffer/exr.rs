@@ -22,12 +22,12 @@ pub const BLENDER_DEFAULT_LAYER: &str = "ViewLayer";
 
 /// The channel names of the three quantities, and the two optional
 /// colours, in one layout.
-struct Names {
-    position: [String; 3],
-    normal: [String; 3],
-    material: String,
-    albedo: [String; 3],
-    gloss: [String; 3],
+pub(super) struct Names {
+    pub position: [String; 3],
+    pub normal: [String; 3],
+    pub material: String,
+    pub albedo: [String; 3],
+    pub gloss: [String; 3],
 }
 
 impl Names {
@@ -169,19 +169,33 @@ fn read_image(source: Source) -> std::result::Result<AnyImage, ::exr::error::Err
 fn from_image(path: &Path, image: AnyImage, layer: Option<&str>) -> Result<GBuffer> {
     let label = path.display().to_string();
     let display = image.attributes.display_window;
+    let parts: Vec<Vec<String>> = image
+        .layer_data
+        .iter()
+        .map(|part| {
+            part.channel_data
+                .list
+                .iter()
+                .map(|c| exrfile::to_string(&c.name))
+                .collect()
+        })
+        .collect();
+    let (index, names) = choose_part(&label, &parts, layer)?;
+    assemble(&label, &image.layer_data[index], display, &names)
+}
 
-    // The first part that has every channel: the layer asked for, or else
-    // the canonical names and then Blender's for the first layer found.
+/// The first part that has every channel, given each part's channel
+/// names: the layer asked for, or else the canonical names and then
+/// Blender's for the first layer found. The error lists what the file has.
+pub(super) fn choose_part(
+    label: &str,
+    parts: &[Vec<String>],
+    layer: Option<&str>,
+) -> Result<(usize, Names)> {
     let mut have = Vec::new();
     let mut layers_seen = Vec::new();
-    for part in &image.layer_data {
-        let names: Vec<String> = part
-            .channel_data
-            .list
-            .iter()
-            .map(|c| exrfile::to_string(&c.name))
-            .collect();
-        let layers = blender_layers(&names);
+    for (index, names) in parts.iter().enumerate() {
+        let layers = blender_layers(names);
         let candidates = match layer {
             Some(want) => vec![Names::blender(want)],
             None => std::iter::once(Names::canonical())
@@ -192,10 +206,10 @@ fn from_image(path: &Path, image: AnyImage, layer: Option<&str>) -> Result<GBuff
             if !cand.all().all(|n| names.contains(n)) {
                 continue;
             }
-            return assemble(&label, part, display, &cand);
+            return Ok((index, cand));
         }
         layers_seen.extend(layers.iter().map(|l| format!("{l:?}")));
-        have.extend(names);
+        have.extend(names.iter().cloned());
     }
     let wanted = match layer {
         Some(l) => format!("{l}.Position/Normal/IndexMA, as \"layer\" asks"),

@@ -7,18 +7,35 @@
 //! pixel.
 
 mod exr;
+mod exr_bands;
 mod procedural;
+mod stream;
 
 use std::path::Path;
+
+use glam::DVec3;
 
 pub use exr::{
     BLENDER_DEFAULT_LAYER, ExrLayers, Layout, WriteOptions, read_exr, read_exr_bytes,
     write_exr_with,
 };
+pub use exr_bands::ExrBands;
 pub use procedural::render as render_procedural;
+pub use stream::{BandPixels, GBufferBands};
 
 use crate::error::{Error, Result};
 use crate::scene::{ColorUse, GBufferSource, Scene};
+
+/// The box around two boxes, either of which may be missing.
+pub(crate) fn join_bounds(
+    a: Option<(DVec3, DVec3)>,
+    b: Option<(DVec3, DVec3)>,
+) -> Option<(DVec3, DVec3)> {
+    match (a, b) {
+        (Some((l0, h0)), Some((l1, h1))) => Some((l0.min(l1), h0.max(h1))),
+        (a, b) => a.or(b),
+    }
+}
 
 /// Normals shorter than this mark an empty pixel (docs/model.md).
 pub const EMPTY_NORMAL_LENGTH: f32 = 1e-6;
@@ -131,6 +148,21 @@ impl GBuffer {
         self.width as usize * self.height as usize
     }
 
+    /// The box around every covered pixel's position (the light grid's
+    /// bounds), or `None` where no pixel is covered.
+    pub(crate) fn covered_bounds(&self) -> Option<(DVec3, DVec3)> {
+        use rayon::prelude::*;
+        (0..self.pixel_count())
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .filter(|&i| !self.is_empty_pixel(i))
+            .map(|i| {
+                let p = DVec3::from(self.position[i].map(f64::from));
+                Some((p, p))
+            })
+            .reduce(|| None, join_bounds)
+    }
+
     /// Whether pixel `i` holds no geometry.
     pub fn is_empty_pixel(&self, i: usize) -> bool {
         let [x, y, z] = self.normal[i];
@@ -167,9 +199,35 @@ impl GBuffer {
         Ok(gbuffer)
     }
 
+    /// The G-buffer a scene names, to be read band by band: an EXR file
+    /// opened (its headers read and checked), or a procedural preset
+    /// ray-cast and checked as [`GBuffer::for_scene`] does.
+    pub fn bands_for_scene(scene: &Scene) -> Result<Box<dyn GBufferBands + Send>> {
+        match &scene.gbuffer {
+            GBufferSource::Exr {
+                path,
+                layer,
+                colors,
+            } => {
+                let mut bands = ExrBands::open(path, layer.as_deref())?;
+                if *colors == ColorUse::Ignore {
+                    bands.ignore_colors();
+                }
+                Ok(Box::new(bands))
+            }
+            GBufferSource::Procedural(_) => Ok(Box::new(GBuffer::for_scene(scene)?)),
+        }
+    }
+
     /// Checks sizes, finiteness, and that every covered pixel's material
     /// exists; the error names the first bad pixel.
     pub fn check(&self, label: &str, material_count: usize) -> Result<()> {
+        self.check_rows(label, material_count, 0)
+    }
+
+    /// [`GBuffer::check`] for a band of a frame whose first row is row
+    /// `y0` of the frame: the error names the pixel in the frame.
+    pub(crate) fn check_rows(&self, label: &str, material_count: usize, y0: u32) -> Result<()> {
         let n = self.pixel_count();
         let colors_fit = [&self.albedo, &self.gloss]
             .iter()
@@ -192,7 +250,7 @@ impl GBuffer {
             format!(
                 "pixel ({}, {})",
                 i % self.width as usize,
-                i / self.width as usize
+                y0 as usize + i / self.width as usize
             )
         };
         let normal_bad = |i: usize| self.normal[i].iter().any(|v| !v.is_finite());

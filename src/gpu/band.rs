@@ -24,7 +24,6 @@ use super::types::{
 };
 use crate::error::Result;
 use crate::gbuffer::GBuffer;
-use crate::image::Rendered;
 use crate::scene::Scene;
 
 /// Light pairs one shading dispatch applies to a pixel at most: lavapipe
@@ -313,28 +312,32 @@ impl RenderProgress {
     }
 }
 
-/// Copies a shaded band's colour (and AOVs, and band values) into the
-/// frame's, and fills its empty tiles with the background. A band with no
+/// Where a band's results go: its rows of the colour, the AOVs and a
+/// spectral frame's band values (in the frame's image, or a band's own).
+pub struct BandOut<'a> {
+    pub rgba: &'a mut [[f32; 4]],
+    pub aovs: Option<&'a mut [GpuAov]>,
+    pub values: Option<&'a mut [f32]>,
+}
+
+/// Copies a shaded band's colour (and AOVs, and band values) into `out`,
+/// and fills its empty tiles with the background. A band with no
 /// occupied tile was not shaded: all of it is background.
 pub fn read_back(
     frame: &mut FrameBuffers,
     scene: &Scene,
-    g: &GBuffer,
-    band: Band,
+    (width, rows): (u32, u32),
     tiles: &Tiles,
-    image: &mut Rendered,
-    aovs: Option<&mut [GpuAov]>,
+    out: BandOut<'_>,
 ) -> Result<()> {
-    let range = band.pixels(g.width);
-    let count = range.len();
+    let count = out.rgba.len();
     let shaded = !tiles.occupied.is_empty();
-    let band_rgba = &mut image.rgba[range.clone()];
+    let band_rgba = out.rgba;
     if shaded {
         band_rgba.copy_from_slice(frame.color(count)?);
     }
-    let mut band_aovs = match aovs {
-        Some(out) => {
-            let band = &mut out[range.clone()];
+    let mut band_aovs = match out.aovs {
+        Some(band) => {
             if shaded {
                 band.copy_from_slice(frame.aovs(count)?);
             }
@@ -342,10 +345,9 @@ pub fn read_back(
         }
         None => None,
     };
-    let mut band_values = match (&mut image.spectrum, &scene.spectral) {
-        (Some(out), Some(spectral)) => {
+    let mut band_values = match (out.values, &scene.spectral) {
+        (Some(values), Some(spectral)) => {
             let n = spectral.bands.count as usize;
-            let values = &mut out.values[range.start * n..range.end * n];
             if shaded {
                 let t = super::pack::spectral::texels_per_spectrum(&spectral.bands) as usize;
                 let texels = frame.spectrum(count * t)?;
@@ -360,7 +362,7 @@ pub fn read_back(
     };
     let bg = scene.background.as_vec3();
     let background = [bg.x, bg.y, bg.z, 0.0];
-    for_each_empty_tile_pixel(&tiles.covered, g.width, band.rows, |i| {
+    for_each_empty_tile_pixel(&tiles.covered, width, rows, |i| {
         band_rgba[i] = background;
         if let Some(a) = band_aovs.as_mut() {
             a[i] = GpuAov::zeroed();

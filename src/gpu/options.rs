@@ -38,7 +38,7 @@ impl Culling {
 /// Where a frame's shading stands: told to a [`ProgressHook`] after each
 /// light window of each band (a band's light loop is cut into windows of
 /// at most 16384 light pairs, one submission each).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RenderProgress {
     /// The band in progress, from 1.
     pub band: u32,
@@ -48,18 +48,37 @@ pub struct RenderProgress {
     pub window: u32,
     /// This band's light windows.
     pub windows: u32,
+    /// Where the frame is read from a file band by band, the part of its
+    /// first pass done (the covered pixels' bounds, read before the first
+    /// band), from 0 to 1; `None` for a G-buffer in memory.
+    pub first_pass: Option<f64>,
 }
 
+/// The part of a job read from a file that its first pass counts for in
+/// [`RenderProgress::fraction`]: it decodes the file once, and the bands
+/// decode it again, shade and write it.
+pub const FIRST_PASS_SHARE: f64 = 0.15;
+
 impl RenderProgress {
-    /// The part of the frame shaded, from 0 to 1 (bands count alike).
+    /// The part of the frame done, from 0 to 1: of its bands shaded
+    /// (bands count alike), and, where it is read from a file, of its
+    /// first pass ([`FIRST_PASS_SHARE`]).
     pub fn fraction(&self) -> f64 {
-        let band = self.window as f64 / self.windows.max(1) as f64;
-        ((self.band.max(1) - 1) as f64 + band) / self.bands.max(1) as f64
+        let shaded = if self.bands == 0 {
+            0.0
+        } else {
+            let band = self.window as f64 / self.windows.max(1) as f64;
+            ((self.band.max(1) - 1) as f64 + band) / self.bands as f64
+        };
+        match self.first_pass {
+            Some(read) => FIRST_PASS_SHARE * read + (1.0 - FIRST_PASS_SHARE) * shaded,
+            None => shaded,
+        }
     }
 
     /// Whether this is the frame's last report.
     pub fn is_done(&self) -> bool {
-        self.band == self.bands && self.window == self.windows
+        self.bands > 0 && self.band == self.bands && self.window == self.windows
     }
 }
 

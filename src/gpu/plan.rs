@@ -20,7 +20,6 @@ use super::types::{
     SPEC_SPECULAR_MODEL, SPEC_WORKGROUP_ROWS, SPECULAR_BLINN, SPECULAR_PHONG, ShadeConstants, TILE,
 };
 use crate::error::{Error, Result};
-use crate::gbuffer::GBuffer;
 use crate::scene::{Light, Scene, SpecularModel};
 
 /// Which specialisation of `shade.comp` a frame uses.
@@ -108,11 +107,14 @@ fn pixels_per_invocation(info: &DeviceInfo, options: &RenderOptions, scene: &Sce
 }
 
 impl FramePlan {
-    /// Plans `scene` over `g` on a device described by `info`.
+    /// Plans `scene` over a frame `width × height` on a device described
+    /// by `info`; `bounds` gives the box around the covered pixels'
+    /// positions, asked for only when the frame culls.
     pub fn new(
         info: &DeviceInfo,
         scene: &Scene,
-        g: &GBuffer,
+        (width, height): (u32, u32),
+        bounds: impl FnOnce() -> Result<Option<(DVec3, DVec3)>>,
         options: &RenderOptions,
     ) -> Result<FramePlan> {
         let px = pixels_per_invocation(info, options, scene)?;
@@ -121,7 +123,7 @@ impl FramePlan {
         let lights = PackedLights::from_groups(&groups);
         let ranged = lights.ranged();
         let bounds = if options.culling.culls(ranged) {
-            covered_bounds(g)
+            bounds()?
         } else {
             None
         };
@@ -139,7 +141,7 @@ impl FramePlan {
         stats.cull_time_ns += started.elapsed().as_nanos() as u64;
 
         let runs = every_pixel_runs(&lights, culled);
-        let mut push = ShadeConstants::for_scene(scene, g.width);
+        let mut push = ShadeConstants::for_scene(scene, width);
         [
             (push.directional_texel, push.directional_pairs),
             (push.plain_point_texel, push.plain_point_pairs),
@@ -148,7 +150,7 @@ impl FramePlan {
             (push.spot_texel, push.spot_pairs),
         ] = runs.map(|run| (run.texel, run.pairs));
         let key = pipeline_key(scene, options, px, &runs, culled.then_some(&lights));
-        let band_rows = band_rows(info, g.width, g.height, options, key.band_texels);
+        let band_rows = band_rows(info, width, height, options, key.band_texels);
         stats.band_rows = band_rows;
         Ok(FramePlan {
             every_pixel_lights: runs.iter().map(|r| r.lights).sum(),
@@ -244,22 +246,4 @@ fn pipeline_key(
         aovs: options.aovs,
         band_texels: band_texels(scene),
     }
-}
-
-/// The box around every covered pixel's position.
-fn covered_bounds(g: &GBuffer) -> Option<(DVec3, DVec3)> {
-    use rayon::prelude::*;
-    let join = |a: Option<(DVec3, DVec3)>, b: Option<(DVec3, DVec3)>| match (a, b) {
-        (Some((l0, h0)), Some((l1, h1))) => Some((l0.min(l1), h0.max(h1))),
-        (a, b) => a.or(b),
-    };
-    (0..g.pixel_count())
-        .into_par_iter()
-        .with_min_len(1 << 14)
-        .filter(|&i| !g.is_empty_pixel(i))
-        .map(|i| {
-            let p = DVec3::from(g.position[i].map(f64::from));
-            Some((p, p))
-        })
-        .reduce(|| None, join)
 }

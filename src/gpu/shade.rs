@@ -30,9 +30,9 @@ use super::plan::{FramePlan, PipelineKey};
 use super::shaders;
 use super::submit::Submitter;
 use super::types::{GpuAov, ShadeConstants, Texel};
-use crate::error::Result;
-use crate::gbuffer::GBuffer;
-use crate::image::{Aovs, Rendered, SpectralImage};
+use crate::error::{Error, Result};
+use crate::gbuffer::{BandPixels, GBuffer, GBufferBands};
+use crate::image::{Aovs, BandSink, Rendered, SpectralImage};
 use crate::scene::Scene;
 
 /// A shading pipeline and its buffers, reusable across frames.
@@ -122,29 +122,90 @@ impl GpuShader {
         // After a timeout the buffers may still be read by the device.
         self.ctx.check_not_stalled()?;
         crate::inputs::check(scene, g)?;
-        LightCounts::of_scene(scene).check(&self.ctx.info)?;
-        let plan = FramePlan::new(&self.ctx.info, scene, g, options)?;
-        self.pipeline(plan.key)?;
-        self.upload_frame(scene, &plan)?;
-        let band_pixels = plan.band_rows as u64 * g.width as u64;
-        self.frame
-            .size_outputs(&self.ctx, band_pixels, options.aovs)?;
-
         let mut image = blank_image(scene, g);
         let mut aovs = options
             .aovs
             .then(|| vec![GpuAov::zeroed(); g.pixel_count()]);
-        let mut stats = plan.stats;
-        let bands: Vec<Band> = plan
-            .bands(g.height)
-            .map(|(y0, rows)| Band { y0, rows })
-            .collect();
+        let output = Output::Frame {
+            image: &mut image,
+            aovs: aovs.as_deref_mut(),
+        };
+        let stats = self.shade_bands(scene, &mut &*g, output, options, true)?;
+        image.aovs = aovs.map(|a| to_aovs(&a));
+        Ok((image, stats))
+    }
+
+    /// Shades the frame `source` gives, band by band, lit by `scene`, and
+    /// hands each band's rows to `sink` as they are shaded: host memory
+    /// holds a few bands, not the frame. The scene is checked first, each
+    /// band's pixels as they come (an error names the pixel in the frame);
+    /// the bands are those [`GpuShader::render`] shades, and their pixels
+    /// the same, bit for bit.
+    pub fn render_bands(
+        &mut self,
+        scene: &Scene,
+        source: &mut dyn GBufferBands,
+        sink: &mut dyn BandSink,
+        options: &RenderOptions,
+    ) -> Result<FrameStats> {
+        self.ctx.check_not_stalled()?;
+        crate::inputs::check_scene(scene)?;
+        self.shade_bands(scene, source, Output::Sink(sink), options, false)
+    }
+
+    /// The steps of a frame: planned (with the first pass over the
+    /// G-buffer where it culls), its lights and materials uploaded, then
+    /// each band read, shaded and handed to `output`.
+    fn shade_bands(
+        &mut self,
+        scene: &Scene,
+        source: &mut dyn GBufferBands,
+        mut output: Output<'_>,
+        options: &RenderOptions,
+        mut checked: bool,
+    ) -> Result<FrameStats> {
+        LightCounts::of_scene(scene).check(&self.ctx.info)?;
+        let (width, height) = source.size();
+        let label = source.label().to_string();
+        let materials = scene.materials.len();
         let mut progress = RenderProgress {
             band: 0,
-            bands: bands.len() as u32,
+            bands: 0,
             window: 0,
             windows: 1,
+            first_pass: source.has_first_pass().then_some(0.0),
         };
+        let plan = FramePlan::new(
+            &self.ctx.info,
+            scene,
+            (width, height),
+            || {
+                source.covered_bounds(&mut |done| {
+                    if progress.first_pass.is_some() {
+                        progress.first_pass = Some(done);
+                        if let Some(hook) = &options.progress {
+                            hook(&progress);
+                        }
+                    }
+                })
+            },
+            options,
+        )?;
+        if progress.first_pass.is_some() {
+            progress.first_pass = Some(1.0);
+        }
+        self.pipeline(plan.key)?;
+        self.upload_frame(scene, &plan)?;
+        let band_pixels = plan.band_rows as u64 * width as u64;
+        self.frame
+            .size_outputs(&self.ctx, band_pixels, options.aovs)?;
+
+        let mut stats = plan.stats;
+        let bands: Vec<Band> = plan
+            .bands(height)
+            .map(|(y0, rows)| Band { y0, rows })
+            .collect();
+        progress.bands = bands.len() as u32;
         // The frame's lights and materials go to the device with the first
         // band that is shaded.
         let mut frame_uploaded = false;
@@ -152,11 +213,46 @@ impl GpuShader {
         for band in bands {
             crate::cancel::check()?;
             progress.band += 1;
+            let pixels = source.band(band.y0, band.rows)?;
+            let (g, local) = match &pixels {
+                BandPixels::Frame(g) => {
+                    if (g.width, g.height) != (width, height) {
+                        return Err(Error::Internal(format!(
+                            "{label}: a frame {}x{} for one {width}x{height}",
+                            g.width, g.height
+                        )));
+                    }
+                    if !checked {
+                        g.check(&label, materials)?;
+                        checked = true;
+                    }
+                    (*g, band)
+                }
+                BandPixels::Rows(g) => {
+                    if (g.width, g.height) != (width, band.rows) {
+                        return Err(Error::Internal(format!(
+                            "{label}: a band {}x{} for rows {}..{} of a frame {width} wide",
+                            g.width,
+                            g.height,
+                            band.y0,
+                            band.y0 + band.rows
+                        )));
+                    }
+                    g.check_rows(&label, materials, band.y0)?;
+                    (
+                        g,
+                        Band {
+                            y0: 0,
+                            rows: band.rows,
+                        },
+                    )
+                }
+            };
             let ctx = &self.ctx;
-            let flags = band::upload_pixels(ctx, &mut self.frame, g, band)?;
+            let flags = band::upload_pixels(ctx, &mut self.frame, g, local)?;
             let tiles =
-                band::tile_lists(ctx, &mut self.frame, &plan, g, band, options, &mut stats)?;
-            let push = band::prepare(ctx, &mut self.frame, &plan, band, g, &tiles, flags)?;
+                band::tile_lists(ctx, &mut self.frame, &plan, g, local, options, &mut stats)?;
+            let push = band::prepare(ctx, &mut self.frame, &plan, local, g, &tiles, flags)?;
             stats.bands += 1;
             covered += tiles.covered.iter().map(|&c| c as u64).sum::<u64>();
             if tiles.occupied.is_empty() {
@@ -168,7 +264,7 @@ impl GpuShader {
                     submit: &self.submit,
                     pipeline: &self.pipelines[&plan.key],
                 };
-                let pixels = band.rows as u64 * g.width as u64;
+                let pixels = band.rows as u64 * width as u64;
                 let first = !frame_uploaded;
                 shading.submit(
                     &plan,
@@ -182,26 +278,46 @@ impl GpuShader {
                 )?;
                 frame_uploaded = true;
             }
-            band::read_back(
-                &mut self.frame,
-                scene,
-                g,
-                band,
-                &tiles,
-                &mut image,
-                aovs.as_deref_mut(),
-            )?;
+            // The band's G-buffer is no longer needed.
+            drop(pixels);
+            let size = (width, band.rows);
+            match &mut output {
+                Output::Frame { image, aovs } => {
+                    let range = band.pixels(width);
+                    let n = scene
+                        .spectral
+                        .as_ref()
+                        .map_or(0, |s| s.bands.count as usize);
+                    let out = band::BandOut {
+                        rgba: &mut image.rgba[range.clone()],
+                        aovs: aovs.as_deref_mut().map(|a| &mut a[range.clone()]),
+                        values: image
+                            .spectrum
+                            .as_mut()
+                            .map(|s| &mut s.values[range.start * n..range.end * n]),
+                    };
+                    band::read_back(&mut self.frame, scene, size, &tiles, out)?;
+                }
+                Output::Sink(sink) => {
+                    let mut image = blank(scene, width, band.rows);
+                    let mut aovs = options
+                        .aovs
+                        .then(|| vec![GpuAov::zeroed(); image.pixel_count()]);
+                    let out = band::BandOut {
+                        rgba: &mut image.rgba,
+                        aovs: aovs.as_deref_mut(),
+                        values: image.spectrum.as_mut().map(|s| &mut s.values[..]),
+                    };
+                    band::read_back(&mut self.frame, scene, size, &tiles, out)?;
+                    image.aovs = aovs.map(|a| to_aovs(&a));
+                    sink.band(band.y0, &image)?;
+                }
+            }
         }
         self.ctx.check_validation()?;
 
         stats.effective_evaluations = covered * scene.lights.len() as u64;
-        image.aovs = aovs.map(|a| Aovs {
-            ambient: a.iter().map(|p| p.ambient).collect(),
-            diffuse: a.iter().map(|p| p.diffuse).collect(),
-            specular: a.iter().map(|p| p.specular).collect(),
-            lightcount: a.iter().map(|p| p.lightcount).collect(),
-        });
-        Ok((image, stats))
+        Ok(stats)
     }
 
     /// Fills the frame's light and material buffers (copied to the device
@@ -233,17 +349,44 @@ impl GpuShader {
     }
 }
 
+/// Where a frame's shaded bands go: into the frame's image (and its
+/// AOVs), or to a sink band by band.
+enum Output<'a> {
+    Frame {
+        image: &'a mut Rendered,
+        aovs: Option<&'a mut [GpuAov]>,
+    },
+    Sink(&'a mut dyn BandSink),
+}
+
+/// The AOVs the device wrote, as an image's.
+fn to_aovs(a: &[GpuAov]) -> Aovs {
+    Aovs {
+        ambient: a.iter().map(|p| p.ambient).collect(),
+        diffuse: a.iter().map(|p| p.diffuse).collect(),
+        specular: a.iter().map(|p| p.specular).collect(),
+        lightcount: a.iter().map(|p| p.lightcount).collect(),
+    }
+}
+
 /// The frame's image before any band: zeros, with room for a spectral
 /// frame's band values.
 fn blank_image(scene: &Scene, g: &GBuffer) -> Rendered {
+    blank(scene, g.width, g.height)
+}
+
+/// An image `width × height` of zeros, with room for a spectral frame's
+/// band values.
+fn blank(scene: &Scene, width: u32, height: u32) -> Rendered {
+    let pixels = width as usize * height as usize;
     Rendered {
-        width: g.width,
-        height: g.height,
-        rgba: vec![[0.0; 4]; g.pixel_count()],
+        width,
+        height,
+        rgba: vec![[0.0; 4]; pixels],
         aovs: None,
         spectrum: scene.spectral.as_ref().map(|s| SpectralImage {
             bands_nm: s.bands.centres(),
-            values: vec![0.0; g.pixel_count() * s.bands.count as usize],
+            values: vec![0.0; pixels * s.bands.count as usize],
         }),
     }
 }

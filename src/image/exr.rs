@@ -57,7 +57,7 @@ pub enum OutputCompression {
 }
 
 impl OutputCompression {
-    fn to_exr(self) -> Compression {
+    pub(super) fn to_exr(self) -> Compression {
         match self {
             OutputCompression::Zip => Compression::ZIP16,
             OutputCompression::Zips => Compression::ZIP1,
@@ -93,7 +93,52 @@ pub fn write_exr_with(
     output: &ExrOutput,
     path: &Path,
 ) -> Result<()> {
-    let half = output.half;
+    exrfile::write_image(path, &Image::from_layer(layer(img, info, output)))
+}
+
+/// The image's one layer: its channels ([`channel_list`]), the header's
+/// attributes and the encoding.
+pub(super) fn layer(
+    img: &Rendered,
+    info: &HeaderInfo,
+    output: &ExrOutput,
+) -> Layer<AnyChannels<FlatSamples>> {
+    let mut attributes = LayerAttributes::default();
+    let mut text = |k: &str, v: &str| {
+        attributes
+            .other
+            .insert(exrfile::text(k), AttributeValue::Text(exrfile::text(v)));
+    };
+    text(ATTR_VERSION, concat!("vkshade ", env!("CARGO_PKG_VERSION")));
+    text(ATTR_DEVICE, &info.device);
+    text(ATTR_SCENE, &info.scene);
+    if img.spectrum.is_some() {
+        text(ATTR_SPECTRAL_LAYOUT, "1.0");
+    }
+    attributes.other.insert(
+        exrfile::text(ATTR_MAX_EXPONENT),
+        AttributeValue::F64(info.max_exponent),
+    );
+    attributes.software_name = Some(exrfile::text(concat!(
+        "vkshade ",
+        env!("CARGO_PKG_VERSION")
+    )));
+
+    Layer::new(
+        (img.width as usize, img.height as usize),
+        attributes,
+        Encoding {
+            compression: output.compression.to_exr(),
+            blocks: Blocks::ScanLines,
+            line_order: LineOrder::Increasing,
+        },
+        channel_list(img, output.half),
+    )
+}
+
+/// The image's channels in the file's (sorted) order: `R,G,B,A`, the AOVs
+/// and the spectral bands, whichever it has.
+pub(super) fn channel_list(img: &Rendered, half: bool) -> AnyChannels<FlatSamples> {
     let color = |c: usize| -> FlatSamples {
         if half {
             FlatSamples::F16(img.rgba.iter().map(|p| f16::from_f32(p[c])).collect())
@@ -120,39 +165,7 @@ pub fn write_exr_with(
             list.push(AnyChannel::new(name.as_str(), samples));
         }
     }
-
-    let mut attributes = LayerAttributes::default();
-    let mut text = |k: &str, v: &str| {
-        attributes
-            .other
-            .insert(exrfile::text(k), AttributeValue::Text(exrfile::text(v)));
-    };
-    text(ATTR_VERSION, concat!("vkshade ", env!("CARGO_PKG_VERSION")));
-    text(ATTR_DEVICE, &info.device);
-    text(ATTR_SCENE, &info.scene);
-    if img.spectrum.is_some() {
-        text(ATTR_SPECTRAL_LAYOUT, "1.0");
-    }
-    attributes.other.insert(
-        exrfile::text(ATTR_MAX_EXPONENT),
-        AttributeValue::F64(info.max_exponent),
-    );
-    attributes.software_name = Some(exrfile::text(concat!(
-        "vkshade ",
-        env!("CARGO_PKG_VERSION")
-    )));
-
-    let layer = Layer::new(
-        (img.width as usize, img.height as usize),
-        attributes,
-        Encoding {
-            compression: output.compression.to_exr(),
-            blocks: Blocks::ScanLines,
-            line_order: LineOrder::Increasing,
-        },
-        AnyChannels::sort(list),
-    );
-    exrfile::write_image(path, &Image::from_layer(layer))
+    AnyChannels::sort(list)
 }
 
 /// The AOV channels, and `luminance.Y` ([`Rendered::luminance`]).

@@ -6,6 +6,7 @@ mod exr;
 mod font;
 pub mod heatmap;
 mod preview;
+mod stream;
 
 use std::path::Path;
 
@@ -20,6 +21,7 @@ pub use exr::{
 pub(crate) use preview::srgb_encode;
 
 pub use preview::{Tonemap, write_preview};
+pub use stream::{BandLayout, BandSink, ExrBandWriter, FrameBands, PreviewBands};
 
 /// A shaded frame: straight (not premultiplied) RGBA, alpha 0 on empty
 /// pixels, and optionally the separated components.

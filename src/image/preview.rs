@@ -45,16 +45,10 @@ pub fn srgb_encode(linear: f32) -> f32 {
     }
 }
 
-/// Writes an 8-bit sRGB PNG of the colour channels.
-pub fn write_preview(
-    img: &Rendered,
-    exposure_ev: f32,
-    tonemap: Tonemap,
-    path: &Path,
-) -> Result<()> {
+/// The 8-bit sRGB colour of each pixel of `img`, 3 bytes a pixel.
+pub(super) fn preview_bytes(img: &Rendered, exposure_ev: f32, tonemap: Tonemap) -> Vec<u8> {
     let scale = exposure_ev.exp2();
-    let bytes: Vec<u8> = img
-        .rgba
+    img.rgba
         .iter()
         .flat_map(|p| {
             let q = |v: f32| {
@@ -63,7 +57,17 @@ pub fn write_preview(
             };
             [q(p[0]), q(p[1]), q(p[2])]
         })
-        .collect();
+        .collect()
+}
+
+/// Writes an 8-bit sRGB PNG of the colour channels.
+pub fn write_preview(
+    img: &Rendered,
+    exposure_ev: f32,
+    tonemap: Tonemap,
+    path: &Path,
+) -> Result<()> {
+    let bytes = preview_bytes(img, exposure_ev, tonemap);
     let buffer = image::RgbImage::from_raw(img.width, img.height, bytes).ok_or_else(|| {
         Error::Internal(format!(
             "a {}x{} preview from {} pixels",
