@@ -79,7 +79,9 @@ step() { # name command...: runs it, logs its wall time and result
 
 # The Vulkan loader: the system's, else the packages carried beside the
 # binary (or this script), unpacked here.
-if ! /sbin/ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; then
+# (Captured first: `grep -q` ends the pipe early, which pipefail reports.)
+libs=$(/sbin/ldconfig -p 2>/dev/null || true)
+if ! grep -q 'libvulkan\.so\.1' <<<"$libs"; then
     debs=$(ls "$(dirname "$bin")"/loader/*.deb "$here"/loader/*.deb 2>/dev/null | sort -u)
     if [[ -n $debs ]]; then
         for d in $debs; do dpkg -x "$d" "$out/loader"; done
@@ -120,8 +122,10 @@ step "selftest --random $random" bash -c \
 tail -n 3 "$out/selftest.txt"
 
 # Every example, on the device, checked against the oracle's image.
+# (Beside the binary when bundled; else the checkout's. A cargo target
+# folder has an `examples` folder of its own, without scenes.)
 examples=$(dirname "$bin")/examples
-[[ -d $examples ]] || examples=$here/../examples
+compgen -G "$examples/*.json" >/dev/null || examples=$here/../examples
 mkdir -p "$out/examples"
 for scene in "$examples"/*.json "$examples"/blender/scene.json; do
     [[ -f $scene ]] || continue
@@ -146,6 +150,7 @@ step "bench (lights $lights, $sizes, culling host,device)" bash -c \
     "$bin" "$lights" "$sizes" "$out" "${runs[@]}"
 grep -v '^vkshade: case' "$out/bench.txt" | tail -n 25
 
+compgen -G "$out/examples/*.json" >/dev/null || { say "MISSING examples/*"; failed=1; }
 for f in devices.txt devices.json selftest.xml selftest.txt bench.json bench.png bench.txt; do
     [[ -s $out/$f ]] || { say "MISSING $f"; failed=1; }
 done
