@@ -145,3 +145,145 @@ fn a_frame_16384_wide_and_one_16384_tall() {
 fn a_16384_square_frame() {
     check_large_frame(16384, 16384, POINTS_AND_SPOTS, 4096);
 }
+
+/// RGBA of rows `rows` of a rendered EXR, read from the chunks that hold
+/// them alone (a 16384² frame read whole would take 4 GiB more).
+fn exr_rows(path: &Path, rows: std::ops::Range<u32>) -> Vec<[f32; 4]> {
+    use exr::block::reader::ChunksReader;
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let reader = exr::block::read(file, false).unwrap();
+    let header = reader.headers()[0].clone();
+    let width = header.layer_size.0;
+    let names: Vec<String> = header
+        .channels
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    let (lo, hi) = (rows.start as usize, rows.end as usize);
+    let mut out = vec![[0.0f32; 4]; (hi - lo) * width];
+    reader
+        .filter_chunks(false, |_, _, b| {
+            b.pixel_position.1 < hi && b.pixel_position.1 + b.pixel_size.1 > lo
+        })
+        .unwrap()
+        .decompress_sequential(false, |_, block| {
+            for line in block.lines(&header.channels) {
+                let y = line.location.position.1;
+                let Some(c) = ["R", "G", "B", "A"]
+                    .iter()
+                    .position(|n| *n == names[line.location.channel])
+                else {
+                    continue;
+                };
+                if !(lo..hi).contains(&y) {
+                    continue;
+                }
+                let mut values = vec![0.0f32; width];
+                line.read_samples_into_slice(&mut values).unwrap();
+                for (x, v) in values.into_iter().enumerate() {
+                    out[(y - lo) * width + x][c] = v;
+                }
+            }
+            Ok(())
+        })
+        .unwrap();
+    out
+}
+
+/// The peak resident memory of the children waited for so far, in bytes.
+fn children_peak_rss() -> u64 {
+    // SAFETY: getrusage fills the struct it is given.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) };
+    usage.ru_maxrss as u64 * 1024
+}
+
+/// A `w`×`h` frame from a ZIP EXR G-buffer that `vkshade gbuffer` writes,
+/// rendered by `vkshade render` band by band (issue 25), checked against
+/// the oracle on the rows either side of three band edges and the first
+/// and last rows (the oracle shades the G-buffer rows read from the same
+/// file); prints the peak resident memory of each command.
+fn check_streamed_frame(w: u32, h: u32) {
+    // VKSHADE_LARGE_DIR keeps the files there, and a run after one that
+    // wrote them only checks them.
+    let kept = std::env::var_os("VKSHADE_LARGE_DIR").map(std::path::PathBuf::from);
+    let dir = tempfile::tempdir_in("/var/tmp").unwrap();
+    let d = kept.as_deref().unwrap_or(dir.path());
+    std::fs::create_dir_all(d).unwrap();
+    let scene = |gbuffer: &str| {
+        format!(
+            r#"{{
+  "camera": {{ "position": [0, 2.6, 7.8] }},
+  "ambient": [0.02, 0.02, 0.02],
+  "materials": [ {{ "diffuse": [0.8, 0.2, 0.2], "exponent": 64, "ks": 0.5 }}, {{ "exponent": 200 }} ],
+  "light_sets": {POINTS_AND_SPOTS},
+  "gbuffer": {gbuffer}
+}}"#
+        )
+    };
+    let preset =
+        format!(r#"{{ "procedural": {{ "preset": "demo", "width": {w}, "height": {h} }} }}"#);
+    std::fs::write(d.join("preset.json"), scene(&preset)).unwrap();
+    std::fs::write(d.join("file.json"), scene(r#"{ "exr": "g.exr" }"#)).unwrap();
+    if !d.join("g.exr").exists() {
+        let o = vkshade(d, &["gbuffer", "preset.json", "-o", "g.exr"]);
+        assert_eq!(code(&o), 0, "{}", text(&o).1);
+    }
+    let gbuffer_peak = children_peak_rss();
+    if !d.join("render.json").exists() {
+        let o = vkshade(d, &["render", "file.json", "-o", "out.exr", "--json"]);
+        let (out, err) = text(&o);
+        assert_eq!(code(&o), 0, "{err}");
+        std::fs::write(d.join("render.json"), out).unwrap();
+    }
+    let render_peak = children_peak_rss();
+    let out = std::fs::read_to_string(d.join("render.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let band = summary["stats"]["band_rows"].as_u64().unwrap() as u32;
+    let bands = summary["stats"]["bands"].as_u64().unwrap() as u32;
+    assert!(bands > 1, "the frame must be banded");
+
+    let scene = Scene::load(&d.join("file.json")).unwrap();
+    let file = vkshade::ExrBands::open(&d.join("g.exr"), None).unwrap();
+    let mut sampled = vec![0..1, h - 1..h];
+    for b in [1, bands / 2, bands - 1] {
+        sampled.push(b * band - 1..b * band + 1);
+    }
+    for rows in sampled {
+        let g = file.read_rows(rows.start, rows.end - rows.start).unwrap();
+        let cpu = vkshade::render_oracle(&scene, &g, false).unwrap();
+        let gpu = Rendered {
+            width: w,
+            height: g.height,
+            rgba: exr_rows(&d.join("out.exr"), rows.clone()),
+            aovs: None,
+            spectrum: None,
+        };
+        let report = vkshade::compare_images(&gpu, &cpu, &Tolerance::for_scene(&scene)).unwrap();
+        assert!(report.matches, "rows {rows:?}: {report:#?}");
+    }
+    let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+    println!(
+        "{w}x{h} from a ZIP EXR G-buffer ({:.0} MiB), 4096 ranged lights: {bands} bands of {band} rows; \
+         render wall {:.1} s (phases {}); peak resident: gbuffer {:.2} GiB (of the children so far), \
+         render {:.2} GiB",
+        std::fs::metadata(d.join("g.exr")).unwrap().len() as f64 / (1u64 << 20) as f64,
+        summary["wall_time_ms"].as_f64().unwrap() / 1e3,
+        summary["phases_ms"],
+        gib(gbuffer_peak),
+        gib(render_peak),
+    );
+}
+
+#[test]
+#[ignore = "minutes on lavapipe, about 1 GiB of host memory and 0.3 GB of disk; run by hand to measure"]
+fn an_8192_square_frame_streamed_from_a_zip_exr() {
+    check_streamed_frame(8192, 8192);
+}
+
+#[test]
+#[ignore = "many minutes on lavapipe, under 2 GiB of host memory and 1 GB of disk; run by hand to measure"]
+fn a_16384_square_frame_streamed_from_a_zip_exr() {
+    check_streamed_frame(16384, 16384);
+}

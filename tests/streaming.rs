@@ -41,20 +41,6 @@ fn info() -> HeaderInfo {
     }
 }
 
-/// Rows `y0..y0 + rows` of `g`.
-fn rows_of(g: &GBuffer, y0: u32, rows: u32) -> GBuffer {
-    let r = (y0 * g.width) as usize..((y0 + rows) * g.width) as usize;
-    GBuffer {
-        width: g.width,
-        height: rows,
-        position: g.position[r.clone()].to_vec(),
-        normal: g.normal[r.clone()].to_vec(),
-        material: g.material[r.clone()].to_vec(),
-        albedo: g.albedo.as_ref().map(|c| c[r.clone()].to_vec()),
-        gloss: g.gloss.as_ref().map(|c| c[r.clone()].to_vec()),
-    }
-}
-
 /// Every band of `heights` read from `path` is those rows of the whole
 /// file's G-buffer.
 fn assert_bands_read_like_the_file(path: &Path, layer: Option<&str>) {
@@ -67,7 +53,7 @@ fn assert_bands_read_like_the_file(path: &Path, layer: Option<&str>) {
             let rows = step.min(whole.height - y);
             let band = bands.read_rows(y, rows).unwrap();
             assert!(
-                band == rows_of(&whole, y, rows),
+                band == whole.rows(y, rows),
                 "{}: rows {y}..{} in bands of {step}",
                 path.display(),
                 y + rows
@@ -188,8 +174,10 @@ fn bands_hold_the_rows_the_whole_file_reader_gives() {
         ((30, 33), (50, 40)),
     ] {
         let window = rows_of_window(&g, position, size);
-        let mut attributes = LayerAttributes::default();
-        attributes.layer_position = Vec2(position.0, position.1);
+        let attributes = LayerAttributes {
+            layer_position: Vec2(position.0, position.1),
+            ..Default::default()
+        };
         let layer = Layer::new(
             size,
             attributes,

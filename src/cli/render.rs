@@ -434,7 +434,7 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     let scene = Scene::load(&args.scene)?;
     phases.scene = ms_since(t);
     super::note_view_layer(&scene);
-    if streams(&args, &scene) {
+    if streams(&args) {
         return run_streamed(args, scene, options, opening, phases, started, reference);
     }
     let t = Instant::now();
@@ -477,14 +477,12 @@ struct Done {
     phases: Phases,
 }
 
-/// Whether a render goes band by band from its G-buffer file to its EXR
-/// (docs/batch.md): a GPU render of an EXR G-buffer, with at most the
-/// colour preview. A procedural G-buffer, the oracle and the AOV previews
-/// take the whole frame.
-fn streams(args: &RenderArgs, scene: &Scene) -> bool {
-    args.backend == Backend::Gpu
-        && args.preview_aov.is_none()
-        && matches!(scene.gbuffer, crate::scene::GBufferSource::Exr { .. })
+/// Whether a render goes band by band to its EXR (docs/batch.md): a GPU
+/// render with at most the colour preview, from its G-buffer file read a
+/// band at a time or from a procedural G-buffer in memory. The oracle and
+/// the AOV previews take the whole frame.
+fn streams(args: &RenderArgs) -> bool {
+    args.backend == Backend::Gpu && args.preview_aov.is_none()
 }
 
 /// Where a streamed render's bands go: the EXR, and the preview's colour;

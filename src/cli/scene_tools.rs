@@ -2,7 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::gbuffer::{BLENDER_DEFAULT_LAYER, GBuffer, Layout, WriteOptions, write_exr_with};
+use crate::gbuffer::{
+    BLENDER_DEFAULT_LAYER, BandPixels, GBuffer, GBufferBandWriter, GBufferBands, Layout,
+    ProceduralBands, WriteOptions,
+};
 use crate::output::write_atomic;
 use crate::scene::Scene;
 use anyhow::Result;
@@ -60,15 +63,41 @@ pub fn gbuffer(args: GbufferArgs) -> Result<Exit> {
         },
     };
     let scene = Scene::load(&args.scene)?;
-    let g = GBuffer::for_scene(&scene)?;
     let options = WriteOptions {
         layout,
         half: args.half,
     };
-    write_exr_with(&g, &args.output, &options)?;
-    println!("wrote {} ({}x{})", args.output.display(), g.width, g.height);
+    // Band by band, from the preset ray-cast or the file read a band at a
+    // time: host memory holds a band, whatever the size.
+    let mut source: Box<dyn GBufferBands> = match ProceduralBands::for_scene(&scene) {
+        Some(p) => Box::new(p),
+        None => GBuffer::bands_for_scene(&scene)?,
+    };
+    let (width, height) = source.size();
+    let label = source.label().to_string();
+    let mut writer =
+        GBufferBandWriter::create(&args.output, &options, (width, height), source.colors())?;
+    let step = (GBUFFER_BAND_PIXELS / width.max(1) as u64).max(1) as u32;
+    let step = step.div_ceil(16) * 16;
+    let mut y = 0;
+    while y < height {
+        crate::cancel::check()?;
+        let rows = step.min(height - y);
+        let band = match source.band(y, rows)? {
+            BandPixels::Rows(g) => g,
+            BandPixels::Frame(g) => g.rows(y, rows),
+        };
+        band.check_rows(&label, scene.materials.len(), y)?;
+        writer.band(y, &band)?;
+        y += rows;
+    }
+    writer.finish()?;
+    println!("wrote {} ({width}x{height})", args.output.display());
     Ok(Exit(EXIT_OK))
 }
+
+/// Pixels of a band `gbuffer` ray-casts (or reads) and writes at a time.
+const GBUFFER_BAND_PIXELS: u64 = 1 << 22;
 
 pub fn run(cmd: SceneCommand) -> Result<Exit> {
     match cmd {

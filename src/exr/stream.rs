@@ -2,7 +2,11 @@
 //! in bands of any height; a thread cuts them into the file's blocks (16
 //! lines for ZIP, 32 for PIZ, 1 for ZIPS, RLE and none), compresses them
 //! in parallel and writes the chunks in order (`exr::block`'s chunk
-//! writer), holding only the rows of a block not yet complete. The file is
+//! writer), holding only the rows of a block not yet complete. Each band
+//! is compressed before [`RowsWriter::push`] returns: compressing while
+//! the next band shades would share the cores with a CPU device
+//! (lavapipe), whose dispatches wait for their slowest thread (measured:
+//! 4× the device time at 8192², docs/batch.md). The file is
 //! the one the whole-image writer makes from the same rows, byte for byte,
 //! and it appears atomically (`output::write_atomic`) or not at all.
 
@@ -33,6 +37,8 @@ pub(crate) struct Rows {
 pub(crate) struct RowsWriter {
     path: PathBuf,
     sender: Option<SyncSender<Rows>>,
+    /// Told when a band's blocks are written.
+    done: Receiver<()>,
     thread: Option<JoinHandle<Result<()>>>,
     width: usize,
     height: usize,
@@ -48,16 +54,17 @@ impl RowsWriter {
     pub fn start(path: &Path, header: Header) -> Result<RowsWriter> {
         let (width, height) = (header.layer_size.0, header.layer_size.1);
         let types = header.channels.list.iter().map(|c| c.sample_type).collect();
-        // One band in the channel, one being cut into blocks.
-        let (sender, receiver) = sync_channel::<Rows>(1);
+        let (sender, receiver) = sync_channel::<Rows>(0);
+        let (written, done) = sync_channel::<()>(1);
         let owned = path.to_path_buf();
         let thread = std::thread::Builder::new()
             .name("vkshade exr writer".into())
-            .spawn(move || write_rows(&owned, header, receiver))
+            .spawn(move || write_rows(&owned, header, receiver, written))
             .map_err(|e| Error::io(path, e))?;
         Ok(RowsWriter {
             path: path.to_path_buf(),
             sender: Some(sender),
+            done,
             thread: Some(thread),
             width,
             height,
@@ -85,8 +92,8 @@ impl RowsWriter {
         }
         self.next_row += rows.rows;
         let sent = self.sender.as_ref().map(|s| s.send(rows));
-        match sent {
-            Some(Ok(())) => Ok(()),
+        match sent.map(|s| s.map(|()| self.done.recv())) {
+            Some(Ok(Ok(()))) => Ok(()),
             // The writer stopped: its error says why.
             _ => Err(self.join().err().unwrap_or_else(|| {
                 Error::Internal(format!("{}: the writer stopped early", self.path.display()))
@@ -136,7 +143,12 @@ fn sample_type(samples: &FlatSamples) -> ::exr::meta::attribute::SampleType {
 
 /// The writer thread: receives rows until the image is complete, and
 /// writes its blocks as they fill.
-fn write_rows(path: &Path, header: Header, receiver: Receiver<Rows>) -> Result<()> {
+fn write_rows(
+    path: &Path,
+    header: Header,
+    receiver: Receiver<Rows>,
+    written: SyncSender<()>,
+) -> Result<()> {
     let (width, height) = (header.layer_size.0, header.layer_size.1);
     let lines = header.compression.scan_lines_per_block();
     let mut ended_early = false;
@@ -156,9 +168,11 @@ fn write_rows(path: &Path, header: Header, receiver: Receiver<Rows>) -> Result<(
                     while let Some((index, block)) = pending.block(height) {
                         compressor.add_block_to_compression_queue(index, block)?;
                     }
+                    compressor.write_all_queued_chunks()?;
                     pending.consume();
+                    let _ = written.send(());
                 }
-                return compressor.write_all_queued_chunks();
+                return Ok(());
             }
             let mut compressor = chunks.sequential_blocks_compressor(&meta);
             while pending.y < height {
@@ -167,6 +181,7 @@ fn write_rows(path: &Path, header: Header, receiver: Receiver<Rows>) -> Result<(
                     compressor.compress_block(index, block)?;
                 }
                 pending.consume();
+                let _ = written.send(());
             }
             Ok(())
         })

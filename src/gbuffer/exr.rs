@@ -395,13 +395,45 @@ const HALF_EXACT_INTEGER_MAX: u32 = 2048;
 /// empty: its subnormal steps (6e-8) are too fine near the 1e-6 cutoff.
 pub fn write_exr_with(g: &GBuffer, path: &Path, options: &WriteOptions) -> Result<()> {
     let label = path.display().to_string();
-    let names = match &options.layout {
+    let names = layout_names(&label, &options.layout)?;
+    let channels = channels(g, &names, options, &label, 0)?;
+    let layer = gbuffer_layer((g.width, g.height), channels);
+    exrfile::write_image(path, &Image::from_layer(layer))
+}
+
+/// The channel names of a layout (a view layer name checked).
+pub(super) fn layout_names(label: &str, layout: &Layout) -> Result<Names> {
+    Ok(match layout {
         Layout::Canonical => Names::canonical(),
         Layout::Blender { layer } => {
-            check_layer_name(&label, layer)?;
+            check_layer_name(label, layer)?;
             Names::blender(layer)
         }
-    };
+    })
+}
+
+/// A G-buffer file's one layer, `width × height`, of `channels`.
+pub(super) fn gbuffer_layer(
+    (width, height): (u32, u32),
+    channels: AnyChannels<FlatSamples>,
+) -> Layer<AnyChannels<FlatSamples>> {
+    Layer::new(
+        (width as usize, height as usize),
+        LayerAttributes::default(),
+        Encoding::SMALL_LOSSLESS,
+        channels,
+    )
+}
+
+/// The channels a G-buffer file holds of `g`, rows `y0..` of a frame (an
+/// error names the pixel in the frame), in the file's sorted order.
+pub(super) fn channels(
+    g: &GBuffer,
+    names: &Names,
+    options: &WriteOptions,
+    label: &str,
+    y0: u32,
+) -> Result<AnyChannels<FlatSamples>> {
     // Blender writes zeros where there is no geometry; in HALF, whatever an
     // empty pixel held might not fit, and is of no use to anyone.
     let zero_empty = options.half || matches!(options.layout, Layout::Blender { .. });
@@ -426,7 +458,7 @@ pub fn write_exr_with(g: &GBuffer, path: &Path, options: &WriteOptions) -> Resul
             let samples = if options.half {
                 let mut out = Vec::with_capacity(g.pixel_count());
                 for (i, v) in raw.enumerate() {
-                    out.push(to_half(&label, g, at(i), v)?);
+                    out.push(to_half(label, (g, y0), at(i), v)?);
                 }
                 FlatSamples::F16(out)
             } else {
@@ -447,7 +479,7 @@ pub fn write_exr_with(g: &GBuffer, path: &Path, options: &WriteOptions) -> Resul
             if let Some(i) = (0..g.pixel_count()).find(|&i| material(i) > limit) {
                 return Err(Error::input(
                     label,
-                    pixel_at(g, i, &names.material),
+                    pixel_at(g, y0, i, &names.material),
                     format!(
                         "material ID {} does not fit a {} sample exactly (at most {limit})",
                         g.material[i],
@@ -467,28 +499,30 @@ pub fn write_exr_with(g: &GBuffer, path: &Path, options: &WriteOptions) -> Resul
         exrfile::text(&names.material),
         material_samples,
     ));
-
-    let layer = Layer::new(
-        (g.width as usize, g.height as usize),
-        LayerAttributes::default(),
-        Encoding::SMALL_LOSSLESS,
-        AnyChannels::sort(list),
-    );
-    exrfile::write_image(path, &Image::from_layer(layer))
+    Ok(AnyChannels::sort(list))
 }
 
-fn pixel_at(g: &GBuffer, i: usize, channel: &str) -> String {
+fn pixel_at(g: &GBuffer, y0: u32, i: usize, channel: &str) -> String {
     let w = g.width as usize;
-    format!("pixel ({}, {}) channel {channel}", i % w, i / w)
+    format!(
+        "pixel ({}, {}) channel {channel}",
+        i % w,
+        y0 as usize + i / w
+    )
 }
 
 /// `v` as HALF, or an error where it overflows.
-fn to_half(label: &str, g: &GBuffer, (i, name, what): (usize, &str, &str), v: f32) -> Result<f16> {
+fn to_half(
+    label: &str,
+    (g, y0): (&GBuffer, u32),
+    (i, name, what): (usize, &str, &str),
+    v: f32,
+) -> Result<f16> {
     let h = f16::from_f32(v);
     if v.is_finite() && !h.is_finite() {
         return Err(Error::input(
             label,
-            pixel_at(g, i, name),
+            pixel_at(g, y0, i, name),
             format!("{what} value {v} does not fit in HALF (at most 65504 in magnitude)"),
         ));
     }

@@ -23,12 +23,15 @@ use ::exr::meta::attribute::SampleType;
 use ::exr::prelude::f16;
 use glam::DVec3;
 
-use super::exr::choose_part;
+use ::exr::image::Image;
+use ::exr::image::write::layers::WritableLayers;
+
+use super::exr::{Names, WriteOptions, channels, choose_part, gbuffer_layer, layout_names};
 use super::stream::{BandPixels, GBufferBands};
 use super::{GBuffer, join_bounds};
 use crate::error::{Error, Result};
 use crate::exr as exrfile;
-use crate::exr::{check_size, read_error};
+use crate::exr::{Rows, RowsWriter, check_size, read_error};
 
 /// Frames whose G-buffer takes at most this many bytes are read once, in
 /// the first pass, and their bands taken from memory: a second decoding
@@ -413,6 +416,10 @@ impl GBufferBands for ExrBands {
         true
     }
 
+    fn colors(&self) -> (bool, bool) {
+        (self.albedo, self.gloss)
+    }
+
     fn read_time(&self) -> std::time::Duration {
         std::time::Duration::from_secs_f64(self.read_seconds)
     }
@@ -459,5 +466,62 @@ impl GBufferBands for ExrBands {
         let g = self.read_rows(y0, rows)?;
         self.read_seconds += started.elapsed().as_secs_f64();
         Ok(BandPixels::Rows(g))
+    }
+}
+
+/// A G-buffer EXR written band by band: the file
+/// [`write_exr_with`](super::write_exr_with) writes of the whole frame,
+/// with the same channels, values and checks, holding a band at a time.
+pub struct GBufferBandWriter {
+    writer: RowsWriter,
+    names: Names,
+    options: WriteOptions,
+    label: String,
+}
+
+impl GBufferBandWriter {
+    /// Starts writing a `width × height` G-buffer with the per-pixel
+    /// colours `(albedo, gloss)` says it has.
+    pub fn create(
+        path: &Path,
+        options: &WriteOptions,
+        (width, height): (u32, u32),
+        (albedo, gloss): (bool, bool),
+    ) -> Result<GBufferBandWriter> {
+        let label = path.display().to_string();
+        let names = layout_names(&label, &options.layout)?;
+        let mut template = GBuffer::empty(width, 0);
+        template.albedo = albedo.then(Vec::new);
+        template.gloss = gloss.then(Vec::new);
+        let layer = gbuffer_layer(
+            (width, height),
+            channels(&template, &names, options, &label, 0)?,
+        );
+        let image = Image::from_layer(layer);
+        let header = image
+            .layer_data
+            .infer_headers(&image.attributes)
+            .pop()
+            .ok_or_else(|| Error::Internal("a G-buffer file with no header".into()))?;
+        Ok(GBufferBandWriter {
+            writer: RowsWriter::start(path, header)?,
+            names,
+            options: options.clone(),
+            label,
+        })
+    }
+
+    /// Rows `y0..y0 + g.height` of the frame, below those given before.
+    pub fn band(&mut self, y0: u32, g: &GBuffer) -> Result<()> {
+        let channels = channels(g, &self.names, &self.options, &self.label, y0)?;
+        self.writer.push(Rows {
+            rows: g.height as usize,
+            channels: channels.list.into_iter().map(|c| c.sample_data).collect(),
+        })
+    }
+
+    /// Waits for the file to be complete and in place.
+    pub fn finish(self) -> Result<()> {
+        self.writer.finish()
     }
 }

@@ -19,9 +19,9 @@ pub use exr::{
     BLENDER_DEFAULT_LAYER, ExrLayers, Layout, WriteOptions, read_exr, read_exr_bytes,
     write_exr_with,
 };
-pub use exr_bands::ExrBands;
+pub use exr_bands::{ExrBands, GBufferBandWriter};
 pub use procedural::render as render_procedural;
-pub use stream::{BandPixels, GBufferBands};
+pub use stream::{BandPixels, GBufferBands, ProceduralBands};
 
 use crate::error::{Error, Result};
 use crate::scene::{ColorUse, GBufferSource, Scene};
@@ -161,6 +161,20 @@ impl GBuffer {
                 Some((p, p))
             })
             .reduce(|| None, join_bounds)
+    }
+
+    /// A copy of rows `y0..y0 + rows` (which must be in the G-buffer).
+    pub fn rows(&self, y0: u32, rows: u32) -> GBuffer {
+        let r = (y0 * self.width) as usize..((y0 + rows) * self.width) as usize;
+        GBuffer {
+            width: self.width,
+            height: rows,
+            position: self.position[r.clone()].to_vec(),
+            normal: self.normal[r.clone()].to_vec(),
+            material: self.material[r.clone()].to_vec(),
+            albedo: self.albedo.as_ref().map(|c| c[r.clone()].to_vec()),
+            gloss: self.gloss.as_ref().map(|c| c[r.clone()].to_vec()),
+        }
     }
 
     /// Whether pixel `i` holds no geometry.

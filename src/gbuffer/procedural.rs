@@ -155,6 +155,18 @@ fn paint(object: usize, point: DVec3, n: DVec3, m: &Material) -> ([f32; 3], [f32
 /// Ray-casts the preset into a G-buffer whose object `i` uses material
 /// `i mod materials.len()`, with its painted colours.
 pub fn render(p: &Procedural, camera: &Camera, materials: &[Material]) -> GBuffer {
+    render_rows(p, camera, materials, 0, p.height)
+}
+
+/// Rows `y0..y0 + rows` of [`render`]'s G-buffer, ray-cast alone (the same
+/// values, bit for bit).
+pub fn render_rows(
+    p: &Procedural,
+    camera: &Camera,
+    materials: &[Material],
+    y0: u32,
+    rows: u32,
+) -> GBuffer {
     let fallback = [Material::default()];
     let materials = if materials.is_empty() {
         &fallback[..]
@@ -188,7 +200,7 @@ pub fn render(p: &Procedural, camera: &Camera, materials: &[Material]) -> GBuffe
         }
     };
 
-    let mut g = GBuffer::empty(p.width, p.height);
+    let mut g = GBuffer::empty(p.width, rows);
     let n = g.pixel_count();
     let (mut albedo, mut gloss) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
     let material_count = material_count as u32;
@@ -208,6 +220,7 @@ pub fn render(p: &Procedural, camera: &Camera, materials: &[Material]) -> GBuffe
         .zip(gloss.par_chunks_mut(w.max(1)))
         .enumerate()
         .for_each(|(y, ((((pos_row, n_row), m_row), a_row), g_row))| {
+            let y = y0 as usize + y;
             for x in 0..w {
                 let (o, d) = ray(x, y);
                 let hit = objects

@@ -8,10 +8,13 @@
 //! bounds around the covered pixels, comes from a first pass
 //! ([`GBufferBands::covered_bounds`]).
 
+use std::time::{Duration, Instant};
+
 use glam::DVec3;
 
 use super::GBuffer;
 use crate::error::Result;
+use crate::scene::{Camera, GBufferSource, Material, Procedural, Scene};
 
 /// The pixels of one band.
 #[derive(Debug)]
@@ -47,6 +50,9 @@ pub trait GBufferBands {
     /// top, each once.
     fn band(&mut self, y0: u32, rows: u32) -> Result<BandPixels<'_>>;
 
+    /// Whether its bands have per-pixel diffuse and specular colours.
+    fn colors(&self) -> (bool, bool);
+
     /// Wall time spent reading (or making) pixels so far.
     fn read_time(&self) -> std::time::Duration {
         std::time::Duration::ZERO
@@ -71,5 +77,99 @@ impl<G: std::borrow::Borrow<GBuffer>> GBufferBands for G {
 
     fn band(&mut self, _y0: u32, _rows: u32) -> Result<BandPixels<'_>> {
         Ok(BandPixels::Frame(self.borrow()))
+    }
+
+    fn colors(&self) -> (bool, bool) {
+        let g = self.borrow();
+        (g.albedo.is_some(), g.gloss.is_some())
+    }
+}
+
+/// Rows of the first pass of [`ProceduralBands`] at a time.
+const PROCEDURAL_PASS_PIXELS: u64 = 1 << 21;
+
+/// A procedural preset ray-cast band by band: each band's rows are those
+/// of [`GBuffer::for_scene`]'s G-buffer, bit for bit (and its colours
+/// dropped the same way in a spectral scene).
+#[derive(Debug, Clone)]
+pub struct ProceduralBands {
+    preset: Procedural,
+    camera: Camera,
+    materials: Vec<Material>,
+    colors: bool,
+    label: String,
+    time: Duration,
+}
+
+impl ProceduralBands {
+    /// The preset `scene` names, or `None` where its G-buffer is a file.
+    pub fn for_scene(scene: &Scene) -> Option<ProceduralBands> {
+        let GBufferSource::Procedural(preset) = &scene.gbuffer else {
+            return None;
+        };
+        Some(ProceduralBands {
+            preset: preset.clone(),
+            camera: scene.camera,
+            materials: scene.materials.clone(),
+            colors: scene.spectral.is_none(),
+            label: scene.label.clone(),
+            time: Duration::ZERO,
+        })
+    }
+
+    /// Rows `y0..y0 + rows`, ray-cast.
+    pub fn rows(&self, y0: u32, rows: u32) -> GBuffer {
+        let mut g =
+            super::procedural::render_rows(&self.preset, &self.camera, &self.materials, y0, rows);
+        if !self.colors {
+            (g.albedo, g.gloss) = (None, None);
+        }
+        g
+    }
+}
+
+impl GBufferBands for ProceduralBands {
+    fn size(&self) -> (u32, u32) {
+        (self.preset.width, self.preset.height)
+    }
+
+    fn label(&self) -> &str {
+        &self.label
+    }
+
+    fn has_first_pass(&self) -> bool {
+        true
+    }
+
+    fn covered_bounds(&mut self, progress: &mut dyn FnMut(f64)) -> Result<Option<(DVec3, DVec3)>> {
+        let started = Instant::now();
+        let (width, height) = self.size();
+        let step = (PROCEDURAL_PASS_PIXELS / width.max(1) as u64).max(1) as u32;
+        let mut bounds = None;
+        let mut y = 0;
+        while y < height {
+            crate::cancel::check()?;
+            let rows = step.min(height - y);
+            bounds = super::join_bounds(bounds, self.rows(y, rows).covered_bounds());
+            y += rows;
+            progress(y as f64 / height as f64);
+        }
+        self.time += started.elapsed();
+        Ok(bounds)
+    }
+
+    fn band(&mut self, y0: u32, rows: u32) -> Result<BandPixels<'_>> {
+        let started = Instant::now();
+        let g = self.rows(y0, rows);
+        self.time += started.elapsed();
+        Ok(BandPixels::Rows(g))
+    }
+
+    fn colors(&self) -> (bool, bool) {
+        (self.colors, self.colors)
+    }
+
+    fn read_time(&self) -> Duration {
+        self.time
     }
 }

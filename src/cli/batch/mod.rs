@@ -169,7 +169,8 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     };
 
     let mut shader = GpuShader::new(&ctx)?;
-    shade_stage(&mut shader, &device, &options, load_rx, shade_tx);
+    let exr = args.exr.output();
+    shade_stage(&mut shader, &device, (&options, &exr), load_rx, shade_tx);
     in_flight.close();
     drop(shader);
     let live_objects_at_exit = ctx.live_objects();

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use crate::batch::GBufferCache;
 use crate::batch::{FrameEntry, InFlight, resident};
-use crate::gbuffer::GBuffer;
+use crate::gbuffer::{GBuffer, GBufferBands};
 use crate::gpu::{GpuShader, RenderOptions};
 use crate::image::{self, ExrOutput, HeaderInfo, Rendered};
 use crate::scene::Scene;
@@ -20,7 +20,7 @@ use super::report::{FrameLine, Reporter, Tally, ms};
 pub(super) struct Loaded {
     pub(super) entry: FrameEntry,
     pub(super) scene: Scene,
-    pub(super) gbuffer: Arc<GBuffer>,
+    pub(super) gbuffer: Input,
     /// The previous frame's G-buffer, not loaded again.
     pub(super) gbuffer_reused: bool,
     pub(super) started: Instant,
@@ -43,6 +43,9 @@ pub(super) enum Shaded {
         bands: u32,
         band_rows: u32,
         gbuffer_reused: bool,
+        /// Written already, band by band, in this long (`image` then holds
+        /// its size alone).
+        streamed: Option<Duration>,
     },
     Failed {
         entry: FrameEntry,
@@ -51,6 +54,43 @@ pub(super) enum Shaded {
         /// Pixels it held in flight (0 if it never loaded).
         pixels: u64,
     },
+}
+
+/// A frame's G-buffer: loaded whole (and perhaps shared with the frames
+/// before), or, for a large frame read from a file, opened to be read band
+/// by band while it shades (docs/batch.md).
+pub(super) enum Input {
+    Whole(Arc<GBuffer>),
+    Bands(Box<dyn GBufferBands + Send>),
+}
+
+impl Input {
+    /// The pixels it holds in memory.
+    fn held_pixels(&self) -> u64 {
+        match self {
+            Input::Whole(g) => g.pixel_count() as u64,
+            Input::Bands(_) => 0,
+        }
+    }
+}
+
+/// Frames of at least this many pixels whose G-buffer is an EXR file go
+/// band by band: read, shaded and written a band at a time in the shading
+/// stage, holding a few bands rather than the frame.
+pub(super) const STREAMED_PIXELS: u64 = 16 << 20;
+
+/// The G-buffer of `scene`: opened for bands when it is a large file,
+/// else loaded whole through the cache; and whether it was the last one.
+fn load_gbuffer(gbuffers: &mut GBufferCache, scene: &Scene) -> crate::Result<(Input, bool)> {
+    if let crate::scene::GBufferSource::Exr { .. } = &scene.gbuffer {
+        let bands = GBuffer::bands_for_scene(scene)?;
+        let (w, h) = bands.size();
+        if w as u64 * h as u64 >= STREAMED_PIXELS {
+            return Ok((Input::Bands(bands), false));
+        }
+    }
+    let (g, reused) = gbuffers.load(scene)?;
+    Ok((Input::Whole(g), reused))
 }
 
 pub(super) type LoadResult = Result<Loaded, (FrameEntry, Instant, String)>;
@@ -73,14 +113,14 @@ pub(super) fn load_stage(
         let started = Instant::now();
         let loaded = crate::gpu::check_scene_file_lights(&entry.scene, || Ok(info.clone()))
             .and_then(|()| Scene::load(&entry.scene))
-            .and_then(|scene| gbuffers.load(&scene).map(|g| (scene, g)));
+            .and_then(|scene| load_gbuffer(&mut gbuffers, &scene).map(|g| (scene, g)));
         let message = match loaded {
             Ok((scene, (gbuffer, gbuffer_reused))) => Ok({
                 if !gbuffer_reused {
                     super::super::note_view_layer(&scene);
                 }
                 // Counted per frame even when shared: a bound, not a tally.
-                in_flight.hold(gbuffer.pixel_count() as u64);
+                in_flight.hold(gbuffer.held_pixels());
                 Loaded {
                     entry,
                     scene,
@@ -101,7 +141,7 @@ pub(super) fn load_stage(
 pub(super) fn shade_stage(
     shader: &mut GpuShader,
     device: &str,
-    options: &RenderOptions,
+    (options, exr): (&RenderOptions, &ExrOutput),
     from_loader: Receiver<LoadResult>,
     to_writer: SyncSender<Shaded>,
 ) {
@@ -116,15 +156,29 @@ pub(super) fn shade_stage(
                 error,
                 pixels: 0,
             },
-            Ok(f) => {
+            Ok(mut f) => {
                 let shading = Instant::now();
-                match shader.render(&f.scene, &f.gbuffer, options) {
-                    Ok((image, stats)) => Shaded::Done {
-                        info: HeaderInfo {
-                            device: device.to_string(),
-                            scene: f.scene.label.clone(),
-                            max_exponent: f.scene.max_exponent(),
-                        },
+                let info = HeaderInfo {
+                    device: device.to_string(),
+                    scene: f.scene.label.clone(),
+                    max_exponent: f.scene.max_exponent(),
+                };
+                let pixels = f.gbuffer.held_pixels();
+                let rendered = match &mut f.gbuffer {
+                    Input::Whole(g) => shader
+                        .render(&f.scene, g, options)
+                        .map(|(image, stats)| (image, stats, None)),
+                    Input::Bands(source) => stream_frame(
+                        shader,
+                        (&f.scene, &f.entry),
+                        source.as_mut(),
+                        &info,
+                        (options, exr),
+                    ),
+                };
+                match rendered {
+                    Ok((image, stats, streamed)) => Shaded::Done {
+                        info,
                         lights: f.scene.lights.len(),
                         entry: f.entry,
                         image,
@@ -135,12 +189,13 @@ pub(super) fn shade_stage(
                         bands: stats.bands,
                         band_rows: stats.band_rows,
                         gbuffer_reused: f.gbuffer_reused,
+                        streamed,
                     },
                     Err(e) => Shaded::Failed {
                         entry: f.entry,
                         started: f.started,
                         error: e.to_string(),
-                        pixels: f.gbuffer.pixel_count() as u64,
+                        pixels,
                     },
                 }
                 // The G-buffer is let go here, before the next is taken (the
@@ -151,6 +206,39 @@ pub(super) fn shade_stage(
             return;
         }
     }
+}
+
+/// Shades a frame band by band from `source` straight into its EXR; the
+/// image returned holds the frame's size alone, with the time spent
+/// writing.
+fn stream_frame(
+    shader: &mut GpuShader,
+    (scene, entry): (&Scene, &FrameEntry),
+    source: &mut dyn GBufferBands,
+    info: &HeaderInfo,
+    (options, exr): (&RenderOptions, &ExrOutput),
+) -> crate::Result<(Rendered, crate::gpu::FrameStats, Option<Duration>)> {
+    if let Some(dir) = entry.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
+    }
+    let (width, height) = source.size();
+    let layout = image::BandLayout {
+        aovs: options.aovs,
+        spectrum: scene.spectral.as_ref().map(|s| s.bands.centres()),
+    };
+    let mut writer =
+        image::ExrBandWriter::create(&entry.output, info, exr, (width, height), &layout)?;
+    let stats = shader.render_bands(scene, source, &mut writer, options)?;
+    let finishing = Instant::now();
+    writer.finish()?;
+    let image = Rendered {
+        width,
+        height,
+        rgba: Vec::new(),
+        aovs: None,
+        spectrum: None,
+    };
+    Ok((image, stats, Some(finishing.elapsed())))
 }
 
 pub(super) fn write_frame(
@@ -204,16 +292,23 @@ pub(super) fn write_stage(
                 bands,
                 band_rows,
                 gbuffer_reused,
+                streamed,
             } => {
                 let writing = Instant::now();
                 if !aovs {
                     image.aovs = None;
                 }
-                let written = write_frame(&entry, &image, &info, &exr);
-                let write = writing.elapsed();
+                let (written, write) = match streamed {
+                    Some(write) => (Ok(()), write),
+                    None => (write_frame(&entry, &image, &info, &exr), writing.elapsed()),
+                };
                 let (w, h) = (image.width, image.height);
                 drop(image);
-                in_flight.release(w as u64 * h as u64);
+                in_flight.release(if streamed.is_some() {
+                    0
+                } else {
+                    w as u64 * h as u64
+                });
                 let mut line = FrameLine::new(&entry, "rendered");
                 line.wall_time_ms = Some(ms(started.elapsed()));
                 match written {
