@@ -47,6 +47,12 @@ pub enum CullMethod {
 }
 
 impl Culling {
+    /// The name host culling had before device culling came (0.2.0 and
+    /// earlier), kept so that code written against it still builds.
+    #[deprecated(note = "use `Culling::Host`")]
+    #[allow(non_upper_case_globals)]
+    pub const On: Culling = Culling::Host;
+
     /// Where a frame with `ranged` lights that have a range culls them, on
     /// a device of `device_type`.
     pub(crate) fn method(self, ranged: u32, device_type: DeviceType) -> CullMethod {
@@ -246,4 +252,18 @@ pub(crate) fn timed<T>(ns: &mut u64, f: impl FnOnce() -> T) -> T {
     let result = f();
     *ns += started.elapsed().as_nanos() as u64;
     result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Culling;
+
+    /// Code written against 0.2.0's `Culling::On` still builds, and means
+    /// host culling.
+    #[test]
+    #[allow(deprecated)]
+    fn the_old_name_of_host_culling_is_host_culling() {
+        assert_eq!(Culling::On, Culling::Host);
+        assert_ne!(Culling::On, Culling::Device);
+    }
 }
