@@ -121,6 +121,14 @@ fn every_spectral_form_and_light_type_matches_the_oracle() {
         assert_eq!(spectrum.bands_nm, sp.bands.centres());
         assert_eq!(spectrum.values.len(), g.pixel_count() * 36);
     }
+    // Device lists are the host's: the same band values, bit for bit.
+    let (host, _) = render_gpu_stats(&s, &g, &options(Culling::Host, Some(1), Some(8)));
+    let (device, stats) = render_gpu_stats(&s, &g, &options(Culling::Device, Some(1), Some(8)));
+    assert_eq!(stats.cull_method, vkshade::CullMethod::Device);
+    assert!(
+        host == device,
+        "device lists shade a spectral frame as host lists do"
+    );
     let blinn = parse(&every_form(64, 40, "blinn"));
     assert_matches(
         "blinn",
