@@ -302,6 +302,57 @@ fn frames_that_share_a_gbuffer_load_it_once() {
     }
 }
 
+/// Frames whose G-buffer is an EXR file go band by band once they are
+/// large (`VKSHADE_BATCH_STREAMED_PIXELS` lowers the threshold here), and
+/// a streamed batch writes exactly what a whole-frame batch writes, frame
+/// for frame, with the culled lists carried across band edges.
+#[test]
+fn large_frames_from_files_stream_and_render_what_whole_frames_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let exr_scene = |count: u32, seed: u32| {
+        scene_json(1, 1, count, seed).replace(
+            r#""procedural": { "preset": "demo", "width": 1, "height": 1 }"#,
+            r#""exr": "g.exr""#,
+        )
+    };
+    std::fs::write(d.join("g-source.json"), scene_json(96, 61, 0, 0)).unwrap();
+    let o = vkshade(d, &["gbuffer", "g-source.json", "-o", "g.exr"]);
+    assert_eq!(code(&o), 0, "{}", text(&o).1);
+    let manifest = batch_dir(d, &[exr_scene(300, 1), exr_scene(0, 2), exr_scene(40, 3)]);
+    let m = manifest.to_str().unwrap();
+    let run = |streamed_pixels: Option<&str>, out: &str| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_vkshade"));
+        c.args(["batch", m, "--json", "--band-rows", "16"])
+            .current_dir(d)
+            .env("VKSHADE_VALIDATION", "1");
+        match streamed_pixels {
+            Some(p) => c.env("VKSHADE_BATCH_STREAMED_PIXELS", p),
+            None => c.env_remove("VKSHADE_BATCH_STREAMED_PIXELS"),
+        };
+        let o = c.output().unwrap();
+        let (stdout, err) = text(&o);
+        assert_eq!(code(&o), 0, "{err}");
+        let (frames, summary) = lines(&stdout);
+        assert_eq!(summary["rendered"], 3, "{stdout}");
+        std::fs::rename(d.join("out"), d.join(out)).unwrap();
+        frames
+            .iter()
+            .map(|f| f["streamed"].as_bool().unwrap_or_else(|| panic!("{f}")))
+            .collect::<Vec<bool>>()
+    };
+    assert_eq!(run(None, "whole"), [false; 3]);
+    assert_eq!(run(Some("1"), "bands"), [true; 3]);
+    for k in 0..3 {
+        let read = |folder: &str| {
+            vkshade::ExrImage::read(&d.join(folder).join(format!("f{k}.exr"))).unwrap()
+        };
+        let (a, b) = (read("whole"), read("bands"));
+        assert_eq!((a.width, a.height), (96, 61));
+        assert_eq!(a.rgba(), b.rgba(), "frame {k}");
+    }
+}
+
 #[test]
 fn a_folder_is_a_manifest_and_takes_the_exr_options() {
     let dir = tempfile::tempdir().unwrap();

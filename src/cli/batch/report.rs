@@ -33,6 +33,10 @@ pub(super) struct FrameLine {
     /// The previous frame's G-buffer was used again (same source).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(super) gbuffer_reused: Option<bool>,
+    /// The frame went band by band (read, shaded and written a band at a
+    /// time) rather than whole.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) streamed: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(super) device_time_ms: Option<f64>,
     /// From the start of its loading to the end of its writing.
@@ -63,6 +67,7 @@ impl FrameLine {
             bands: None,
             band_rows: None,
             gbuffer_reused: None,
+            streamed: None,
             device_time_ms: None,
             wall_time_ms: None,
             load_ms: None,

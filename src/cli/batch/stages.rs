@@ -79,13 +79,22 @@ impl Input {
 /// stage, holding a few bands rather than the frame.
 pub(super) const STREAMED_PIXELS: u64 = 16 << 20;
 
+/// [`STREAMED_PIXELS`], or `VKSHADE_BATCH_STREAMED_PIXELS` where set (so
+/// that tests can stream small frames).
+fn streamed_pixels() -> u64 {
+    std::env::var("VKSHADE_BATCH_STREAMED_PIXELS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(STREAMED_PIXELS)
+}
+
 /// The G-buffer of `scene`: opened for bands when it is a large file,
 /// else loaded whole through the cache; and whether it was the last one.
 fn load_gbuffer(gbuffers: &mut GBufferCache, scene: &Scene) -> crate::Result<(Input, bool)> {
     if let crate::scene::GBufferSource::Exr { .. } = &scene.gbuffer {
         let bands = GBuffer::bands_for_scene(scene)?;
         let (w, h) = bands.size();
-        if w as u64 * h as u64 >= STREAMED_PIXELS {
+        if w as u64 * h as u64 >= streamed_pixels() {
             return Ok((Input::Bands(bands), false));
         }
     }
@@ -324,6 +333,7 @@ pub(super) fn write_stage(
                         line.bands = Some(bands);
                         line.band_rows = Some(band_rows);
                         line.gbuffer_reused = Some(gbuffer_reused);
+                        line.streamed = Some(streamed.is_some());
                         tally.gbuffers_reused += usize::from(gbuffer_reused);
                         line.device_time_ms = Some(device_time_ns as f64 * 1e-6);
                         line.load_ms = Some(ms(load));
