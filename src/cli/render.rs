@@ -193,6 +193,23 @@ enum Renderer {
     },
 }
 
+/// Opens the device (or takes the one `opening` opens) and compiles the
+/// pipeline `scene` needs: a GPU frame's setup, whole or band by band.
+fn open_gpu(
+    scene: &Scene,
+    device: &DeviceArgs,
+    options: &RenderOptions,
+    opening: Option<Opening>,
+) -> crate::Result<(Arc<Context>, GpuShader)> {
+    let ctx = match opening {
+        Some(mut o) => o.get()?,
+        None => Context::new(&device.options())?,
+    };
+    let mut shader = GpuShader::new(&ctx)?;
+    shader.prepare(scene, options)?;
+    Ok((ctx, shader))
+}
+
 impl Renderer {
     /// Opens the device (or takes the one `opening` opens) and compiles
     /// the pipeline `scene` needs.
@@ -207,15 +224,10 @@ impl Renderer {
             return Ok(Renderer::Cpu);
         }
         let started = Instant::now();
-        let ctx = match opening {
-            Some(mut o) => o.get()?,
-            None => Context::new(&device.options())?,
-        };
-        let mut shader = Box::new(GpuShader::new(&ctx)?);
-        shader.prepare(scene, options)?;
+        let (ctx, shader) = open_gpu(scene, device, options, opening)?;
         Ok(Renderer::Gpu {
             ctx,
-            shader,
+            shader: Box::new(shader),
             setup_ms: ms_since(started),
         })
     }
@@ -590,12 +602,7 @@ fn run_streamed(
     let headers_ms = ms_since(t);
     let (width, height) = source.size();
     let t = Instant::now();
-    let ctx = match opening {
-        Some(mut o) => o.get()?,
-        None => Context::new(&args.device.options())?,
-    };
-    let mut shader = GpuShader::new(&ctx)?;
-    shader.prepare(&scene, &options)?;
+    let (ctx, mut shader) = open_gpu(&scene, &args.device, &options, opening)?;
     phases.setup = ms_since(t);
     let info = HeaderInfo {
         device: ctx.device_info().name.clone(),
