@@ -108,6 +108,32 @@ impl Spheres {
     pub fn len(&self) -> usize {
         self.light.len().saturating_sub(PADDING)
     }
+
+    /// Empties it, padding and all, keeping its memory.
+    pub fn clear(&mut self) {
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        self.r2.clear();
+        self.light.clear();
+    }
+
+    /// Appends entry `e` of `from` (before any padding).
+    pub fn push(&mut self, from: &Spheres, e: usize) {
+        self.x.push(from.x[e]);
+        self.y.push(from.y[e]);
+        self.z.push(from.z[e]);
+        self.r2.push(from.r2[e]);
+        self.light.push(from.light[e]);
+    }
+
+    /// Appends the padding after the last entry.
+    pub fn pad(&mut self) {
+        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.r2] {
+            v.extend_from_slice(&[0.0; PADDING]);
+        }
+        self.light.extend_from_slice(&[u32::MAX; PADDING]);
+    }
 }
 
 /// Ranged lights binned for culling; all light indices are local to the
@@ -164,7 +190,11 @@ impl LightGrid {
             .max(1e-9);
         let k_min = (2.0 * finest / median).log2().ceil() as i32;
         let k_max = ((extent.max_element() / median).log2().ceil() as i32).max(k_min);
-        let cell_of_level = |k: i32| median * 2f64.powi(k);
+        // A little over the median, so that lights of one range whose
+        // spheres differ only by the f32 slack (which grows with the
+        // distance from the origin) share a level rather than half of
+        // them landing in the next, whose walk reaches twice as far.
+        let cell_of_level = |k: i32| median * (1.0 + 1.0 / 128.0) * 2f64.powi(k);
         grid.group_size = group_size(median);
         let mut levels: Vec<Level> = (k_min..=k_max)
             .map(|k| {

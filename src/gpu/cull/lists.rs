@@ -13,49 +13,56 @@ use crate::gbuffer::GBuffer;
 use crate::gpu::pack::lights::PackedLights;
 use crate::gpu::types::{GpuPoint, GpuSpot, TILE, Texel, TileInfo, texels_of};
 
-/// Appends to `out` the lights of entries `range` of `spheres` whose
-/// sphere touches the box `lo..hi`: the gap from the box to the centre
-/// along each axis (0 inside), squared and summed, against the squared
-/// radius. Eight entries at a time, branch-free, so that the compiler
-/// keeps them in SIMD lanes; the padding after the last entry lets the
-/// last chunk be read whole, and only the range's own entries are kept.
+/// Which of the eight spheres from entry `at` of `spheres` touch the box
+/// `lo..hi`, as bits: the gap from the box to the centre along each axis
+/// (0 inside), squared and summed, against the squared radius.
+/// Branch-free, so that the compiler keeps the eight in SIMD lanes; the
+/// caller masks off entries past its range.
+#[inline]
+fn touch_mask(spheres: &Spheres, at: usize, lo: [f32; 3], hi: [f32; 3]) -> u32 {
+    let (x, y, z, r2) = (
+        &spheres.x[at..at + 8],
+        &spheres.y[at..at + 8],
+        &spheres.z[at..at + 8],
+        &spheres.r2[at..at + 8],
+    );
+    let mut mask = 0;
+    for j in 0..8 {
+        // Plain compares rather than `f32::max`, whose NaN rules cost
+        // instructions (nothing here is NaN).
+        let gap = |c: f32, lo: f32, hi: f32| {
+            let (below, above) = (lo - c, c - hi);
+            let d = if below > above { below } else { above };
+            if d > 0.0 { d } else { 0.0 }
+        };
+        let (dx, dy, dz) = (
+            gap(x[j], lo[0], hi[0]),
+            gap(y[j], lo[1], hi[1]),
+            gap(z[j], lo[2], hi[2]),
+        );
+        mask |= ((dx * dx + dy * dy + dz * dz <= r2[j]) as u32) << j;
+    }
+    mask
+}
+
+/// Calls `hit` with each entry of `range` of `spheres` whose sphere
+/// touches the box `lo..hi`, in entry order, eight at a time; the padding
+/// after the last entry lets the last chunk be read whole.
 #[inline]
 fn touching(
     spheres: &Spheres,
     range: Range<usize>,
     lo: [f32; 3],
     hi: [f32; 3],
-    out: &mut Vec<u32>,
+    mut hit: impl FnMut(usize),
 ) {
     let mut at = range.start;
     while at < range.end {
-        let (x, y, z) = (
-            &spheres.x[at..at + 8],
-            &spheres.y[at..at + 8],
-            &spheres.z[at..at + 8],
-        );
-        let r2 = &spheres.r2[at..at + 8];
-        let mut hit = [false; 8];
-        for j in 0..8 {
-            // Plain compares rather than `f32::max`, whose NaN rules cost
-            // instructions (nothing here is NaN).
-            let gap = |c: f32, lo: f32, hi: f32| {
-                let (below, above) = (lo - c, c - hi);
-                let d = if below > above { below } else { above };
-                if d > 0.0 { d } else { 0.0 }
-            };
-            let (dx, dy, dz) = (
-                gap(x[j], lo[0], hi[0]),
-                gap(y[j], lo[1], hi[1]),
-                gap(z[j], lo[2], hi[2]),
-            );
-            hit[j] = dx * dx + dy * dy + dz * dz <= r2[j];
-        }
         let n = (range.end - at).min(8);
-        for (&hit, &light) in hit[..n].iter().zip(&spheres.light[at..at + n]) {
-            if hit {
-                out.push(light);
-            }
+        let mut mask = touch_mask(spheres, at, lo, hi) & ((1u32 << n) - 1);
+        while mask != 0 {
+            hit(at + mask.trailing_zeros() as usize);
+            mask &= mask - 1;
         }
         at += 8;
     }
@@ -109,15 +116,27 @@ struct Row {
     locals: Vec<u32>,
 }
 
-/// Scratch for one thread: a tile's pixel boxes, the lights found, and
-/// the tile's points and spots.
+/// Scratch for one thread, kept from block to block: the block's tiles'
+/// pixel boxes, tile after tile, with where each tile's end and its
+/// covered pixels; the boxes the block's candidates are gathered for; the
+/// candidates found, as (light, entry) keys, and their spheres.
 #[derive(Default)]
 struct Scratch {
-    boxes: Vec<(u32, [f32; 3], [f32; 3])>,
-    found: Vec<u32>,
-    points: Vec<u32>,
-    spots: Vec<u32>,
+    boxes: Vec<PixelBox>,
+    tiles: Vec<(usize, u32)>,
+    queries: Vec<PixelBox>,
+    keys: Vec<u64>,
+    candidates: Spheres,
 }
+
+/// A box around some of a tile's covered pixels: the key of the grouping
+/// cell it was made for, and its corners.
+type PixelBox = (u32, [f32; 3], [f32; 3]);
+
+/// Tiles along each side of a block, whose candidate lights are gathered
+/// from the grid once for all its tiles and then tested against each
+/// tile's boxes.
+const BLOCK: u32 = 4;
 
 /// Writes the records of ranged lights `locals` (all points or all spots)
 /// at the start of `out`, padded to a whole pair; returns the texels.
@@ -202,24 +221,48 @@ impl TileLists {
         let tiles_x = g.width.div_ceil(TILE);
         let tile_rows = rows.div_ceil(TILE);
         let ranged_points = lights.ranged_points.lights;
-        let mut found: Vec<Row> = (0..tile_rows)
+        let block_rows = tile_rows.div_ceil(BLOCK);
+        let mut found: Vec<Row> = (0..block_rows)
             .into_par_iter()
-            .map_init(Scratch::default, |scratch, ty| {
-                let mut row = Row::default();
-                let top = y0 + ty * TILE;
-                for tx in 0..tiles_x {
-                    let covered = tile_boxes(grid, g, top, y0 + rows, tx, &mut scratch.boxes);
-                    find(grid, ranged_points, scratch);
-                    row.tiles.push(Found {
-                        covered,
-                        points: scratch.points.len() as u32,
-                        spots: scratch.spots.len() as u32,
-                    });
-                    row.locals.extend_from_slice(&scratch.points);
-                    row.locals.extend_from_slice(&scratch.spots);
+            .map_init(Scratch::default, |scratch, by| {
+                let tys = by * BLOCK..((by + 1) * BLOCK).min(tile_rows);
+                let mut found: Vec<Row> = tys.clone().map(|_| Row::default()).collect();
+                for bx in (0..tiles_x).step_by(BLOCK as usize) {
+                    let txs = bx..(bx + BLOCK).min(tiles_x);
+                    scratch.boxes.clear();
+                    scratch.tiles.clear();
+                    for ty in tys.clone() {
+                        for tx in txs.clone() {
+                            let top = y0 + ty * TILE;
+                            let covered =
+                                tile_boxes(grid, g, top, y0 + rows, tx, &mut scratch.boxes);
+                            scratch.tiles.push((scratch.boxes.len(), covered));
+                        }
+                    }
+                    gather(grid, scratch);
+                    let mut first = 0;
+                    for (k, &(end, covered)) in scratch.tiles.iter().enumerate() {
+                        let row = &mut found[k / txs.len()];
+                        let before = row.locals.len();
+                        select(
+                            &scratch.candidates,
+                            &scratch.boxes[first..end],
+                            &mut row.locals,
+                        );
+                        first = end;
+                        // In light order, the points first.
+                        let listed = &row.locals[before..];
+                        let points = listed.partition_point(|&l| l < ranged_points) as u32;
+                        row.tiles.push(Found {
+                            covered,
+                            points,
+                            spots: listed.len() as u32 - points,
+                        });
+                    }
                 }
-                row
+                found
             })
+            .flat_map_iter(|found| found)
             .collect();
 
         // A list's length in lights, with its padding.
@@ -307,19 +350,18 @@ pub fn covered_per_tile(g: &GBuffer, y0: u32, rows: u32) -> Vec<u32> {
         .collect()
 }
 
-/// The boxes of the covered pixels of tile `tx` whose first row is `top`
-/// (rows from `bottom` on belong to the next band): one box, or one per
-/// grid cell when they spread wider than a cell. Returns the covered
-/// pixel count.
+/// Appends to `boxes` the boxes of the covered pixels of tile `tx` whose
+/// first row is `top` (rows from `bottom` on belong to the next band): one
+/// box, or one per grid cell when they spread wider than a cell. Returns
+/// the covered pixel count.
 fn tile_boxes(
     grid: &LightGrid,
     g: &GBuffer,
     top: u32,
     bottom: u32,
     tx: u32,
-    boxes: &mut Vec<(u32, [f32; 3], [f32; 3])>,
+    boxes: &mut Vec<PixelBox>,
 ) -> u32 {
-    boxes.clear();
     let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(g.width));
     let rows = top..(top + TILE).min(bottom);
     let pixels = || {
@@ -349,57 +391,125 @@ fn tile_boxes(
     // Grouped by cells of that size (any grouping is exact; this one
     // keeps each box within a cell).
     let origin = grid.origin.as_vec3().to_array();
+    let first = boxes.len();
     for i in pixels().filter(|&i| !g.is_empty_pixel(i)) {
         let p = g.position[i];
-        let c = [0, 1, 2].map(|k| ((p[k] - origin[k]) / size).max(0.0) as u32);
-        let key = c[0] ^ c[1].rotate_left(11) ^ c[2].rotate_left(22);
-        match boxes.iter_mut().find(|(k, _, _)| *k == key) {
-            Some((_, lo, hi)) => {
-                for k in 0..3 {
-                    lo[k] = lo[k].min(p[k]);
-                    hi[k] = hi[k].max(p[k]);
-                }
-            }
+        let key = group_key(p, origin, size);
+        match boxes[first..].iter_mut().find(|(k, _, _)| *k == key) {
+            Some((_, lo, hi)) => grow(lo, hi, p, p),
             None => boxes.push((key, p, p)),
         }
     }
     covered
 }
 
-/// Fills `scratch.points` and `scratch.spots` with the ranged-local
-/// lights whose spheres touch one of `scratch.boxes`, each once, in light
-/// order. A light sits in one cell of one level, and one box walks each
-/// cell once, so only a tile of several boxes can find a light twice.
-fn find(grid: &LightGrid, ranged_points: u32, scratch: &mut Scratch) {
+/// The key of the cell of size `size` (from `origin`) that holds `p`.
+fn group_key(p: [f32; 3], origin: [f32; 3], size: f32) -> u32 {
+    let c = [0, 1, 2].map(|k| ((p[k] - origin[k]) / size).max(0.0) as u32);
+    c[0] ^ c[1].rotate_left(11) ^ c[2].rotate_left(22)
+}
+
+/// Grows the box `lo..hi` to hold the box `a..b`.
+fn grow(lo: &mut [f32; 3], hi: &mut [f32; 3], a: [f32; 3], b: [f32; 3]) {
+    for k in 0..3 {
+        lo[k] = lo[k].min(a[k]);
+        hi[k] = hi[k].max(b[k]);
+    }
+}
+
+/// Gathers into `scratch.candidates` the lights whose spheres touch a box
+/// that holds some of the block's tile boxes, each once, in light order:
+/// the tile boxes in one box, or, where they spread wider than a grid
+/// cell, grouped by the cell of their centre. Every light that touches a
+/// tile box touches the box that holds it, so the candidates hold each
+/// tile's list. A light sits in one cell of one level, and one box walks
+/// each cell once, so only a block of several boxes can find a light
+/// twice.
+fn gather(grid: &LightGrid, scratch: &mut Scratch) {
     let Scratch {
         boxes,
-        found,
-        points,
-        spots,
+        queries,
+        keys,
+        candidates,
+        ..
     } = scratch;
-    found.clear();
-    for &(_, lo, hi) in boxes.iter() {
+    queries.clear();
+    keys.clear();
+    candidates.clear();
+    if boxes.is_empty() {
+        candidates.pad();
+        return;
+    }
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for (_, a, b) in boxes.iter() {
+        grow(&mut lo, &mut hi, *a, *b);
+    }
+    let size = grid.group_size;
+    if (0..3).all(|k| hi[k] - lo[k] <= size) {
+        queries.push((0, lo, hi));
+    } else {
+        let origin = grid.origin.as_vec3().to_array();
+        for (_, a, b) in boxes.iter() {
+            let centre = [0, 1, 2].map(|k| 0.5 * (a[k] + b[k]));
+            let key = group_key(centre, origin, size);
+            match queries.iter_mut().find(|(k, _, _)| *k == key) {
+                Some((_, lo, hi)) => grow(lo, hi, *a, *b),
+                None => queries.push((key, *a, *b)),
+            }
+        }
+    }
+    // (light, entry) keys; the large lights' entries follow the grid's.
+    let large = grid.spheres.light.len();
+    for &(_, lo, hi) in queries.iter() {
         let (lo64, hi64) = (
             DVec3::from(lo.map(f64::from)) - grid.origin,
             DVec3::from(hi.map(f64::from)) - grid.origin,
         );
+        let spheres = &grid.spheres;
         for level in &grid.levels {
             level.walk(lo64, hi64, |range| {
-                touching(&grid.spheres, range, lo, hi, found);
+                touching(spheres, range, lo, hi, |e| {
+                    keys.push((spheres.light[e] as u64) << 32 | e as u64)
+                });
             });
         }
-        touching(&grid.large, 0..grid.large.len(), lo, hi, found);
+        touching(&grid.large, 0..grid.large.len(), lo, hi, |e| {
+            keys.push((grid.large.light[e] as u64) << 32 | (large + e) as u64)
+        });
     }
-    // In light order, so that fetches walk the light buffer forwards.
-    found.sort_unstable();
-    if boxes.len() > 1 {
-        found.dedup();
+    keys.sort_unstable();
+    if queries.len() > 1 {
+        keys.dedup();
     }
-    let split = found.partition_point(|&l| l < ranged_points);
-    points.clear();
-    spots.clear();
-    points.extend_from_slice(&found[..split]);
-    spots.extend_from_slice(&found[split..]);
+    for &key in keys.iter() {
+        let e = key as u32 as usize;
+        let (from, e) = if e < large {
+            (&grid.spheres, e)
+        } else {
+            (&grid.large, e - large)
+        };
+        candidates.push(from, e);
+    }
+    candidates.pad();
+}
+
+/// Appends to `out` the candidates' lights whose spheres touch one of
+/// `boxes` (a tile's), in the candidates' order.
+fn select(candidates: &Spheres, boxes: &[PixelBox], out: &mut Vec<u32>) {
+    let n = candidates.len();
+    let mut at = 0;
+    while at < n {
+        let mut mask = 0;
+        for &(_, lo, hi) in boxes {
+            mask |= touch_mask(candidates, at, lo, hi);
+        }
+        mask &= (1u32 << (n - at).min(8)) - 1;
+        while mask != 0 {
+            out.push(candidates.light[at + mask.trailing_zeros() as usize]);
+            mask &= mask - 1;
+        }
+        at += 8;
+    }
 }
 
 #[cfg(test)]
