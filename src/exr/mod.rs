@@ -19,8 +19,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use ::exr::meta::attribute::Text;
 
 use crate::error::{Error, Result};
-use crate::output::write_atomic;
-pub(crate) use stream::{Rows, RowsWriter};
+pub(crate) use stream::{Rows, RowsWriter, write_layer};
 
 /// The default largest image accepted, in pixels (16384 × 16384), for the
 /// display window and for every part's data window.
@@ -118,20 +117,6 @@ pub(crate) fn to_string(text: &Text) -> String {
 /// A string as EXR text, stored as its UTF-8 bytes.
 pub(crate) fn text(s: &str) -> Text {
     Text::from_bytes_unchecked(s.as_bytes().into())
-}
-
-/// Writes a finished image to `path` atomically (`output::write_atomic`).
-pub(crate) fn write_image<L>(path: &Path, image: &::exr::image::Image<L>) -> Result<()>
-where
-    L: for<'a> ::exr::image::write::layers::WritableLayers<'a>,
-{
-    use ::exr::image::write::WritableImage;
-    write_atomic(path, |w| {
-        image
-            .write()
-            .to_buffered(w)
-            .map_err(|e| write_error(path, e))
-    })
 }
 
 #[cfg(test)]

@@ -1,14 +1,16 @@
 //! Writing an EXR band by band ([`RowsWriter`]): rows arrive from the top
 //! in bands of any height; a thread cuts them into the file's blocks (16
 //! lines for ZIP, 32 for PIZ, 1 for ZIPS, RLE and none), compresses them
-//! in parallel and writes the chunks in order (`exr::block`'s chunk
-//! writer), holding only the rows of a block not yet complete. Each band
-//! is compressed before [`RowsWriter::push`] returns: compressing while
-//! the next band shades would share the cores with a CPU device
+//! in parallel (ZIP and ZIPS here, with zlib-rs; the others with the
+//! `exr` crate's compressors) and writes the chunks in order (`exr::block`'s
+//! chunk writer), holding only the rows of a block not yet complete. Each
+//! band is compressed before [`RowsWriter::push`] returns: compressing
+//! while the next band shades would share the cores with a CPU device
 //! (lavapipe), whose dispatches wait for their slowest thread (measured:
-//! 4× the device time at 8192², docs/batch.md). The file is
-//! the one the whole-image writer makes from the same rows, byte for byte,
-//! and it appears atomically (`output::write_atomic`) or not at all.
+//! 4× the device time at 8192², docs/batch.md). A whole image is written
+//! as one band ([`write_layer`]), so a file written band by band is the
+//! one written whole from the same rows, byte for byte; it appears
+//! atomically (`output::write_atomic`) or not at all.
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
@@ -20,6 +22,7 @@ use ::exr::block::writer::ChunksWriter;
 use ::exr::math::Vec2;
 use ::exr::meta::header::Header;
 use ::exr::prelude::FlatSamples;
+use rayon::prelude::*;
 use smallvec::smallvec;
 
 use super::write_error;
@@ -151,6 +154,8 @@ fn write_rows(
 ) -> Result<()> {
     let (width, height) = (header.layer_size.0, header.layer_size.1);
     let lines = header.compression.scan_lines_per_block();
+    let zip = zip_level(header.compression);
+    let y_offset = header.own_attributes.layer_position.y() as i64;
     let mut ended_early = false;
     let written = write_atomic(path, |w| {
         ::exr::block::write(w, smallvec![header], true, |meta, chunks| {
@@ -162,6 +167,31 @@ fn write_rows(
                     Err(::exr::error::Error::Aborted)
                 }
             };
+            if let Some(level) = zip {
+                while pending.y < height {
+                    pending.add(next()?);
+                    loop {
+                        // A bounded batch of blocks at a time, compressed in
+                        // parallel and written in order.
+                        let batch: Vec<_> = std::iter::from_fn(|| pending.block(height))
+                            .take(ZIP_BATCH_BLOCKS)
+                            .collect();
+                        if batch.is_empty() {
+                            break;
+                        }
+                        let compressed: Vec<_> = batch
+                            .into_par_iter()
+                            .map(|(index, block)| (index, zip_chunk(block, y_offset, level)))
+                            .collect();
+                        for (index, chunk) in compressed {
+                            chunks.write_chunk(index, chunk?)?;
+                        }
+                    }
+                    pending.consume();
+                    let _ = written.send(());
+                }
+                return Ok(());
+            }
             if let Some(mut compressor) = chunks.parallel_blocks_compressor(&meta) {
                 while pending.y < height {
                     pending.add(next()?);
@@ -196,6 +226,95 @@ fn write_rows(
         )));
     }
     written
+}
+
+/// The zlib level of vkshade's own ZIP compression: OpenEXR's default, and
+/// the `exr` crate's. zlib-rs at it deflates a 1080p frame's blocks about
+/// 1.4 times as fast as the crate's miniz_oxide, into files 0.2-3% larger
+/// (docs/performance.md).
+const ZIP_LEVEL: u32 = 4;
+
+/// Blocks compressed at a time: enough to keep every core busy, few enough
+/// that a band's compressed chunks are not all held at once.
+const ZIP_BATCH_BLOCKS: usize = 64;
+
+/// The zlib level at which this writer compresses blocks itself, where it
+/// does: ZIP and ZIPS, whose bytes are little-endian here as in the file.
+/// Other compressions go to `exr`'s compressors.
+fn zip_level(compression: ::exr::compression::Compression) -> Option<u32> {
+    use ::exr::compression::Compression;
+    let zip = matches!(compression, Compression::ZIP16 | Compression::ZIP1);
+    (zip && cfg!(target_endian = "little")).then_some(ZIP_LEVEL)
+}
+
+/// A block compressed as OpenEXR's ZIP compresses one: its bytes split in
+/// two halves (those at even offsets, then those at odd ones), each byte
+/// replaced by its difference from the one before plus 128, and the
+/// result zlib-compressed; a block that does not get smaller is stored
+/// as it is, which is how a reader tells the two apart.
+fn zip_chunk(
+    block: UncompressedBlock,
+    y_offset: i64,
+    level: u32,
+) -> ::exr::error::Result<::exr::block::chunk::Chunk> {
+    use ::exr::block::chunk::{Chunk, CompressedBlock, CompressedScanLineBlock};
+    use std::io::Write;
+    let raw = block.data;
+    let n = raw.len();
+    let mut split = vec![0u8; n];
+    let (even, odd) = split.split_at_mut(n.div_ceil(2));
+    for (i, pair) in raw.chunks(2).enumerate() {
+        even[i] = pair[0];
+        if let Some(&b) = pair.get(1) {
+            odd[i] = b;
+        }
+    }
+    for i in (1..n).rev() {
+        split[i] = split[i].wrapping_sub(split[i - 1]).wrapping_add(128);
+    }
+    let mut encoder =
+        flate2::write::ZlibEncoder::new(Vec::with_capacity(n / 2), flate2::Compression::new(level));
+    encoder.write_all(&split)?;
+    let compressed = encoder.finish()?;
+    let y = block.index.pixel_position.y() as i64 + y_offset;
+    Ok(Chunk {
+        layer_index: block.index.layer,
+        compressed_block: CompressedBlock::ScanLine(CompressedScanLineBlock {
+            y_coordinate: i32::try_from(y)
+                .map_err(|_| ::exr::error::Error::Invalid("a block's line beyond i32".into()))?,
+            compressed_pixels_le: if compressed.len() < n {
+                compressed
+            } else {
+                raw
+            },
+        }),
+    })
+}
+
+/// Writes a whole image of one scanline layer to `path`, as the rows
+/// writer writes it band by band: the same file, byte for byte.
+pub(crate) fn write_layer(
+    path: &Path,
+    layer: ::exr::image::Layer<::exr::image::AnyChannels<FlatSamples>>,
+) -> Result<()> {
+    use ::exr::image::write::layers::WritableLayers;
+    let image = ::exr::image::Image::from_layer(layer);
+    let header = image
+        .layer_data
+        .infer_headers(&image.attributes)
+        .pop()
+        .ok_or_else(|| Error::Internal("an image with no header".into()))?;
+    let rows = image.layer_data.size.height();
+    let channels = image
+        .layer_data
+        .channel_data
+        .list
+        .into_iter()
+        .map(|c| c.sample_data)
+        .collect();
+    let mut writer = RowsWriter::start(path, header)?;
+    writer.push(Rows { rows, channels })?;
+    writer.finish()
 }
 
 /// Rows received and not yet written: the channels' samples from row
@@ -309,5 +428,122 @@ impl Pending {
         self.y += self.used;
         self.rows -= self.used;
         self.used = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ::exr::prelude::*;
+
+    /// Channels of three sample types, `w × h`: smooth in the top half,
+    /// noise (which ZIP cannot shrink) in the bottom half.
+    fn channels(w: usize, h: usize) -> AnyChannels<FlatSamples> {
+        let mut seed = 0x2545_f491u32;
+        let mut noise = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
+        for y in 0..h {
+            for x in 0..w {
+                if y < h / 2 {
+                    a.push(half::f16::from_f32((x + y) as f32 * 0.25));
+                    b.push(x as f32 * 0.5 - y as f32);
+                    c.push((x * y) as u32);
+                } else {
+                    a.push(half::f16::from_bits(noise() as u16 & 0x7bff));
+                    b.push(f32::from_bits(noise() & 0x7f7f_ffff));
+                    c.push(noise());
+                }
+            }
+        }
+        AnyChannels::sort(smallvec![
+            AnyChannel::new("A", FlatSamples::F16(a)),
+            AnyChannel::new("B", FlatSamples::F32(b)),
+            AnyChannel::new("C", FlatSamples::U32(c)),
+        ])
+    }
+
+    /// Files compressed by our ZIP read back, through the `exr` crate's
+    /// reader, as the samples written, bit for bit: ZIP and ZIPS, a last
+    /// block shorter than the rest, and blocks stored as they are.
+    #[test]
+    fn zip_files_read_back_as_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let (w, h) = (37, 41);
+        for compression in [Compression::ZIP16, Compression::ZIP1] {
+            let path = dir.path().join("zip.exr");
+            let layer = Layer::new(
+                (w, h),
+                LayerAttributes::default(),
+                Encoding {
+                    compression,
+                    blocks: Blocks::ScanLines,
+                    line_order: LineOrder::Increasing,
+                },
+                channels(w, h),
+            );
+            write_layer(&path, layer).unwrap();
+            let read = read_all_flat_layers_from_file(&path).unwrap();
+            let got = &read.layer_data[0];
+            assert_eq!(got.encoding.compression, compression);
+            let want = channels(w, h);
+            for (g, e) in got.channel_data.list.iter().zip(&want.list) {
+                assert_eq!(g.name, e.name);
+                let bits = |s: &FlatSamples| -> Vec<u32> {
+                    match s {
+                        FlatSamples::F16(v) => v.iter().map(|x| x.to_bits() as u32).collect(),
+                        FlatSamples::F32(v) => v.iter().map(|x| x.to_bits()).collect(),
+                        FlatSamples::U32(v) => v.clone(),
+                    }
+                };
+                assert_eq!(
+                    bits(&g.sample_data),
+                    bits(&e.sample_data),
+                    "{compression:?}"
+                );
+            }
+        }
+    }
+
+    /// A block that ZIP shrinks is stored compressed; one that it does not
+    /// is stored as it is, as OpenEXR requires.
+    #[test]
+    fn blocks_that_do_not_shrink_are_stored_as_they_are() {
+        use ::exr::block::chunk::CompressedBlock;
+        let block = |data: Vec<u8>| UncompressedBlock {
+            index: BlockIndex {
+                layer: 0,
+                pixel_position: Vec2(0, 32),
+                pixel_size: Vec2(data.len() / 4, 1),
+                level: Vec2(0, 0),
+            },
+            data,
+        };
+        let stored = |data: Vec<u8>| match zip_chunk(block(data), 0, ZIP_LEVEL)
+            .unwrap()
+            .compressed_block
+        {
+            CompressedBlock::ScanLine(b) => {
+                assert_eq!(b.y_coordinate, 32);
+                b.compressed_pixels_le
+            }
+            _ => unreachable!("a scanline block"),
+        };
+        let smooth: Vec<u8> = (0..4096u32)
+            .flat_map(|i| (i as f32).to_le_bytes())
+            .collect();
+        assert!(stored(smooth.clone()).len() < smooth.len() / 4);
+        let mut seed = 99u32;
+        let noise: Vec<u8> = (0..4096)
+            .map(|_| {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (seed >> 24) as u8
+            })
+            .collect();
+        assert_eq!(stored(noise.clone()), noise);
     }
 }

@@ -398,7 +398,7 @@ pub fn write_exr_with(g: &GBuffer, path: &Path, options: &WriteOptions) -> Resul
     let names = layout_names(&label, &options.layout)?;
     let channels = channels(g, &names, options, &label, 0)?;
     let layer = gbuffer_layer((g.width, g.height), channels);
-    exrfile::write_image(path, &Image::from_layer(layer))
+    crate::exr::write_layer(path, layer)
 }
 
 /// The channel names of a layout (a view layer name checked).

@@ -93,7 +93,7 @@ pub fn write_exr_with(
     output: &ExrOutput,
     path: &Path,
 ) -> Result<()> {
-    exrfile::write_image(path, &Image::from_layer(layer(img, info, output)))
+    crate::exr::write_layer(path, layer(img, info, output))
 }
 
 /// The image's one layer: its channels ([`channel_list`]), the header's
