@@ -73,10 +73,10 @@ pub(super) struct Spheres {
 pub(super) const PADDING: usize = 8;
 
 impl Spheres {
-    /// The spheres of lights `order` (indices into `placed`, each light's
-    /// place and sphere), in that order, then the padding: spheres of
+    /// The spheres of lights `order` (indices into `spheres`, each light's
+    /// centre and radius), in that order, then the padding: spheres of
     /// radius 0 whose lights no test keeps. Filled in parallel.
-    fn gathered(order: &[u32], placed: &[(u32, [f32; 4])]) -> Spheres {
+    fn gathered(order: &[u32], spheres: &[[f32; 4]]) -> Spheres {
         let n = order.len() + PADDING;
         let mut s = Spheres {
             x: vec![0.0; n],
@@ -95,7 +95,7 @@ impl Spheres {
             .zip(s.light.par_chunks_mut(CHUNK))
             .for_each(|(((((order, x), y), z), r2), light)| {
                 for (k, &i) in order.iter().enumerate() {
-                    let sphere = placed[i as usize].1;
+                    let sphere = spheres[i as usize];
                     (x[k], y[k], z[k]) = (sphere[0], sphere[1], sphere[2]);
                     r2[k] = sphere[3] * sphere[3];
                     light[k] = i;
@@ -178,7 +178,7 @@ impl LightGrid {
             grid.large = Spheres::gathered(&[], &[]);
             return grid;
         }
-        let median = median_radius(ranged);
+        let (smallest, median) = sampled_radii(ranged);
         // Levels reach the median radius times 2^k, so that a set of equal
         // lights sits in one level that reaches exactly its radius. Cells
         // half the reach wide make a tile walk about 2.5 times the lights
@@ -188,13 +188,19 @@ impl LightGrid {
         let finest = (extent.max_element() / MAX_DIM as f64)
             .max((extent.x * extent.y * extent.z / MAX_CELLS).cbrt())
             .max(1e-9);
-        let k_min = (2.0 * finest / median).log2().ceil() as i32;
-        let k_max = ((extent.max_element() / median).log2().ceil() as i32).max(k_min);
         // A little over the median, so that lights of one range whose
         // spheres differ only by the f32 slack (which grows with the
         // distance from the origin) share a level rather than half of
         // them landing in the next, whose walk reaches twice as far.
-        let cell_of_level = |k: i32| median * (1.0 + 1.0 / 128.0) * 2f64.powi(k);
+        let base = median * (1.0 + 1.0 / 128.0);
+        let cell_of_level = |k: i32| base * 2f64.powi(k);
+        // No level finer than the one the smallest sampled light goes to:
+        // finer ones would hold few lights (any smaller light goes to the
+        // finest level there is, whose walk reaches past it) and cost
+        // their cells' memory.
+        let k_min = ((2.0 * finest / median).log2().ceil() as i32)
+            .max((smallest / base).log2().ceil() as i32);
+        let k_max = ((extent.max_element() / median).log2().ceil() as i32).max(k_min);
         grid.group_size = group_size(median);
         let mut levels: Vec<Level> = (k_min..=k_max)
             .map(|k| {
@@ -222,7 +228,7 @@ impl LightGrid {
         let cells = *first_cell.last().unwrap() as usize;
 
         // Each light's place and f32 sphere, in parallel.
-        let placed: Vec<(u32, [f32; 4])> = ranged
+        let (place, spheres): (Vec<u32>, Vec<[f32; 4]>) = ranged
             .par_iter()
             .with_min_len(1 << 12)
             .map(|l| {
@@ -237,13 +243,13 @@ impl LightGrid {
                 };
                 (place, sphere_f32(c, r))
             })
-            .collect();
+            .unzip();
 
         // A counting sort by cell: counts, then where each cell starts,
         // then every light's entry in cell order (in light order within a
         // cell), then the spheres gathered in that order.
         let mut start = vec![0u32; cells + 1];
-        for &(place, _) in &placed {
+        for &place in &place {
             if place < LARGE {
                 start[place as usize + 1] += 1;
             }
@@ -254,7 +260,7 @@ impl LightGrid {
         let binned = start[cells] as usize;
         let mut order = vec![0u32; binned];
         let mut cursor = start.clone();
-        for (i, &(place, _)) in placed.iter().enumerate() {
+        for (i, &place) in place.iter().enumerate() {
             if place < LARGE {
                 let at = &mut cursor[place as usize];
                 order[*at as usize] = i as u32;
@@ -262,11 +268,11 @@ impl LightGrid {
             }
         }
         drop(cursor);
-        grid.spheres = Spheres::gathered(&order, &placed);
-        let large: Vec<u32> = (0..placed.len() as u32)
-            .filter(|&i| placed[i as usize].0 == LARGE)
+        grid.spheres = Spheres::gathered(&order, &spheres);
+        let large: Vec<u32> = (0..place.len() as u32)
+            .filter(|&i| place[i as usize] == LARGE)
             .collect();
-        grid.large = Spheres::gathered(&large, &placed);
+        grid.large = Spheres::gathered(&large, &spheres);
         // Each level its cells' starts; the levels that hold no light go.
         for (k, level) in levels.iter_mut().enumerate() {
             let cells = first_cell[k] as usize..=first_cell[k + 1] as usize;
@@ -293,13 +299,15 @@ fn reaches_box(lo: DVec3, hi: DVec3) -> impl Fn((DVec3, f64)) -> bool + Sync {
     }
 }
 
-/// The median of at most 4096 radii of `ranged` (not empty), evenly
-/// spaced: it only sizes the levels (and the split boxes).
-fn median_radius(ranged: &[&Light]) -> f64 {
+/// The smallest and the median of at most 4096 radii of `ranged` (not
+/// empty), evenly spaced: they only size the levels (and the split boxes).
+fn sampled_radii(ranged: &[&Light]) -> (f64, f64) {
     let step = ranged.len().div_ceil(4096);
     let mut radii: Vec<f64> = ranged.iter().step_by(step).map(|l| sphere(l).1).collect();
     let mid = radii.len() / 2;
-    *radii.select_nth_unstable_by(mid, f64::total_cmp).1
+    let (smaller, median, _) = radii.select_nth_unstable_by(mid, f64::total_cmp);
+    let smallest = smaller.iter().copied().fold(*median, f64::min);
+    (smallest, *median)
 }
 
 /// The width past which a tile's pixels get a box per cell: twice the
@@ -341,7 +349,7 @@ impl DeviceSpheres {
             group_size: if ranged.is_empty() {
                 0.0
             } else {
-                group_size(median_radius(ranged))
+                group_size(sampled_radii(ranged).1)
             },
         }
     }

@@ -364,20 +364,20 @@ fn tile_boxes(
 ) -> u32 {
     let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(g.width));
     let rows = top..(top + TILE).min(bottom);
-    let pixels = || {
-        rows.clone().flat_map(move |y| {
-            let row = y as usize * g.width as usize;
-            (x0..x1).map(move |x| row + x as usize)
-        })
-    };
+    // The covered pixels, found once (plain loops: an iterator chain here
+    // cost a third of the lists' time).
+    let mut covered_at = [0usize; (TILE * TILE) as usize];
     let mut covered = 0;
     let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-    for i in pixels().filter(|&i| !g.is_empty_pixel(i)) {
-        covered += 1;
-        let p = g.position[i];
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
+    for y in rows {
+        let row = y as usize * g.width as usize;
+        for i in row + x0 as usize..row + x1 as usize {
+            if !g.is_empty_pixel(i) {
+                covered_at[covered] = i;
+                covered += 1;
+                let p = g.position[i];
+                grow(&mut lo, &mut hi, p, p);
+            }
         }
     }
     if covered == 0 {
@@ -386,13 +386,13 @@ fn tile_boxes(
     let size = grid.group_size;
     if (0..3).all(|k| hi[k] - lo[k] <= size) {
         boxes.push((0, lo, hi));
-        return covered;
+        return covered as u32;
     }
     // Grouped by cells of that size (any grouping is exact; this one
     // keeps each box within a cell).
     let origin = grid.origin.as_vec3().to_array();
     let first = boxes.len();
-    for i in pixels().filter(|&i| !g.is_empty_pixel(i)) {
+    for &i in &covered_at[..covered] {
         let p = g.position[i];
         let key = group_key(p, origin, size);
         match boxes[first..].iter_mut().find(|(k, _, _)| *k == key) {
@@ -400,7 +400,7 @@ fn tile_boxes(
             None => boxes.push((key, p, p)),
         }
     }
-    covered
+    covered as u32
 }
 
 /// The key of the cell of size `size` (from `origin`) that holds `p`.
