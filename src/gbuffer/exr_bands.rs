@@ -87,7 +87,7 @@ pub struct ExrBands {
 impl ExrBands {
     /// Opens a G-buffer EXR for reading band by band: its headers are
     /// read and checked (size, channels and their sample types) as
-    /// [`read_exr`](super::read_exr) checks them; no pixel is read.
+    /// [`GBuffer::read_exr`] checks them; no pixel is read.
     pub fn open(path: &Path, layer: Option<&str>) -> Result<ExrBands> {
         check_size(path)?;
         let meta = MetaData::read_from_file(path, false).map_err(|e| read_error(path, e))?;

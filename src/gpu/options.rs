@@ -113,7 +113,7 @@ pub const FIRST_PASS_SHARE: f64 = 0.15;
 impl RenderProgress {
     /// The part of the frame done, from 0 to 1: of its bands shaded
     /// (bands count alike), and, where it is read from a file, of its
-    /// first pass ([`FIRST_PASS_SHARE`]).
+    /// first pass (which counts for 15% of it).
     pub fn fraction(&self) -> f64 {
         let shaded = if self.bands == 0 {
             0.0

@@ -62,7 +62,7 @@ pub struct ExrBandWriter {
 
 impl ExrBandWriter {
     /// Starts writing a `width × height` frame of `layout` to `path`, as
-    /// [`write_exr_with`](super::write_exr_with) would write it whole.
+    /// [`Rendered::write_exr`] would write it whole.
     pub fn create(
         path: &Path,
         info: &HeaderInfo,
@@ -111,7 +111,7 @@ impl BandSink for ExrBandWriter {
 
 /// A preview PNG built from the bands as they pass: their tone-mapped
 /// 8-bit colour (3 bytes a pixel, not the frame's 16 of RGBA), the same
-/// picture [`write_preview`](super::write_preview) makes of the whole
+/// picture [`Rendered::write_png`] makes of the whole
 /// frame.
 pub struct PreviewBands {
     width: u32,

@@ -1,7 +1,7 @@
 //! A band's tile lists: per 8×8 tile, the ranged lights whose bounding
-//! spheres touch its surface points, found by walking the light grid, and
-//! written as copies of the lights' records in the layout `shade.comp`
-//! reads.
+//! spheres touch its surface points, found among its block's candidates
+//! from the light grid, and written as copies of the lights' records in
+//! the layout `shade.comp` reads.
 
 use std::ops::Range;
 

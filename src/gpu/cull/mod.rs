@@ -22,10 +22,13 @@
 //!    surface points come from its own pixels (there is no depth buffer),
 //!    in one box, or, where they spread wider than a grid cell (a
 //!    silhouette against the ground behind it), in a box per cell. A
-//!    light can touch a box only if its centre lies within one cell width
-//!    of it, so each level's cells there are walked, and every light whose
-//!    sphere touches a box is listed once. Lists hold pairs of light texel
-//!    offsets, padded to whole pairs with a light that adds nothing, so
+//!    block of 4×4 tiles gathers its candidates once: a light can touch a
+//!    box only if its centre lies within its level's reach of it, so each
+//!    level's cells there are walked for the box around the block's
+//!    tiles' boxes, and the lights whose spheres touch it are kept, in
+//!    light order; each tile then lists the candidates whose spheres touch
+//!    one of its boxes, each once. Lists hold copies of the lights'
+//!    records, padded to whole pairs with a light that adds nothing, so
 //!    the shader takes them two at a time.
 //! 3. `shade.comp` applies the unranged lights to every pixel and each
 //!    tile's list to its pixels.
