@@ -159,7 +159,6 @@ fn write_rows(
     let mut ended_early = false;
     let written = write_atomic(path, |w| {
         ::exr::block::write(w, smallvec![header], true, |meta, chunks| {
-            let mut pending = Pending::new(width, lines);
             let mut next = || match receiver.recv() {
                 Ok(rows) => Ok(rows),
                 Err(_) => {
@@ -167,53 +166,52 @@ fn write_rows(
                     Err(::exr::error::Error::Aborted)
                 }
             };
-            if let Some(level) = zip {
+            // Band after band: the band's complete blocks handed to
+            // `blocks`, written before the caller is told.
+            let mut bands = |blocks: &mut dyn FnMut(&mut Pending) -> ::exr::error::UnitResult| {
+                let mut pending = Pending::new(width, lines);
                 while pending.y < height {
                     pending.add(next()?);
-                    loop {
-                        // A bounded batch of blocks at a time, compressed in
-                        // parallel and written in order.
-                        let batch: Vec<_> = std::iter::from_fn(|| pending.block(height))
-                            .take(ZIP_BATCH_BLOCKS)
-                            .collect();
-                        if batch.is_empty() {
-                            break;
-                        }
-                        let compressed: Vec<_> = batch
-                            .into_par_iter()
-                            .map(|(index, block)| (index, zip_chunk(block, y_offset, level)))
-                            .collect();
-                        for (index, chunk) in compressed {
-                            chunks.write_chunk(index, chunk?)?;
-                        }
-                    }
+                    blocks(&mut pending)?;
                     pending.consume();
                     let _ = written.send(());
                 }
-                return Ok(());
+                Ok(())
+            };
+            if let Some(level) = zip {
+                return bands(&mut |pending| loop {
+                    // A bounded batch of blocks at a time, compressed in
+                    // parallel and written in order.
+                    let batch: Vec<_> = std::iter::from_fn(|| pending.block(height))
+                        .take(ZIP_BATCH_BLOCKS)
+                        .collect();
+                    if batch.is_empty() {
+                        return Ok(());
+                    }
+                    let compressed: Vec<_> = batch
+                        .into_par_iter()
+                        .map(|(index, block)| (index, zip_chunk(block, y_offset, level)))
+                        .collect();
+                    for (index, chunk) in compressed {
+                        chunks.write_chunk(index, chunk?)?;
+                    }
+                });
             }
             if let Some(mut compressor) = chunks.parallel_blocks_compressor(&meta) {
-                while pending.y < height {
-                    pending.add(next()?);
+                return bands(&mut |pending| {
                     while let Some((index, block)) = pending.block(height) {
                         compressor.add_block_to_compression_queue(index, block)?;
                     }
-                    compressor.write_all_queued_chunks()?;
-                    pending.consume();
-                    let _ = written.send(());
-                }
-                return Ok(());
+                    compressor.write_all_queued_chunks()
+                });
             }
             let mut compressor = chunks.sequential_blocks_compressor(&meta);
-            while pending.y < height {
-                pending.add(next()?);
+            bands(&mut |pending| {
                 while let Some((index, block)) = pending.block(height) {
                     compressor.compress_block(index, block)?;
                 }
-                pending.consume();
-                let _ = written.send(());
-            }
-            Ok(())
+                Ok(())
+            })
         })
         .map_err(|e| write_error(path, e))
     });

@@ -496,7 +496,12 @@ fn gather(grid: &LightGrid, scratch: &mut Scratch) {
 /// Appends to `out` the candidates' lights whose spheres touch one of
 /// `boxes` (a tile's), in the candidates' order.
 fn select(candidates: &Spheres, boxes: &[PixelBox], out: &mut Vec<u32>) {
-    let n = candidates.len();
+    // A tile with no covered pixel lists nothing.
+    let n = if boxes.is_empty() {
+        0
+    } else {
+        candidates.len()
+    };
     let mut at = 0;
     while at < n {
         let mut mask = 0;
