@@ -9,7 +9,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::grid::{LightGrid, Spheres};
-use crate::gbuffer::GBuffer;
+use crate::gbuffer::{EMPTY_NORMAL_LENGTH, GBuffer};
 use crate::gpu::pack::lights::PackedLights;
 use crate::gpu::types::{GpuPoint, GpuSpot, TILE, Texel, TileInfo, texels_of};
 
@@ -122,6 +122,8 @@ struct Row {
 /// candidates found, as (light, entry) keys, and their spheres.
 #[derive(Default)]
 struct Scratch {
+    lanes: Vec<Lanes>,
+    summaries: Vec<Summary>,
     boxes: Vec<PixelBox>,
     tiles: Vec<(usize, u32)>,
     queries: Vec<PixelBox>,
@@ -141,20 +143,42 @@ const BLOCK: u32 = 4;
 /// Writes the records of ranged lights `locals` (all points or all spots)
 /// at the start of `out`, padded to a whole pair; returns the texels.
 fn write_records(out: &mut [Texel], lights: &PackedLights, locals: &[u32], spots: bool) -> usize {
-    let mut at = 0;
-    for &l in locals {
-        let (from, len) = lights.ranged_record(l);
-        out[at..at + len].copy_from_slice(&lights.texels[from..from + len]);
-        at += len;
+    if spots {
+        let first = lights.ranged_points.lights;
+        let records = &lights.texels[lights.ranged_spots.texel as usize..];
+        let pad: [Texel; 3] = bytemuck::cast(GpuSpot::PADDING);
+        copy_records(out, records, first, locals, pad)
+    } else {
+        let records = &lights.texels[lights.ranged_points.texel as usize..];
+        let pad: [Texel; 2] = bytemuck::cast(GpuPoint::PADDING);
+        copy_records(out, records, 0, locals, pad)
+    }
+}
+
+/// [`write_records`] for records `N` texels long, the first of them
+/// light `first`'s: a copy of known length each (a copy of a length
+/// looked up per light was a library call each).
+fn copy_records<const N: usize>(
+    out: &mut [Texel],
+    records: &[Texel],
+    first: u32,
+    locals: &[u32],
+    pad: [Texel; N],
+) -> usize {
+    let texels = N * locals.len().next_multiple_of(2);
+    assert!(out.len() >= texels, "room for a list's records");
+    let mut chunks = out.chunks_exact_mut(N);
+    for (&l, out) in locals.iter().zip(&mut chunks) {
+        let at = (l - first) as usize * N;
+        out.copy_from_slice(&records[at..at + N]);
     }
     if locals.len() % 2 == 1 {
-        let spot: [Texel; 3] = bytemuck::cast(GpuSpot::PADDING);
-        let point: [Texel; 2] = bytemuck::cast(GpuPoint::PADDING);
-        let pad: &[Texel] = if spots { &spot } else { &point };
-        out[at..at + pad.len()].copy_from_slice(pad);
-        at += pad.len();
+        chunks
+            .next()
+            .expect("room for the padding")
+            .copy_from_slice(&pad);
     }
-    at
+    texels
 }
 
 impl TileLists {
@@ -227,6 +251,12 @@ impl TileLists {
             .map_init(Scratch::default, |scratch, by| {
                 let tys = by * BLOCK..((by + 1) * BLOCK).min(tile_rows);
                 let mut found: Vec<Row> = tys.clone().map(|_| Row::default()).collect();
+                let bottom = y0 + rows;
+                scratch.summaries.clear();
+                for ty in tys.clone() {
+                    let top = y0 + ty * TILE;
+                    row_summaries(g, top, bottom, &mut scratch.lanes, &mut scratch.summaries);
+                }
                 for bx in (0..tiles_x).step_by(BLOCK as usize) {
                     let txs = bx..(bx + BLOCK).min(tiles_x);
                     scratch.boxes.clear();
@@ -234,9 +264,11 @@ impl TileLists {
                     for ty in tys.clone() {
                         for tx in txs.clone() {
                             let top = y0 + ty * TILE;
-                            let covered =
-                                tile_boxes(grid, g, top, y0 + rows, tx, &mut scratch.boxes);
-                            scratch.tiles.push((scratch.boxes.len(), covered));
+                            let at = (ty - tys.start) * tiles_x + tx;
+                            let summary = scratch.summaries[at as usize];
+                            let span = (top, bottom);
+                            tile_boxes(grid, g, summary, span, tx, &mut scratch.boxes);
+                            scratch.tiles.push((scratch.boxes.len(), summary.covered));
                         }
                     }
                     gather(grid, scratch);
@@ -350,57 +382,163 @@ pub fn covered_per_tile(g: &GBuffer, y0: u32, rows: u32) -> Vec<u32> {
         .collect()
 }
 
-/// Appends to `boxes` the boxes of the covered pixels of tile `tx` whose
-/// first row is `top` (rows from `bottom` on belong to the next band): one
-/// box, or one per grid cell when they spread wider than a cell. Returns
-/// the covered pixel count.
-fn tile_boxes(
-    grid: &LightGrid,
-    g: &GBuffer,
-    top: u32,
-    bottom: u32,
-    tx: u32,
-    boxes: &mut Vec<PixelBox>,
-) -> u32 {
-    let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(g.width));
-    let rows = top..(top + TILE).min(bottom);
-    // The covered pixels, found once (plain loops: an iterator chain here
-    // cost a third of the lists' time).
-    let mut covered_at = [0usize; (TILE * TILE) as usize];
-    let mut covered = 0;
-    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-    for y in rows {
-        let row = y as usize * g.width as usize;
-        for i in row + x0 as usize..row + x1 as usize {
-            if !g.is_empty_pixel(i) {
-                covered_at[covered] = i;
-                covered += 1;
-                let p = g.position[i];
-                grow(&mut lo, &mut hi, p, p);
+/// The covered pixels of each tile of one row of tiles, counted, and
+/// their box.
+#[derive(Debug, Clone, Copy)]
+struct Summary {
+    covered: u32,
+    lo: [f32; 3],
+    hi: [f32; 3],
+}
+
+/// A tile's [`Summary`] while its rows are read: a lane per pixel column,
+/// so that the compiler keeps the lanes in SIMD registers.
+#[derive(Clone, Copy)]
+struct Lanes {
+    covered: [u32; TILE as usize],
+    lo: [[f32; TILE as usize]; 3],
+    hi: [[f32; TILE as usize]; 3],
+}
+
+impl Lanes {
+    const EMPTY: Lanes = Lanes {
+        covered: [0; TILE as usize],
+        lo: [[f32::MAX; TILE as usize]; 3],
+        hi: [[f32::MIN; TILE as usize]; 3],
+    };
+
+    /// Adds the `TILE` pixels of a tile's row, without branches: the test
+    /// of [`GBuffer::is_empty_pixel`], and plain compares (which make the
+    /// box `f32::min`/`max` make of finite positions).
+    #[inline]
+    fn add(&mut self, normal: &[[f32; 3]], position: &[[f32; 3]]) {
+        const N: usize = TILE as usize;
+        let normal: &[[f32; 3]; N] = normal.try_into().expect("a tile's row");
+        let position: &[[f32; 3]; N] = position.try_into().expect("a tile's row");
+        for j in 0..N {
+            let [x, y, z] = normal[j];
+            let empty = (x * x + y * y + z * z).sqrt() < EMPTY_NORMAL_LENGTH;
+            let covered = !empty;
+            self.covered[j] += covered as u32;
+            for (k, &v) in position[j].iter().enumerate() {
+                let (low, high) = if covered {
+                    (v, v)
+                } else {
+                    (f32::MAX, f32::MIN)
+                };
+                let (lo, hi) = (&mut self.lo[k][j], &mut self.hi[k][j]);
+                *lo = if low < *lo { low } else { *lo };
+                *hi = if high > *hi { high } else { *hi };
             }
         }
     }
-    if covered == 0 {
-        return 0;
-    }
-    let size = grid.group_size;
-    if (0..3).all(|k| hi[k] - lo[k] <= size) {
-        boxes.push((0, lo, hi));
-        return covered as u32;
-    }
-    // Grouped by cells of that size (any grouping is exact; this one
-    // keeps each box within a cell).
-    let origin = grid.origin.as_vec3().to_array();
-    let first = boxes.len();
-    for &i in &covered_at[..covered] {
-        let p = g.position[i];
-        let key = group_key(p, origin, size);
-        match boxes[first..].iter_mut().find(|(k, _, _)| *k == key) {
-            Some((_, lo, hi)) => grow(lo, hi, p, p),
-            None => boxes.push((key, p, p)),
+
+    fn summary(&self) -> Summary {
+        let fold = |lanes: &[f32; TILE as usize], pick: fn(f32, f32) -> f32| {
+            lanes.iter().copied().fold(lanes[0], pick)
+        };
+        Summary {
+            covered: self.covered.iter().sum(),
+            lo: self.lo.map(|l| fold(&l, f32::min)),
+            hi: self.hi.map(|h| fold(&h, f32::max)),
         }
     }
-    covered as u32
+}
+
+/// Appends to `out` the [`Summary`] of each tile of the row of tiles whose
+/// first image row is `top` (rows from `bottom` on belong to the next
+/// band), reading its pixels row after row, as they lie in memory (tile
+/// by tile, in short runs from many rows, the lists took 1.3 times as
+/// long).
+fn row_summaries(
+    g: &GBuffer,
+    top: u32,
+    bottom: u32,
+    lanes: &mut Vec<Lanes>,
+    out: &mut Vec<Summary>,
+) {
+    let width = g.width as usize;
+    let whole = width / TILE as usize;
+    let tiles = width.div_ceil(TILE as usize);
+    lanes.clear();
+    lanes.resize(whole, Lanes::EMPTY);
+    let first = out.len();
+    out.resize(
+        first + tiles,
+        Summary {
+            covered: 0,
+            lo: [f32::MAX; 3],
+            hi: [f32::MIN; 3],
+        },
+    );
+    let rows = top..(top + TILE).min(bottom);
+    for y in rows.clone() {
+        let row = y as usize * width..(y as usize + 1) * width;
+        let (normal, position) = (&g.normal[row.clone()], &g.position[row.clone()]);
+        let n = TILE as usize;
+        for (t, lanes) in lanes.iter_mut().enumerate() {
+            lanes.add(&normal[t * n..(t + 1) * n], &position[t * n..(t + 1) * n]);
+        }
+    }
+    for (s, lanes) in out[first..].iter_mut().zip(lanes.iter()) {
+        *s = lanes.summary();
+    }
+    if whole < tiles {
+        // The narrower last tile, pixel by pixel.
+        let s = &mut out[first + whole];
+        for y in rows {
+            let row = y as usize * width;
+            for i in row + whole * TILE as usize..row + width {
+                if !g.is_empty_pixel(i) {
+                    s.covered += 1;
+                    grow(&mut s.lo, &mut s.hi, g.position[i], g.position[i]);
+                }
+            }
+        }
+    }
+}
+
+/// Appends to `boxes` the boxes of the covered pixels of tile `tx`, whose
+/// first row is `top` (rows from `bottom` on belong to the next band) and
+/// whose pixels `summary` holds: one box, or one per grid cell when they
+/// spread wider than a cell.
+fn tile_boxes(
+    grid: &LightGrid,
+    g: &GBuffer,
+    summary: Summary,
+    (top, bottom): (u32, u32),
+    tx: u32,
+    boxes: &mut Vec<PixelBox>,
+) {
+    let Summary { covered, lo, hi } = summary;
+    let size = grid.group_size;
+    if covered == 0 {
+        return;
+    }
+    if (0..3).all(|k| hi[k] - lo[k] <= size) {
+        boxes.push((0, lo, hi));
+        return;
+    }
+    // Grouped by cells of that size (any grouping is exact; this one
+    // keeps each box within a cell): the tile read again, which only the
+    // few tiles on a silhouette need.
+    let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(g.width));
+    let origin = grid.origin.as_vec3().to_array();
+    let first = boxes.len();
+    for y in top..(top + TILE).min(bottom) {
+        let row = y as usize * g.width as usize;
+        for i in row + x0 as usize..row + x1 as usize {
+            if g.is_empty_pixel(i) {
+                continue;
+            }
+            let p = g.position[i];
+            let key = group_key(p, origin, size);
+            match boxes[first..].iter_mut().find(|(k, _, _)| *k == key) {
+                Some((_, lo, hi)) => grow(lo, hi, p, p),
+                None => boxes.push((key, p, p)),
+            }
+        }
+    }
 }
 
 /// The key of the cell of size `size` (from `origin`) that holds `p`.
@@ -502,6 +640,13 @@ fn select(candidates: &Spheres, boxes: &[PixelBox], out: &mut Vec<u32>) {
     } else {
         candidates.len()
     };
+    // Each chunk's eight lights are written in turn, each kept by moving
+    // past it: no branch on which of them touch (a loop over the mask's
+    // bits mispredicted once a chunk).
+    let start = out.len();
+    out.resize(start + n.next_multiple_of(8), 0);
+    let listed = &mut out[start..];
+    let mut len = 0;
     let mut at = 0;
     while at < n {
         let mut mask = 0;
@@ -509,12 +654,13 @@ fn select(candidates: &Spheres, boxes: &[PixelBox], out: &mut Vec<u32>) {
             mask |= touch_mask(candidates, at, lo, hi);
         }
         mask &= (1u32 << (n - at).min(8)) - 1;
-        while mask != 0 {
-            out.push(candidates.light[at + mask.trailing_zeros() as usize]);
-            mask &= mask - 1;
+        for (j, &light) in candidates.light[at..at + 8].iter().enumerate() {
+            listed[len] = light;
+            len += (mask >> j & 1) as usize;
         }
         at += 8;
     }
+    out.truncate(start + len);
 }
 
 #[cfg(test)]

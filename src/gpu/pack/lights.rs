@@ -324,7 +324,8 @@ impl PackedLights {
     }
 
     /// Where the record of ranged light `local` is in `texels`, and its
-    /// length.
+    /// length (the tests' way to find a listed light).
+    #[cfg(test)]
     pub fn ranged_record(&self, local: u32) -> (usize, usize) {
         let p = self.ranged_points.lights;
         if local < p {
