@@ -82,6 +82,23 @@ fn the_header_records_version_device_scene_and_exponent() {
     assert_eq!(back.max_exponent(), Some(500.0));
 }
 
+/// The same image written again is the same file, byte for byte: the
+/// header's own attributes go in name order (the `exr` crate keeps them
+/// in a `HashMap`, whose order changes from map to map).
+#[test]
+fn the_same_image_written_again_is_the_same_file() {
+    let (_, img) = rendered();
+    let files: Vec<Vec<u8>> = (0..6)
+        .map(|_| {
+            let (_dir, path, _) = write_and_read(&img, false);
+            std::fs::read(path).unwrap()
+        })
+        .collect();
+    for f in &files[1..] {
+        assert!(f == &files[0], "two writes of one image differ");
+    }
+}
+
 #[test]
 fn half_output_stores_half_samples() {
     let (_, img) = rendered();

@@ -11,6 +11,7 @@
 //! Blender is `Vue_é` in a scene file too, and a scene path in any script
 //! never makes a write panic.
 
+mod attribute_order;
 mod stream;
 
 use std::path::Path;

@@ -25,6 +25,7 @@ use ::exr::prelude::FlatSamples;
 use rayon::prelude::*;
 use smallvec::smallvec;
 
+use super::attribute_order::InNameOrder;
 use super::write_error;
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
@@ -157,7 +158,14 @@ fn write_rows(
     let zip = zip_level(header.compression);
     let y_offset = header.own_attributes.layer_position.y() as i64;
     let mut ended_early = false;
+    // The header's own attributes, which the `exr` crate writes last and
+    // in no fixed order, go in name order.
+    let own: Vec<Vec<u8>> = (header.own_attributes.other.keys())
+        .chain(header.shared_attributes.other.keys())
+        .map(|name| name.as_slice().to_vec())
+        .collect();
     let written = write_atomic(path, |w| {
+        let w = InNameOrder::new(w, own);
         ::exr::block::write(w, smallvec![header], true, |meta, chunks| {
             let mut next = || match receiver.recv() {
                 Ok(rows) => Ok(rows),
@@ -504,6 +512,66 @@ mod tests {
                     "{compression:?}"
                 );
             }
+        }
+    }
+
+    /// A header's own attributes come out in name order, so that the same
+    /// image and attributes make the same file, byte for byte (the `exr`
+    /// crate writes them from a `HashMap`, in an order that changes from
+    /// map to map).
+    #[test]
+    fn the_same_image_makes_the_same_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let (w, h) = (19, 23);
+        let names = [
+            "vkshade/scene",
+            "vkshade/device",
+            "a",
+            "zz",
+            "vkshade/version",
+            "m",
+        ];
+        let files: Vec<Vec<u8>> = (0..6)
+            .map(|k| {
+                let mut attributes = LayerAttributes::default();
+                for (i, name) in names.iter().enumerate() {
+                    attributes.other.insert(
+                        Text::from(*name),
+                        AttributeValue::Text(Text::from(format!("value {i}").as_str())),
+                    );
+                }
+                attributes.software_name = Some(Text::from("vkshade"));
+                let layer =
+                    Layer::new((w, h), attributes, Encoding::SMALL_LOSSLESS, channels(w, h));
+                let path = dir.path().join(format!("{k}.exr"));
+                write_layer(&path, layer).unwrap();
+                std::fs::read(&path).unwrap()
+            })
+            .collect();
+        for f in &files[1..] {
+            assert!(f == &files[0], "two writes of one image differ");
+        }
+        let mut sorted = names.map(str::as_bytes);
+        sorted.sort();
+        let at = |name: &[u8]| {
+            let mut key = name.to_vec();
+            key.push(0);
+            files[0]
+                .windows(key.len())
+                .position(|w| w == key)
+                .expect("the attribute is in the header")
+        };
+        let places: Vec<usize> = sorted.iter().map(|n| at(n)).collect();
+        assert!(places.is_sorted(), "in name order: {places:?}");
+        let read = read_all_flat_layers_from_file(dir.path().join("0.exr")).unwrap();
+        let other = &read.layer_data[0].attributes.other;
+        for (i, name) in names.iter().enumerate() {
+            assert_eq!(
+                other.get(&Text::from(*name)),
+                Some(&AttributeValue::Text(Text::from(
+                    format!("value {i}").as_str()
+                )))
+            );
         }
     }
 
