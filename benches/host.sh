@@ -116,19 +116,33 @@ json.dump({"old": old, "new": new, "medians": {k: {"old": v[old], "new": v[new]}
 EOF
 
 echo "== every default bench case, device time, old and new in turn" >&2
-for b in old new; do
-    bin=$([ $b = old ] && echo "$old" || echo "$new")
-    "$bin" bench --no-cpu --runs "${BENCH_RUNS:-5}" --json "$out/bench-$b.json" > /dev/null
+# BENCH_ROUNDS rounds (default 2), each binary's whole bench in turn in
+# each, so that the machine's drift over the minutes of one bench falls
+# on both binaries alike.
+bench_rounds=${BENCH_ROUNDS:-2}
+for r in $(seq "$bench_rounds"); do
+    for b in old new; do
+        bin=$([ $b = old ] && echo "$old" || echo "$new")
+        "$bin" bench --no-cpu --runs "${BENCH_RUNS:-5}" --json "$out/bench-$b-$r.json" > /dev/null
+    done
 done
-python3 - "$out" <<'EOF'
+python3 - "$out" "$bench_rounds" <<'EOF'
 import json, sys
-out = sys.argv[1]
+out, rounds = sys.argv[1], int(sys.argv[2])
 def cases(name):
-    d = json.load(open(f"{out}/bench-{name}.json"))
-    return {(c["lights"], c["kind"], c["width"], c["height"], c["ranged"], c["culled"]): c
-            for c in d["cases"]}
+    """Per case, over every round: the fastest run, and the spread from
+    it to the slowest run of any round."""
+    merged = {}
+    for r in range(1, rounds + 1):
+        for c in json.load(open(f"{out}/bench-{name}-{r}.json"))["cases"]:
+            k = (c["lights"], c["kind"], c["width"], c["height"], c["ranged"], c["culled"])
+            lo, hi = c["device_min_ms"], c["device_min_ms"] + c["device_spread_ms"]
+            if k in merged:
+                lo, hi = min(lo, merged[k][0]), max(hi, merged[k][1])
+            merged[k] = (lo, hi)
+    return {k: {"device_min_ms": lo, "device_spread_ms": hi - lo} for k, (lo, hi) in merged.items()}
 old, new = cases("old"), cases("new")
-print("\n| bench case | old device ms (fastest, spread) | new device ms (fastest, spread) | old/new, fastest runs | beyond noise |"
+print(f"\n| bench case | old device ms (fastest, spread; {rounds} rounds) | new device ms (fastest, spread) | old/new, fastest runs | beyond noise |"
       "\n| --- | --- | --- | --- | --- |")
 slower = 0
 for k in sorted(old.keys() & new.keys()):
@@ -136,7 +150,7 @@ for k in sorted(old.keys() & new.keys()):
     lights, kind, w, h, ranged, culled = k
     name = f"{lights} {kind} {w}x{h}{' ranged' if ranged else ''}{' culled' if culled else ''}"
     # Slower beyond noise: the new fastest run slower than the old one by
-    # more than both runs' spreads together.
+    # more than both binaries' spreads together.
     gap = n["device_min_ms"] - o["device_min_ms"]
     noise = o["device_spread_ms"] + n["device_spread_ms"]
     verdict = "slower" if gap > noise else ("faster" if -gap > noise else "within")
@@ -146,4 +160,4 @@ for k in sorted(old.keys() & new.keys()):
           f"| {o['device_min_ms'] / n['device_min_ms']:.2f}x | {verdict} |")
 print(f"\ncases slower beyond noise: {slower} of {len(old.keys() & new.keys())}")
 EOF
-echo "wrote $out/host.json, $out/bench-old.json, $out/bench-new.json" >&2
+echo "wrote $out/host.json and $out/bench-{old,new}-N.json" >&2
