@@ -116,10 +116,12 @@ struct Row {
     locals: Vec<u32>,
 }
 
-/// Scratch for one thread, kept from block to block: the block's tiles'
-/// pixel boxes, tile after tile, with where each tile's end and its
-/// covered pixels; the boxes the block's candidates are gathered for; the
-/// candidates found, as (light, entry) keys, and their spheres.
+/// Scratch for one thread, kept from block to block: the lanes a row of
+/// tiles is read into and the [`Summary`] of each tile of the block's
+/// rows; the block's tiles' pixel boxes, tile after tile, with where each
+/// tile's end and its covered pixels; the boxes the block's candidates are
+/// gathered for; the candidates found, as (light, entry) keys, and their
+/// spheres.
 #[derive(Default)]
 struct Scratch {
     lanes: Vec<Lanes>,
