@@ -476,10 +476,11 @@ fn row_summaries(
     let rows = top..(top + TILE).min(bottom);
     for y in rows.clone() {
         let row = y as usize * width..(y as usize + 1) * width;
-        let (normal, position) = (&g.normal[row.clone()], &g.position[row.clone()]);
         let n = TILE as usize;
-        for (t, lanes) in lanes.iter_mut().enumerate() {
-            lanes.add(&normal[t * n..(t + 1) * n], &position[t * n..(t + 1) * n]);
+        let normals = g.normal[row.clone()].chunks_exact(n);
+        let positions = g.position[row].chunks_exact(n);
+        for ((lanes, normal), position) in lanes.iter_mut().zip(normals).zip(positions) {
+            lanes.add(normal, position);
         }
     }
     for (s, lanes) in out[first..].iter_mut().zip(lanes.iter()) {
@@ -534,11 +535,7 @@ fn tile_boxes(
                 continue;
             }
             let p = g.position[i];
-            let key = group_key(p, origin, size);
-            match boxes[first..].iter_mut().find(|(k, _, _)| *k == key) {
-                Some((_, lo, hi)) => grow(lo, hi, p, p),
-                None => boxes.push((key, p, p)),
-            }
+            add_to_group(boxes, first, group_key(p, origin, size), p, p);
         }
     }
 }
@@ -547,6 +544,15 @@ fn tile_boxes(
 fn group_key(p: [f32; 3], origin: [f32; 3], size: f32) -> u32 {
     let c = [0, 1, 2].map(|k| ((p[k] - origin[k]) / size).max(0.0) as u32);
     c[0] ^ c[1].rotate_left(11) ^ c[2].rotate_left(22)
+}
+
+/// Grows the box of `groups[first..]` keyed `key` to hold the box
+/// `a..b`, or adds one, keyed `key`, that is `a..b`.
+fn add_to_group(groups: &mut Vec<PixelBox>, first: usize, key: u32, a: [f32; 3], b: [f32; 3]) {
+    match groups[first..].iter_mut().find(|(k, _, _)| *k == key) {
+        Some((_, lo, hi)) => grow(lo, hi, a, b),
+        None => groups.push((key, a, b)),
+    }
 }
 
 /// Grows the box `lo..hi` to hold the box `a..b`.
@@ -591,11 +597,7 @@ fn gather(grid: &LightGrid, scratch: &mut Scratch) {
         let origin = grid.origin.as_vec3().to_array();
         for (_, a, b) in boxes.iter() {
             let centre = [0, 1, 2].map(|k| 0.5 * (a[k] + b[k]));
-            let key = group_key(centre, origin, size);
-            match queries.iter_mut().find(|(k, _, _)| *k == key) {
-                Some((_, lo, hi)) => grow(lo, hi, *a, *b),
-                None => queries.push((key, *a, *b)),
-            }
+            add_to_group(queries, 0, group_key(centre, origin, size), *a, *b);
         }
     }
     // (light, entry) keys; the large lights' entries follow the grid's.
