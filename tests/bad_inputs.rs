@@ -26,7 +26,7 @@ const SCENE: &str = r#"{
 
 /// A small covered G-buffer: every pixel faces the camera, material 0.
 fn flat_gbuffer() -> GBuffer {
-    let mut g = GBuffer::empty(16, 8);
+    let mut g = GBuffer::empty(16, 8).unwrap();
     for i in 0..g.pixel_count() {
         g.position[i] = [(i % 16) as f32 * 0.1, (i / 16) as f32 * 0.1, 0.0];
         g.normal[i] = [0.0, 0.0, 1.0];
@@ -36,7 +36,7 @@ fn flat_gbuffer() -> GBuffer {
 
 /// A G-buffer whose pixel data is most of its file (16x8's is not).
 fn larger_gbuffer() -> GBuffer {
-    let mut g = GBuffer::empty(128, 64);
+    let mut g = GBuffer::empty(128, 64).unwrap();
     for i in 0..g.pixel_count() {
         g.position[i] = [(i % 128) as f32 * 0.01, (i / 128) as f32 * 0.01, 0.0];
         g.normal[i] = [0.0, 0.0, 1.0];
@@ -867,6 +867,51 @@ fn the_library_checks_what_it_is_handed() {
     );
 }
 
+/// A G-buffer with no pixels (0 wide, or 0 tall) is an error where it is
+/// made, and where one built in code is handed to a renderer: the GPU
+/// path, the oracle and a frame read band by band all refuse it, rather
+/// than dividing by its width or returning an empty image.
+#[test]
+fn a_gbuffer_with_no_pixels_is_refused_where_it_is_made_and_rendered() {
+    for (w, h) in [(0, 4), (4, 0), (0, 0)] {
+        let made = GBuffer::from_arrays(w, h, vec![], vec![], vec![]);
+        let e = made.expect_err("from_arrays refuses it").to_string();
+        assert!(e.contains(&format!("{w}x{h} has no pixels")), "{e}");
+        let e = GBuffer::empty(w, h).expect_err("empty refuses it");
+        assert!(e.to_string().contains("no pixels"), "{e}");
+    }
+    let scene = common::small_scene(vec![common::point([0.5, 3.0, 2.0], [2.0, 1.5, 1.0])]);
+    for (w, h) in [(0, 4), (4, 0)] {
+        let g = GBuffer {
+            width: w,
+            height: h,
+            position: vec![],
+            normal: vec![],
+            material: vec![],
+            albedo: None,
+            gloss: None,
+        };
+        let gpu = common::with_gpu(|s| s.render(&scene, &g, &vkshade::RenderOptions::default()));
+        let gpu = gpu.map(|_| ()).expect_err("the GPU path refuses it");
+        let oracle = vkshade::render_oracle(&scene, &g, false).map(|_| ());
+        let oracle = oracle.expect_err("the oracle refuses it");
+        assert_eq!(gpu.to_string(), oracle.to_string());
+        assert!(gpu.to_string().contains("has no pixels"), "{gpu}");
+        let mut sink = vkshade::FrameBands::new(w, &vkshade::BandLayout::default());
+        let mut source = g.clone();
+        let bands = common::with_gpu(|s| {
+            s.render_bands(
+                &scene,
+                &mut source,
+                &mut sink,
+                &vkshade::RenderOptions::default(),
+            )
+        });
+        let e = bands.expect_err("a band source with no pixels is refused");
+        assert!(e.to_string().contains("has no pixels"), "{e}");
+    }
+}
+
 /// docs/scene-format.md's scene errors and unwritable outputs, through the command
 /// line: exit 1, the JSON path (or line and column) named, no output left.
 mod scene_files {
@@ -1015,7 +1060,7 @@ mod scene_files {
     fn a_material_id_without_a_material_names_the_pixel() {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
-        let mut g = vkshade::GBuffer::empty(8, 4);
+        let mut g = vkshade::GBuffer::empty(8, 4).unwrap();
         for i in 0..g.pixel_count() {
             g.normal[i] = [0.0, 0.0, 1.0];
             g.material[i] = if i == 13 { 7 } else { 0 };

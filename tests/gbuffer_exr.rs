@@ -465,7 +465,7 @@ fn bad_blender_files_say_what_is_wrong_and_where() {
 
 #[test]
 fn the_writer_refuses_what_half_cannot_hold() {
-    let mut g = GBuffer::empty(8, 4);
+    let mut g = GBuffer::empty(8, 4).unwrap();
     for i in 0..g.pixel_count() {
         g.normal[i] = [0.0, 1.0, 0.0];
     }

@@ -493,7 +493,7 @@ fn every_pixels_per_invocation_matches_the_oracle() {
 #[test]
 fn a_frame_with_no_covered_pixel() {
     let s = small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0])]);
-    let g = vkshade::GBuffer::empty(37, 21);
+    let g = vkshade::GBuffer::empty(37, 21).unwrap();
     let (img, stats) = render_gpu_stats(&s, &g, &vkshade::RenderOptions::default());
     let bg = s.background.as_vec3().to_array();
     assert!(img.rgba.iter().all(|p| p[..3] == bg && p[3] == 0.0));
@@ -552,7 +552,7 @@ fn a_wide_frame_stays_within_the_workgroup_count() {
         16384,
         264,
     );
-    let mut g = vkshade::GBuffer::empty(16384, 264);
+    let mut g = vkshade::GBuffer::empty(16384, 264).unwrap();
     for i in 0..g.pixel_count() {
         let (x, y) = ((i % 16384) as f32, (i / 16384) as f32);
         g.position[i] = [x * 4e-4 - 3.0, 0.0, y * 0.01 - 1.0];

@@ -115,6 +115,7 @@ mod tests {
         let d = dir.path();
         let path = d.join("g.exr");
         GBuffer::empty(8, 4)
+            .unwrap()
             .write_exr(&path, &Default::default())
             .unwrap();
         let exr = r#"{ "exr": "g.exr" }"#;
@@ -127,6 +128,7 @@ mod tests {
         assert!(!cache.load(&scene_over(d, exr, 2)).unwrap().1);
         // The file rewritten: read again, with its new size.
         GBuffer::empty(6, 3)
+            .unwrap()
             .write_exr(&path, &Default::default())
             .unwrap();
         let (c, reused) = cache.load(&scene_over(d, exr, 2)).unwrap();
@@ -145,7 +147,7 @@ mod tests {
         let bad = GBuffer {
             material: vec![5; 8 * 4],
             normal: vec![[0.0, 0.0, 1.0]; 8 * 4],
-            ..GBuffer::empty(8, 4)
+            ..GBuffer::empty(8, 4).unwrap()
         };
         bad.write_exr(&path, &Default::default()).unwrap();
         assert!(cache.load(&scene_over(d, exr, 1)).is_err());

@@ -320,7 +320,7 @@ fn assemble(
 
     // Place the data window inside the display window; the rest is empty.
     let (w, h) = (display.size.0, display.size.1);
-    let mut g = GBuffer::empty(w as u32, h as u32);
+    let mut g = GBuffer::blank(w as u32, h as u32);
     let pixels = g.pixel_count();
     let mut albedo_out = albedo.as_ref().map(|_| vec![[0.0f32; 3]; pixels]);
     let mut gloss_out = gloss.as_ref().map(|_| vec![[0.0f32; 3]; pixels]);

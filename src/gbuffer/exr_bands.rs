@@ -227,7 +227,7 @@ impl ExrBands {
     /// checked here.
     pub fn read_rows(&self, y0: u32, rows: u32) -> Result<GBuffer> {
         let n = self.width as usize * rows as usize;
-        let mut g = GBuffer::empty(self.width, rows);
+        let mut g = GBuffer::blank(self.width, rows);
         g.albedo = self.albedo.then(|| vec![[0.0; 3]; n]);
         g.gloss = self.gloss.then(|| vec![[0.0; 3]; n]);
         self.read_into(y0, rows, &mut g, false)?;
@@ -438,7 +438,7 @@ impl GBufferBands for ExrBands {
         let mut bounds = None;
         let mut y = 0;
         // One band's positions and normals, reused.
-        let mut g = GBuffer::empty(self.width, step);
+        let mut g = GBuffer::blank(self.width, step);
         while y < self.height {
             crate::cancel::check()?;
             let rows = step.min(self.height - y);
@@ -490,7 +490,7 @@ impl GBufferBandWriter {
     ) -> Result<GBufferBandWriter> {
         let label = path.display().to_string();
         let names = layout_names(&label, &options.layout)?;
-        let mut template = GBuffer::empty(width, 0);
+        let mut template = GBuffer::blank(width, 0);
         template.albedo = albedo.then(Vec::new);
         template.gloss = gloss.then(Vec::new);
         let layer = gbuffer_layer(

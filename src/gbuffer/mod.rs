@@ -37,6 +37,20 @@ pub(crate) fn join_bounds(
     }
 }
 
+/// A frame (or a G-buffer) of `width × height` has a pixel: one with none
+/// is an error where it is made or handed over, before any renderer
+/// divides by its size.
+pub(crate) fn check_size(label: &str, width: u32, height: u32) -> Result<()> {
+    if width == 0 || height == 0 {
+        return Err(Error::input(
+            label,
+            "size",
+            format!("{width}x{height} has no pixels; a G-buffer needs at least one"),
+        ));
+    }
+    Ok(())
+}
+
 /// Normals shorter than this mark an empty pixel (docs/model.md).
 pub const EMPTY_NORMAL_LENGTH: f32 = 1e-6;
 
@@ -66,8 +80,15 @@ pub struct GBuffer {
 }
 
 impl GBuffer {
-    /// An all-empty G-buffer.
-    pub fn empty(width: u32, height: u32) -> GBuffer {
+    /// An all-empty G-buffer of `width × height` pixels (at least one).
+    pub fn empty(width: u32, height: u32) -> Result<GBuffer> {
+        check_size("the G-buffer", width, height)?;
+        Ok(GBuffer::blank(width, height))
+    }
+
+    /// An all-empty G-buffer, of any size (a band's template may have no
+    /// rows).
+    pub(crate) fn blank(width: u32, height: u32) -> GBuffer {
         let n = width as usize * height as usize;
         GBuffer {
             width,
@@ -90,6 +111,7 @@ impl GBuffer {
         normal: Vec<[f32; 3]>,
         material: Vec<u32>,
     ) -> Result<GBuffer> {
+        check_size("the G-buffer", width, height)?;
         let n = width as usize * height as usize;
         for (name, len) in [
             ("position", position.len()),
@@ -242,6 +264,7 @@ impl GBuffer {
     /// [`GBuffer::check`] for a band of a frame whose first row is row
     /// `y0` of the frame: the error names the pixel in the frame.
     pub(crate) fn check_rows(&self, label: &str, material_count: usize, y0: u32) -> Result<()> {
+        check_size(label, self.width, self.height)?;
         let n = self.pixel_count();
         let colors_fit = [&self.albedo, &self.gloss]
             .iter()

@@ -200,7 +200,7 @@ pub fn render_rows(
         }
     };
 
-    let mut g = GBuffer::empty(p.width, rows);
+    let mut g = GBuffer::blank(p.width, rows);
     let n = g.pixel_count();
     let (mut albedo, mut gloss) = (vec![[0.0f32; 3]; n], vec![[0.0f32; 3]; n]);
     let material_count = material_count as u32;

@@ -171,6 +171,7 @@ impl GpuShader {
         LightCounts::of_scene(scene).check(&self.ctx.info)?;
         let (width, height) = source.size();
         let label = source.label().to_string();
+        crate::gbuffer::check_size(&label, width, height)?;
         let materials = scene.materials.len();
         let mut progress = RenderProgress {
             band: 0,

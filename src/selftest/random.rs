@@ -207,7 +207,7 @@ fn light(d: &mut Draw) -> Light {
 /// direction and length (some empty), random materials.
 fn arrays(d: &mut Draw, w: u32, h: u32, materials: u32) -> GBuffer {
     let n = w as usize * h as usize;
-    let mut g = GBuffer::empty(w, h);
+    let mut g = GBuffer::blank(w, h);
     for i in 0..n {
         g.position[i] = d
             .vec(DVec3::new(-4.0, -0.5, -4.0), DVec3::new(4.0, 3.0, 4.0))

@@ -678,7 +678,7 @@ mod tests {
     /// Lights of many sizes (several grid levels, and some larger than
     /// the whole grid) over a G-buffer with a depth step inside tiles.
     fn crowd() -> (Vec<Light>, GBuffer) {
-        let mut g = GBuffer::empty(37, 29);
+        let mut g = GBuffer::empty(37, 29).unwrap();
         for y in 0..29 {
             for x in 0..37 {
                 let i = (y * 37 + x) as usize;
