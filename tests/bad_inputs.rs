@@ -912,6 +912,39 @@ fn a_gbuffer_with_no_pixels_is_refused_where_it_is_made_and_rendered() {
     }
 }
 
+/// Public accessors take any index: rows outside a G-buffer (or past
+/// what its arrays hold, at sizes whose pixel index passes 2^32) and a
+/// band a spectral image does not have are refused, not a panic, a wrap
+/// or another band's values.
+#[test]
+fn accessors_refuse_rows_and_bands_that_are_not_there() {
+    let g = GBuffer::empty(16, 8).unwrap();
+    assert_eq!(g.rows(2, 3).unwrap().height, 3);
+    assert!(g.rows(6, 3).is_err(), "rows 6..9 of 8");
+    assert!(g.rows(u32::MAX, 2).is_err(), "no overflow past u32");
+    // 65536 x 131072 claimed, nothing held: row 65536 starts at pixel 2^32,
+    // which a u32 product wraps to 0.
+    let huge = GBuffer {
+        width: 1 << 16,
+        height: 1 << 17,
+        ..GBuffer::empty(1, 1).unwrap()
+    };
+    let e = huge.rows(1 << 16, 1).expect_err("nothing is held there");
+    assert!(e.to_string().contains("rows 65536..65537"), "{e}");
+
+    let none = vkshade::SpectralImage {
+        bands_nm: vec![],
+        values: vec![],
+    };
+    assert_eq!(none.band(0), None, "an image with no bands has no band 0");
+    let three = vkshade::SpectralImage {
+        bands_nm: vec![450.0, 550.0, 650.0],
+        values: (0..6).map(|v| v as f32).collect(),
+    };
+    assert_eq!(three.band(1), Some(vec![1.0, 4.0]));
+    assert_eq!(three.band(3), None, "band 3 of 3 is not pixel 1's band 0");
+}
+
 /// docs/scene-format.md's scene errors and unwritable outputs, through the command
 /// line: exit 1, the JSON path (or line and column) named, no output left.
 mod scene_files {

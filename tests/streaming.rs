@@ -53,7 +53,7 @@ fn assert_bands_read_like_the_file(path: &Path, layer: Option<&str>) {
             let rows = step.min(whole.height - y);
             let band = bands.read_rows(y, rows).unwrap();
             assert!(
-                band == whole.rows(y, rows),
+                band == whole.rows(y, rows).unwrap(),
                 "{}: rows {y}..{} in bands of {step}",
                 path.display(),
                 y + rows

@@ -85,7 +85,7 @@ pub fn gbuffer(args: GbufferArgs) -> Result<Exit> {
         let rows = step.min(height - y);
         let band = match source.band(y, rows)? {
             BandPixels::Rows(g) => g,
-            BandPixels::Frame(g) => g.rows(y, rows),
+            BandPixels::Frame(g) => g.rows(y, rows)?,
         };
         band.check_rows(&label, scene.materials.len(), y)?;
         writer.band(y, &band)?;

@@ -185,10 +185,34 @@ impl GBuffer {
             .reduce(|| None, join_bounds)
     }
 
-    /// A copy of rows `y0..y0 + rows` (which must be in the G-buffer).
-    pub fn rows(&self, y0: u32, rows: u32) -> GBuffer {
-        let r = (y0 * self.width) as usize..((y0 + rows) * self.width) as usize;
-        GBuffer {
+    /// A copy of rows `y0..y0 + rows`: an error where they are not all
+    /// in the G-buffer (or its arrays are shorter than its size says).
+    pub fn rows(&self, y0: u32, rows: u32) -> Result<GBuffer> {
+        let width = self.width as usize;
+        let (start, end) = (y0 as usize * width, (y0 as usize + rows as usize) * width);
+        let held = [&self.position, &self.normal]
+            .iter()
+            .map(|c| c.len())
+            .chain([self.material.len()])
+            .chain(
+                [&self.albedo, &self.gloss]
+                    .iter()
+                    .filter_map(|c| c.as_ref().map(Vec::len)),
+            )
+            .min()
+            .unwrap_or(0);
+        if y0 as u64 + rows as u64 > self.height as u64 || end > held {
+            return Err(Error::input(
+                "the G-buffer",
+                format!("rows {y0}..{}", y0 as u64 + rows as u64),
+                format!(
+                    "outside the G-buffer's {}x{} ({held} pixels held)",
+                    self.width, self.height
+                ),
+            ));
+        }
+        let r = start..end;
+        Ok(GBuffer {
             width: self.width,
             height: rows,
             position: self.position[r.clone()].to_vec(),
@@ -196,7 +220,7 @@ impl GBuffer {
             material: self.material[r.clone()].to_vec(),
             albedo: self.albedo.as_ref().map(|c| c[r.clone()].to_vec()),
             gloss: self.gloss.as_ref().map(|c| c[r.clone()].to_vec()),
-        }
+        })
     }
 
     /// Whether pixel `i` holds no geometry.

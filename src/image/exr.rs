@@ -155,7 +155,7 @@ pub(super) fn channel_list(img: &Rendered, half: bool) -> AnyChannels<FlatSample
     }
     if let Some(spectrum) = &img.spectrum {
         for (b, &nm) in spectrum.bands_nm.iter().enumerate() {
-            let band = spectrum.band(b);
+            let band = spectrum.band(b).unwrap_or_default();
             let samples = if half {
                 FlatSamples::F16(band.iter().map(|&v| f16::from_f32(v)).collect())
             } else {

@@ -55,10 +55,10 @@ impl SpectralImage {
         self.bands_nm.len()
     }
 
-    /// Band `b` of every pixel.
-    pub fn band(&self, b: usize) -> Vec<f32> {
+    /// Band `b` of every pixel, or `None` where the image has no band `b`.
+    pub fn band(&self, b: usize) -> Option<Vec<f32>> {
         let n = self.band_count();
-        self.values.iter().skip(b).step_by(n).copied().collect()
+        (b < n).then(|| self.values.iter().skip(b).step_by(n).copied().collect())
     }
 }
 
