@@ -514,3 +514,46 @@ fn bad_files_fail_band_by_band_with_messages() {
     assert!(!out.exists());
     assert_eq!(names(dir.path()), ["cut.exr", "g.exr"]);
 }
+
+/// A sink takes bands in order from the top: one that skips rows, or
+/// comes back to rows already given, is an error and leaves no file,
+/// rather than rows written where they do not belong.
+#[test]
+fn bands_out_of_order_are_refused_not_written_elsewhere() {
+    let s = scene(24, 16);
+    let g = gbuffer_of(&s);
+    let img = vkshade::render_oracle(&s, &g, false).unwrap();
+    let band = |y0: u32, rows: u32| {
+        let range = (y0 * img.width) as usize..((y0 + rows) * img.width) as usize;
+        Rendered {
+            height: rows,
+            rgba: img.rgba[range].to_vec(),
+            ..img.clone()
+        }
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let layout = BandLayout::default();
+    for order in [[8, 0], [0, 0], [0, 12]] {
+        let out = dir.path().join("out.exr");
+        let mut exr =
+            ExrBandWriter::create(&out, &info(), &ExrOutput::default(), (24, 16), &layout).unwrap();
+        let mut preview = PreviewBands::new((24, 16), 0.0, Tonemap::Aces);
+        for (k, y0) in order.into_iter().enumerate() {
+            use vkshade::BandSink;
+            let result = exr.band(y0, &band(y0, 4));
+            let shown = preview.band(y0, &band(y0, 4));
+            if k == 0 && y0 == 0 {
+                result.unwrap();
+                shown.unwrap();
+                continue;
+            }
+            let e = result.expect_err("out of order").to_string();
+            assert!(e.contains(&format!("rows {y0}..")), "{e}");
+            assert!(e.contains("in order from the top"), "{e}");
+            assert!(shown.is_err(), "the preview refuses it too");
+            break;
+        }
+        assert!(exr.finish().is_err(), "an unfinished frame is no file");
+        assert!(!out.exists());
+    }
+}

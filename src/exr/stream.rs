@@ -30,9 +30,10 @@ use super::write_error;
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
 
-/// Rows of every channel, in the header's channel order, each `rows ×
-/// width` samples row-major.
+/// Rows `y0..y0 + rows` of every channel, in the header's channel order,
+/// each `rows × width` samples row-major.
 pub(crate) struct Rows {
+    pub y0: usize,
     pub rows: usize,
     pub channels: Vec<FlatSamples>,
 }
@@ -77,8 +78,19 @@ impl RowsWriter {
         })
     }
 
-    /// The next rows, below those given before.
+    /// The next rows, below those given before: a band that does not
+    /// start where the last one ended is refused, not written elsewhere.
     pub fn push(&mut self, rows: Rows) -> Result<()> {
+        if rows.y0 != self.next_row {
+            return Err(Error::input(
+                self.path.display().to_string(),
+                format!("rows {}..{}", rows.y0, rows.y0 + rows.rows),
+                format!(
+                    "bands are written in order from the top: the next starts at row {}",
+                    self.next_row
+                ),
+            ));
+        }
         let fits = rows.channels.len() == self.types.len()
             && rows
                 .channels
@@ -319,7 +331,11 @@ pub(crate) fn write_layer(
         .map(|c| c.sample_data)
         .collect();
     let mut writer = RowsWriter::start(path, header)?;
-    writer.push(Rows { rows, channels })?;
+    writer.push(Rows {
+        y0: 0,
+        rows,
+        channels,
+    })?;
     writer.finish()
 }
 

@@ -515,6 +515,7 @@ impl GBufferBandWriter {
     pub fn band(&mut self, y0: u32, g: &GBuffer) -> Result<()> {
         let channels = channels(g, &self.names, &self.options, &self.label, y0)?;
         self.writer.push(Rows {
+            y0: y0 as usize,
             rows: g.height as usize,
             channels: channels.list.into_iter().map(|c| c.sample_data).collect(),
         })

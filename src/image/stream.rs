@@ -90,7 +90,7 @@ impl ExrBandWriter {
 }
 
 impl BandSink for ExrBandWriter {
-    fn band(&mut self, _y0: u32, band: &Rendered) -> Result<()> {
+    fn band(&mut self, y0: u32, band: &Rendered) -> Result<()> {
         if band.width != self.width {
             return Err(Error::Internal(format!(
                 "a band {} wide for a frame {} wide",
@@ -103,6 +103,7 @@ impl BandSink for ExrBandWriter {
             .map(|c| c.sample_data)
             .collect();
         self.writer.push(Rows {
+            y0: y0 as usize,
             rows: band.height as usize,
             channels,
         })
@@ -142,7 +143,17 @@ impl PreviewBands {
 }
 
 impl BandSink for PreviewBands {
-    fn band(&mut self, _y0: u32, band: &Rendered) -> Result<()> {
+    fn band(&mut self, y0: u32, band: &Rendered) -> Result<()> {
+        let next = self.bytes.len() / (3 * self.width.max(1) as usize);
+        if y0 as usize != next || band.width != self.width {
+            return Err(Error::input(
+                "the preview",
+                format!("rows {y0}..{}", y0 + band.height),
+                format!(
+                    "bands come in order from the top, as wide as the frame: the next starts at row {next}"
+                ),
+            ));
+        }
         self.bytes.extend(super::preview::preview_bytes(
             band,
             self.exposure_ev,
