@@ -1,7 +1,7 @@
 //! The bodies of the fuzz targets, shared with `tests/fuzz_corpus.rs`,
 //! which replays the committed corpora through them on every
 //! `cargo test`: the same entry points the commands use
-//! (`Scene::parse`, `GBuffer::read_exr_bytes`
+//! (`Scene::parse`, `ExrBands::from_bytes`
 //! and `GBuffer::check`), with only the limits a fuzzer needs to stay
 //! fast (few generated lights, small images).
 
@@ -65,8 +65,10 @@ const MAX_FUZZ_PIXELS: u64 = 1 << 20;
 
 /// EXR bytes: read as a G-buffer, then checked against four materials.
 pub fn gbuffer(data: &[u8]) -> Outcome {
-    vkshade::set_max_pixels(MAX_FUZZ_PIXELS);
-    match vkshade::GBuffer::read_exr_bytes(data, "fuzz.exr", None) {
+    let limits = vkshade::ExrLimits::with_max_pixels(MAX_FUZZ_PIXELS);
+    let read = vkshade::ExrBands::from_bytes(data.to_vec(), "fuzz.exr", None, &limits)
+        .and_then(|file| file.read_all());
+    match read {
         Ok(g) => match g.check("fuzz.exr", 4) {
             Ok(()) => Outcome::Accepted,
             Err(_) => Outcome::Rejected,

@@ -86,7 +86,7 @@ pub use glam;
 #[doc(hidden)]
 pub use bench_scenes::{BenchCase, BenchKind};
 pub use error::{Error, Result};
-pub use exr::{MAX_PIXELS, set_max_pixels};
+pub use exr::{ExrLimits, MAX_PIXELS};
 pub use gbuffer::GBuffer;
 pub use gbuffer::{
     BLENDER_DEFAULT_LAYER, BandPixels, ExrBands, ExrLayers as GBufferLayers, GBufferBands,

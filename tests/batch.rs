@@ -245,8 +245,9 @@ fn a_batch_renders_what_separate_renders_do() {
             ],
         );
         assert_eq!(code(&o), 0, "{}", text(&o).1);
-        let a = vkshade::ExrImage::read(&d.join(format!("out/f{k}.exr"))).unwrap();
-        let b = vkshade::ExrImage::read(&single).unwrap();
+        let a =
+            vkshade::ExrImage::read(&d.join(format!("out/f{k}.exr")), &Default::default()).unwrap();
+        let b = vkshade::ExrImage::read(&single, &Default::default()).unwrap();
         assert_eq!((a.width, a.height), (b.width, b.height));
         // Bit for bit: reused, grown buffers leak nothing between frames.
         assert_eq!(a.rgba(), b.rgba(), "frame {k}");
@@ -296,8 +297,9 @@ fn frames_that_share_a_gbuffer_load_it_once() {
     for k in 0..scenes.len() {
         let o = vkshade(d, &["render", &format!("f{k}.json"), "-o", "single.exr"]);
         assert_eq!(code(&o), 0, "{}", text(&o).1);
-        let a = vkshade::ExrImage::read(&d.join(format!("out/f{k}.exr"))).unwrap();
-        let b = vkshade::ExrImage::read(&d.join("single.exr")).unwrap();
+        let a =
+            vkshade::ExrImage::read(&d.join(format!("out/f{k}.exr")), &Default::default()).unwrap();
+        let b = vkshade::ExrImage::read(&d.join("single.exr"), &Default::default()).unwrap();
         assert_eq!(a.rgba(), b.rgba(), "frame {k}");
     }
 }
@@ -345,7 +347,11 @@ fn large_frames_from_files_stream_and_render_what_whole_frames_do() {
     assert_eq!(run(Some("1"), "bands"), [true; 3]);
     for k in 0..3 {
         let read = |folder: &str| {
-            vkshade::ExrImage::read(&d.join(folder).join(format!("f{k}.exr"))).unwrap()
+            vkshade::ExrImage::read(
+                &d.join(folder).join(format!("f{k}.exr")),
+                &Default::default(),
+            )
+            .unwrap()
         };
         let (a, b) = (read("whole"), read("bands"));
         assert_eq!((a.width, a.height), (96, 61));
@@ -376,7 +382,7 @@ fn a_folder_is_a_manifest_and_takes_the_exr_options() {
             meta.headers[0].compression,
             exr::compression::Compression::PIZ
         );
-        let img = vkshade::ExrImage::read(&d.join(name)).unwrap();
+        let img = vkshade::ExrImage::read(&d.join(name), &Default::default()).unwrap();
         assert_eq!(img.sample_types["R"], vkshade::SampleType::F16);
     }
 }
@@ -496,7 +502,8 @@ fn skip_existing_after_a_kill_renders_each_frame_once() {
     );
     assert_eq!(summary["skipped"], existing.len());
     for k in 0..20 {
-        let img = vkshade::ExrImage::read(&d.join(format!("out/f{k}.exr"))).unwrap();
+        let img =
+            vkshade::ExrImage::read(&d.join(format!("out/f{k}.exr")), &Default::default()).unwrap();
         assert_eq!((img.width, img.height), (160, 100), "frame {k}");
     }
     // What the killed write left under a temporary name is gone too.
@@ -560,7 +567,8 @@ fn sigterm_stops_a_batch_between_frames() {
     assert!(left.iter().all(|n| n.ends_with(".exr")), "{left:?}");
     assert!(left.len() < 40, "the batch finished before the signal");
     for n in &left {
-        let img = vkshade::ExrImage::read(&d.join("out").join(n)).expect("a complete EXR");
+        let img = vkshade::ExrImage::read(&d.join("out").join(n), &Default::default())
+            .expect("a complete EXR");
         assert_eq!((img.width, img.height), (320, 200), "{n}");
     }
     // It says what it wrote and what it did not, not "no output written".

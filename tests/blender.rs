@@ -207,7 +207,7 @@ fn vkshade_ok(dir: &Path, args: &[&str]) -> String {
 }
 
 fn exr(path: &Path) -> ExrImage {
-    ExrImage::read(path).unwrap_or_else(|e| panic!("{e}"))
+    ExrImage::read(path, &Default::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The RGB pass `name` (`diffuse`, `ViewLayer.DiffDir`) in f64.

@@ -172,7 +172,7 @@ fn blender_diffcol_and_glosscol_relight_with_their_textures_in_float_and_half() 
                 },
                 half,
             );
-            channels.push(vkshade::ExrImage::read(&one).unwrap());
+            channels.push(vkshade::ExrImage::read(&one, &Default::default()).unwrap());
         }
         merge(&channels, &path);
         let back = GBuffer::read_exr(&path, Some("ViewLayer")).unwrap();
@@ -332,8 +332,8 @@ fn gbuffer_then_render_is_bit_for_bit_the_procedural_render() {
             let o = run(d, &format!("render {scene} -o {exr} --aovs"));
             assert_eq!(code(&o), 0, "{:?}", text(&o));
         }
-        let a = vkshade::ExrImage::read(&d.join("a.exr")).unwrap();
-        let b = vkshade::ExrImage::read(&d.join("b.exr")).unwrap();
+        let a = vkshade::ExrImage::read(&d.join("a.exr"), &Default::default()).unwrap();
+        let b = vkshade::ExrImage::read(&d.join("b.exr"), &Default::default()).unwrap();
         assert!(
             a.channels == b.channels,
             "{layout}: the same frame bit for bit"
@@ -351,7 +351,7 @@ fn a_bad_color_channel_set_exits_1_with_no_output() {
     let g = colored(&scene, true, true);
     let good = d.join("good.exr");
     write(&g, &good, GBufferLayout::Canonical, false);
-    let image = vkshade::ExrImage::read(&good).unwrap();
+    let image = vkshade::ExrImage::read(&good, &Default::default()).unwrap();
     // Files that drop channels of a set, or hold bad values in a covered
     // pixel (and the same bad value in an empty pixel, which is fine).
     let covered = (0..g.pixel_count())

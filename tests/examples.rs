@@ -68,7 +68,7 @@ fn the_many_light_example_uses_light_sets_and_sees_many_lights_per_pixel() {
 fn the_blender_example_is_what_the_gbuffer_command_writes() {
     let folder = examples().join("blender");
     let committed = folder.join("gbuffer.exr");
-    let raw = vkshade::ExrImage::read(&committed).unwrap();
+    let raw = vkshade::ExrImage::read(&committed, &Default::default()).unwrap();
     let names: Vec<&str> = raw.channels.keys().map(String::as_str).collect();
     assert_eq!(
         names,

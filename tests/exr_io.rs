@@ -39,7 +39,7 @@ fn write_and_read(
         ..Default::default()
     };
     img.write_exr(&path, &info(), &output).unwrap();
-    let back = vkshade::ExrImage::read(&path).unwrap();
+    let back = vkshade::ExrImage::read(&path, &Default::default()).unwrap();
     (dir, path, back)
 }
 
@@ -132,7 +132,7 @@ fn a_gbuffer_written_and_read_back_is_identical_and_shades_identically() {
     let path = exr_gbuffer(&g, "roundtrip-gbuffer.exr");
     let back: GBuffer = vkshade::GBuffer::read_exr(&path, None).unwrap();
     assert_eq!(back, g);
-    let raw = vkshade::ExrImage::read(&path).unwrap();
+    let raw = vkshade::ExrImage::read(&path, &Default::default()).unwrap();
     assert_eq!(raw.sample_types["materialID"], SampleType::U32);
     assert_eq!(raw.sample_types["P.X"], SampleType::F32);
     assert_eq!(vkshade::render_oracle(&s, &back, true).unwrap(), img);
@@ -178,7 +178,7 @@ fn every_output_compression_reads_back_bit_for_bit() {
             },
         )
         .unwrap();
-        let want = vkshade::ExrImage::read(&zip).unwrap();
+        let want = vkshade::ExrImage::read(&zip, &Default::default()).unwrap();
         for (compression, name) in [
             (OutputCompression::Zip, exr::compression::Compression::ZIP16),
             (OutputCompression::Zips, exr::compression::Compression::ZIP1),
@@ -192,7 +192,7 @@ fn every_output_compression_reads_back_bit_for_bit() {
             let path = dir.path().join(format!("{compression:?}-{half}.exr"));
             let output = ExrOutput { half, compression };
             img.write_exr(&path, &info(), &output).unwrap();
-            let back = vkshade::ExrImage::read(&path).unwrap();
+            let back = vkshade::ExrImage::read(&path, &Default::default()).unwrap();
             assert_eq!(back.channels, want.channels, "{compression:?}, half {half}");
             assert_eq!(back.sample_types, want.sample_types);
             let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();

@@ -101,7 +101,7 @@ fn a_blender_float_file_shades_like_the_canonical_one() {
     let dir = tempfile::tempdir().unwrap();
     let p = path(dir.path(), "blender.exr");
     g.write_exr(&p, &blender("ViewLayer", false)).unwrap();
-    let raw = vkshade::ExrImage::read(&p).unwrap();
+    let raw = vkshade::ExrImage::read(&p, &Default::default()).unwrap();
     let names: Vec<&str> = raw.channels.keys().map(String::as_str).collect();
     let geometry: Vec<String> = blender_names("ViewLayer")
         .into_iter()
@@ -133,7 +133,7 @@ fn half_files_blender_and_canonical_hold_the_half_rounded_gbuffer() {
 
     let b = path(dir.path(), "blender-half.exr");
     g.write_exr(&b, &blender("ViewLayer", true)).unwrap();
-    let raw = vkshade::ExrImage::read(&b).unwrap();
+    let raw = vkshade::ExrImage::read(&b, &Default::default()).unwrap();
     assert!(raw.sample_types.values().all(|t| *t == SampleType::F16));
 
     let c = path(dir.path(), "canonical-half.exr");
@@ -142,7 +142,7 @@ fn half_files_blender_and_canonical_hold_the_half_rounded_gbuffer() {
         half: true,
     };
     g.write_exr(&c, &half_canonical).unwrap();
-    let raw = vkshade::ExrImage::read(&c).unwrap();
+    let raw = vkshade::ExrImage::read(&c, &Default::default()).unwrap();
     assert_eq!(raw.sample_types["P.X"], SampleType::F16);
     assert_eq!(raw.sample_types["N.Z"], SampleType::F16);
     assert_eq!(raw.sample_types["materialID"], SampleType::U32);
@@ -531,7 +531,7 @@ fn a_non_ascii_layer_name_round_trips_as_utf8() {
     g.write_exr(&p, &blender("Vue_é 場景", false)).unwrap();
     let back = vkshade::GBuffer::read_exr(&p, Some("Vue_é 場景")).unwrap();
     assert!(back == g);
-    let raw = vkshade::ExrImage::read(&p).unwrap();
+    let raw = vkshade::ExrImage::read(&p, &Default::default()).unwrap();
     assert!(raw.channels.contains_key("Vue_é 場景.Normal.X"));
 }
 
@@ -582,7 +582,12 @@ fn without_a_layer_name_the_first_is_used_with_a_note() {
     let (_, err) = text(&o);
     assert_eq!(code(&o), 0, "{err}");
     assert!(!err.contains("note"), "a chosen layer needs no note: {err}");
-    let read = |f: &str| vkshade::ExrImage::read(&d.join(f)).unwrap().rgba().unwrap();
+    let read = |f: &str| {
+        vkshade::ExrImage::read(&d.join(f), &Default::default())
+            .unwrap()
+            .rgba()
+            .unwrap()
+    };
     assert_eq!(read("default.exr"), read("picked.exr"));
 
     // The choice comes from the library, which says it and prints nothing.

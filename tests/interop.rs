@@ -137,7 +137,7 @@ fn openexr_reads_rendered_images_as_vkshade_wrote_them() {
     assert_eq!(float.max_exponent, [300.0]);
 
     // Every sample, as vkshade reads it back.
-    let ours = vkshade::ExrImage::read(&d.join("float.exr")).unwrap();
+    let ours = vkshade::ExrImage::read(&d.join("float.exr"), &Default::default()).unwrap();
     for (name, c) in &float.channels {
         assert_eq!(f32s(c), ours.channels[name], "{name}");
     }
@@ -150,7 +150,7 @@ fn openexr_reads_rendered_images_as_vkshade_wrote_them() {
     let names: Vec<&str> = half.channels.keys().map(String::as_str).collect();
     assert_eq!(names, ["A", "B", "G", "R"]);
     assert!(half.channels.values().all(|c| c.kind == "HALF"));
-    let ours = vkshade::ExrImage::read(&d.join("half.exr")).unwrap();
+    let ours = vkshade::ExrImage::read(&d.join("half.exr"), &Default::default()).unwrap();
     for (name, c) in &half.channels {
         assert_eq!(f32s(c), ours.channels[name], "{name}");
     }
@@ -186,8 +186,8 @@ fn openexr_reads_every_output_compression() {
     }
     let files = read_with_openexr(d, &names.iter().map(String::as_str).collect::<Vec<_>>());
     let reference = [
-        vkshade::ExrImage::read(&d.join("zip.exr")).unwrap(),
-        vkshade::ExrImage::read(&d.join("zip-half.exr")).unwrap(),
+        vkshade::ExrImage::read(&d.join("zip.exr"), &Default::default()).unwrap(),
+        vkshade::ExrImage::read(&d.join("zip-half.exr"), &Default::default()).unwrap(),
     ];
     for (flag, compression) in kinds {
         for (half, ours) in [false, true].into_iter().zip(&reference) {
@@ -373,7 +373,7 @@ fn openexr_reads_spectral_band_channels_and_the_layout_attribute() {
     assert_eq!(others.len(), 15, "RGBA and the AOVs: {others:?}");
     assert_eq!(float.channels.len(), 15 + 25);
     assert_eq!(float.text["spectralLayoutVersion"], "1.0");
-    let ours = vkshade::ExrImage::read(&d.join("float.exr")).unwrap();
+    let ours = vkshade::ExrImage::read(&d.join("float.exr"), &Default::default()).unwrap();
     for (name, c) in &float.channels {
         assert_eq!(f32s(c), ours.channels[name], "{name}");
     }

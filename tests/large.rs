@@ -96,7 +96,7 @@ fn check_large_frame(w: u32, h: u32, light_sets: &str, lights: usize) {
     let scene = Scene::load(&d.join("big.json")).unwrap();
     assert_eq!(scene.lights.len(), lights);
     let g = gbuffer_of(&scene);
-    let gpu = vkshade::ExrImage::read(Path::new(&d.join("big.exr"))).unwrap();
+    let gpu = vkshade::ExrImage::read(Path::new(&d.join("big.exr")), &Default::default()).unwrap();
     let rgba = gpu.rgba().unwrap();
     let band = frame["band_rows"].as_u64().unwrap() as u32;
     let bands = frame["bands"].as_u64().unwrap() as u32;
@@ -245,7 +245,7 @@ fn check_streamed_frame(w: u32, h: u32) {
     assert!(bands > 1, "the frame must be banded");
 
     let scene = Scene::load(&d.join("file.json")).unwrap();
-    let file = vkshade::ExrBands::open(&d.join("g.exr"), None).unwrap();
+    let file = vkshade::ExrBands::open(&d.join("g.exr"), None, &Default::default()).unwrap();
     let mut sampled = vec![0..1, h - 1..h];
     for b in [1, bands / 2, bands - 1] {
         sampled.push(b * band - 1..b * band + 1);

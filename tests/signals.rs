@@ -168,7 +168,8 @@ fn two_renders_to_one_path_leave_one_complete_exr() {
             let o = child.wait_with_output().unwrap();
             assert_eq!(o.status.code(), Some(0), "round {round}: {:?}", text(&o));
         }
-        let img = vkshade::ExrImage::read(&d.join("same.exr")).expect("a complete EXR");
+        let img = vkshade::ExrImage::read(&d.join("same.exr"), &Default::default())
+            .expect("a complete EXR");
         assert_eq!((img.width, img.height), (1024, 1024));
         let red = &img.channels["R"];
         let alpha = &img.channels["A"];

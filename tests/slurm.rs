@@ -380,7 +380,8 @@ fn assert_complete(work: &Path, frames: usize, size: (u32, u32)) {
         "every frame's output, and nothing else"
     );
     for name in &want {
-        let img = vkshade::ExrImage::read(&work.join("out").join(name)).expect("a valid EXR");
+        let img = vkshade::ExrImage::read(&work.join("out").join(name), &Default::default())
+            .expect("a valid EXR");
         assert_eq!((img.width, img.height), size, "{name}");
     }
 }

@@ -575,7 +575,7 @@ fn compare_checks_band_channels_and_the_cli_renders_spectral_exrs() {
     assert!(out.contains("band channels compared: 36"), "{out}");
 
     // luminance.Y is the CIE Y of each pixel's bands.
-    let gpu = vkshade::ExrImage::read(&d.join("gpu.exr")).unwrap();
+    let gpu = vkshade::ExrImage::read(&d.join("gpu.exr"), &Default::default()).unwrap();
     let bands = gpu.spectrum().unwrap();
     let observer = Observer::new(&Bands::new(380.0, 730.0, 10.0).unwrap());
     let mut covered = 0;
@@ -614,7 +614,7 @@ fn compare_checks_band_channels_and_the_cli_renders_spectral_exrs() {
 
     // One band of the covered pixels moved by 1%: RGB barely, the band
     // channel past the tolerance.
-    let mut img = vkshade::ExrImage::read(&d.join("cpu.exr")).unwrap();
+    let mut img = vkshade::ExrImage::read(&d.join("cpu.exr"), &Default::default()).unwrap();
     let alpha = img.channels["A"].clone();
     for (v, a) in img
         .channels

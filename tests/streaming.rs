@@ -45,7 +45,7 @@ fn info() -> HeaderInfo {
 /// file's G-buffer.
 fn assert_bands_read_like_the_file(path: &Path, layer: Option<&str>) {
     let whole = GBuffer::read_exr(path, layer).unwrap();
-    let bands = ExrBands::open(path, layer).unwrap();
+    let bands = ExrBands::open(path, layer, &Default::default()).unwrap();
     assert_eq!(bands.size(), (whole.width, whole.height));
     for step in [1, 7, 16, 33, whole.height] {
         let mut y = 0;
@@ -224,7 +224,7 @@ fn render_streamed(
     exr: &ExrOutput,
     options: &RenderOptions,
 ) -> Rendered {
-    let mut source = ExrBands::open(path, layer).unwrap();
+    let mut source = ExrBands::open(path, layer, &Default::default()).unwrap();
     let layout = BandLayout {
         aovs: options.aovs,
         spectrum: None,
@@ -244,7 +244,10 @@ fn render_streamed(
 
 /// Two EXR files hold the same channels, bit for bit, and attributes.
 fn assert_same_file_content(a: &Path, b: &Path) {
-    let (a, b) = (ExrImage::read(a).unwrap(), ExrImage::read(b).unwrap());
+    let (a, b) = (
+        ExrImage::read(a, &Default::default()).unwrap(),
+        ExrImage::read(b, &Default::default()).unwrap(),
+    );
     assert_eq!((a.width, a.height), (b.width, b.height));
     assert_eq!(a.sample_types, b.sample_types);
     assert_eq!(a.attributes, b.attributes);
@@ -429,13 +432,13 @@ fn bad_files_fail_band_by_band_with_messages() {
     let bytes = std::fs::read(&p).unwrap();
     let cut = dir.path().join("cut.exr");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
-    let bands = ExrBands::open(&cut, None).unwrap();
+    let bands = ExrBands::open(&cut, None, &Default::default()).unwrap();
     assert!(bands.read_rows(0, 5).is_ok(), "the first rows are whole");
     let err = bands.read_rows(25, 5).unwrap_err().to_string();
     assert!(err.contains("cut.exr"), "{err}");
     // Cut inside the headers.
     std::fs::write(&cut, &bytes[..100]).unwrap();
-    assert!(ExrBands::open(&cut, None).is_err());
+    assert!(ExrBands::open(&cut, None, &Default::default()).is_err());
     // Missing channels: the whole reader's message.
     let list: Vec<AnyChannel<FlatSamples>> = canonical_channels(&g, false)
         .list
@@ -450,7 +453,9 @@ fn bad_files_fail_band_by_band_with_messages() {
     );
     write_image(&p, IntegerBounds::from_dimensions((40, 30)), layer);
     let whole = GBuffer::read_exr(&p, None).unwrap_err().to_string();
-    let banded = ExrBands::open(&p, None).unwrap_err().to_string();
+    let banded = ExrBands::open(&p, None, &Default::default())
+        .unwrap_err()
+        .to_string();
     assert_eq!(whole, banded);
     assert!(banded.contains("missing G-buffer channels"), "{banded}");
     // A material index that is no whole number, in the last band: the
@@ -479,7 +484,7 @@ fn bad_files_fail_band_by_band_with_messages() {
     }
     image.write().to_file(&p).unwrap();
     let whole = GBuffer::read_exr(&p, None).unwrap_err().to_string();
-    let bands = ExrBands::open(&p, None).unwrap();
+    let bands = ExrBands::open(&p, None, &Default::default()).unwrap();
     assert!(bands.read_rows(0, 20).is_ok());
     let banded = bands.read_rows(20, 10).unwrap_err().to_string();
     assert_eq!(whole, banded);
@@ -491,7 +496,7 @@ fn bad_files_fail_band_by_band_with_messages() {
     bad.write_exr(&p, &Default::default()).unwrap();
     let out = dir.path().join("out.exr");
     let layout = BandLayout::default();
-    let mut source = ExrBands::open(&p, None).unwrap();
+    let mut source = ExrBands::open(&p, None, &Default::default()).unwrap();
     let writer =
         ExrBandWriter::create(&out, &info(), &ExrOutput::default(), (40, 30), &layout).unwrap();
     let mut sink = writer;

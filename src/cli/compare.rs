@@ -108,8 +108,8 @@ pub fn judge(a: &ExrImage, a_path: &Path, b: &ExrImage, b_path: &Path, tol: Tole
 
 pub fn run(args: CompareArgs) -> Result<Exit> {
     let tol = args.tolerance.tolerance();
-    let a = image::read_exr(&args.a)?;
-    let b = image::read_exr(&args.b)?;
+    let a = ExrImage::read(&args.a, &super::exr_limits())?;
+    let b = ExrImage::read(&args.b, &super::exr_limits())?;
     let verdict = judge(&a, &args.a, &b, &args.b, tol);
     let Verdict::Compared(c) = &verdict else {
         if let Verdict::Incomparable(why) = &verdict {

@@ -51,7 +51,7 @@ const LONG_VERSION: &str = concat!(
 struct Cli {
     /// Refuse any EXR input (G-buffer, image to compare, --check reference)
     /// whose header claims more pixels than this, before reading pixels.
-    #[arg(long, global = true, value_name = "PIXELS", default_value_t = crate::exr::MAX_PIXELS)]
+    #[arg(long, global = true, value_name = "PIXELS", default_value_t = crate::MAX_PIXELS)]
     max_pixels: u64,
     #[command(subcommand)]
     command: Option<Command>,
@@ -244,6 +244,14 @@ pub struct PreviewArgs {
     pub tonemap: Tonemap,
 }
 
+/// `--max-pixels`, set once from the command line.
+static LIMITS: std::sync::OnceLock<crate::ExrLimits> = std::sync::OnceLock::new();
+
+/// What every EXR input of this command may claim (`--max-pixels`).
+pub fn exr_limits() -> crate::ExrLimits {
+    LIMITS.get().copied().unwrap_or_default()
+}
+
 /// How a command ended without an error.
 pub struct Exit(pub u8);
 
@@ -289,7 +297,7 @@ pub fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    crate::exr::set_max_pixels(cli.max_pixels);
+    let _ = LIMITS.set(crate::ExrLimits::with_max_pixels(cli.max_pixels));
     if let Err(e) = signals::install_handlers() {
         eprintln!("vkshade: warning: {e}; SIGINT and SIGTERM will not clean up");
     }

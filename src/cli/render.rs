@@ -496,7 +496,7 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     // The reference is read first, so that a missing one fails before any
     // work and leaves nothing behind.
     let reference = match &args.check {
-        Some(path) => Some(image::read_exr(path)?),
+        Some(path) => Some(image::ExrImage::read(path, &super::exr_limits())?),
         None => None,
     };
     // The device opens meanwhile; a scene with millions of lights is
@@ -598,7 +598,7 @@ fn run_streamed(
     reference: Option<image::ExrImage>,
 ) -> Result<Exit> {
     let t = Instant::now();
-    let mut source = GBuffer::bands_for_scene(&scene)?;
+    let mut source = GBuffer::bands_for_scene(&scene, &super::exr_limits())?;
     let headers_ms = ms_since(t);
     let (width, height) = source.size();
     let t = Instant::now();
@@ -683,7 +683,7 @@ fn finish(
     let tolerance = args.tolerance.tolerance();
     let verdict = match (&args.check, &reference) {
         (Some(ref_path), Some(reference)) => {
-            let written = image::read_exr(&args.output)?;
+            let written = image::ExrImage::read(&args.output, &super::exr_limits())?;
             Some(judge(
                 &written,
                 &args.output,

@@ -71,7 +71,7 @@ pub fn gbuffer(args: GbufferArgs) -> Result<Exit> {
     // time: host memory holds a band, whatever the size.
     let mut source: Box<dyn GBufferBands> = match ProceduralBands::for_scene(&scene) {
         Some(p) => Box::new(p),
-        None => GBuffer::bands_for_scene(&scene)?,
+        None => GBuffer::bands_for_scene(&scene, &super::exr_limits())?,
     };
     let (width, height) = source.size();
     let label = source.label().to_string();

@@ -14,8 +14,8 @@
 mod attribute_order;
 mod stream;
 
-use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use ::exr::meta::attribute::Text;
 
@@ -26,19 +26,71 @@ pub(crate) use stream::{Rows, RowsWriter, write_layer};
 /// display window and for every part's data window.
 pub const MAX_PIXELS: u64 = 16384 * 16384;
 
-/// The limit in force: [`MAX_PIXELS`] unless a command's `--max-pixels`
-/// changed it. Process-wide, so that every reader (G-buffers, images to
-/// compare, `--check` references) refuses the same sizes.
-static LIMIT: AtomicU64 = AtomicU64::new(MAX_PIXELS);
-
-/// Sets the largest image, in pixels, that EXR readers accept.
-pub fn set_max_pixels(pixels: u64) {
-    LIMIT.store(pixels, Ordering::Relaxed);
+/// What an EXR file read by vkshade may claim in its headers: checked
+/// before any pixel is allocated, so that a header claiming billions of
+/// pixels fails with a message rather than an allocation failure. Given
+/// to each read, so that two readers in one process may differ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct ExrLimits {
+    /// The largest display or data window of any part, in pixels.
+    pub max_pixels: u64,
 }
 
-/// The largest image, in pixels, that EXR readers accept.
-pub fn max_pixels() -> u64 {
-    LIMIT.load(Ordering::Relaxed)
+impl Default for ExrLimits {
+    fn default() -> Self {
+        ExrLimits {
+            max_pixels: MAX_PIXELS,
+        }
+    }
+}
+
+impl ExrLimits {
+    /// Limits with at most `max_pixels` pixels a window.
+    pub const fn with_max_pixels(max_pixels: u64) -> ExrLimits {
+        ExrLimits { max_pixels }
+    }
+}
+
+/// An EXR file's bytes: a file, or bytes in memory named by a label.
+#[derive(Debug, Clone)]
+pub(crate) enum ExrSource {
+    File(PathBuf),
+    Bytes { label: PathBuf, bytes: Arc<[u8]> },
+}
+
+/// A seekable reader of either kind of source.
+pub(crate) trait ReadSeek: std::io::Read + std::io::Seek + Send {}
+impl<T: std::io::Read + std::io::Seek + Send> ReadSeek for T {}
+
+impl ExrSource {
+    /// What messages name: the file's path, or the bytes' label.
+    pub fn path(&self) -> &Path {
+        match self {
+            ExrSource::File(path) => path,
+            ExrSource::Bytes { label, .. } => label,
+        }
+    }
+
+    /// A buffered reader from the start.
+    pub fn reader(&self) -> Result<Box<dyn ReadSeek>> {
+        Ok(match self {
+            ExrSource::File(path) => {
+                let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+                Box::new(std::io::BufReader::new(file))
+            }
+            ExrSource::Bytes { bytes, .. } => Box::new(std::io::Cursor::new(bytes.clone())),
+        })
+    }
+
+    /// The file's headers, read once and checked against `limits`.
+    pub fn headers(&self, limits: &ExrLimits) -> Result<::exr::meta::MetaData> {
+        let path = self.path();
+        let meta = ::exr::meta::MetaData::read_from_buffered(self.reader()?, false)
+            .map_err(|e| header_error(path, e))?;
+        check_headers(path, &meta, limits)?;
+        Ok(meta)
+    }
 }
 
 /// A file whose pixel data could not be read (its headers were read
@@ -70,24 +122,13 @@ pub(crate) fn write_error(path: &Path, e: ::exr::error::Error) -> Error {
     }
 }
 
-/// Reads only the headers and refuses images too large to hold, so that a
-/// header claiming billions of pixels fails with a message rather than an
-/// allocation failure.
-pub(crate) fn check_size(path: &Path) -> Result<()> {
-    let meta =
-        ::exr::meta::MetaData::read_from_file(path, false).map_err(|e| header_error(path, e))?;
-    check_headers(path, &meta)
-}
-
-/// [`check_size`] for a file held in memory, `path` naming it.
-pub(crate) fn check_size_of(path: &Path, bytes: &[u8]) -> Result<()> {
-    let meta = ::exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
-        .map_err(|e| header_error(path, e))?;
-    check_headers(path, &meta)
-}
-
-fn check_headers(path: &Path, meta: &::exr::meta::MetaData) -> Result<()> {
-    let limit = max_pixels();
+/// Refuses headers whose windows are larger than `limits` allow.
+pub(crate) fn check_headers(
+    path: &Path,
+    meta: &::exr::meta::MetaData,
+    limits: &ExrLimits,
+) -> Result<()> {
+    let limit = limits.max_pixels;
     for (i, header) in meta.headers.iter().enumerate() {
         let display = header.shared_attributes.display_window.size;
         let data = header.layer_size;

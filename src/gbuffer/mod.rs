@@ -1,13 +1,16 @@
 //! G-buffers: per-pixel world position, normal and material ID.
 //!
 //! A G-buffer comes from an EXR file (`exr.rs`: vkshade's canonical channels
-//! or Blender's view-layer passes) or from a built-in analytic scene
-//! ray-cast on the host (`procedural.rs`). Either way it is checked here
-//! before any shading: finite values, and a material for every covered
-//! pixel.
+//! or Blender's view-layer passes; read by `exr_read.rs`, written by
+//! `exr_write.rs`) or from a built-in analytic scene ray-cast on the host
+//! (`procedural.rs`), whole or band by band (`stream.rs`), each made one
+//! way: a whole frame is the band of all its rows. Either way it is
+//! checked here before any shading: finite values, and a material for
+//! every covered pixel.
 
 mod exr;
-mod exr_bands;
+mod exr_read;
+mod exr_write;
 mod procedural;
 mod stream;
 
@@ -15,15 +18,14 @@ use std::path::Path;
 
 use glam::DVec3;
 
-pub use exr::{
-    BLENDER_DEFAULT_LAYER, ExrLayers, Layout, WriteOptions, read_exr, read_exr_bytes,
-    write_exr_with,
-};
-pub use exr_bands::{ExrBands, GBufferBandWriter};
-pub use procedural::render as render_procedural;
+pub use exr::{BLENDER_DEFAULT_LAYER, ExrLayers};
+pub use exr_read::ExrBands;
+pub use exr_write::{GBufferBandWriter, Layout, WriteOptions, write_exr_with};
+pub(crate) use procedural::render_rows as render_procedural_rows;
 pub use stream::{BandPixels, GBufferBands, ProceduralBands};
 
 use crate::error::{Error, Result};
+use crate::exr::ExrLimits;
 use crate::scene::{ColorUse, GBufferSource, Scene};
 
 /// The box around two boxes, either of which may be missing.
@@ -230,29 +232,19 @@ impl GBuffer {
     }
 
     /// The G-buffer a scene names, loaded and checked against its materials
-    /// (without its colours where the scene says `"colors": "ignore"`).
+    /// (without its colours where the scene says `"colors": "ignore"`): an
+    /// EXR file read whole (within the default [`ExrLimits`]), or a
+    /// procedural preset ray-cast.
     pub fn for_scene(scene: &Scene) -> Result<GBuffer> {
         let (gbuffer, label) = match &scene.gbuffer {
-            GBufferSource::Exr {
-                path,
-                layer,
-                colors,
-            } => {
-                let mut g = read_exr(path, layer.as_deref())?;
-                if *colors == ColorUse::Ignore {
-                    (g.albedo, g.gloss) = (None, None);
-                }
-                (g, path.display().to_string())
+            GBufferSource::Exr { path, .. } => {
+                let bands = open_exr(scene, &ExrLimits::default())?;
+                (bands.read_all()?, path.display().to_string())
             }
             GBufferSource::Procedural(p) => {
-                let mut g = render_procedural(p, &scene.camera, &scene.materials);
-                // The preset paints in terms of the materials' RGB colours;
-                // a spectral scene's materials are spectra, which its
-                // painting would replace by their Smits upsampling.
-                if scene.spectral.is_some() {
-                    (g.albedo, g.gloss) = (None, None);
-                }
-                (g, scene.label.clone())
+                let bands = ProceduralBands::for_scene(scene)
+                    .ok_or_else(|| Error::Internal("a preset with no preset".into()))?;
+                (bands.rows(0, p.height), scene.label.clone())
             }
         };
         gbuffer.check(&label, scene.materials.len())?;
@@ -260,22 +252,16 @@ impl GBuffer {
     }
 
     /// The G-buffer a scene names, to be read band by band: an EXR file
-    /// opened (its headers read and checked), or a procedural preset
-    /// ray-cast and checked as [`GBuffer::for_scene`] does.
-    pub fn bands_for_scene(scene: &Scene) -> Result<Box<dyn GBufferBands + Send>> {
-        match &scene.gbuffer {
-            GBufferSource::Exr {
-                path,
-                layer,
-                colors,
-            } => {
-                let mut bands = ExrBands::open(path, layer.as_deref())?;
-                if *colors == ColorUse::Ignore {
-                    bands.ignore_colors();
-                }
-                Ok(Box::new(bands))
-            }
-            GBufferSource::Procedural(_) => Ok(Box::new(GBuffer::for_scene(scene)?)),
+    /// opened (its headers read and checked against `limits`), or a
+    /// procedural preset, ray-cast band by band. Each band's values are
+    /// checked as the frame is shaded.
+    pub fn bands_for_scene(
+        scene: &Scene,
+        limits: &ExrLimits,
+    ) -> Result<Box<dyn GBufferBands + Send>> {
+        match ProceduralBands::for_scene(scene) {
+            Some(preset) => Ok(Box::new(preset)),
+            None => Ok(Box::new(open_exr(scene, limits)?)),
         }
     }
 
@@ -373,12 +359,14 @@ impl GBuffer {
         })
     }
 
-    /// Reads a G-buffer EXR file: vkshade's canonical channels, or, with
+    /// Reads a G-buffer EXR file whole (within the default
+    /// [`ExrLimits`]): vkshade's canonical channels, or, with
     /// `blender_layer`, that view layer's passes as Blender writes them
-    /// (`docs/scene-format.md`). Its values are checked when it is rendered,
-    /// or by [`GBuffer::check`].
+    /// (`docs/scene-format.md`). Its values are checked when it is
+    /// rendered, or by [`GBuffer::check`]. [`ExrBands`] reads the same
+    /// file band by band, or whole within other limits.
     pub fn read_exr(path: &Path, blender_layer: Option<&str>) -> Result<GBuffer> {
-        read_exr(path, blender_layer)
+        ExrBands::open(path, blender_layer, &ExrLimits::default())?.read_all()
     }
 
     /// The G-buffers an EXR file holds (its canonical channels, its Blender
@@ -389,20 +377,28 @@ impl GBuffer {
         exr::layers(path)
     }
 
-    /// [`GBuffer::read_exr`] for a file held in memory; `label` names it in
-    /// messages. The same checks run in the same order.
-    pub fn read_exr_bytes(
-        bytes: &[u8],
-        label: &str,
-        blender_layer: Option<&str>,
-    ) -> Result<GBuffer> {
-        read_exr_bytes(bytes, label, blender_layer)
-    }
-
     /// Writes the G-buffer as an EXR file, in the canonical channels or
     /// Blender's, in FLOAT or HALF. The file appears complete under `path`
     /// or not at all.
     pub fn write_exr(&self, path: &Path, options: &WriteOptions) -> Result<()> {
         write_exr_with(self, path, options)
     }
+}
+
+/// The EXR file a scene names, opened within `limits` (its colours left
+/// out where the scene ignores them).
+fn open_exr(scene: &Scene, limits: &ExrLimits) -> Result<ExrBands> {
+    let GBufferSource::Exr {
+        path,
+        layer,
+        colors,
+    } = &scene.gbuffer
+    else {
+        return Err(Error::Internal("a scene with no G-buffer file".into()));
+    };
+    let mut bands = ExrBands::open(path, layer.as_deref(), limits)?;
+    if *colors == ColorUse::Ignore {
+        bands.ignore_colors();
+    }
+    Ok(bands)
 }

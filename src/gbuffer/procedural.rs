@@ -152,14 +152,9 @@ fn paint(object: usize, point: DVec3, n: DVec3, m: &Material) -> ([f32; 3], [f32
     (d.as_vec3().to_array(), g.as_vec3().to_array())
 }
 
-/// Ray-casts the preset into a G-buffer whose object `i` uses material
-/// `i mod materials.len()`, with its painted colours.
-pub fn render(p: &Procedural, camera: &Camera, materials: &[Material]) -> GBuffer {
-    render_rows(p, camera, materials, 0, p.height)
-}
-
-/// Rows `y0..y0 + rows` of [`render`]'s G-buffer, ray-cast alone (the same
-/// values, bit for bit).
+/// Rows `y0..y0 + rows` of the preset ray-cast into a G-buffer whose
+/// object `i` uses material `i mod materials.len()`, with its painted
+/// colours: each row the same, bit for bit, whatever band it is cast in.
 pub fn render_rows(
     p: &Procedural,
     camera: &Camera,

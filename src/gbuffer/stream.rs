@@ -90,7 +90,9 @@ const PROCEDURAL_PASS_PIXELS: u64 = 1 << 21;
 
 /// A procedural preset ray-cast band by band: each band's rows are those
 /// of [`GBuffer::for_scene`]'s G-buffer, bit for bit (and its colours
-/// dropped the same way in a spectral scene).
+/// dropped the same way in a spectral scene). A frame of at most
+/// [`WHOLE_FRAME_BYTES`](super::exr_read::WHOLE_FRAME_BYTES) that needs
+/// a first pass is ray-cast once, in it, and its bands taken from memory.
 #[derive(Debug, Clone)]
 pub struct ProceduralBands {
     preset: Procedural,
@@ -99,6 +101,8 @@ pub struct ProceduralBands {
     colors: bool,
     label: String,
     time: Duration,
+    /// A small frame, ray-cast whole by the first pass.
+    whole: Option<GBuffer>,
 }
 
 impl ProceduralBands {
@@ -114,6 +118,7 @@ impl ProceduralBands {
             colors: scene.spectral.is_none(),
             label: scene.label.clone(),
             time: Duration::ZERO,
+            whole: None,
         })
     }
 
@@ -144,6 +149,15 @@ impl GBufferBands for ProceduralBands {
     fn covered_bounds(&mut self, progress: &mut dyn FnMut(f64)) -> Result<Option<(DVec3, DVec3)>> {
         let started = Instant::now();
         let (width, height) = self.size();
+        let bytes = width as u64 * height as u64 * 52;
+        if bytes <= super::exr_read::WHOLE_FRAME_BYTES {
+            let g = self.rows(0, height);
+            let bounds = g.covered_bounds();
+            self.whole = Some(g);
+            self.time += started.elapsed();
+            progress(1.0);
+            return Ok(bounds);
+        }
         let step = (PROCEDURAL_PASS_PIXELS / width.max(1) as u64).max(1) as u32;
         let mut bounds = None;
         let mut y = 0;
@@ -159,6 +173,9 @@ impl GBufferBands for ProceduralBands {
     }
 
     fn band(&mut self, y0: u32, rows: u32) -> Result<BandPixels<'_>> {
+        if let Some(g) = &self.whole {
+            return Ok(BandPixels::Frame(g));
+        }
         let started = Instant::now();
         let g = self.rows(y0, rows);
         self.time += started.elapsed();

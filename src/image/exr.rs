@@ -10,7 +10,7 @@ use smallvec::SmallVec;
 
 use crate::error::Result;
 use crate::exr as exrfile;
-use crate::exr::{check_size, read_error};
+use crate::exr::{ExrLimits, ExrSource, read_error};
 use crate::image::{Aovs, Rendered, SpectralImage};
 
 /// Header attribute names.
@@ -217,9 +217,9 @@ pub struct ExrImage {
 
 impl ExrImage {
     /// Reads the first part of any flat EXR file, refusing before any
-    /// pixel is read a header that claims more than 16384 × 16384 pixels.
-    pub fn read(path: &Path) -> Result<ExrImage> {
-        read_exr(path)
+    /// pixel is read a header that claims more than `limits` allow.
+    pub fn read(path: &Path, limits: &ExrLimits) -> Result<ExrImage> {
+        read_exr(path, limits)
     }
 
     /// RGBA pixels from `R,G,B` and `A` (1 where the file has no alpha),
@@ -271,8 +271,8 @@ impl ExrImage {
 }
 
 /// Reads the first part of any flat EXR file.
-pub fn read_exr(path: &Path) -> Result<ExrImage> {
-    check_size(path)?;
+fn read_exr(path: &Path, limits: &ExrLimits) -> Result<ExrImage> {
+    ExrSource::File(path.to_path_buf()).headers(limits)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()

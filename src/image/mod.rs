@@ -15,8 +15,7 @@ pub use compare::{
     CompareReport, Comparison, Incomparable, Tolerance, compare_exr, difference, pixel_errors,
 };
 pub use exr::{
-    ExrImage, ExrOutput, HeaderInfo, OutputCompression, SampleType, read_exr, write_exr,
-    write_exr_with,
+    ExrImage, ExrOutput, HeaderInfo, OutputCompression, SampleType, write_exr, write_exr_with,
 };
 pub(crate) use preview::srgb_encode;
 
@@ -121,7 +120,7 @@ impl Rendered {
     /// tool: `R,G,B` and `A` (1 where it has none), and its band channels
     /// (`S0.<λ>nm`) where it has them, without AOVs.
     pub fn read_exr(path: &Path) -> Result<Rendered> {
-        let image = ExrImage::read(path)?;
+        let image = ExrImage::read(path, &crate::exr::ExrLimits::default())?;
         let rgba = image.rgba().ok_or_else(|| Error::Exr {
             path: path.to_path_buf(),
             message: "has no R, G and B channels".into(),

@@ -7,7 +7,7 @@ use glam::DVec3;
 use rand_pcg::Pcg32;
 
 use super::{Case, Expects};
-use crate::gbuffer::{GBuffer, render_procedural};
+use crate::gbuffer::{GBuffer, render_procedural_rows};
 use crate::gpu::Culling;
 use crate::scene::format::Preset;
 use crate::scene::light_sets::Draw as Uniform;
@@ -143,7 +143,7 @@ pub fn random_case(seed: u64) -> Case {
         let GBufferSource::Procedural(p) = &scene.gbuffer else {
             unreachable!()
         };
-        render_procedural(p, &scene.camera, &scene.materials)
+        render_procedural_rows(p, &scene.camera, &scene.materials, 0, p.height)
     } else {
         arrays(&mut d, w, h, scene.materials.len() as u32)
     };

@@ -78,7 +78,7 @@ fn compare_exit_codes() {
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(report["failing_pixels"], 200);
     assert_eq!(report["matches"], false);
-    let diff = vkshade::ExrImage::read(&d.join("diff.exr")).unwrap();
+    let diff = vkshade::ExrImage::read(&d.join("diff.exr"), &Default::default()).unwrap();
     assert!((diff.channels["R"][0] - 0.01).abs() < 1e-6);
 }
 
@@ -186,7 +186,7 @@ fn compare_diff_png_shows_the_error_on_a_log_scale() {
     assert_eq!(png.get_pixel(0, 0).0, turbo(0.0));
     assert_eq!(png.get_pixel(3, 1).0, EMPTY);
     assert!(at(err(2)) != at(err(5)));
-    let diff = vkshade::ExrImage::read(&d.join("d.exr")).unwrap();
+    let diff = vkshade::ExrImage::read(&d.join("d.exr"), &Default::default()).unwrap();
     assert_eq!(diff.channels["G"][5], err(5) as f32);
 
     // A failed write of the PNG leaves neither output.

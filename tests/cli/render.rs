@@ -40,7 +40,7 @@ fn render_on_gpu_and_cpu_and_compare_them() {
     ] {
         assert!(out.contains(word), "{word} missing from {out}");
     }
-    let header = vkshade::ExrImage::read(&d.join("gpu.exr")).unwrap();
+    let header = vkshade::ExrImage::read(&d.join("gpu.exr"), &Default::default()).unwrap();
     assert!(header.attributes["vkshadeDevice"].len() > 3);
     assert!(header.attributes["vkshadeScene"].ends_with("scene.json"));
     assert_eq!(
@@ -67,7 +67,7 @@ fn half_output_from_the_command_line() {
         "render scene.json -o half.exr --half --backend cpu",
     );
     assert_eq!(code(&o), 0, "{:?}", text(&o));
-    let back = vkshade::ExrImage::read(&dir.path().join("half.exr")).unwrap();
+    let back = vkshade::ExrImage::read(&dir.path().join("half.exr"), &Default::default()).unwrap();
     assert_eq!(back.sample_types["R"], vkshade::SampleType::F16);
 }
 
@@ -97,7 +97,8 @@ fn no_arguments_renders_the_demo() {
         out.contains("device: ") && out.contains("lights: 372") && out.contains("time: "),
         "{out}"
     );
-    let img = vkshade::ExrImage::read(&dir.path().join("vkshade-demo.exr")).unwrap();
+    let img =
+        vkshade::ExrImage::read(&dir.path().join("vkshade-demo.exr"), &Default::default()).unwrap();
     assert_eq!((img.width, img.height), (1280, 720));
     assert!(dir.path().join("vkshade-demo.png").exists());
 }
@@ -132,7 +133,7 @@ fn preview_aov_lightcount_draws_counts_with_a_colour_scale() {
     render(args("with.exr", "with.png", true));
     render(args("without.exr", "without.png", false));
 
-    let exr = vkshade::ExrImage::read(&d.join("with.exr")).unwrap();
+    let exr = vkshade::ExrImage::read(&d.join("with.exr"), &Default::default()).unwrap();
     let counts = &exr.channels["lightcount.Y"];
     let alpha = &exr.channels["A"];
     let max = counts
@@ -175,7 +176,7 @@ fn preview_aov_lightcount_draws_counts_with_a_colour_scale() {
 
     // Without --aovs the counts are still computed for the map, but the
     // EXR does not get the AOV channels.
-    let without = vkshade::ExrImage::read(&d.join("without.exr")).unwrap();
+    let without = vkshade::ExrImage::read(&d.join("without.exr"), &Default::default()).unwrap();
     assert!(!without.channels.contains_key("lightcount.Y"));
     assert_eq!(
         std::fs::read(d.join("without.png")).unwrap(),

@@ -39,8 +39,8 @@ fn expand_and_gbuffer_reproduce_the_render_bit_for_bit() {
             0
         );
         let (a, b) = (
-            vkshade::ExrImage::read(&d.join("a.exr")).unwrap(),
-            vkshade::ExrImage::read(&d.join("b.exr")).unwrap(),
+            vkshade::ExrImage::read(&d.join("a.exr"), &Default::default()).unwrap(),
+            vkshade::ExrImage::read(&d.join("b.exr"), &Default::default()).unwrap(),
         );
         assert_eq!(a.rgba().unwrap(), b.rgba().unwrap(), "{backend}");
     }
@@ -76,7 +76,7 @@ fn blender_gbuffers_written_and_read_from_the_command_line() {
         "--half",
     ]);
     let names = |f: &str| {
-        let img = vkshade::ExrImage::read(&d.join(f)).unwrap();
+        let img = vkshade::ExrImage::read(&d.join(f), &Default::default()).unwrap();
         img.channels.keys().cloned().collect::<Vec<_>>().join(" ")
     };
     assert!(names("blender.exr").contains("View Layer.IndexMA.X"));
@@ -121,8 +121,8 @@ fn blender_gbuffers_written_and_read_from_the_command_line() {
             backend,
         ]);
         let (a, b) = (
-            vkshade::ExrImage::read(&d.join("a.exr")).unwrap(),
-            vkshade::ExrImage::read(&d.join("b.exr")).unwrap(),
+            vkshade::ExrImage::read(&d.join("a.exr"), &Default::default()).unwrap(),
+            vkshade::ExrImage::read(&d.join("b.exr"), &Default::default()).unwrap(),
         );
         assert_eq!(a.rgba().unwrap(), b.rgba().unwrap(), "{backend}");
     }

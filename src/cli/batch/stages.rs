@@ -92,7 +92,7 @@ fn streamed_pixels() -> u64 {
 /// else loaded whole through the cache; and whether it was the last one.
 fn load_gbuffer(gbuffers: &mut GBufferCache, scene: &Scene) -> crate::Result<(Input, bool)> {
     if let crate::scene::GBufferSource::Exr { .. } = &scene.gbuffer {
-        let bands = GBuffer::bands_for_scene(scene)?;
+        let bands = GBuffer::bands_for_scene(scene, &super::super::exr_limits())?;
         let (w, h) = bands.size();
         if w as u64 * h as u64 >= streamed_pixels() {
             return Ok((Input::Bands(bands), false));

@@ -1,37 +1,30 @@
-//! A G-buffer EXR read band by band ([`ExrBands`]): the headers are read
-//! once, and each band of rows is decoded from the chunks that cover it
+//! Reading G-buffer EXR files: the one decoder ([`ExrBands`]), for a
+//! whole frame and band by band alike. The headers are read once, and
+//! each band of rows is decoded from the chunks that cover it
 //! (`exr::block`'s chunk reader: the scanline blocks or the tiles of the
 //! full-resolution level whose rows meet the band), straight into the
 //! band's arrays. Host memory is the band's G-buffer and the few chunks
-//! being decompressed, whatever the frame's size.
-//!
-//! The values are those [`read_exr`](super::read_exr) gives for the same
-//! rows, bit for bit: the same part and channels are chosen (and refused
-//! with the same messages), HALF widens to FLOAT the same way, and the
-//! data window is placed in the display window the same way.
+//! being decompressed, whatever the frame's size; a whole frame
+//! ([`GBuffer::read_exr`](super::GBuffer::read_exr)) is the band of all
+//! its rows.
 
-use std::fs::File;
-use std::io::BufReader;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+use std::sync::Arc;
 
 use ::exr::block::UncompressedBlock;
 use ::exr::block::reader::ChunksReader;
 use ::exr::math::Vec2;
 use ::exr::meta::BlockDescription;
-use ::exr::meta::MetaData;
 use ::exr::meta::attribute::SampleType;
 use ::exr::prelude::f16;
 use glam::DVec3;
 
-use ::exr::image::Image;
-use ::exr::image::write::layers::WritableLayers;
-
-use super::exr::{Names, WriteOptions, channels, choose_part, gbuffer_layer, layout_names};
+use super::exr::{ExrLayers, choose_part, layers_of};
 use super::stream::{BandPixels, GBufferBands};
 use super::{GBuffer, join_bounds};
 use crate::error::{Error, Result};
 use crate::exr as exrfile;
-use crate::exr::{Rows, RowsWriter, check_size, read_error};
+use crate::exr::{ExrLimits, ExrSource, read_error};
 
 /// Frames whose G-buffer takes at most this many bytes are read once, in
 /// the first pass, and their bands taken from memory: a second decoding
@@ -53,12 +46,16 @@ enum Target {
     Gloss(usize),
 }
 
-/// A G-buffer EXR file, read band by band. Made by [`ExrBands::open`],
-/// which reads its headers only.
+/// A G-buffer EXR file, read band by band or whole. Made by
+/// [`ExrBands::open`] (or [`ExrBands::from_bytes`]), which reads its
+/// headers only.
 #[derive(Debug)]
 pub struct ExrBands {
-    path: PathBuf,
+    source: ExrSource,
     label: String,
+    /// The G-buffers the file holds, and the view layer read.
+    layers: ExrLayers,
+    layer: Option<String>,
     /// The part read.
     part: usize,
     /// The display window's size: the frame's.
@@ -85,13 +82,35 @@ pub struct ExrBands {
 }
 
 impl ExrBands {
-    /// Opens a G-buffer EXR for reading band by band: its headers are
-    /// read and checked (size, channels and their sample types) as
-    /// [`GBuffer::read_exr`] checks them; no pixel is read.
-    pub fn open(path: &Path, layer: Option<&str>) -> Result<ExrBands> {
-        check_size(path)?;
-        let meta = MetaData::read_from_file(path, false).map_err(|e| read_error(path, e))?;
-        let label = path.display().to_string();
+    /// Opens a G-buffer EXR file: its headers are read and checked
+    /// against `limits` (size), and its channels and their sample types
+    /// against what a G-buffer needs; no pixel is read. `layer` picks a
+    /// Blender view layer by name, and then only that layer will do;
+    /// without it, the canonical channels are preferred, then the first
+    /// view layer found ([`ExrLayers::default_layer`]).
+    pub fn open(path: &Path, layer: Option<&str>, limits: &ExrLimits) -> Result<ExrBands> {
+        ExrBands::new(ExrSource::File(path.to_path_buf()), layer, limits)
+    }
+
+    /// [`ExrBands::open`] for a file held in memory; `label` names it in
+    /// messages. The same checks run in the same order (the fuzz targets
+    /// read through this).
+    pub fn from_bytes(
+        bytes: Vec<u8>,
+        label: &str,
+        layer: Option<&str>,
+        limits: &ExrLimits,
+    ) -> Result<ExrBands> {
+        let source = ExrSource::Bytes {
+            label: label.into(),
+            bytes: Arc::from(bytes),
+        };
+        ExrBands::new(source, layer, limits)
+    }
+
+    fn new(source: ExrSource, layer: Option<&str>, limits: &ExrLimits) -> Result<ExrBands> {
+        let meta = source.headers(limits)?;
+        let label = source.path().display().to_string();
         let parts: Vec<Vec<String>> = meta
             .headers
             .iter()
@@ -179,9 +198,12 @@ impl ExrBands {
             BlockDescription::ScanLines => header.compression.scan_lines_per_block(),
             BlockDescription::Tiles(t) => t.tile_size.1,
         } as u32;
+        let layers = layers_of(&parts);
         Ok(ExrBands {
-            path: path.to_path_buf(),
+            source,
             label,
+            layers,
+            layer: names.layer.clone(),
             part,
             width: display.size.0 as u32,
             height: display.size.1 as u32,
@@ -216,6 +238,22 @@ impl ExrBands {
         (self.width, self.height)
     }
 
+    /// The G-buffers the file holds (its canonical channels, its Blender
+    /// view layers), as its headers list them.
+    pub fn layers(&self) -> &ExrLayers {
+        &self.layers
+    }
+
+    /// The Blender view layer read, or `None` for the canonical channels.
+    pub fn view_layer(&self) -> Option<&str> {
+        self.layer.as_deref()
+    }
+
+    /// Every row: the whole frame's G-buffer (its values not checked).
+    pub fn read_all(&self) -> Result<GBuffer> {
+        self.read_rows(0, self.height)
+    }
+
     /// Bytes the frame's G-buffer takes in memory.
     pub fn frame_bytes(&self) -> u64 {
         let per_pixel = 28 + 12 * (self.albedo as u64 + self.gloss as u64);
@@ -245,10 +283,9 @@ impl ExrBands {
         if lo >= hi || w == 0 {
             return Ok(());
         }
-        let path = &self.path;
-        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let path = self.source.path();
         let reader =
-            ::exr::block::read(BufReader::new(file), false).map_err(|e| read_error(path, e))?;
+            ::exr::block::read(self.source.reader()?, false).map_err(|e| read_error(path, e))?;
         let part = self.part;
         let chunks = reader
             .filter_chunks(false, |_, _, block| {
@@ -301,7 +338,7 @@ impl ExrBands {
                     .data
                     .get(byte..byte + size)
                     .ok_or_else(|| Error::Exr {
-                        path: self.path.clone(),
+                        path: self.source.path().to_path_buf(),
                         message: format!(
                             "pixel data: a block of {} bytes is too short for its lines",
                             block.data.len()
@@ -355,8 +392,8 @@ impl ExrBands {
         Ok(())
     }
 
-    /// A float material index as a whole number, or the error
-    /// [`read_exr`](super::read_exr) gives for it.
+    /// A float material index as a whole number, or the error that names
+    /// its pixel.
     fn material_id(&self, v: f32, x: usize, y: usize) -> Result<u32> {
         if v >= 0.0 && v.fract() == 0.0 && v < u32::MAX as f32 {
             return Ok(v as u32);
@@ -466,63 +503,5 @@ impl GBufferBands for ExrBands {
         let g = self.read_rows(y0, rows)?;
         self.read_seconds += started.elapsed().as_secs_f64();
         Ok(BandPixels::Rows(g))
-    }
-}
-
-/// A G-buffer EXR written band by band: the file
-/// [`write_exr_with`](super::write_exr_with) writes of the whole frame,
-/// with the same channels, values and checks, holding a band at a time.
-pub struct GBufferBandWriter {
-    writer: RowsWriter,
-    names: Names,
-    options: WriteOptions,
-    label: String,
-}
-
-impl GBufferBandWriter {
-    /// Starts writing a `width × height` G-buffer with the per-pixel
-    /// colours `(albedo, gloss)` says it has.
-    pub fn create(
-        path: &Path,
-        options: &WriteOptions,
-        (width, height): (u32, u32),
-        (albedo, gloss): (bool, bool),
-    ) -> Result<GBufferBandWriter> {
-        let label = path.display().to_string();
-        let names = layout_names(&label, &options.layout)?;
-        let mut template = GBuffer::blank(width, 0);
-        template.albedo = albedo.then(Vec::new);
-        template.gloss = gloss.then(Vec::new);
-        let layer = gbuffer_layer(
-            (width, height),
-            channels(&template, &names, options, &label, 0)?,
-        );
-        let image = Image::from_layer(layer);
-        let header = image
-            .layer_data
-            .infer_headers(&image.attributes)
-            .pop()
-            .ok_or_else(|| Error::Internal("a G-buffer file with no header".into()))?;
-        Ok(GBufferBandWriter {
-            writer: RowsWriter::start(path, header)?,
-            names,
-            options: options.clone(),
-            label,
-        })
-    }
-
-    /// Rows `y0..y0 + g.height` of the frame, below those given before.
-    pub fn band(&mut self, y0: u32, g: &GBuffer) -> Result<()> {
-        let channels = channels(g, &self.names, &self.options, &self.label, y0)?;
-        self.writer.push(Rows {
-            y0: y0 as usize,
-            rows: g.height as usize,
-            channels: channels.list.into_iter().map(|c| c.sample_data).collect(),
-        })
-    }
-
-    /// Waits for the file to be complete and in place.
-    pub fn finish(self) -> Result<()> {
-        self.writer.finish()
     }
 }
