@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Whether two vkshade binaries render the same bits: every example scene,
-# with and without AOVs, and every fixed selftest case (kept with the new
-# binary's hidden `selftest --keep-all`, each rendered by both with the
-# flags its case uses). A refactoring that must not change any output is
-# checked with it against the build before it.
+# with and without AOVs, on the device and on the CPU oracle, with its
+# colour preview and heat maps (the PNGs byte for byte), and every fixed
+# selftest case (kept with the new binary's hidden `selftest --keep-all`,
+# each rendered by both with the flags its case uses). A refactoring that
+# must not change any output is checked with it against the build before
+# it.
 #
 #   bash scripts/same-renders.sh OLD_BINARY NEW_BINARY [OUT_DIR]
 #
@@ -52,10 +54,33 @@ render_both() { # name scene flags...
     fi
 }
 
+preview_both() { # name scene flags... : the EXR and its --preview PNG
+    local name=$1 scene=$2
+    shift 2
+    "$old" render "$scene" -o "$out/$name-old.exr" --preview "$out/$name-old.png" "$@" > /dev/null 2> "$out/$name-old.log"
+    "$new" render "$scene" -o "$out/$name-new.exr" --preview "$out/$name-new.png" "$@" > /dev/null 2> "$out/$name-new.log"
+    total=$((total + 1))
+    if same "$out/$name-old.exr" "$out/$name-new.exr" && cmp -s "$out/$name-old.png" "$out/$name-new.png"; then
+        echo "same   $name (and its preview)"
+    else
+        echo "DIFFER $name (or its preview)"
+        differ=$((differ + 1))
+    fi
+}
+
 for scene in examples/*.json examples/blender/scene.json; do
     name=$(basename "$(dirname "$scene")")-$(basename "$scene" .json)
     render_both "$name" "$scene"
     render_both "$name-aovs" "$scene" --aovs
+    preview_both "$name-preview" "$scene" --exposure 0.5
+    for aov in lightcount albedo luminance; do
+        preview_both "$name-heat-$aov" "$scene" --preview-aov "$aov"
+    done
+done
+# The oracle, on the examples it shades in seconds.
+for scene in examples/demo.json examples/metamers.json examples/blender/scene.json; do
+    name=$(basename "$(dirname "$scene")")-$(basename "$scene" .json)
+    render_both "$name-cpu" "$scene" --backend cpu --aovs
 done
 
 "$new" selftest --keep-all "$out/cases" > "$out/selftest.txt" || true

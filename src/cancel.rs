@@ -1,86 +1,78 @@
-//! Stopping long work cleanly.
+//! Stopping long work cleanly: a [`CancelToken`] given to a render (in
+//! [`RenderOptions::cancel`](crate::RenderOptions::cancel)) and polled at
+//! safe points: between bands, between light windows, while a fence is
+//! waited for, between the rows of a first pass. The work then returns
+//! [`Error::Cancelled`](crate::Error::Cancelled) and unwinds normally, so
+//! every destructor runs: temporary files are deleted, the device is
+//! idled before anything it reads is destroyed or rewritten.
 //!
-//! Two pieces:
-//!
-//! * a process-wide cancellation flag, set by [`request`] (the command
-//!   line's SIGINT and SIGTERM handler calls it) and polled by long work
-//!   at safe points: between bands, between frames, while waiting on a
-//!   fence ([`check`]). The work then returns [`Error::Cancelled`] and
-//!   unwinds normally, so every destructor runs: temporary files are
-//!   deleted, written outputs are removed, the device is idled before it
-//!   is destroyed;
-//! * a registry of the temporary files that are being written
-//!   ([`TempGuard`], used by `output::write_atomic`), which a handler that
-//!   cannot wait for the unwinding deletes ([`remove_temporaries`]).
-//!
-//! The command line's watchdog, which ends the process when unwinding
-//! takes too long, is in `src/cli/signals.rs`.
+//! A token belongs to whoever made it: cancelling one stops only the
+//! work it was given to, so two renders in one process (two threads, two
+//! contexts) stop independently. Cancelling is one atomic store, so a
+//! signal handler may do it.
 
-use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicI32, Ordering};
 
 use crate::error::{Error, Result};
 
-/// The signal that asked to stop, 0 while none has.
-static REQUESTED: AtomicI32 = AtomicI32::new(0);
+/// What a token holds before anyone has cancelled it.
+const LIVE: i32 = 0;
+/// Cancelled without a signal.
+const CANCELLED: i32 = -1;
 
-/// Temporary files being written, deleted by the watchdog if it has to
-/// end the process.
-static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// Asks the work it was given to stop. Clones share one state: cancel any
+/// of them and every holder sees it. A new token is not cancelled, and
+/// stays cancelled once it is (make a new one for the next render).
+#[derive(Clone, Debug, Default)]
+pub struct CancelToken(Arc<AtomicI32>);
 
-/// Asks every cancellable loop to stop; `signal` is what `Error::Cancelled`
-/// reports (SIGINT is 2, SIGTERM 15).
-pub fn request(signal: i32) {
-    let _ = REQUESTED.compare_exchange(0, signal.max(1), Ordering::SeqCst, Ordering::SeqCst);
-}
-
-/// The signal that asked to stop, if any.
-pub fn requested() -> Option<i32> {
-    match REQUESTED.load(Ordering::SeqCst) {
-        0 => None,
-        s => Some(s),
+impl CancelToken {
+    /// A token nobody has cancelled yet.
+    pub fn new() -> CancelToken {
+        CancelToken::default()
     }
-}
 
-/// `Err(Error::Cancelled)` once a stop has been asked for.
-pub fn check() -> Result<()> {
-    match requested() {
-        None => Ok(()),
-        Some(signal) => Err(Error::Cancelled(signal)),
+    /// Asks the work to stop: it ends with `Error::Cancelled { signal:
+    /// None }` at its next safe point.
+    pub fn cancel(&self) {
+        let _ = self
+            .0
+            .compare_exchange(LIVE, CANCELLED, Ordering::SeqCst, Ordering::SeqCst);
     }
-}
 
-/// Registers a temporary file for deletion by the watchdog while the
-/// guard lives; dropping it unregisters the path (it does not delete it).
-pub struct TempGuard(PathBuf);
-
-impl TempGuard {
-    pub fn new(path: &Path) -> TempGuard {
-        lock().push(path.to_path_buf());
-        TempGuard(path.to_path_buf())
+    /// Asks the work to stop because of `signal` (SIGINT is 2, SIGTERM
+    /// 15), which the error then names. Async-signal-safe.
+    pub fn cancel_by_signal(&self, signal: i32) {
+        let _ = self
+            .0
+            .compare_exchange(LIVE, signal.max(1), Ordering::SeqCst, Ordering::SeqCst);
     }
-}
 
-impl Drop for TempGuard {
-    fn drop(&mut self) {
-        let mut list = lock();
-        if let Some(i) = list.iter().rposition(|p| *p == self.0) {
-            list.swap_remove(i);
+    /// Whether the work was asked to stop.
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::SeqCst) != LIVE
+    }
+
+    /// The signal that cancelled it, if a signal did.
+    pub fn signal(&self) -> Option<i32> {
+        Some(self.0.load(Ordering::SeqCst)).filter(|&s| s > 0)
+    }
+
+    /// `Err(Error::Cancelled)` once the work was asked to stop.
+    pub fn check(&self) -> Result<()> {
+        match self.0.load(Ordering::SeqCst) {
+            LIVE => Ok(()),
+            s => Err(Error::Cancelled {
+                signal: (s > 0).then_some(s),
+            }),
         }
     }
 }
 
-fn lock() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
-    TEMPORARIES.lock().unwrap_or_else(|p| p.into_inner())
-}
-
-/// Deletes every registered temporary file: for a signal handler that
-/// ends the process without unwinding.
-pub fn remove_temporaries() {
-    for p in lock().iter() {
-        let _ = std::fs::remove_file(p);
-    }
+/// [`CancelToken::check`] of an optional token: no token, never cancelled.
+pub(crate) fn check(token: Option<&CancelToken>) -> Result<()> {
+    token.map_or(Ok(()), CancelToken::check)
 }
 
 #[cfg(test)]
@@ -88,11 +80,24 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_guard_registers_its_file_until_dropped() {
-        let p = PathBuf::from("/nonexistent/.x.tmp");
-        let g = TempGuard::new(&p);
-        assert!(lock().contains(&p));
-        drop(g);
-        assert!(!lock().contains(&p));
+    fn a_token_is_cancelled_once_and_says_how() {
+        let token = CancelToken::new();
+        assert!(token.check().is_ok() && !token.is_cancelled());
+        let clone = token.clone();
+        clone.cancel_by_signal(15);
+        token.cancel(); // the first reason stays
+        assert!(token.is_cancelled());
+        assert_eq!(token.signal(), Some(15));
+        assert!(matches!(
+            token.check(),
+            Err(Error::Cancelled { signal: Some(15) })
+        ));
+        let other = CancelToken::new();
+        other.cancel();
+        assert!(matches!(
+            other.check(),
+            Err(Error::Cancelled { signal: None })
+        ));
+        assert!(CancelToken::new().check().is_ok(), "tokens are independent");
     }
 }

@@ -75,10 +75,13 @@ pub enum Error {
     #[error("{0} Vulkan validation message(s) were reported (see stderr)")]
     Validation(u32),
 
-    /// SIGINT or SIGTERM (the signal number) asked the work to stop
-    /// (`cancel.rs`).
-    #[error("stopped by {}; no output written", signal_name(*.0))]
-    Cancelled(i32),
+    /// The work's [`CancelToken`](crate::CancelToken) asked it to stop,
+    /// because of `signal` (SIGINT is 2, SIGTERM 15) where a signal did.
+    #[error("{}", cancelled_message(*.signal))]
+    Cancelled {
+        /// The signal that cancelled it, if one did.
+        signal: Option<i32>,
+    },
 
     /// A bug in vkshade rather than in its input.
     #[error("internal error: {0}")]
@@ -106,6 +109,13 @@ pub enum Error {
 
 /// A result with vkshade's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+fn cancelled_message(signal: Option<i32>) -> String {
+    match signal {
+        Some(signal) => format!("stopped by {}; no output written", signal_name(signal)),
+        None => "cancelled; no output written".into(),
+    }
+}
 
 /// The name of a signal vkshade stops on.
 pub fn signal_name(signal: i32) -> String {

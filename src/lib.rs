@@ -58,8 +58,6 @@
 // build (with `cli`) is the one that must have no dead code.
 #![cfg_attr(not(feature = "cli"), allow(dead_code, unused_imports))]
 
-#[cfg(feature = "cli")]
-mod batch;
 mod bench_scenes;
 mod cancel;
 #[cfg(feature = "cli")]
@@ -85,13 +83,15 @@ pub use glam;
 /// public for that crate-external bench, not part of the library's API.
 #[doc(hidden)]
 pub use bench_scenes::{BenchCase, BenchKind};
+pub use cancel::CancelToken;
 pub use error::{Error, Result};
 pub use exr::{ExrLimits, MAX_PIXELS};
 pub use gbuffer::GBuffer;
 pub use gbuffer::{
     BLENDER_DEFAULT_LAYER, BandPixels, ExrBands, ExrLayers as GBufferLayers, GBufferBands,
-    Layout as GBufferLayout, WriteOptions as GBufferOutput,
+    Layout as GBufferLayout, PassProgress, WriteOptions as GBufferOutput,
 };
+pub use gpu::check_scene_file_lights;
 pub use gpu::{
     AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, CullMethod, Culling, DeviceInfo, DeviceType,
     FrameStats, GpuShader, MessageHook, ProgressHook, RenderOptions, RenderProgress, Severity,
@@ -102,7 +102,8 @@ pub use image::{
     HeaderInfo, OutputCompression, PreviewBands, Rendered, SampleType, SpectralImage, Tolerance,
     Tonemap, compare_images,
 };
-pub use oracle::{render as render_oracle, render_rows as render_oracle_rows};
+pub use oracle::{render as render_oracle, render_bands as render_oracle_bands};
+pub use output::{WrittenFile, remove_stale_temporaries, remove_temporaries, write_atomic};
 pub use scene::format::Preset;
 pub use scene::{
     Camera, ColorUse, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene,

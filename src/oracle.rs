@@ -1,8 +1,10 @@
 //! The CPU oracle: docs/model.md written out plainly in f64.
 //!
-//! It shares nothing with the GPU path but the validated scene types, so a
-//! mistake in the shader or in the GPU data layout cannot hide in both. It
-//! is written for reading, not speed; rows are shaded in parallel.
+//! It shares nothing with the GPU path but the validated scene types (and
+//! the band loop's inputs and outputs: G-buffer bands in, shaded bands
+//! out), so a mistake in the shader or in the GPU data layout cannot hide
+//! in both. It is written for reading, not speed; rows are shaded in
+//! parallel.
 
 use std::ops::Range;
 
@@ -10,8 +12,9 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::error::Result;
-use crate::gbuffer::GBuffer;
-use crate::image::{Aovs, Rendered, SpectralImage};
+use crate::gbuffer::{GBuffer, GBufferBands, take_band};
+use crate::gpu::{FrameStats, RenderOptions, RenderProgress};
+use crate::image::{Aovs, BandLayout, BandSink, FrameBands, Rendered, SpectralImage};
 use crate::scene::{
     Camera, Falloff, Light, LightKind, Material, Scene, SpectralScene, SpecularModel,
 };
@@ -256,19 +259,90 @@ pub fn shade_pixel_spectral<'a>(
 }
 
 /// Shades a whole G-buffer; `aovs` keeps the separated components. The
-/// inputs are checked as the GPU path checks them (the same errors).
+/// inputs are checked as the GPU path checks them (the same errors). It
+/// is [`render_bands`] gathering the frame.
 pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Result<Rendered> {
-    render_rows(scene, g, 0..g.height, aovs)
+    let options = RenderOptions {
+        aovs,
+        ..RenderOptions::default()
+    };
+    let layout = BandLayout {
+        aovs,
+        spectrum: scene.spectral.as_ref().map(|s| s.bands.centres()),
+    };
+    let mut frame = FrameBands::new(g.width, &layout);
+    render_bands(scene, &mut &*g, &mut frame, &options)?;
+    Ok(frame.image)
 }
 
-/// Shades the rows `rows` of a G-buffer only (the image is `rows.len()`
-/// rows tall), so that a sample of a frame too large for the oracle can
-/// still be checked.
-pub fn render_rows(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> Result<Rendered> {
-    crate::inputs::check(scene, g)?;
-    let rows = rows.start.min(g.height)..rows.end.min(g.height);
+/// Pixels the oracle shades a band at a time by default: a 1080p frame
+/// is two bands.
+const BAND_PIXELS: u64 = 1 << 20;
+
+/// Shades the frame `source` gives, band by band, and hands each band's
+/// rows to `sink`, as [`GpuShader::render_bands`](crate::GpuShader::render_bands)
+/// does on a device: the scene is checked first, each band's pixels as
+/// they come. Of `options` it takes `aovs`, `band_rows`, `cancel` (looked
+/// at between bands) and `progress` (told after each band); the stats it
+/// returns count bands and light evaluations.
+pub fn render_bands(
+    scene: &Scene,
+    source: &mut dyn GBufferBands,
+    sink: &mut dyn BandSink,
+    options: &RenderOptions,
+) -> Result<FrameStats> {
+    crate::inputs::check_scene(scene)?;
+    let (width, height) = source.size();
+    let label = source.label().to_string();
+    crate::gbuffer::check_size(&label, width, height)?;
+    let rows = options
+        .band_rows
+        .unwrap_or((BAND_PIXELS / width as u64).max(1).min(height as u64) as u32)
+        .clamp(1, height);
+    let mut stats = FrameStats {
+        band_rows: rows,
+        ..FrameStats::default()
+    };
+    let mut progress = RenderProgress {
+        band: 0,
+        bands: height.div_ceil(rows),
+        window: 1,
+        windows: 1,
+        first_pass: None,
+    };
+    let mut checked = false;
+    for y0 in (0..height).step_by(rows as usize) {
+        crate::cancel::check(options.cancel.as_ref())?;
+        let n = rows.min(height - y0);
+        let pixels = take_band(
+            source,
+            (width, height),
+            (y0, n),
+            scene.materials.len(),
+            &mut checked,
+        )?;
+        let first = pixels.first_row(y0);
+        let g = pixels.gbuffer();
+        let image = shade_checked(scene, g, first..first + n, options.aovs);
+        let covered = image.covered_pixels() as u64;
+        drop(pixels);
+        sink.band_owned(y0, image)?;
+        stats.bands += 1;
+        stats.light_evaluations += covered * scene.lights.len() as u64;
+        progress.band += 1;
+        if let Some(hook) = &options.progress {
+            hook(&progress);
+        }
+    }
+    stats.effective_evaluations = stats.light_evaluations;
+    Ok(stats)
+}
+
+/// Shades rows `rows` of a checked G-buffer (the image is `rows.len()`
+/// rows tall).
+fn shade_checked(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> Rendered {
     let height = rows.len() as u32;
-    let image = match &scene.spectral {
+    match &scene.spectral {
         None => {
             let shades = shade_rows(g, rows, |p, n, material, colors| {
                 Stored::rgb(&shade_pixel(scene, p, n, material, colors), aovs)
@@ -287,8 +361,7 @@ pub fn render_rows(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> 
             let bands_nm = spectral.bands.centres();
             assemble(g.width, height, shades, background, aovs, Some(bands_nm))
         }
-    };
-    Ok(image)
+    }
 }
 
 /// One pixel as the image keeps it: its colour, its AOVs (when asked

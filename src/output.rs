@@ -10,26 +10,71 @@
 //! so it is written directly, and a failed write (`/dev/full`: no space
 //! left on device) is an error that names it; no file is left either way.
 //!
-//! While a temporary file exists it is registered with `cancel.rs`, so
-//! that a SIGINT or SIGTERM that has to end the process deletes it too;
-//! a stop asked for before the rename fails the write instead.
-//!
-//! Each file renamed into place is remembered by its inode, so that a
-//! command that fails later removes its own output ([`remove_if_ours`])
-//! and never the complete file another process has since renamed onto the
-//! same path.
+//! While a temporary file exists it is registered, so that a program
+//! that must end at once (a signal handler's last resort, which cannot
+//! wait for the work to unwind) can delete it: [`remove_temporaries`].
+//! That registry is the one piece of process-wide state here, because
+//! such an ending is process-wide: it holds only the temporary files
+//! being written at that moment, each removed from it as its write ends.
 
 use std::io::{BufWriter, Write};
-use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use crate::error::{Error, Result};
 
+/// A file an atomic write put in place: its path, and which file it was
+/// (its device and inode), so that a program that fails after writing it
+/// can remove its own output again ([`WrittenFile::remove`]) and never
+/// the complete file another process has renamed onto the same path
+/// since, nor a device it wrote as a stream.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WrittenFile {
+    path: PathBuf,
+    /// `None` for a stream (a device, a FIFO), which is never removed.
+    identity: Option<(u64, u64)>,
+}
+
+impl WrittenFile {
+    /// Where it was written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Removes the file if it is still the one this write put there;
+    /// whether it did.
+    pub fn remove(&self) -> bool {
+        let Some(ours) = self.identity else {
+            return false;
+        };
+        match std::fs::symlink_metadata(&self.path) {
+            Ok(m) if m.is_file() && identity(&m) == Some(ours) => {
+                std::fs::remove_file(&self.path).is_ok()
+            }
+            _ => false,
+        }
+    }
+}
+
+/// Which file `meta` describes, where the platform says (Unix: device and
+/// inode).
+fn identity(meta: &std::fs::Metadata) -> Option<(u64, u64)> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        Some((meta.dev(), meta.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = meta;
+        None
+    }
+}
+
 /// Writes `path` atomically: `fill` writes the whole content to the writer
 /// it is given; only if it and the flush succeed is the file renamed into
 /// place. On any failure the temporary file is removed.
-pub fn write_atomic<F>(path: &Path, fill: F) -> Result<()>
+pub fn write_atomic<F>(path: &Path, fill: F) -> Result<WrittenFile>
 where
     F: FnOnce(&mut BufWriter<&mut std::fs::File>) -> Result<()>,
 {
@@ -46,8 +91,12 @@ where
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let mut tmp = tempfile::Builder::new()
-        .permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644))
+    let mut builder = tempfile::Builder::new();
+    // A finished file is readable as a new file would be (tempfile makes
+    // its files private).
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
+    let mut tmp = builder
         .prefix(&format!(".{name}."))
         .suffix(".tmp")
         .tempfile_in(dir)
@@ -69,53 +118,61 @@ where
             );
             Error::io(path, why)
         })?;
-    let _registered = crate::cancel::TempGuard::new(tmp.path());
+    let _registered = TempGuard::new(tmp.path());
     {
         let mut w = BufWriter::new(tmp.as_file_mut());
         fill(&mut w)?;
         w.flush().map_err(|e| Error::io(path, e))?;
     }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
-    crate::cancel::check()?;
-    let identity = tmp.as_file().metadata().ok().map(|m| (m.dev(), m.ino()));
+    let written = tmp.as_file().metadata().ok().and_then(|m| identity(&m));
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
-    if let Some(identity) = identity {
-        remember(path, identity);
+    Ok(WrittenFile {
+        path: path.to_path_buf(),
+        identity: written,
+    })
+}
+
+/// Temporary files being written, deleted by [`remove_temporaries`].
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Registers a temporary file while the guard lives; dropping it
+/// unregisters the path (it does not delete it).
+struct TempGuard(PathBuf);
+
+impl TempGuard {
+    fn new(path: &Path) -> TempGuard {
+        temporaries().push(path.to_path_buf());
+        TempGuard(path.to_path_buf())
     }
-    Ok(())
 }
 
-/// The files this process renamed into place, by path: (device, inode).
-static WRITTEN: Mutex<Vec<(PathBuf, (u64, u64))>> = Mutex::new(Vec::new());
-
-fn remember(path: &Path, identity: (u64, u64)) {
-    let mut list = WRITTEN.lock().unwrap_or_else(|p| p.into_inner());
-    list.retain(|(p, _)| p != path);
-    list.push((path.to_path_buf(), identity));
-}
-
-fn forget(path: &Path) -> Option<(u64, u64)> {
-    let mut list = WRITTEN.lock().unwrap_or_else(|p| p.into_inner());
-    let i = list.iter().position(|(p, _)| p == path)?;
-    Some(list.swap_remove(i).1)
-}
-
-/// Removes `path` if it is still the regular file this process wrote there
-/// with [`write_atomic`]: not a device written as a stream, not a file
-/// another process has renamed onto the path since.
-pub fn remove_if_ours(path: &Path) {
-    let Some(ours) = forget(path) else {
-        return;
-    };
-    if let Ok(m) = std::fs::symlink_metadata(path) {
-        if m.is_file() && (m.dev(), m.ino()) == ours {
-            let _ = std::fs::remove_file(path);
+impl Drop for TempGuard {
+    fn drop(&mut self) {
+        let mut list = temporaries();
+        if let Some(i) = list.iter().rposition(|p| *p == self.0) {
+            list.swap_remove(i);
         }
     }
 }
 
+fn temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    TEMPORARIES.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Deletes the temporary file of every atomic write in progress in this
+/// process (vkshade's EXR and PNG writers, and [`write_atomic`]), so that
+/// nothing is left behind: for a program that must end without unwinding,
+/// such as a signal handler's watchdog. A write whose temporary file is
+/// deleted fails; no file appears under its final name.
+pub fn remove_temporaries() {
+    for p in temporaries().iter() {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
 /// Writes straight to an existing non-regular file (a device, a FIFO).
-fn write_stream<F>(path: &Path, fill: F) -> Result<()>
+fn write_stream<F>(path: &Path, fill: F) -> Result<WrittenFile>
 where
     F: FnOnce(&mut BufWriter<&mut std::fs::File>) -> Result<()>,
 {
@@ -126,7 +183,10 @@ where
     let mut w = BufWriter::new(&mut file);
     fill(&mut w)?;
     w.flush().map_err(|e| Error::io(path, e))?;
-    Ok(())
+    Ok(WrittenFile {
+        path: path.to_path_buf(),
+        identity: None,
+    })
 }
 
 /// Removes the temporary files a killed [`write_atomic`] of `path` left
@@ -162,6 +222,15 @@ pub fn remove_stale_temporaries(path: &Path) -> Result<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_guard_registers_its_file_until_dropped() {
+        let p = PathBuf::from("/nonexistent/.x.tmp");
+        let g = TempGuard::new(&p);
+        assert!(temporaries().contains(&p));
+        drop(g);
+        assert!(!temporaries().contains(&p));
+    }
 
     #[test]
     fn stale_temporaries_of_one_output_are_removed() {

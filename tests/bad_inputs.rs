@@ -751,9 +751,12 @@ fn the_library_checks_what_it_is_handed() {
             oracle.to_string(),
             "the same error from both"
         );
-        let rows = vkshade::render_oracle_rows(s, g, 0..1, true).map(|_| ());
+        let mut sink = vkshade::FrameBands::new(g.width, &vkshade::BandLayout::default());
+        let mut source = g.clone();
+        let bands =
+            vkshade::render_oracle_bands(s, &mut source, &mut sink, &RenderOptions::default());
         assert_eq!(
-            rows.expect_err("and for some rows").to_string(),
+            bands.expect_err("and band by band").to_string(),
             oracle.to_string()
         );
         fails(Err::<(), _>(gpu), says);

@@ -19,7 +19,8 @@ fn rows_of(img: &[[f32; 4]], width: u32, rows: std::ops::Range<u32>) -> Vec<[f32
 }
 
 fn assert_rows_match(scene: &Scene, g: &GBuffer, gpu: &[[f32; 4]], rows: std::ops::Range<u32>) {
-    let cpu = vkshade::render_oracle_rows(scene, g, rows.clone(), false).unwrap();
+    let band = g.rows(rows.start, rows.end - rows.start).unwrap();
+    let cpu = vkshade::render_oracle(scene, &band, false).unwrap();
     let part = rows_of(gpu, g.width, rows.clone());
     let part = Rendered {
         width: g.width,
@@ -32,26 +33,22 @@ fn assert_rows_match(scene: &Scene, g: &GBuffer, gpu: &[[f32; 4]], rows: std::op
     assert!(report.matches, "rows {rows:?}: {report:#?}");
 }
 
+/// The oracle shades each pixel on its own, so rows of a G-buffer shaded
+/// alone are those rows of the whole frame: how the large frames below
+/// are checked on a few rows.
 #[test]
 fn oracle_rows_are_the_rows_of_the_whole_frame() {
     let lights = light_set("point", 40, 2, 0.2, r#", "range": [0.5, 2.5]"#);
     let s = scene_with(lights, perspective(), 50, 30);
     let g = gbuffer_of(&s);
     let whole: Rendered = vkshade::render_oracle(&s, &g, true).unwrap();
-    let part = vkshade::render_oracle_rows(&s, &g, 7..19, true).unwrap();
+    let part = vkshade::render_oracle(&s, &g.rows(7, 12).unwrap(), true).unwrap();
     assert_eq!((part.width, part.height), (50, 12));
     assert_eq!(part.rgba, rows_of(&whole.rgba, 50, 7..19));
     let a = part.aovs.unwrap();
     assert_eq!(
         a.lightcount[..],
         whole.aovs.unwrap().lightcount[7 * 50..19 * 50]
-    );
-    // Rows past the end are clipped, not a panic.
-    assert_eq!(
-        vkshade::render_oracle_rows(&s, &g, 25..40, false)
-            .unwrap()
-            .height,
-        5
     );
 }
 

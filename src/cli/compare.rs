@@ -126,19 +126,13 @@ pub fn run(args: CompareArgs) -> Result<Exit> {
             scene: format!("|{} - {}|", args.a.display(), args.b.display()),
             max_exponent: c.report.max_exponent,
         };
-        image::write_exr(
-            &image::difference(&c.test, &c.reference, w, h),
-            &info,
-            false,
-            path,
-        )?;
-        outputs.wrote(path);
+        let diff = image::difference(&c.test, &c.reference, w, h);
+        outputs.wrote(diff.write_exr(path, &info, &image::ExrOutput::default())?);
     }
     if let Some(path) = &args.diff_png {
         let errors = image::pixel_errors(&c.test, &c.reference);
         let empty = |i: usize| c.test[i][3] == 0.0 && c.reference[i][3] == 0.0;
-        heatmap::error(w, h, &errors, empty).write_png(path)?;
-        outputs.wrote(path);
+        outputs.wrote(heatmap::error(w, h, &errors, empty).write_png(path)?);
     }
     outputs.keep();
 

@@ -8,6 +8,7 @@ mod batch;
 mod bench;
 mod compare;
 mod devices;
+pub(crate) mod progress;
 mod render;
 mod scene_tools;
 mod selftest;
@@ -177,6 +178,7 @@ impl ShadeArgs {
             pixels_per_invocation: None,
             progress: None,
             measure_lists: false,
+            cancel: Some(signals::token()),
         }
     }
 }
@@ -255,19 +257,25 @@ pub fn exr_limits() -> crate::ExrLimits {
 /// How a command ended without an error.
 pub struct Exit(pub u8);
 
-/// Says on stderr which view layer a G-buffer file is read from when the
-/// scene names none and the file has several (the library chooses the
-/// first; `GBuffer::exr_layers`).
-pub fn note_view_layer(scene: &crate::Scene) {
-    let crate::scene::GBufferSource::Exr {
-        path, layer: None, ..
-    } = &scene.gbuffer
-    else {
-        return;
-    };
-    let Ok(layers) = crate::GBuffer::exr_layers(path) else {
-        return; // reading it will say why
-    };
+/// The G-buffer `scene` names, as a band source (`--max-pixels` applied);
+/// says on stderr which view layer a file is read from when the scene
+/// names none and the file has several (the library takes the first).
+pub fn open_gbuffer(scene: &crate::Scene) -> crate::Result<Box<dyn crate::GBufferBands + Send>> {
+    match crate::ExrBands::for_scene(scene, &exr_limits())? {
+        Some(file) => {
+            if let crate::GBufferSource::Exr {
+                path, layer: None, ..
+            } = &scene.gbuffer
+            {
+                note_view_layer(path, file.layers());
+            }
+            Ok(Box::new(file))
+        }
+        None => crate::GBuffer::bands_for_scene(scene, &exr_limits()),
+    }
+}
+
+fn note_view_layer(path: &std::path::Path, layers: &crate::GBufferLayers) {
     if let (true, Some(chosen)) = (layers.is_ambiguous(), layers.default_layer()) {
         let all: Vec<String> = layers
             .view_layers
@@ -352,19 +360,24 @@ fn exit_code(e: &anyhow::Error) -> u8 {
     match e.chain().find_map(|c| c.downcast_ref::<Error>()) {
         Some(Error::NoVulkan(_)) => EXIT_NO_VULKAN,
         // The shells' convention for a process ended by a signal.
-        Some(Error::Cancelled(signal)) => u8::try_from(128 + signal).unwrap_or(EXIT_FAILED),
+        Some(Error::Cancelled {
+            signal: Some(signal),
+        }) => u8::try_from(128 + signal).unwrap_or(EXIT_FAILED),
         _ => EXIT_FAILED,
     }
 }
 
 /// Files a command has written, removed again if the command fails, so a
-/// failure leaves no output behind (docs/cli.md's exit code 1).
+/// failure leaves no output behind (docs/cli.md's exit code 1): only the
+/// files this command wrote ([`crate::WrittenFile::remove`]), never a
+/// device written as a stream (`-o /dev/null`) nor another process's
+/// complete file renamed onto the same path since.
 #[derive(Default)]
-pub struct Outputs(Vec<PathBuf>);
+pub struct Outputs(Vec<crate::WrittenFile>);
 
 impl Outputs {
-    pub fn wrote(&mut self, path: &std::path::Path) {
-        self.0.push(path.to_path_buf());
+    pub fn wrote(&mut self, file: crate::WrittenFile) {
+        self.0.push(file);
     }
 
     /// The command succeeded: keep them.
@@ -375,11 +388,8 @@ impl Outputs {
 
 impl Drop for Outputs {
     fn drop(&mut self) {
-        // Only what this process put there: never a device written as a
-        // stream (`-o /dev/null`), nor another process's complete file
-        // renamed onto the same path since.
-        for p in &self.0 {
-            crate::output::remove_if_ours(p);
+        for file in &self.0 {
+            file.remove();
         }
     }
 }

@@ -1,13 +1,22 @@
-//! `vkshade render` and the no-argument demo.
+//! `vkshade render` and the no-argument demo, one path for both backends:
+//! the scene's G-buffer is a band source (its EXR file or its preset,
+//! `GBuffer::bands_for_scene`), and the frame goes band by band through
+//! the chosen renderer (the device's `GpuShader::render_bands`, or the
+//! oracle's `render_oracle_bands`) to its sinks: the EXR written as the
+//! bands come, the colour preview, and, for a `--preview-aov` heat map,
+//! the frame gathered whole.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use crate::gbuffer::GBuffer;
+use crate::gbuffer::{GBuffer, GBufferBands};
 use crate::gpu::{Context, GpuShader, RenderOptions};
-use crate::image::{self, CompareReport, HeaderInfo, Rendered, Tonemap, heatmap};
+use crate::image::{
+    self, BandLayout, BandSink, CompareReport, ExrBandWriter, FrameBands, HeaderInfo, PreviewBands,
+    Rendered, Tonemap, heatmap,
+};
 use crate::scene::Scene;
 use anyhow::{Context as _, Result};
 use clap::{Args, ValueEnum};
@@ -89,9 +98,8 @@ struct Summary {
     wall_time_ms: f64,
     /// Where the wall time went.
     phases_ms: Phases,
-    /// The GPU frame's counts and choices (culling, evaluations).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    stats: Option<crate::gpu::FrameStats>,
+    /// The frame's counts and choices (bands, culling, evaluations).
+    stats: crate::FrameStats,
     #[serde(skip_serializing_if = "Option::is_none")]
     check: Option<CheckSummary>,
 }
@@ -101,10 +109,10 @@ struct Summary {
 struct Phases {
     /// Reading the scene and generating its light sets.
     scene: f64,
-    /// Reading or ray-casting the G-buffer.
+    /// Reading or ray-casting the G-buffer (its headers, its first pass
+    /// and its bands).
     gbuffer: f64,
-    /// Opening the device and making the pipeline, at the same time as
-    /// the G-buffer is read (the two overlap in the wall time).
+    /// Opening the device and making the pipeline.
     setup: f64,
     /// Shading, with everything on the host it takes (packing, culling,
     /// reading back).
@@ -130,16 +138,6 @@ struct CheckSummary {
     report: Option<CompareReport>,
 }
 
-/// A finished render.
-struct Frame {
-    image: Rendered,
-    device: String,
-    device_time: Option<Duration>,
-    stats: Option<crate::gpu::FrameStats>,
-    /// Wall time shading.
-    shade_ms: f64,
-}
-
 /// The device, opened on another thread while the scene loads.
 struct Opening {
     thread: Option<std::thread::JoinHandle<crate::Result<Arc<Context>>>>,
@@ -157,16 +155,13 @@ impl Opening {
 
     /// The opened device; waits for it.
     fn get(&mut self) -> crate::Result<Arc<Context>> {
-        self.wait()?;
-        Ok(self.ctx.clone().expect("opened by wait"))
-    }
-
-    fn wait(&mut self) -> crate::Result<()> {
         if let Some(t) = self.thread.take() {
             let ctx = t.join().unwrap_or_else(|p| std::panic::resume_unwind(p))?;
             self.ctx = Some(ctx);
         }
-        Ok(())
+        self.ctx
+            .clone()
+            .ok_or_else(|| crate::Error::Internal("the device was not opened".into()))
     }
 }
 
@@ -181,310 +176,286 @@ impl Drop for Opening {
     }
 }
 
-/// The renderer, ready to shade a frame of its scene: the CPU oracle, or
-/// a device with its shading pipeline compiled.
+/// What shades the frame: a device with the scene's pipeline compiled, or
+/// the CPU oracle.
 enum Renderer {
-    Cpu,
     Gpu {
         ctx: Arc<Context>,
         shader: Box<GpuShader>,
-        /// Wall time opening the device and compiling the pipeline.
-        setup_ms: f64,
     },
-}
-
-/// Opens the device (or takes the one `opening` opens) and compiles the
-/// pipeline `scene` needs: a GPU frame's setup, whole or band by band.
-fn open_gpu(
-    scene: &Scene,
-    device: &DeviceArgs,
-    options: &RenderOptions,
-    opening: Option<Opening>,
-) -> crate::Result<(Arc<Context>, GpuShader)> {
-    let ctx = match opening {
-        Some(mut o) => o.get()?,
-        None => Context::new(&device.options())?,
-    };
-    let mut shader = GpuShader::new(&ctx)?;
-    shader.prepare(scene, options)?;
-    Ok((ctx, shader))
+    Cpu,
 }
 
 impl Renderer {
-    /// Opens the device (or takes the one `opening` opens) and compiles
-    /// the pipeline `scene` needs.
+    /// Takes the device `opening` opens and compiles the pipeline `scene`
+    /// needs; or the oracle.
     fn new(
-        scene: &Scene,
         backend: Backend,
-        device: &DeviceArgs,
+        scene: &Scene,
         options: &RenderOptions,
         opening: Option<Opening>,
     ) -> crate::Result<Renderer> {
-        if backend == Backend::Cpu {
+        let (Backend::Gpu, Some(mut opening)) = (backend, opening) else {
             return Ok(Renderer::Cpu);
-        }
-        let started = Instant::now();
-        let (ctx, shader) = open_gpu(scene, device, options, opening)?;
+        };
+        let ctx = opening.get()?;
+        let mut shader = GpuShader::new(&ctx)?;
+        shader.prepare(scene, options)?;
         Ok(Renderer::Gpu {
             ctx,
             shader: Box::new(shader),
-            setup_ms: ms_since(started),
         })
     }
 
-    fn setup_ms(&self) -> f64 {
+    fn device(&self) -> String {
         match self {
-            Renderer::Cpu => 0.0,
-            Renderer::Gpu { setup_ms, .. } => *setup_ms,
+            Renderer::Gpu { ctx, .. } => ctx.device_info().name.clone(),
+            Renderer::Cpu => "CPU oracle (f64)".into(),
         }
     }
 
-    fn shade(self, scene: &Scene, g: &GBuffer, options: &RenderOptions) -> crate::Result<Frame> {
-        let started = Instant::now();
+    /// Shades the frame `source` gives into `sink`; on a device, checks
+    /// that neither the frame nor the teardown drew a validation message.
+    fn shade(
+        self,
+        scene: &Scene,
+        source: &mut dyn GBufferBands,
+        sink: &mut dyn BandSink,
+        options: &RenderOptions,
+    ) -> crate::Result<crate::FrameStats> {
         match self {
-            Renderer::Cpu => {
-                let image = crate::oracle::render(scene, g, options.aovs)?;
-                Ok(Frame {
-                    image,
-                    device: "CPU oracle (f64)".into(),
-                    device_time: None,
-                    stats: None,
-                    shade_ms: ms_since(started),
-                })
-            }
-            Renderer::Gpu {
-                ctx, mut shader, ..
-            } => {
-                let (image, stats) = shader.render(scene, g, options)?;
-                let shade_ms = ms_since(started);
-                // Teardown can be validated too: check once everything is
-                // gone.
+            Renderer::Cpu => crate::render_oracle_bands(scene, source, sink, options),
+            Renderer::Gpu { ctx, mut shader } => {
+                let stats = shader.render_bands(scene, source, sink, options)?;
                 drop(shader);
                 ctx.check_validation()?;
-                Ok(Frame {
-                    image,
-                    device: ctx.device_info().name.clone(),
-                    device_time: Some(Duration::from_nanos(stats.device_time_ns)),
-                    stats: Some(stats),
-                    shade_ms,
-                })
+                Ok(stats)
             }
         }
     }
 }
 
-/// Reads (or ray-casts) `scene`'s G-buffer on a thread of its own while
-/// the device opens and the pipeline compiles: the serial steps of
-/// setting up overlap the read. (Reading the EXR while the light sets are
-/// generated was measured too: both use every core, and the two together
-/// took longer than one after the other.) Each phase's own wall time goes
-/// to `phases`. A bad G-buffer is reported before a device that failed
-/// (that one as rendering the scene at `path`).
-fn gbuffer_and_set_up(
-    (path, scene): (&Path, &Scene),
-    backend: Backend,
-    device: &DeviceArgs,
-    options: &RenderOptions,
-    opening: Option<Opening>,
-    phases: &mut Phases,
-) -> Result<(GBuffer, Renderer)> {
-    let (g, renderer) = std::thread::scope(|scope| {
-        let reading = scope.spawn(|| {
-            let started = Instant::now();
-            GBuffer::for_scene(scene).map(|g| (g, ms_since(started)))
-        });
-        let renderer = Renderer::new(scene, backend, device, options, opening);
-        let g = reading
-            .join()
-            .unwrap_or_else(|p| std::panic::resume_unwind(p));
-        (g, renderer)
-    });
-    let (g, gbuffer_ms) = g?;
-    phases.gbuffer = gbuffer_ms;
-    let renderer = renderer.with_context(|| format!("rendering {}", path.display()))?;
-    phases.setup = renderer.setup_ms();
-    Ok((g, renderer))
+/// Where a frame goes: its EXR, and its preview if any.
+struct WriteArgs<'a> {
+    output: &'a Path,
+    exr: crate::image::ExrOutput,
+    /// Whether the EXR gets the AOV channels (they may be computed only
+    /// for the preview).
+    aov_channels: bool,
+    preview: &'a PreviewArgs,
+    preview_aov: Option<PreviewAov>,
 }
 
-/// Counts the lights a scene file asks for (explicit and generated) and,
-/// past what every device holds, waits for the device and checks them and
-/// their spectra against its limits, before any light set is generated.
-fn check_light_count_early(scene: &Path, opening: &mut Opening) -> Result<()> {
-    crate::gpu::check_scene_file_lights(scene, || {
-        opening.get().map(|ctx| ctx.device_info().clone())
-    })?;
-    Ok(())
+/// Where a frame's bands go: the EXR, the colour preview, the whole frame
+/// for a heat map; the time spent handing them over is the write phase's.
+struct Sinks {
+    exr: ExrBandWriter,
+    preview: Option<PreviewBands>,
+    whole: Option<FrameBands>,
+    time: Duration,
+}
+
+impl BandSink for Sinks {
+    fn band(&mut self, y0: u32, band: &Rendered) -> crate::Result<()> {
+        let t = Instant::now();
+        self.exr.band(y0, band)?;
+        self.preview.band(y0, band)?;
+        self.whole.band(y0, band)?;
+        self.time += t.elapsed();
+        Ok(())
+    }
+}
+
+/// What a render did, for its summary.
+struct Done {
+    width: u32,
+    height: u32,
+    device: String,
+    stats: crate::FrameStats,
+    phases: Phases,
+    /// Whether it shaded on a device (else the oracle).
+    gpu: bool,
+}
+
+/// Renders `scene` to `to` on `backend` (the device `opening` opens):
+/// every band through one renderer into the sinks, then the files
+/// finished and recorded in `outputs`.
+fn render_frame(
+    scene: &Scene,
+    backend: Backend,
+    opening: Option<Opening>,
+    to: &WriteArgs,
+    options: &RenderOptions,
+    (phases, outputs): (&mut Phases, &mut Outputs),
+) -> Result<Done> {
+    let t = Instant::now();
+    let mut source = super::open_gbuffer(scene)?;
+    let headers_ms = ms_since(t);
+    let (width, height) = source.size();
+    let t = Instant::now();
+    let renderer = Renderer::new(backend, scene, options, opening)?;
+    phases.setup = ms_since(t);
+    let device = renderer.device();
+    let info = HeaderInfo {
+        device: device.clone(),
+        scene: scene.label.clone(),
+        max_exponent: scene.max_exponent(),
+    };
+    let spectrum = scene.spectral.as_ref().map(|s| s.bands.centres());
+    let t = Instant::now();
+    let exr_layout = BandLayout {
+        aovs: to.aov_channels,
+        spectrum: spectrum.clone(),
+    };
+    let exr = ExrBandWriter::create(to.output, &info, &to.exr, (width, height), &exr_layout)?;
+    let color_preview = to.preview.preview.is_some() && to.preview_aov.is_none();
+    let heat_map = matches!(
+        to.preview_aov,
+        Some(PreviewAov::Lightcount | PreviewAov::Luminance)
+    );
+    let mut sinks = Sinks {
+        exr,
+        preview: color_preview
+            .then(|| PreviewBands::new((width, height), to.preview.exposure, to.preview.tonemap)),
+        whole: heat_map.then(|| {
+            let layout = BandLayout {
+                aovs: options.aovs,
+                spectrum,
+            };
+            FrameBands::new(width, &layout)
+        }),
+        time: t.elapsed(),
+    };
+    let gpu = matches!(renderer, Renderer::Gpu { .. });
+    let t = Instant::now();
+    let stats = renderer.shade(scene, source.as_mut(), &mut sinks, options)?;
+    let loop_ms = ms_since(t);
+    let read_ms = source.read_time().as_secs_f64() * 1e3;
+    drop(source);
+
+    let t = Instant::now();
+    let Sinks {
+        exr,
+        preview,
+        whole,
+        time: handed,
+    } = sinks;
+    let written = exr
+        .finish()
+        .with_context(|| format!("writing {}", to.output.display()))?;
+    outputs.wrote(written);
+    if let Some(png) = &to.preview.preview {
+        let written = match (preview, whole, to.preview_aov) {
+            (Some(colour), _, _) => colour.write(png),
+            (_, Some(frame), Some(aov)) => heat_map_png(&frame.image, aov, png),
+            _ => albedo_preview(scene, png),
+        };
+        outputs.wrote(written.with_context(|| format!("writing {}", png.display()))?);
+    }
+    let handed_ms = handed.as_secs_f64() * 1e3;
+    phases.gbuffer = headers_ms + read_ms;
+    phases.write = handed_ms + ms_since(t);
+    phases.shade = (loop_ms - read_ms - handed_ms).max(0.0);
+    Ok(Done {
+        width,
+        height,
+        device,
+        stats,
+        phases: *phases,
+        gpu,
+    })
+}
+
+/// A `--preview-aov` heat map of the whole frame.
+fn heat_map_png(img: &Rendered, aov: PreviewAov, png: &Path) -> crate::Result<crate::WrittenFile> {
+    let covered = |i: usize| img.rgba[i][3] > 0.0;
+    match aov {
+        PreviewAov::Lightcount => {
+            let aovs = img
+                .aovs
+                .as_ref()
+                .ok_or_else(|| crate::Error::Internal("the AOVs were not computed".into()))?;
+            heatmap::lightcount(img.width, img.height, &aovs.lightcount, covered).write_png(png)
+        }
+        PreviewAov::Luminance => heatmap::linear(
+            img.width,
+            img.height,
+            &img.luminance(),
+            covered,
+            "luminance (rec. 709)",
+        )
+        .write_png(png),
+        PreviewAov::Albedo => Err(crate::Error::Internal(
+            "the albedo preview is made from the G-buffer".into(),
+        )),
+    }
 }
 
 /// The diffuse colour each covered pixel is shaded with, as an sRGB PNG
-/// (clamped to 1, not tone-mapped: it is a reflectance).
-fn albedo_preview(scene: &Scene, g: &GBuffer, png: &Path) -> crate::Result<()> {
-    let bytes: Vec<u8> = (0..g.pixel_count())
-        .flat_map(|i| {
+/// (clamped to 1, not tone-mapped: it is a reflectance), from the
+/// G-buffer read again band by band: it needs no shading.
+fn albedo_preview(scene: &Scene, png: &Path) -> crate::Result<crate::WrittenFile> {
+    const BAND_PIXELS: u64 = 1 << 20;
+    let mut source = GBuffer::bands_for_scene(scene, &super::exr_limits())?;
+    let (width, height) = source.size();
+    let rows = (BAND_PIXELS / width as u64).clamp(1, height as u64) as u32;
+    let mut bytes = Vec::with_capacity(3 * width as usize * height as usize);
+    for y0 in (0..height).step_by(rows as usize) {
+        let n = rows.min(height - y0);
+        let pixels = source.band(y0, n)?;
+        let first = pixels.first_row(y0) as usize * width as usize;
+        let g = pixels.gbuffer();
+        for i in first..first + n as usize * width as usize {
             let rgb = if g.is_empty_pixel(i) {
                 [0.0; 3]
             } else {
                 match &g.albedo {
                     Some(a) => a[i],
-                    None => scene.materials[g.material[i] as usize]
-                        .diffuse
-                        .as_vec3()
-                        .to_array(),
+                    None => scene
+                        .materials
+                        .get(g.material[i] as usize)
+                        .map_or([0.0; 3], |m| m.diffuse.as_vec3().to_array()),
                 }
             };
-            rgb.map(|v| (image::srgb_encode(v.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8)
-        })
-        .collect();
-    let buffer = ::image::RgbImage::from_raw(g.width, g.height, bytes)
+            bytes.extend(rgb.map(|v| (image::srgb_encode(v.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8));
+        }
+    }
+    let buffer = ::image::RgbImage::from_raw(width, height, bytes)
         .ok_or_else(|| crate::Error::Internal("an albedo preview of the wrong size".into()))?;
     image::write_rgb_png(png, &buffer)
 }
 
-/// How a frame is written.
-struct WriteArgs<'a> {
-    output: &'a Path,
-    exr: crate::image::ExrOutput,
-    /// Whether the EXR gets the AOV channels (they may have been computed
-    /// only for the preview).
-    aov_channels: bool,
-    preview: &'a PreviewArgs,
-    preview_aov: Option<PreviewAov>,
-    /// The G-buffer and its scene, for the albedo preview.
-    gbuffer: &'a GBuffer,
-}
-
-fn write(frame: &mut Frame, scene: &Scene, to: &WriteArgs, outputs: &mut Outputs) -> Result<()> {
-    let info = HeaderInfo {
-        device: frame.device.clone(),
-        scene: scene.label.clone(),
-        max_exponent: scene.max_exponent(),
-    };
-    let preview_only = if to.aov_channels {
-        None
-    } else {
-        frame.image.aovs.take()
-    };
-    let img = &frame.image;
-    let preview = |png: &Path| -> crate::Result<()> {
-        match to.preview_aov {
-            None => image::write_preview(img, to.preview.exposure, to.preview.tonemap, png),
-            Some(PreviewAov::Lightcount) => {
-                let aovs =
-                    img.aovs.as_ref().or(preview_only.as_ref()).ok_or_else(|| {
-                        crate::Error::Internal("the AOVs were not computed".into())
-                    })?;
-                heatmap::lightcount(img.width, img.height, &aovs.lightcount, |i| {
-                    img.rgba[i][3] > 0.0
-                })
-                .write_png(png)
-            }
-            Some(PreviewAov::Luminance) => heatmap::linear(
-                img.width,
-                img.height,
-                &img.luminance(),
-                |i| img.rgba[i][3] > 0.0,
-                "luminance (rec. 709)",
-            )
-            .write_png(png),
-            Some(PreviewAov::Albedo) => albedo_preview(scene, to.gbuffer, png),
+/// While `VKSHADE_TEST_HOLD` is set, the render holds after its first
+/// light window until its command is cancelled (at most a minute), having
+/// said so on stderr: the signal tests stop a render that is surely
+/// shading, whatever the device's speed. Not for users; undocumented.
+fn test_hold(hook: Option<crate::ProgressHook>) -> Option<crate::ProgressHook> {
+    std::env::var_os("VKSHADE_TEST_HOLD")?;
+    let held = std::sync::atomic::AtomicBool::new(false);
+    Some(Arc::new(move |p: &crate::RenderProgress| {
+        if let Some(hook) = &hook {
+            hook(p);
         }
-    };
-    // The EXR and the preview are encoded at the same time: both are
-    // compression, and one alone leaves a core idle part of the time.
-    let (exr, png) = std::thread::scope(|scope| {
-        let png = to
-            .preview
-            .preview
-            .as_deref()
-            .map(|path| scope.spawn(move || preview(path)));
-        let exr = image::write_exr_with(img, &info, &to.exr, to.output);
-        let png = png.map(|t| t.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
-        (exr, png)
-    });
-    // Whatever was written is recorded before an error returns, so that
-    // a failed render removes it.
-    if exr.is_ok() {
-        outputs.wrote(to.output);
-    }
-    if let (Some(Ok(())), Some(path)) = (&png, &to.preview.preview) {
-        outputs.wrote(path);
-    }
-    exr?;
-    png.transpose()?;
-    Ok(())
-}
-
-/// Progress on stderr for a frame that takes longer than a second: a bar
-/// with the bands and light windows done, the time elapsed and an
-/// estimate of what is left on a terminal, a line at most once a second
-/// otherwise.
-fn progress_display() -> crate::gpu::ProgressHook {
-    use std::io::IsTerminal;
-    const STEPS: u64 = 1000;
-    let started = Instant::now();
-    let terminal = std::io::stderr().is_terminal();
-    let state: std::sync::Mutex<(Option<indicatif::ProgressBar>, Option<Instant>)> =
-        std::sync::Mutex::new((None, None));
-    Arc::new(move |p: &crate::gpu::RenderProgress| {
-        let elapsed = started.elapsed();
-        let Ok(mut state) = state.lock() else {
+        if p.bands == 0 || held.swap(true, std::sync::atomic::Ordering::SeqCst) {
             return;
-        };
-        let (bar, last_line) = &mut *state;
-        if elapsed < Duration::from_secs(1) && bar.is_none() && last_line.is_none() {
-            return; // a short frame shows nothing
         }
-        let windows = if p.windows > 1 {
-            format!(", light window {} of {}", p.window, p.windows)
-        } else {
-            String::new()
-        };
-        let reading = p.bands == 0;
-        let read = format!(
-            "first pass over the G-buffer, {:.0}% read",
-            p.first_pass.unwrap_or(0.0) * 100.0
-        );
-        if terminal {
-            let bar = bar.get_or_insert_with(|| {
-                let bar = indicatif::ProgressBar::new(STEPS);
-                if let Ok(style) = indicatif::ProgressStyle::with_template(
-                    "{bar:40} {msg}  {elapsed} elapsed  ETA {eta}",
-                ) {
-                    bar.set_style(style);
-                }
-                bar
-            });
-            bar.set_message(if reading {
-                read
-            } else {
-                format!("band {} of {}{windows}", p.band, p.bands)
-            });
-            bar.set_position((p.fraction() * STEPS as f64).round() as u64);
-            if p.is_done() {
-                bar.finish_and_clear();
-            }
-        } else if p.is_done() || last_line.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
-            let fraction = p.fraction().max(1e-6);
-            let left = elapsed.as_secs_f64() * (1.0 - fraction) / fraction;
-            let what = if reading {
-                read
-            } else {
-                format!("band {} of {}{windows} shaded", p.band, p.bands)
-            };
-            eprintln!(
-                "vkshade: {what}, {:.1} s elapsed, about {left:.1} s left",
-                elapsed.as_secs_f64()
-            );
-            *last_line = Some(Instant::now());
+        eprintln!("vkshade: test hold: shading band {} of {}", p.band, p.bands);
+        let token = super::signals::token();
+        let until = Instant::now() + Duration::from_secs(60);
+        while !token.is_cancelled() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(10));
         }
-    })
+    }))
 }
 
 pub fn run(args: RenderArgs) -> Result<Exit> {
     let started = Instant::now();
     let mut options = args.shade.options(args.aovs || args.preview_aov.is_some());
     if !args.json {
-        options.progress = Some(progress_display());
+        options.progress = Some(super::progress::frame_hook());
+    }
+    if let Some(hook) = test_hold(options.progress.clone()) {
+        options.progress = Some(hook);
     }
     let given = &args.tolerance;
     if args.check.is_none()
@@ -504,28 +475,14 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
     // gigabytes at 16M).
     let mut opening = (args.backend == Backend::Gpu).then(|| Opening::start(&args.device));
     if let Some(o) = opening.as_mut() {
-        check_light_count_early(&args.scene, o)?;
+        crate::check_scene_file_lights(&args.scene, || {
+            o.get().map(|ctx| ctx.device_info().clone())
+        })?;
     }
     let mut phases = Phases::default();
     let t = Instant::now();
     let scene = Scene::load(&args.scene)?;
     phases.scene = ms_since(t);
-    super::note_view_layer(&scene);
-    if streams(&args) {
-        return run_streamed(args, scene, options, opening, phases, started, reference);
-    }
-    let (g, renderer) = gbuffer_and_set_up(
-        (&args.scene, &scene),
-        args.backend,
-        &args.device,
-        &options,
-        opening,
-        &mut phases,
-    )?;
-    let mut frame = renderer
-        .shade(&scene, &g, &options)
-        .with_context(|| format!("rendering {}", args.scene.display()))?;
-    phases.shade = frame.shade_ms;
     let mut outputs = Outputs::default();
     let to = WriteArgs {
         output: &args.output,
@@ -533,141 +490,16 @@ pub fn run(args: RenderArgs) -> Result<Exit> {
         aov_channels: args.aovs,
         preview: &args.preview,
         preview_aov: args.preview_aov,
-        gbuffer: &g,
     };
-    let t = Instant::now();
-    write(&mut frame, &scene, &to, &mut outputs)
-        .with_context(|| format!("writing {}", args.output.display()))?;
-    phases.write = ms_since(t);
-    let done = Done {
-        width: g.width,
-        height: g.height,
-        device: frame.device.clone(),
-        device_time: frame.device_time,
-        stats: frame.stats,
-        phases,
-    };
-    finish(args, &scene, done, started, reference, outputs)
-}
-
-/// What a render did, for its summary.
-struct Done {
-    width: u32,
-    height: u32,
-    device: String,
-    device_time: Option<Duration>,
-    stats: Option<crate::gpu::FrameStats>,
-    phases: Phases,
-}
-
-/// Whether a render goes band by band to its EXR (docs/batch.md): a GPU
-/// render with at most the colour preview, from its G-buffer file read a
-/// band at a time or from a procedural G-buffer in memory. The oracle and
-/// the AOV previews take the whole frame.
-fn streams(args: &RenderArgs) -> bool {
-    args.backend == Backend::Gpu && args.preview_aov.is_none()
-}
-
-/// Where a streamed render's bands go: the EXR, and the preview's colour;
-/// the time spent handing them over is the write phase's.
-struct Sinks {
-    exr: crate::image::ExrBandWriter,
-    preview: Option<crate::image::PreviewBands>,
-    time: Duration,
-}
-
-impl crate::image::BandSink for Sinks {
-    fn band(&mut self, y0: u32, band: &Rendered) -> crate::Result<()> {
-        let t = Instant::now();
-        self.exr.band(y0, band)?;
-        self.preview.band(y0, band)?;
-        self.time += t.elapsed();
-        Ok(())
-    }
-}
-
-/// `render` band by band: the G-buffer read from its file a band at a
-/// time, each band shaded and written as it comes.
-fn run_streamed(
-    args: RenderArgs,
-    scene: Scene,
-    options: RenderOptions,
-    opening: Option<Opening>,
-    mut phases: Phases,
-    started: Instant,
-    reference: Option<image::ExrImage>,
-) -> Result<Exit> {
-    let t = Instant::now();
-    let mut source = GBuffer::bands_for_scene(&scene, &super::exr_limits())?;
-    let headers_ms = ms_since(t);
-    let (width, height) = source.size();
-    let t = Instant::now();
-    let (ctx, mut shader) = open_gpu(&scene, &args.device, &options, opening)?;
-    phases.setup = ms_since(t);
-    let info = HeaderInfo {
-        device: ctx.device_info().name.clone(),
-        scene: scene.label.clone(),
-        max_exponent: scene.max_exponent(),
-    };
-    let layout = crate::image::BandLayout {
-        aovs: options.aovs,
-        spectrum: scene.spectral.as_ref().map(|s| s.bands.centres()),
-    };
-    let mut outputs = Outputs::default();
-    let t = Instant::now();
-    let exr = crate::image::ExrBandWriter::create(
-        &args.output,
-        &info,
-        &args.exr.output(),
-        (width, height),
-        &layout,
-    )?;
-    let preview = args.preview.preview.as_ref().map(|_| {
-        crate::image::PreviewBands::new(
-            (width, height),
-            args.preview.exposure,
-            args.preview.tonemap,
-        )
-    });
-    let mut sinks = Sinks {
-        exr,
-        preview,
-        time: t.elapsed(),
-    };
-    let t = Instant::now();
-    let stats = shader
-        .render_bands(&scene, source.as_mut(), &mut sinks, &options)
-        .with_context(|| format!("rendering {}", args.scene.display()))?;
-    let loop_ms = ms_since(t);
-    drop(shader);
-    ctx.check_validation()?;
-    let t = Instant::now();
-    let Sinks {
-        exr,
-        preview,
-        time: handed,
-    } = sinks;
-    exr.finish()
-        .with_context(|| format!("writing {}", args.output.display()))?;
-    outputs.wrote(&args.output);
-    if let (Some(p), Some(path)) = (preview, &args.preview.preview) {
-        p.write(path)
-            .with_context(|| format!("writing {}", path.display()))?;
-        outputs.wrote(path);
-    }
-    let read_ms = source.read_time().as_secs_f64() * 1e3;
-    let handed_ms = handed.as_secs_f64() * 1e3;
-    phases.gbuffer = headers_ms + read_ms;
-    phases.write = handed_ms + ms_since(t);
-    phases.shade = (loop_ms - read_ms - handed_ms).max(0.0);
-    let done = Done {
-        width,
-        height,
-        device: info.device.clone(),
-        device_time: Some(Duration::from_nanos(stats.device_time_ns)),
-        stats: Some(stats),
-        phases,
-    };
+    let done = render_frame(
+        &scene,
+        args.backend,
+        opening,
+        &to,
+        &options,
+        (&mut phases, &mut outputs),
+    )
+    .with_context(|| format!("rendering {}", args.scene.display()))?;
     finish(args, &scene, done, started, reference, outputs)
 }
 
@@ -696,23 +528,13 @@ fn finish(
     };
     outputs.keep();
 
-    let summary = Summary {
-        output: args.output.clone(),
-        preview: args.preview.preview.clone(),
-        width: done.width,
-        height: done.height,
-        lights: scene.lights.len(),
-        backend: match args.backend {
-            Backend::Gpu => "gpu",
-            Backend::Cpu => "cpu",
-        },
-        device: done.device.clone(),
-        device_time_ms: done.device_time.map(|d| d.as_secs_f64() * 1e3),
-        wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
-        phases_ms: done.phases,
-        stats: done.stats,
-        check: None,
-    };
+    let summary = summary(
+        &args.output,
+        args.preview.preview.clone(),
+        scene,
+        &done,
+        started,
+    );
     let Some((verdict, ref_path)) = verdict.zip(args.check) else {
         print(&summary, args.json)?;
         return Ok(Exit(EXIT_OK));
@@ -746,6 +568,29 @@ fn finish(
     Ok(exit)
 }
 
+fn summary(
+    output: &Path,
+    preview: Option<PathBuf>,
+    scene: &Scene,
+    done: &Done,
+    started: Instant,
+) -> Summary {
+    Summary {
+        output: output.to_path_buf(),
+        preview,
+        width: done.width,
+        height: done.height,
+        lights: scene.lights.len(),
+        backend: if done.gpu { "gpu" } else { "cpu" },
+        device: done.device.clone(),
+        device_time_ms: done.gpu.then_some(done.stats.device_time_ns as f64 * 1e-6),
+        wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
+        phases_ms: done.phases,
+        stats: done.stats,
+        check: None,
+    }
+}
+
 fn print(summary: &Summary, json: bool) -> Result<()> {
     if json {
         println!("{}", serde_json::to_string_pretty(summary)?);
@@ -775,10 +620,10 @@ fn print_summary(s: &Summary) {
 pub fn demo() -> Result<Exit> {
     let started = Instant::now();
     let scene = Scene::demo()?;
-    let options = RenderOptions::default();
-    let g = GBuffer::for_scene(&scene)?;
-    let renderer = Renderer::new(&scene, Backend::Gpu, &DeviceArgs::default(), &options, None)?;
-    let mut frame = renderer.shade(&scene, &g, &options)?;
+    let options = RenderOptions {
+        cancel: Some(super::signals::token()),
+        ..RenderOptions::default()
+    };
     let (exr, png) = (
         PathBuf::from("vkshade-demo.exr"),
         PathBuf::from("vkshade-demo.png"),
@@ -788,31 +633,32 @@ pub fn demo() -> Result<Exit> {
         exposure: 0.0,
         tonemap: Tonemap::Aces,
     };
-    let mut outputs = Outputs::default();
     let to = WriteArgs {
         output: &exr,
         exr: crate::image::ExrOutput::default(),
         aov_channels: false,
         preview: &preview,
         preview_aov: None,
-        gbuffer: &g,
     };
-    write(&mut frame, &scene, &to, &mut outputs)?;
+    let mut outputs = Outputs::default();
+    let mut phases = Phases::default();
+    let opening = Some(Opening::start(&DeviceArgs::default()));
+    let done = render_frame(
+        &scene,
+        Backend::Gpu,
+        opening,
+        &to,
+        &options,
+        (&mut phases, &mut outputs),
+    )?;
     outputs.keep();
     let absolute = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
-    print_summary(&Summary {
-        output: absolute(&exr),
-        preview: Some(absolute(&png)),
-        width: g.width,
-        height: g.height,
-        lights: scene.lights.len(),
-        backend: "gpu",
-        device: frame.device,
-        device_time_ms: frame.device_time.map(|d| d.as_secs_f64() * 1e3),
-        wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
-        phases_ms: Phases::default(),
-        stats: frame.stats,
-        check: None,
-    });
+    print_summary(&summary(
+        &absolute(&exr),
+        Some(absolute(&png)),
+        &scene,
+        &done,
+        started,
+    ));
     Ok(Exit(EXIT_OK))
 }

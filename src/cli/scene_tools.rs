@@ -2,10 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::gbuffer::{
-    BLENDER_DEFAULT_LAYER, BandPixels, GBuffer, GBufferBandWriter, GBufferBands, Layout,
-    ProceduralBands, WriteOptions,
-};
+use crate::gbuffer::{BLENDER_DEFAULT_LAYER, BandPixels, GBufferBandWriter, Layout, WriteOptions};
 use crate::output::write_atomic;
 use crate::scene::Scene;
 use anyhow::Result;
@@ -69,10 +66,7 @@ pub fn gbuffer(args: GbufferArgs) -> Result<Exit> {
     };
     // Band by band, from the preset ray-cast or the file read a band at a
     // time: host memory holds a band, whatever the size.
-    let mut source: Box<dyn GBufferBands> = match ProceduralBands::for_scene(&scene) {
-        Some(p) => Box::new(p),
-        None => GBuffer::bands_for_scene(&scene, &super::exr_limits())?,
-    };
+    let mut source = super::open_gbuffer(&scene)?;
     let (width, height) = source.size();
     let label = source.label().to_string();
     let mut writer =
@@ -81,7 +75,7 @@ pub fn gbuffer(args: GbufferArgs) -> Result<Exit> {
     let step = step.div_ceil(16) * 16;
     let mut y = 0;
     while y < height {
-        crate::cancel::check()?;
+        super::signals::token().check()?;
         let rows = step.min(height - y);
         let band = match source.band(y, rows)? {
             BandPixels::Rows(g) => g,

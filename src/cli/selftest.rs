@@ -196,7 +196,7 @@ fn run_device(
         timestamp,
     };
     for case in cases {
-        crate::cancel::check()?;
+        super::signals::token().check()?;
         let perturb = args.perturb.as_deref() == Some(case.name.as_str());
         let mut outcome = case.run(&mut shader, perturb);
         let oracle = outcome.oracle.take();

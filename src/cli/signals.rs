@@ -1,7 +1,8 @@
 //! SIGINT and SIGTERM: the library's cancellation flag, and a watchdog.
 //!
-//! The first signal asks every cancellable loop to stop
-//! (`crate::cancel::request`); the work unwinds, removing what it wrote.
+//! The first signal cancels the command's [`token`], which every render
+//! and loop of the command was given; the work unwinds, removing what it
+//! wrote.
 //! If the process has not exited [`GRACE`] after that signal (a dispatch
 //! that will not end, the CPU oracle in the middle of a frame), or at a
 //! second signal, the watchdog deletes every registered temporary file
@@ -12,12 +13,20 @@
 //! (`.NAME.XXXXXX.tmp`), never a file under the final name, because a
 //! final name only ever appears by an atomic rename of a complete file.
 
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
-use crate::cancel::{remove_temporaries, request};
 use crate::error::signal_name;
-use crate::{Error, Result};
+use crate::{CancelToken, Error, Result, remove_temporaries};
+
+/// The command's cancellation, cancelled by the first SIGINT or SIGTERM.
+static TOKEN: OnceLock<CancelToken> = OnceLock::new();
+
+/// The token every render and loop of this command is given.
+pub fn token() -> CancelToken {
+    TOKEN.get_or_init(CancelToken::new).clone()
+}
 
 /// How long cleanly unwinding work may take after a signal before the
 /// watchdog cleans up and exits on its own.
@@ -70,7 +79,7 @@ pub fn install_handlers() -> Result<()> {
             let Some(first) = signals.forever().next() else {
                 return;
             };
-            request(first);
+            token().cancel_by_signal(first);
             // A second signal, or the grace period running out, ends the
             // process here; a clean exit of the main thread ends it first.
             let deadline = std::time::Instant::now() + GRACE;

@@ -28,7 +28,7 @@ use smallvec::smallvec;
 use super::attribute_order::InNameOrder;
 use super::write_error;
 use crate::error::{Error, Result};
-use crate::output::write_atomic;
+use crate::output::{WrittenFile, write_atomic};
 
 /// Rows `y0..y0 + rows` of every channel, in the header's channel order,
 /// each `rows × width` samples row-major.
@@ -44,7 +44,7 @@ pub(crate) struct RowsWriter {
     sender: Option<SyncSender<Rows>>,
     /// Told when a band's blocks are written.
     done: Receiver<()>,
-    thread: Option<JoinHandle<Result<()>>>,
+    thread: Option<JoinHandle<Result<WrittenFile>>>,
     width: usize,
     height: usize,
     /// The channels' sample types, in order.
@@ -119,7 +119,7 @@ impl RowsWriter {
 
     /// Waits for the file to be complete and in place; every row must have
     /// been given.
-    pub fn finish(mut self) -> Result<()> {
+    pub fn finish(mut self) -> Result<WrittenFile> {
         if self.next_row != self.height {
             return Err(Error::Internal(format!(
                 "{}: finished after {} rows of {}",
@@ -128,14 +128,19 @@ impl RowsWriter {
                 self.height
             )));
         }
-        self.join()
+        self.join()?
+            .ok_or_else(|| Error::Internal(format!("{}: finished twice", self.path.display())))
     }
 
-    fn join(&mut self) -> Result<()> {
+    /// Ends the writer thread: the file it wrote, `None` if it had ended.
+    fn join(&mut self) -> Result<Option<WrittenFile>> {
         self.sender = None;
         match self.thread.take() {
-            Some(t) => t.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
-            None => Ok(()),
+            Some(t) => t
+                .join()
+                .unwrap_or_else(|p| std::panic::resume_unwind(p))
+                .map(Some),
+            None => Ok(None),
         }
     }
 }
@@ -164,7 +169,7 @@ fn write_rows(
     header: Header,
     receiver: Receiver<Rows>,
     written: SyncSender<()>,
-) -> Result<()> {
+) -> Result<WrittenFile> {
     let (width, height) = (header.layer_size.0, header.layer_size.1);
     let lines = header.compression.scan_lines_per_block();
     let zip = zip_level(header.compression);
@@ -314,7 +319,7 @@ fn zip_chunk(
 pub(crate) fn write_layer(
     path: &Path,
     layer: ::exr::image::Layer<::exr::image::AnyChannels<FlatSamples>>,
-) -> Result<()> {
+) -> Result<WrittenFile> {
     use ::exr::image::write::layers::WritableLayers;
     let image = ::exr::image::Image::from_layer(layer);
     let header = image

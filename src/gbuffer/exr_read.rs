@@ -20,16 +20,12 @@ use ::exr::prelude::f16;
 use glam::DVec3;
 
 use super::exr::{ExrLayers, choose_part, layers_of};
-use super::stream::{BandPixels, GBufferBands};
+use super::stream::{BandPixels, GBufferBands, PassProgress, WHOLE_FRAME_BYTES};
 use super::{GBuffer, join_bounds};
 use crate::error::{Error, Result};
 use crate::exr as exrfile;
 use crate::exr::{ExrLimits, ExrSource, read_error};
-
-/// Frames whose G-buffer takes at most this many bytes are read once, in
-/// the first pass, and their bands taken from memory: a second decoding
-/// of a small file costs more than holding it.
-pub const WHOLE_FRAME_BYTES: u64 = 256 << 20;
+use crate::scene::{ColorUse, GBufferSource, Scene};
 
 /// Pixels a band of the first pass (the covered pixels' bounds) holds at
 /// most, before rounding up to whole chunks.
@@ -90,6 +86,25 @@ impl ExrBands {
     /// view layer found ([`ExrLayers::default_layer`]).
     pub fn open(path: &Path, layer: Option<&str>, limits: &ExrLimits) -> Result<ExrBands> {
         ExrBands::new(ExrSource::File(path.to_path_buf()), layer, limits)
+    }
+
+    /// The EXR file `scene`'s G-buffer is (its colours left out where the
+    /// scene ignores them), opened within `limits`; `None` where it is a
+    /// procedural preset.
+    pub fn for_scene(scene: &Scene, limits: &ExrLimits) -> Result<Option<ExrBands>> {
+        let GBufferSource::Exr {
+            path,
+            layer,
+            colors,
+        } = &scene.gbuffer
+        else {
+            return Ok(None);
+        };
+        let mut bands = ExrBands::open(path, layer.as_deref(), limits)?;
+        if *colors == ColorUse::Ignore {
+            bands.ignore_colors();
+        }
+        Ok(Some(bands))
     }
 
     /// [`ExrBands::open`] for a file held in memory; `label` names it in
@@ -461,14 +476,14 @@ impl GBufferBands for ExrBands {
         std::time::Duration::from_secs_f64(self.read_seconds)
     }
 
-    fn covered_bounds(&mut self, progress: &mut dyn FnMut(f64)) -> Result<Option<(DVec3, DVec3)>> {
+    fn covered_bounds(&mut self, progress: &mut PassProgress) -> Result<Option<(DVec3, DVec3)>> {
         let started = std::time::Instant::now();
         if self.frame_bytes() <= WHOLE_FRAME_BYTES {
             let g = self.read_rows(0, self.height)?;
             let bounds = g.covered_bounds();
             self.whole = Some(g);
             self.read_seconds += started.elapsed().as_secs_f64();
-            progress(1.0);
+            progress(1.0)?;
             return Ok(bounds);
         }
         let step = self.first_pass_rows().min(self.height);
@@ -477,7 +492,6 @@ impl GBufferBands for ExrBands {
         // One band's positions and normals, reused.
         let mut g = GBuffer::blank(self.width, step);
         while y < self.height {
-            crate::cancel::check()?;
             let rows = step.min(self.height - y);
             let n = self.width as usize * rows as usize;
             g.height = rows;
@@ -489,7 +503,7 @@ impl GBufferBands for ExrBands {
             self.read_into(y, rows, &mut g, true)?;
             bounds = join_bounds(bounds, g.covered_bounds());
             y += rows;
-            progress(y as f64 / self.height.max(1) as f64);
+            progress(y as f64 / self.height.max(1) as f64)?;
         }
         self.read_seconds += started.elapsed().as_secs_f64();
         Ok(bounds)

@@ -59,7 +59,11 @@ const HALF_EXACT_INTEGER_MAX: u32 = 2048;
 /// naming the pixel and channel, where a value does not fit the sample
 /// type (HALF's largest value is 65504). HALF cannot turn a covered pixel
 /// empty: its subnormal steps (6e-8) are too fine near the 1e-6 cutoff.
-pub fn write_exr_with(g: &GBuffer, path: &Path, options: &WriteOptions) -> Result<()> {
+pub fn write_exr_with(
+    g: &GBuffer,
+    path: &Path,
+    options: &WriteOptions,
+) -> Result<crate::output::WrittenFile> {
     let label = path.display().to_string();
     let names = layout_names(&label, &options.layout)?;
     let channels = channels(g, &names, options, &label, 0)?;
@@ -269,7 +273,7 @@ impl GBufferBandWriter {
     }
 
     /// Waits for the file to be complete and in place.
-    pub fn finish(self) -> Result<()> {
+    pub fn finish(self) -> Result<crate::output::WrittenFile> {
         self.writer.finish()
     }
 }

@@ -22,11 +22,12 @@ pub use exr::{BLENDER_DEFAULT_LAYER, ExrLayers};
 pub use exr_read::ExrBands;
 pub use exr_write::{GBufferBandWriter, Layout, WriteOptions, write_exr_with};
 pub(crate) use procedural::render_rows as render_procedural_rows;
-pub use stream::{BandPixels, GBufferBands, ProceduralBands};
+pub(crate) use stream::take_band;
+pub use stream::{BandPixels, GBufferBands, PassProgress, ProceduralBands};
 
 use crate::error::{Error, Result};
 use crate::exr::ExrLimits;
-use crate::scene::{ColorUse, GBufferSource, Scene};
+use crate::scene::{GBufferSource, Scene};
 
 /// The box around two boxes, either of which may be missing.
 pub(crate) fn join_bounds(
@@ -238,7 +239,8 @@ impl GBuffer {
     pub fn for_scene(scene: &Scene) -> Result<GBuffer> {
         let (gbuffer, label) = match &scene.gbuffer {
             GBufferSource::Exr { path, .. } => {
-                let bands = open_exr(scene, &ExrLimits::default())?;
+                let bands = ExrBands::for_scene(scene, &ExrLimits::default())?
+                    .ok_or_else(|| Error::Internal("a file with no file".into()))?;
                 (bands.read_all()?, path.display().to_string())
             }
             GBufferSource::Procedural(p) => {
@@ -259,10 +261,12 @@ impl GBuffer {
         scene: &Scene,
         limits: &ExrLimits,
     ) -> Result<Box<dyn GBufferBands + Send>> {
-        match ProceduralBands::for_scene(scene) {
-            Some(preset) => Ok(Box::new(preset)),
-            None => Ok(Box::new(open_exr(scene, limits)?)),
+        if let Some(file) = ExrBands::for_scene(scene, limits)? {
+            return Ok(Box::new(file));
         }
+        let preset = ProceduralBands::for_scene(scene)
+            .ok_or_else(|| Error::Internal("a G-buffer neither a file nor a preset".into()))?;
+        Ok(Box::new(preset))
     }
 
     /// Checks sizes, finiteness, and that every covered pixel's material
@@ -380,25 +384,11 @@ impl GBuffer {
     /// Writes the G-buffer as an EXR file, in the canonical channels or
     /// Blender's, in FLOAT or HALF. The file appears complete under `path`
     /// or not at all.
-    pub fn write_exr(&self, path: &Path, options: &WriteOptions) -> Result<()> {
+    pub fn write_exr(
+        &self,
+        path: &Path,
+        options: &WriteOptions,
+    ) -> Result<crate::output::WrittenFile> {
         write_exr_with(self, path, options)
     }
-}
-
-/// The EXR file a scene names, opened within `limits` (its colours left
-/// out where the scene ignores them).
-fn open_exr(scene: &Scene, limits: &ExrLimits) -> Result<ExrBands> {
-    let GBufferSource::Exr {
-        path,
-        layer,
-        colors,
-    } = &scene.gbuffer
-    else {
-        return Err(Error::Internal("a scene with no G-buffer file".into()));
-    };
-    let mut bands = ExrBands::open(path, layer.as_deref(), limits)?;
-    if *colors == ColorUse::Ignore {
-        bands.ignore_colors();
-    }
-    Ok(bands)
 }

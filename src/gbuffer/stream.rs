@@ -13,8 +13,12 @@ use std::time::{Duration, Instant};
 use glam::DVec3;
 
 use super::GBuffer;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::scene::{Camera, GBufferSource, Material, Procedural, Scene};
+
+/// Told the part of a first pass done, from 0 to 1; an error stops the
+/// pass.
+pub type PassProgress<'a> = dyn FnMut(f64) -> Result<()> + 'a;
 
 /// The pixels of one band.
 #[derive(Debug)]
@@ -24,6 +28,67 @@ pub enum BandPixels<'a> {
     Frame(&'a GBuffer),
     /// A G-buffer of the band's rows alone (its height is the band's).
     Rows(GBuffer),
+}
+
+impl BandPixels<'_> {
+    /// The G-buffer the band's rows are in.
+    pub fn gbuffer(&self) -> &GBuffer {
+        match self {
+            BandPixels::Frame(g) => g,
+            BandPixels::Rows(g) => g,
+        }
+    }
+
+    /// The row of [`BandPixels::gbuffer`] that is the band's first, row
+    /// `y0` of the frame.
+    pub fn first_row(&self, y0: u32) -> u32 {
+        match self {
+            BandPixels::Frame(_) => y0,
+            BandPixels::Rows(_) => 0,
+        }
+    }
+}
+
+/// Rows `y0..y0 + rows` of the `width × height` frame `source` gives,
+/// checked as both renderers need them: the size `source` hands out (a
+/// frame of its size, or a band of its rows), and the values (a band's
+/// as it comes, naming the pixel in the frame; a whole frame once, which
+/// `checked` remembers) against `materials` materials.
+pub(crate) fn take_band<'a>(
+    source: &'a mut dyn GBufferBands,
+    (width, height): (u32, u32),
+    (y0, rows): (u32, u32),
+    materials: usize,
+    checked: &mut bool,
+) -> Result<BandPixels<'a>> {
+    let label = source.label().to_string();
+    let pixels = source.band(y0, rows)?;
+    match &pixels {
+        BandPixels::Frame(g) => {
+            if (g.width, g.height) != (width, height) {
+                return Err(Error::Internal(format!(
+                    "{label}: a frame {}x{} for one {width}x{height}",
+                    g.width, g.height
+                )));
+            }
+            if !*checked {
+                g.check(&label, materials)?;
+                *checked = true;
+            }
+        }
+        BandPixels::Rows(g) => {
+            if (g.width, g.height) != (width, rows) {
+                return Err(Error::Internal(format!(
+                    "{label}: a band {}x{} for rows {y0}..{} of a frame {width} wide",
+                    g.width,
+                    g.height,
+                    y0 + rows
+                )));
+            }
+            g.check_rows(&label, materials, y0)?;
+        }
+    }
+    Ok(pixels)
 }
 
 /// Where a frame's G-buffer comes from, band by band.
@@ -37,8 +102,9 @@ pub trait GBufferBands {
     /// The box around every covered pixel's position, or `None` where no
     /// pixel is covered: asked for once, before the first band, where the
     /// frame culls its lights. `progress` is told the part of the pass
-    /// done, from 0 to 1.
-    fn covered_bounds(&mut self, progress: &mut dyn FnMut(f64)) -> Result<Option<(DVec3, DVec3)>>;
+    /// done, from 0 to 1, and the pass stops with its error (a
+    /// cancellation).
+    fn covered_bounds(&mut self, progress: &mut PassProgress) -> Result<Option<(DVec3, DVec3)>>;
 
     /// Whether [`GBufferBands::covered_bounds`] reads the frame (a file's
     /// first pass), rather than looking at what it holds.
@@ -69,9 +135,9 @@ impl<G: std::borrow::Borrow<GBuffer>> GBufferBands for G {
         "the G-buffer"
     }
 
-    fn covered_bounds(&mut self, progress: &mut dyn FnMut(f64)) -> Result<Option<(DVec3, DVec3)>> {
+    fn covered_bounds(&mut self, progress: &mut PassProgress) -> Result<Option<(DVec3, DVec3)>> {
         let bounds = GBuffer::covered_bounds(self.borrow());
-        progress(1.0);
+        progress(1.0)?;
         Ok(bounds)
     }
 
@@ -85,13 +151,18 @@ impl<G: std::borrow::Borrow<GBuffer>> GBufferBands for G {
     }
 }
 
+/// Frames whose G-buffer takes at most this many bytes are read (or
+/// ray-cast) once, in the first pass, and their bands taken from memory:
+/// decoding a small file twice costs more than holding it.
+pub(crate) const WHOLE_FRAME_BYTES: u64 = 256 << 20;
+
 /// Rows of the first pass of [`ProceduralBands`] at a time.
 const PROCEDURAL_PASS_PIXELS: u64 = 1 << 21;
 
 /// A procedural preset ray-cast band by band: each band's rows are those
 /// of [`GBuffer::for_scene`]'s G-buffer, bit for bit (and its colours
 /// dropped the same way in a spectral scene). A frame of at most
-/// [`WHOLE_FRAME_BYTES`](super::exr_read::WHOLE_FRAME_BYTES) that needs
+/// [`WHOLE_FRAME_BYTES`] that needs
 /// a first pass is ray-cast once, in it, and its bands taken from memory.
 #[derive(Debug, Clone)]
 pub struct ProceduralBands {
@@ -146,27 +217,26 @@ impl GBufferBands for ProceduralBands {
         true
     }
 
-    fn covered_bounds(&mut self, progress: &mut dyn FnMut(f64)) -> Result<Option<(DVec3, DVec3)>> {
+    fn covered_bounds(&mut self, progress: &mut PassProgress) -> Result<Option<(DVec3, DVec3)>> {
         let started = Instant::now();
         let (width, height) = self.size();
         let bytes = width as u64 * height as u64 * 52;
-        if bytes <= super::exr_read::WHOLE_FRAME_BYTES {
+        if bytes <= WHOLE_FRAME_BYTES {
             let g = self.rows(0, height);
             let bounds = g.covered_bounds();
             self.whole = Some(g);
             self.time += started.elapsed();
-            progress(1.0);
+            progress(1.0)?;
             return Ok(bounds);
         }
         let step = (PROCEDURAL_PASS_PIXELS / width.max(1) as u64).max(1) as u32;
         let mut bounds = None;
         let mut y = 0;
         while y < height {
-            crate::cancel::check()?;
             let rows = step.min(height - y);
             bounds = super::join_bounds(bounds, self.rows(y, rows).covered_bounds());
             y += rows;
-            progress(y as f64 / height as f64);
+            progress(y as f64 / height as f64)?;
         }
         self.time += started.elapsed();
         Ok(bounds)

@@ -286,7 +286,7 @@ impl Shading<'_> {
         self.pipeline.bind(&self.frame.bindings(device)?)?;
         for w in 0..windows {
             if w > 0 {
-                crate::cancel::check()?;
+                crate::cancel::check(options.cancel.as_ref())?;
             }
             // `begin` orders this submission after the last one: a window
             // reads the sums the one before wrote.
@@ -333,7 +333,12 @@ impl Shading<'_> {
                     self.record_download(buffer, bytes);
                 }
             }
-            let times = s.submit_and_wait("the shading dispatch", options.timeout, stamps)?;
+            let times = s.submit_and_wait(
+                "the shading dispatch",
+                options.timeout,
+                stamps,
+                options.cancel.as_ref(),
+            )?;
             if culls {
                 stats.cull_device_time_ns += times[0];
             }

@@ -162,6 +162,10 @@ pub struct RenderOptions {
     /// those that contribute ([`FrameStats::listed_pairs`],
     /// [`FrameStats::contributing_pairs`]): exact, and slow (bench).
     pub measure_lists: bool,
+    /// Stops the render at its next safe point once cancelled (between
+    /// bands and light windows, within 50 ms of a fence wait); the render
+    /// then fails with [`Error::Cancelled`](crate::Error::Cancelled).
+    pub cancel: Option<crate::CancelToken>,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -175,6 +179,7 @@ impl std::fmt::Debug for RenderOptions {
             .field("pixels_per_invocation", &self.pixels_per_invocation)
             .field("progress", &self.progress.as_ref().map(|_| "hook"))
             .field("measure_lists", &self.measure_lists)
+            .field("cancel", &self.cancel)
             .finish()
     }
 }
@@ -190,6 +195,7 @@ impl Default for RenderOptions {
             pixels_per_invocation: None,
             progress: None,
             measure_lists: false,
+            cancel: None,
         }
     }
 }

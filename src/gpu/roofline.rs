@@ -64,7 +64,7 @@ pub fn measure(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
         submit.timestamp(0);
         fma.record_dispatch(submit.cmd, bytemuck::bytes_of(&push), [FMA_GROUPS, 1, 1]);
         submit.timestamp(1);
-        times.push(submit.submit_and_wait("the FMA roofline kernel", timeout, 2)?[0]);
+        times.push(submit.submit_and_wait("the FMA roofline kernel", timeout, 2, None)?[0]);
     }
     times.remove(0);
     let flops = FMA_GROUPS as f64 * 64.0 * FMA_ITERATIONS as f64 * 64.0;
@@ -114,7 +114,9 @@ pub fn measure(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
             submit.timestamp(0);
             copy.record_dispatch(submit.cmd, bytemuck::bytes_of(&COPY_ELEMENTS), [x, y, 1]);
             submit.timestamp(1);
-            times.push(submit.submit_and_wait("the bandwidth roofline kernel", timeout, 2)?[0]);
+            times.push(
+                submit.submit_and_wait("the bandwidth roofline kernel", timeout, 2, None)?[0],
+            );
         }
         times.remove(0);
         *rate = 2.0 * bytes as f64 / fastest(&times) as f64;

@@ -31,8 +31,8 @@ use super::plan::{FramePlan, PipelineKey};
 use super::shaders;
 use super::submit::Submitter;
 use super::types::{GpuAov, ShadeConstants, Texel};
-use crate::error::{Error, Result};
-use crate::gbuffer::{BandPixels, GBuffer, GBufferBands};
+use crate::error::Result;
+use crate::gbuffer::{GBuffer, GBufferBands, take_band};
 use crate::image::{Aovs, BandSink, Rendered, SpectralImage};
 use crate::scene::Scene;
 
@@ -123,8 +123,9 @@ impl GpuShader {
         g: &GBuffer,
         options: &RenderOptions,
     ) -> Result<(Rendered, FrameStats)> {
-        // After a timeout the buffers may still be read by the device.
-        self.ctx.check_not_stalled()?;
+        // After a timeout the buffers may still be read by the device;
+        // after a cancel, until the submission is settled.
+        self.submit.settle(options.timeout)?;
         crate::inputs::check(scene, g)?;
         let mut image = blank_image(scene, g);
         let mut aovs = options
@@ -152,7 +153,7 @@ impl GpuShader {
         sink: &mut dyn BandSink,
         options: &RenderOptions,
     ) -> Result<FrameStats> {
-        self.ctx.check_not_stalled()?;
+        self.submit.settle(options.timeout)?;
         crate::inputs::check_scene(scene)?;
         self.shade_bands(scene, source, Output::Sink(sink), options, false)
     }
@@ -192,6 +193,7 @@ impl GpuShader {
                             hook(&progress);
                         }
                     }
+                    crate::cancel::check(options.cancel.as_ref())
                 })
             },
             options,
@@ -219,42 +221,19 @@ impl GpuShader {
         // device lists overflow.
         let mut fallback: Option<LightGrid> = None;
         for band in bands {
-            crate::cancel::check()?;
+            crate::cancel::check(options.cancel.as_ref())?;
             progress.band += 1;
-            let pixels = source.band(band.y0, band.rows)?;
-            let (g, local) = match &pixels {
-                BandPixels::Frame(g) => {
-                    if (g.width, g.height) != (width, height) {
-                        return Err(Error::Internal(format!(
-                            "{label}: a frame {}x{} for one {width}x{height}",
-                            g.width, g.height
-                        )));
-                    }
-                    if !checked {
-                        g.check(&label, materials)?;
-                        checked = true;
-                    }
-                    (*g, band)
-                }
-                BandPixels::Rows(g) => {
-                    if (g.width, g.height) != (width, band.rows) {
-                        return Err(Error::Internal(format!(
-                            "{label}: a band {}x{} for rows {}..{} of a frame {width} wide",
-                            g.width,
-                            g.height,
-                            band.y0,
-                            band.y0 + band.rows
-                        )));
-                    }
-                    g.check_rows(&label, materials, band.y0)?;
-                    (
-                        g,
-                        Band {
-                            y0: 0,
-                            rows: band.rows,
-                        },
-                    )
-                }
+            let pixels = take_band(
+                source,
+                (width, height),
+                (band.y0, band.rows),
+                materials,
+                &mut checked,
+            )?;
+            let g = pixels.gbuffer();
+            let local = Band {
+                y0: pixels.first_row(band.y0),
+                rows: band.rows,
             };
             let on_device = plan.cull == CullMethod::Device;
             let mut tiles = self.shade_band(
@@ -333,7 +312,7 @@ impl GpuShader {
                     };
                     band::read_back(&mut self.frame, scene, size, &tiles, out)?;
                     image.aovs = aovs.map(|a| to_aovs(&a));
-                    sink.band(band.y0, &image)?;
+                    sink.band_owned(band.y0, image)?;
                 }
             }
         }

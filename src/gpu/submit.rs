@@ -1,12 +1,20 @@
 //! One command buffer, its fence and a timestamp query pool: record, submit,
 //! wait with a timeout, read the device time.
+//!
+//! A wait that is cancelled returns at once, with its submission still
+//! running: the submitter remembers it as pending, and waits for it (and
+//! resets the fence) before anything records, submits or writes what the
+//! submission reads: [`Submitter::settle`], which `begin` and every frame
+//! call first. So a cancelled render leaves the shader fit for the next.
 
+use std::cell::Cell;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use ash::vk;
 
 use super::context::Context;
+use crate::cancel::CancelToken;
 use crate::error::{Error, Result};
 
 /// How often a fence wait looks at the cancellation flag.
@@ -21,6 +29,9 @@ pub struct Submitter {
     pub(crate) cmd: vk::CommandBuffer,
     fence: vk::Fence,
     queries: vk::QueryPool,
+    /// A submission whose wait was cancelled: still running, its fence
+    /// not yet waited for or reset.
+    pending: Cell<bool>,
 }
 
 impl Submitter {
@@ -32,6 +43,7 @@ impl Submitter {
             cmd: vk::CommandBuffer::null(),
             fence: vk::Fence::null(),
             queries: vk::QueryPool::null(),
+            pending: Cell::new(false),
         };
         // SAFETY: creates on a live device; each handle goes into `s` at
         // once so that Drop cleans up after a failure.
@@ -67,14 +79,31 @@ impl Submitter {
         Ok(s)
     }
 
+    /// Waits for a submission whose wait was cancelled, up to `timeout`,
+    /// and resets its fence: after it, nothing the device was given is
+    /// still in use. Does nothing when no submission is pending.
+    pub fn settle(&self, timeout: Duration) -> Result<()> {
+        self.ctx.check_not_stalled()?;
+        if self.pending.get() {
+            self.wait("the cancelled dispatch", timeout, None)?;
+        }
+        Ok(())
+    }
+
     /// Starts recording, with a barrier that orders everything this
     /// submission does after everything earlier submissions did.
     pub fn begin(&self) -> Result<()> {
         // After a timeout the command buffer may still be pending.
         self.ctx.check_not_stalled()?;
+        if self.pending.get() {
+            return Err(Error::Internal(
+                "a cancelled submission was not settled before the next".into(),
+            ));
+        }
         let d = &self.ctx.device;
-        // SAFETY: the command buffer is not pending (every submit is waited
-        // for before the next begin).
+        // SAFETY: the command buffer is not pending: every submission is
+        // waited for before the next begin, and a cancelled wait's by
+        // `settle` (checked above).
         unsafe {
             d.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty())
                 .map_err(Error::vk("vkResetCommandBuffer"))?;
@@ -140,12 +169,14 @@ impl Submitter {
 
     /// Ends, submits and waits; returns the device time in nanoseconds
     /// between consecutive timestamps `0..stamps` (zeros without timestamp
-    /// support).
+    /// support). A `cancel` noticed while waiting returns
+    /// `Error::Cancelled` with the submission left pending.
     pub fn submit_and_wait(
         &self,
         what: &'static str,
         timeout: Duration,
         stamps: u32,
+        cancel: Option<&CancelToken>,
     ) -> Result<Vec<u64>> {
         assert!((2..=QUERIES).contains(&stamps), "2 to {QUERIES} timestamps");
         let d = &self.ctx.device;
@@ -156,39 +187,18 @@ impl Submitter {
                 .map_err(Error::vk("vkEndCommandBuffer"))?;
             let cmds = [self.cmd];
             let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
-            {
-                let queue = self.ctx.queue.lock().unwrap_or_else(|p| p.into_inner());
-                d.queue_submit(*queue, &submit, self.fence)
-                    .map_err(Error::vk("vkQueueSubmit"))?;
-            }
-            // Waited in slices, so that a SIGINT (`cancel.rs`) is noticed
-            // within one slice even while a long dispatch runs.
-            let deadline = Instant::now() + timeout;
-            loop {
-                let left = deadline.saturating_duration_since(Instant::now());
-                let slice = left.min(CANCEL_POLL);
-                let slice_ns = u64::try_from(slice.as_nanos()).unwrap_or(u64::MAX);
-                match d.wait_for_fences(&[self.fence], true, slice_ns) {
-                    Ok(()) => break,
-                    Err(vk::Result::TIMEOUT) => {
-                        crate::cancel::check()?;
-                        if slice == left {
-                            self.ctx.mark_stalled();
-                            return Err(Error::Timeout {
-                                what,
-                                timeout_ms: timeout.as_millis() as u64,
-                            });
-                        }
-                    }
-                    Err(e) => return Err(Error::vk("vkWaitForFences")(e)),
-                }
-            }
-            d.reset_fences(&[self.fence])
-                .map_err(Error::vk("vkResetFences"))?;
-            if self.queries == vk::QueryPool::null() {
-                return Ok(vec![0; stamps as usize - 1]);
-            }
-            let mut raw = vec![0u64; stamps as usize];
+            let queue = self.ctx.queue.lock().unwrap_or_else(|p| p.into_inner());
+            d.queue_submit(*queue, &submit, self.fence)
+                .map_err(Error::vk("vkQueueSubmit"))?;
+        }
+        self.pending.set(true);
+        self.wait(what, timeout, cancel)?;
+        if self.queries == vk::QueryPool::null() {
+            return Ok(vec![0; stamps as usize - 1]);
+        }
+        let mut raw = vec![0u64; stamps as usize];
+        // SAFETY: the submission that wrote the queries has completed.
+        unsafe {
             d.get_query_pool_results(
                 self.queries,
                 0,
@@ -196,12 +206,51 @@ impl Submitter {
                 vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
             )
             .map_err(Error::vk("vkGetQueryPoolResults"))?;
-            let period = self.ctx.info.timestamp_period_ns as f64;
-            Ok(raw
-                .windows(2)
-                .map(|w| (w[1].saturating_sub(w[0]) as f64 * period) as u64)
-                .collect())
         }
+        let period = self.ctx.info.timestamp_period_ns as f64;
+        Ok(raw
+            .windows(2)
+            .map(|w| (w[1].saturating_sub(w[0]) as f64 * period) as u64)
+            .collect())
+    }
+
+    /// Waits for the pending submission's fence, in slices so that a
+    /// `cancel` is noticed within one slice even while a long dispatch
+    /// runs; then resets the fence. Past `timeout` the device is given up
+    /// on (`Context::mark_stalled`).
+    fn wait(
+        &self,
+        what: &'static str,
+        timeout: Duration,
+        cancel: Option<&CancelToken>,
+    ) -> Result<()> {
+        let d = &self.ctx.device;
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            let slice = left.min(CANCEL_POLL);
+            let slice_ns = u64::try_from(slice.as_nanos()).unwrap_or(u64::MAX);
+            // SAFETY: the fence belongs to this device and was submitted.
+            match unsafe { d.wait_for_fences(&[self.fence], true, slice_ns) } {
+                Ok(()) => break,
+                Err(vk::Result::TIMEOUT) => {
+                    // Left pending: `settle` waits for it before reuse.
+                    crate::cancel::check(cancel)?;
+                    if slice == left {
+                        self.ctx.mark_stalled();
+                        return Err(Error::Timeout {
+                            what,
+                            timeout_ms: timeout.as_millis() as u64,
+                        });
+                    }
+                }
+                Err(e) => return Err(Error::vk("vkWaitForFences")(e)),
+            }
+        }
+        // SAFETY: the fence is signalled and no longer in use.
+        unsafe { d.reset_fences(&[self.fence]) }.map_err(Error::vk("vkResetFences"))?;
+        self.pending.set(false);
+        Ok(())
     }
 }
 

@@ -12,6 +12,7 @@ use crate::error::Result;
 use crate::exr as exrfile;
 use crate::exr::{ExrLimits, ExrSource, read_error};
 use crate::image::{Aovs, Rendered, SpectralImage};
+use crate::output::WrittenFile;
 
 /// Header attribute names.
 pub const ATTR_VERSION: &str = "vkshadeVersion";
@@ -77,22 +78,13 @@ pub struct ExrOutput {
     pub compression: OutputCompression,
 }
 
-/// Writes a rendered frame, ZIP-compressed.
-pub fn write_exr(img: &Rendered, info: &HeaderInfo, half: bool, path: &Path) -> Result<()> {
-    let output = ExrOutput {
-        half,
-        compression: OutputCompression::Zip,
-    };
-    write_exr_with(img, info, &output, path)
-}
-
 /// Writes a rendered frame as `output` says.
 pub fn write_exr_with(
     img: &Rendered,
     info: &HeaderInfo,
     output: &ExrOutput,
     path: &Path,
-) -> Result<()> {
+) -> Result<WrittenFile> {
     crate::exr::write_layer(path, layer(img, info, output))
 }
 
@@ -132,13 +124,15 @@ pub(super) fn layer(
             blocks: Blocks::ScanLines,
             line_order: LineOrder::Increasing,
         },
-        channel_list(img, output.half),
+        channel_list(img, output.half, true),
     )
 }
 
 /// The image's channels in the file's (sorted) order: `R,G,B,A`, the AOVs
 /// and the spectral bands, whichever it has.
-pub(super) fn channel_list(img: &Rendered, half: bool) -> AnyChannels<FlatSamples> {
+/// The channels of `img` a file holds: its colour, its AOVs where it has
+/// them and `aovs` asks for them, and its band values.
+pub(super) fn channel_list(img: &Rendered, half: bool, aovs: bool) -> AnyChannels<FlatSamples> {
     let color = |c: usize| -> FlatSamples {
         if half {
             FlatSamples::F16(img.rgba.iter().map(|p| f16::from_f32(p[c])).collect())
@@ -150,8 +144,8 @@ pub(super) fn channel_list(img: &Rendered, half: bool) -> AnyChannels<FlatSample
     for (c, name) in ["R", "G", "B", "A"].iter().enumerate() {
         list.push(AnyChannel::new(*name, color(c)));
     }
-    if let Some(aovs) = &img.aovs {
-        push_aovs(&mut list, aovs, img);
+    if let Some(parts) = img.aovs.as_ref().filter(|_| aovs) {
+        push_aovs(&mut list, parts, img);
     }
     if let Some(spectrum) = &img.spectrum {
         for (b, &nm) in spectrum.bands_nm.iter().enumerate() {

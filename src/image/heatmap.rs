@@ -146,7 +146,7 @@ impl HeatMap {
     }
 
     /// Writes the PNG atomically.
-    pub fn write_png(&self, path: &Path) -> Result<()> {
+    pub fn write_png(&self, path: &Path) -> Result<crate::output::WrittenFile> {
         super::write_rgb_png(path, &self.draw())
     }
 }

@@ -11,12 +11,11 @@ mod stream;
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::output::WrittenFile;
 pub use compare::{
     CompareReport, Comparison, Incomparable, Tolerance, compare_exr, difference, pixel_errors,
 };
-pub use exr::{
-    ExrImage, ExrOutput, HeaderInfo, OutputCompression, SampleType, write_exr, write_exr_with,
-};
+pub use exr::{ExrImage, ExrOutput, HeaderInfo, OutputCompression, SampleType};
 pub(crate) use preview::srgb_encode;
 
 pub use preview::{Tonemap, write_preview};
@@ -112,7 +111,12 @@ impl Rendered {
     /// Writes the frame as an OpenEXR file (`docs/scene-format.md`): `R,G,B,A`,
     /// the AOVs when present, and `info` in the header. The file appears
     /// complete under `path` or not at all.
-    pub fn write_exr(&self, path: &Path, info: &HeaderInfo, output: &ExrOutput) -> Result<()> {
+    pub fn write_exr(
+        &self,
+        path: &Path,
+        info: &HeaderInfo,
+        output: &ExrOutput,
+    ) -> Result<WrittenFile> {
         exr::write_exr_with(self, info, output, path)
     }
 
@@ -136,13 +140,18 @@ impl Rendered {
 
     /// Writes an 8-bit sRGB PNG preview: scaled by `2^exposure_ev`, then
     /// tone-mapped.
-    pub fn write_png(&self, path: &Path, exposure_ev: f32, tonemap: Tonemap) -> Result<()> {
+    pub fn write_png(
+        &self,
+        path: &Path,
+        exposure_ev: f32,
+        tonemap: Tonemap,
+    ) -> Result<WrittenFile> {
         write_preview(self, exposure_ev, tonemap, path)
     }
 }
 
 /// Writes an 8-bit RGB picture as a PNG file, atomically.
-pub(crate) fn write_rgb_png(path: &Path, picture: &::image::RgbImage) -> Result<()> {
+pub(crate) fn write_rgb_png(path: &Path, picture: &::image::RgbImage) -> Result<WrittenFile> {
     crate::output::write_atomic(path, |w| {
         picture
             .write_to(w, ::image::ImageFormat::Png)

@@ -66,7 +66,7 @@ pub fn write_preview(
     exposure_ev: f32,
     tonemap: Tonemap,
     path: &Path,
-) -> Result<()> {
+) -> Result<crate::output::WrittenFile> {
     let bytes = preview_bytes(img, exposure_ev, tonemap);
     let buffer = image::RgbImage::from_raw(img.width, img.height, bytes).ok_or_else(|| {
         Error::Internal(format!(

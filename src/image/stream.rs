@@ -20,6 +20,13 @@ pub trait BandSink {
     /// Rows `y0..y0 + band.height` of the frame, shaded (`band` is as wide
     /// as the frame).
     fn band(&mut self, y0: u32, band: &Rendered) -> Result<()>;
+
+    /// [`BandSink::band`] for a band the renderer no longer needs, so
+    /// that a sink that keeps it (hands it to another thread) need not
+    /// copy it. The renderers give their bands this way.
+    fn band_owned(&mut self, y0: u32, band: Rendered) -> Result<()> {
+        self.band(y0, &band)
+    }
 }
 
 /// What a frame's bands hold besides their colour: whether they have AOVs
@@ -53,11 +60,13 @@ impl BandLayout {
     }
 }
 
-/// A rendered EXR written band by band.
+/// A rendered EXR written band by band: the channels of its layout, of
+/// each band (a band's AOVs, where the layout has none, are left out).
 pub struct ExrBandWriter {
     writer: RowsWriter,
     width: u32,
     half: bool,
+    aovs: bool,
 }
 
 impl ExrBandWriter {
@@ -80,11 +89,12 @@ impl ExrBandWriter {
             writer: RowsWriter::start(path, header)?,
             width,
             half: output.half,
+            aovs: layout.aovs,
         })
     }
 
     /// Waits for the file to be complete and in place.
-    pub fn finish(self) -> Result<()> {
+    pub fn finish(self) -> Result<crate::output::WrittenFile> {
         self.writer.finish()
     }
 }
@@ -97,7 +107,14 @@ impl BandSink for ExrBandWriter {
                 band.width, self.width
             )));
         }
-        let channels = channel_list(band, self.half)
+        if self.aovs && band.aovs.is_none() {
+            return Err(Error::input(
+                "the frame",
+                format!("rows {y0}..{}", y0 + band.height),
+                "a band without the AOVs the file was made with",
+            ));
+        }
+        let channels = channel_list(band, self.half, self.aovs)
             .list
             .into_iter()
             .map(|c| c.sample_data)
@@ -135,7 +152,7 @@ impl PreviewBands {
     }
 
     /// Writes the PNG, once every band has passed.
-    pub fn write(self, path: &Path) -> Result<()> {
+    pub fn write(self, path: &Path) -> Result<crate::output::WrittenFile> {
         let buffer = ::image::RgbImage::from_raw(self.width, self.height, self.bytes)
             .ok_or_else(|| Error::Internal("a preview of the wrong size".into()))?;
         super::write_rgb_png(path, &buffer)
@@ -214,6 +231,10 @@ impl<A: BandSink, B: BandSink> BandSink for (A, B) {
 impl<S: BandSink + ?Sized> BandSink for &mut S {
     fn band(&mut self, y0: u32, band: &Rendered) -> Result<()> {
         (**self).band(y0, band)
+    }
+
+    fn band_owned(&mut self, y0: u32, band: Rendered) -> Result<()> {
+        (**self).band_owned(y0, band)
     }
 }
 

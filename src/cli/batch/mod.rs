@@ -14,28 +14,46 @@
 //!
 //! Here the arguments, the shards and the run that starts the stages;
 //! `stages` holds the three stages and the messages between them,
-//! `report` the frame lines, the summary and the progress bar.
+//! `report` the frame lines, the summary and the progress bar. What has
+//! no threads or devices is apart, so that the rules a cluster relies on
+//! (every frame rendered by exactly one shard, frame numbers that do not
+//! depend on the shard) can be tested on their own: `manifest` (the
+//! frames a manifest lists), `shard` (which of them one shard renders),
+//! `cache` (a G-buffer reused by the next frame), `in_flight` (the bound
+//! on pixels held) and `resident` (the memory the process holds).
 
+mod cache;
+mod in_flight;
+mod manifest;
 mod report;
+mod resident;
+mod shard;
 mod stages;
 
+use in_flight::InFlight;
+use manifest::{FrameEntry, load_manifest};
 use report::{FrameLine, Reporter, Summary, SummaryLine, print_summary};
-use stages::{Loaded, Shaded, load_stage, shade_stage, write_stage};
+use resident::resident;
+use shard::Shard;
+use stages::{LoadResult, ToWriter, load_stage, shade_stage, write_stage};
 
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::mpsc::sync_channel;
 use std::time::Instant;
 
-use crate::batch::{FrameEntry, InFlight, Shard, load_manifest, resident};
 use crate::gpu::{Context, GpuShader};
 use anyhow::{Context as _, Result};
 use clap::Args;
 
 use super::{DeviceArgs, EXIT_FAILED, EXIT_OK, Exit, ExrArgs, ShadeArgs};
 
-/// Frames each channel between two stages holds.
+/// Frames the channel from the loader to the shading stage holds.
 const QUEUED_FRAMES: usize = 1;
+/// Messages (a frame's start and end, its bands) the channel from the
+/// shading stage to the writer holds: the shading runs at most a band or
+/// two ahead of the writing.
+const QUEUED_BANDS: usize = 2;
 /// Pixels of loaded, unwritten frames beyond which the loader waits
 /// (under 3 GiB of host memory at 45 bytes a pixel).
 const PIXELS_IN_FLIGHT: u64 = 64 << 20;
@@ -132,7 +150,7 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     let (existing, todo): (Vec<FrameEntry>, Vec<FrameEntry>) = if args.skip_existing {
         // A resumed run owns its frames: what a killed write left is stale.
         for f in &mine {
-            crate::output::remove_stale_temporaries(&f.output)?;
+            crate::remove_stale_temporaries(&f.output)?;
         }
         mine.iter().cloned().partition(|f| f.output.is_file())
     } else {
@@ -147,9 +165,8 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
         reporter.line(&FrameLine::new(f, "skipped"), None);
     }
 
-    let (load_tx, load_rx) =
-        sync_channel::<Result<Loaded, (FrameEntry, Instant, String)>>(QUEUED_FRAMES);
-    let (shade_tx, shade_rx) = sync_channel::<Shaded>(QUEUED_FRAMES);
+    let (load_tx, load_rx) = sync_channel::<LoadResult>(QUEUED_FRAMES);
+    let (shade_tx, shade_rx) = sync_channel::<ToWriter>(QUEUED_BANDS);
     let in_flight = Arc::new(InFlight::new(PIXELS_IN_FLIGHT));
     let loader = {
         let in_flight = in_flight.clone();
@@ -160,17 +177,16 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     }
     .context("starting the loader thread")?;
     let writer = {
-        let (exr, aovs) = (args.exr.output(), args.aovs);
+        let exr = args.exr.output();
         let in_flight = in_flight.clone();
         std::thread::Builder::new()
             .name("vkshade-write".into())
-            .spawn(move || write_stage(shade_rx, exr, aovs, reporter, &in_flight))
+            .spawn(move || write_stage(shade_rx, exr, reporter, &in_flight))
             .context("starting the writer thread")?
     };
 
     let mut shader = GpuShader::new(&ctx)?;
-    let exr = args.exr.output();
-    shade_stage(&mut shader, &device, (&options, &exr), load_rx, shade_tx);
+    shade_stage(&mut shader, &device, &options, load_rx, shade_tx);
     in_flight.close();
     drop(shader);
     let live_objects_at_exit = ctx.live_objects();
@@ -178,7 +194,7 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
     let loader_ok = loader.join().is_ok();
     // After a SIGINT or SIGTERM every stage has stopped at its next frame;
     // what was written is complete, what was being written is deleted.
-    let stopped = crate::cancel::check();
+    let stopped = super::signals::token().check();
     let (tally, reporter) = writer
         .join()
         .map_err(|_| anyhow::anyhow!("internal error: the writer thread panicked"))?;
@@ -186,7 +202,10 @@ pub fn run(args: BatchArgs) -> Result<Exit> {
         anyhow::bail!("internal error: the loader thread panicked");
     }
     reporter.finish();
-    if let Err(crate::Error::Cancelled(signal)) = stopped {
+    if let Err(crate::Error::Cancelled {
+        signal: Some(signal),
+    }) = stopped
+    {
         // Frames written before the signal are complete and stay; only
         // the ones in progress (and those not started) are missing.
         eprintln!("vkshade: {}", super::signals::stop_message(signal));

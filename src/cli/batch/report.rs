@@ -1,12 +1,12 @@
 //! What a batch tells: a line per frame (text, or JSON with `--json`), the
 //! summary at the end, and the progress bar between them.
 
-use std::io::IsTerminal as _;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use crate::batch::{FrameEntry, Resident};
-use indicatif::{ProgressBar, ProgressStyle};
+use super::manifest::FrameEntry;
+use super::resident::Resident;
+use crate::cli::progress::Progress;
 use serde::Serialize;
 
 /// One `--json` line per frame.
@@ -168,37 +168,32 @@ pub(super) fn print_summary(s: &Summary) {
     );
 }
 
-/// Progress on stderr (a bar with rate and ETA on a terminal, a line per
-/// frame otherwise) and `--json` lines on stdout.
+/// Progress on stderr (the shared display with a bar, rate and ETA on a
+/// terminal; a line per frame otherwise) and `--json` lines on stdout.
 pub(super) struct Reporter {
     pub(super) json: bool,
-    pub(super) bar: Option<ProgressBar>,
+    display: Progress,
     pub(super) total: usize,
     pub(super) done: std::cell::Cell<usize>,
 }
 
 impl Reporter {
     pub(super) fn new(total: usize, json: bool) -> Reporter {
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let bar = ProgressBar::new(total as u64);
-            let style = ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} frames  {rate}  ETA {eta}  {msg}",
-            )
-            .map(|s| {
+        let display = Progress::new(
+            total as u64,
+            "{bar:40} {pos}/{len} frames  {rate}  ETA {eta}  {msg}",
+            |s| {
                 s.with_key(
                     "rate",
                     |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
                         let _ = write!(w, "{}", frames_per_second(state.per_sec()));
                     },
                 )
-            })
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
-            bar.set_style(style);
-            bar
-        });
+            },
+        );
         Reporter {
             json,
-            bar,
+            display,
             total,
             done: std::cell::Cell::new(0),
         }
@@ -235,23 +230,17 @@ impl Reporter {
                 line.wall_time_ms.unwrap_or(0.0)
             ),
         };
-        match &self.bar {
-            Some(bar) => {
-                if line.error.is_some() {
-                    bar.println(text);
-                }
-                if counted.is_some() {
-                    bar.inc(1);
-                }
-            }
-            None => eprintln!("{text}"),
+        // On a terminal the bar counts frames; only failures get a line.
+        if !self.display.is_bar() || line.error.is_some() {
+            self.display.note(&text);
+        }
+        if counted.is_some() {
+            self.display.inc();
         }
     }
 
     pub(super) fn finish(&self) {
-        if let Some(bar) = &self.bar {
-            bar.finish_and_clear();
-        }
+        self.display.finish();
     }
 }
 

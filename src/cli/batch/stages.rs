@@ -1,16 +1,25 @@
 //! The batch's three stages, each on its own thread: loading (scene and
 //! G-buffer), shading on the device, and writing (EXR and every report),
 //! and the messages that pass between them.
+//!
+//! Every frame takes one path: its G-buffer is a band source (a G-buffer
+//! held in memory, perhaps the last frame's again, or for a large frame
+//! its file read band by band), the shading stage shades it band by band
+//! into a sink that hands each band to the writer, and the writer writes
+//! the bands into the frame's EXR as they come. So a frame's writing
+//! overlaps the next frame's shading, and no stage ever holds a whole
+//! large frame.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::{Duration, Instant};
 
-use crate::batch::GBufferCache;
-use crate::batch::{FrameEntry, InFlight, resident};
-use crate::gbuffer::{GBuffer, GBufferBands};
+use super::cache::GBufferCache;
+use super::{FrameEntry, InFlight, resident};
+use crate::gbuffer::GBufferBands;
 use crate::gpu::{GpuShader, RenderOptions};
-use crate::image::{self, ExrOutput, HeaderInfo, Rendered};
+use crate::image::{BandLayout, BandSink, ExrBandWriter, ExrOutput, HeaderInfo, Rendered};
 use crate::scene::Scene;
 use anyhow::Result;
 
@@ -20,33 +29,33 @@ use super::report::{FrameLine, Reporter, Tally, ms};
 pub(super) struct Loaded {
     pub(super) entry: FrameEntry,
     pub(super) scene: Scene,
-    pub(super) gbuffer: Input,
+    pub(super) source: Box<dyn GBufferBands + Send>,
+    /// Pixels of G-buffer it holds in memory (0 for a file read band by
+    /// band while it shades).
+    pub(super) held: u64,
     /// The previous frame's G-buffer, not loaded again.
     pub(super) gbuffer_reused: bool,
     pub(super) started: Instant,
     pub(super) load: Duration,
 }
 
-/// What the shading stage hands the writer (a `Done` is the large case and
-/// the common one: boxing it would only add an allocation a frame).
-#[allow(clippy::large_enum_variant)]
-pub(super) enum Shaded {
-    Done {
+/// What the shading stage tells the writer, frame after frame: a frame
+/// starts, its bands follow in order, and it ends, shaded or failed.
+pub(super) enum ToWriter {
+    Start {
         entry: FrameEntry,
-        image: Rendered,
         info: HeaderInfo,
-        lights: usize,
-        started: Instant,
-        load: Duration,
-        shade: Duration,
-        device_time_ns: u64,
-        bands: u32,
-        band_rows: u32,
-        gbuffer_reused: bool,
-        /// Written already, band by band, in this long (`image` then holds
-        /// its size alone).
-        streamed: Option<Duration>,
+        layout: BandLayout,
+        size: (u32, u32),
+        /// Set by the writer when it cannot write the frame: the shading
+        /// stops at its next band.
+        failed: Arc<AtomicBool>,
     },
+    Band {
+        y0: u32,
+        image: Rendered,
+    },
+    Shaded(Box<Shaded>),
     Failed {
         entry: FrameEntry,
         started: Instant,
@@ -56,27 +65,22 @@ pub(super) enum Shaded {
     },
 }
 
-/// A frame's G-buffer: loaded whole (and perhaps shared with the frames
-/// before), or, for a large frame read from a file, opened to be read band
-/// by band while it shades (docs/batch.md).
-pub(super) enum Input {
-    Whole(Arc<GBuffer>),
-    Bands(Box<dyn GBufferBands + Send>),
+/// A frame shaded, with what its line reports.
+pub(super) struct Shaded {
+    lights: usize,
+    started: Instant,
+    load: Duration,
+    shade: Duration,
+    stats: crate::FrameStats,
+    gbuffer_reused: bool,
+    /// Whether its G-buffer was read band by band from its file.
+    streamed: bool,
+    held: u64,
 }
 
-impl Input {
-    /// The pixels it holds in memory.
-    fn held_pixels(&self) -> u64 {
-        match self {
-            Input::Whole(g) => g.pixel_count() as u64,
-            Input::Bands(_) => 0,
-        }
-    }
-}
-
-/// Frames of at least this many pixels whose G-buffer is an EXR file go
-/// band by band: read, shaded and written a band at a time in the shading
-/// stage, holding a few bands rather than the frame.
+/// Frames of at least this many pixels are not held in memory: their
+/// G-buffer is read (a file) or ray-cast (a preset) a band at a time as
+/// they shade (docs/batch.md).
 pub(super) const STREAMED_PIXELS: u64 = 16 << 20;
 
 /// [`STREAMED_PIXELS`], or `VKSHADE_BATCH_STREAMED_PIXELS` where set (so
@@ -88,18 +92,22 @@ fn streamed_pixels() -> u64 {
         .unwrap_or(STREAMED_PIXELS)
 }
 
-/// The G-buffer of `scene`: opened for bands when it is a large file,
-/// else loaded whole through the cache; and whether it was the last one.
-fn load_gbuffer(gbuffers: &mut GBufferCache, scene: &Scene) -> crate::Result<(Input, bool)> {
-    if let crate::scene::GBufferSource::Exr { .. } = &scene.gbuffer {
-        let bands = GBuffer::bands_for_scene(scene, &super::super::exr_limits())?;
-        let (w, h) = bands.size();
-        if w as u64 * h as u64 >= streamed_pixels() {
-            return Ok((Input::Bands(bands), false));
-        }
+/// The G-buffer of `scene` as a band source: opened for bands when it is
+/// large, else loaded whole through the cache; the pixels it holds, and
+/// whether it was the last one.
+fn load_gbuffer(
+    gbuffers: &mut GBufferCache,
+    scene: &Scene,
+) -> crate::Result<(Box<dyn GBufferBands + Send>, u64, bool)> {
+    let source = super::super::open_gbuffer(scene)?;
+    let (w, h) = source.size();
+    if w as u64 * h as u64 >= streamed_pixels() {
+        return Ok((source, 0, false));
     }
+    drop(source);
     let (g, reused) = gbuffers.load(scene)?;
-    Ok((Input::Whole(g), reused))
+    let held = g.pixel_count() as u64;
+    Ok((Box::new(g), held, reused))
 }
 
 pub(super) type LoadResult = Result<Loaded, (FrameEntry, Instant, String)>;
@@ -114,31 +122,30 @@ pub(super) fn load_stage(
     info: &crate::gpu::DeviceInfo,
 ) {
     let mut gbuffers = GBufferCache::default();
+    let token = super::super::signals::token();
     for entry in frames {
-        if crate::cancel::requested().is_some() {
+        if token.is_cancelled() {
             return; // a signal: the frames not begun are left for a re-run
         }
         in_flight.admit();
         let started = Instant::now();
-        let loaded = crate::gpu::check_scene_file_lights(&entry.scene, || Ok(info.clone()))
+        let loaded = crate::check_scene_file_lights(&entry.scene, || Ok(info.clone()))
             .and_then(|()| Scene::load(&entry.scene))
             .and_then(|scene| load_gbuffer(&mut gbuffers, &scene).map(|g| (scene, g)));
         let message = match loaded {
-            Ok((scene, (gbuffer, gbuffer_reused))) => Ok({
-                if !gbuffer_reused {
-                    super::super::note_view_layer(&scene);
-                }
+            Ok((scene, (source, held, gbuffer_reused))) => {
                 // Counted per frame even when shared: a bound, not a tally.
-                in_flight.hold(gbuffer.held_pixels());
-                Loaded {
+                in_flight.hold(held);
+                Ok(Loaded {
                     entry,
                     scene,
-                    gbuffer,
+                    source,
+                    held,
                     gbuffer_reused,
                     started,
                     load: started.elapsed(),
-                }
-            }),
+                })
+            }
             Err(e) => Err((entry, started, e.to_string())),
         };
         if to_shader.send(message).is_err() {
@@ -147,69 +154,100 @@ pub(super) fn load_stage(
     }
 }
 
+/// The shading stage's sink: each band to the writer, as it comes.
+struct ToWriterSink<'a> {
+    to_writer: &'a SyncSender<ToWriter>,
+    failed: &'a AtomicBool,
+}
+
+impl BandSink for ToWriterSink<'_> {
+    fn band(&mut self, y0: u32, band: &Rendered) -> crate::Result<()> {
+        self.band_owned(y0, band.clone())
+    }
+
+    fn band_owned(&mut self, y0: u32, image: Rendered) -> crate::Result<()> {
+        let stopped = || crate::Error::Internal("the frame's writing stopped".into());
+        if self.failed.load(Ordering::SeqCst) {
+            return Err(stopped());
+        }
+        self.to_writer
+            .send(ToWriter::Band { y0, image })
+            .map_err(|_| stopped())
+    }
+}
+
 pub(super) fn shade_stage(
     shader: &mut GpuShader,
     device: &str,
-    (options, exr): (&RenderOptions, &ExrOutput),
+    options: &RenderOptions,
     from_loader: Receiver<LoadResult>,
-    to_writer: SyncSender<Shaded>,
+    to_writer: SyncSender<ToWriter>,
 ) {
+    let token = super::super::signals::token();
     for loaded in from_loader {
-        if crate::cancel::requested().is_some() {
+        if token.is_cancelled() {
             return;
         }
-        let message = match loaded {
-            Err((entry, started, error)) => Shaded::Failed {
-                entry,
-                started,
-                error,
-                pixels: 0,
-            },
-            Ok(mut f) => {
-                let shading = Instant::now();
-                let info = HeaderInfo {
-                    device: device.to_string(),
-                    scene: f.scene.label.clone(),
-                    max_exponent: f.scene.max_exponent(),
+        let mut f = match loaded {
+            Ok(f) => f,
+            Err((entry, started, error)) => {
+                let failed = ToWriter::Failed {
+                    entry,
+                    started,
+                    error,
+                    pixels: 0,
                 };
-                let pixels = f.gbuffer.held_pixels();
-                let rendered = match &mut f.gbuffer {
-                    Input::Whole(g) => shader
-                        .render(&f.scene, g, options)
-                        .map(|(image, stats)| (image, stats, None)),
-                    Input::Bands(source) => stream_frame(
-                        shader,
-                        (&f.scene, &f.entry),
-                        source.as_mut(),
-                        &info,
-                        (options, exr),
-                    ),
-                };
-                match rendered {
-                    Ok((image, stats, streamed)) => Shaded::Done {
-                        info,
-                        lights: f.scene.lights.len(),
-                        entry: f.entry,
-                        image,
-                        started: f.started,
-                        load: f.load,
-                        shade: shading.elapsed(),
-                        device_time_ns: stats.device_time_ns,
-                        bands: stats.bands,
-                        band_rows: stats.band_rows,
-                        gbuffer_reused: f.gbuffer_reused,
-                        streamed,
-                    },
-                    Err(e) => Shaded::Failed {
-                        entry: f.entry,
-                        started: f.started,
-                        error: e.to_string(),
-                        pixels,
-                    },
+                if to_writer.send(failed).is_err() {
+                    return;
                 }
-                // The G-buffer is let go here, before the next is taken (the
-                // loader may still hold it, to reuse for the next frame).
+                continue;
             }
+        };
+        let shading = Instant::now();
+        let failed = Arc::new(AtomicBool::new(false));
+        let start = ToWriter::Start {
+            entry: f.entry.clone(),
+            info: HeaderInfo {
+                device: device.to_string(),
+                scene: f.scene.label.clone(),
+                max_exponent: f.scene.max_exponent(),
+            },
+            layout: BandLayout {
+                aovs: options.aovs,
+                spectrum: f.scene.spectral.as_ref().map(|s| s.bands.centres()),
+            },
+            size: f.source.size(),
+            failed: failed.clone(),
+        };
+        if to_writer.send(start).is_err() {
+            return;
+        }
+        let mut sink = ToWriterSink {
+            to_writer: &to_writer,
+            failed: &failed,
+        };
+        let rendered = shader.render_bands(&f.scene, f.source.as_mut(), &mut sink, options);
+        let streamed = f.held == 0;
+        // The G-buffer is let go here, before the next is taken (the
+        // loader may still hold it, to reuse for the next frame).
+        drop(f.source);
+        let message = match rendered {
+            Ok(stats) => ToWriter::Shaded(Box::new(Shaded {
+                lights: f.scene.lights.len(),
+                started: f.started,
+                load: f.load,
+                shade: shading.elapsed(),
+                stats,
+                gbuffer_reused: f.gbuffer_reused,
+                streamed,
+                held: f.held,
+            })),
+            Err(e) => ToWriter::Failed {
+                entry: f.entry,
+                started: f.started,
+                error: e.to_string(),
+                pixels: f.held,
+            },
         };
         if to_writer.send(message).is_err() {
             return;
@@ -217,140 +255,183 @@ pub(super) fn shade_stage(
     }
 }
 
-/// Shades a frame band by band from `source` straight into its EXR; the
-/// image returned holds the frame's size alone, with the time spent
-/// writing.
-fn stream_frame(
-    shader: &mut GpuShader,
-    (scene, entry): (&Scene, &FrameEntry),
-    source: &mut dyn GBufferBands,
-    info: &HeaderInfo,
-    (options, exr): (&RenderOptions, &ExrOutput),
-) -> crate::Result<(Rendered, crate::gpu::FrameStats, Option<Duration>)> {
-    if let Some(dir) = entry.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
-    }
-    let (width, height) = source.size();
-    let layout = image::BandLayout {
-        aovs: options.aovs,
-        spectrum: scene.spectral.as_ref().map(|s| s.bands.centres()),
-    };
-    let mut writer =
-        image::ExrBandWriter::create(&entry.output, info, exr, (width, height), &layout)?;
-    let stats = shader.render_bands(scene, source, &mut writer, options)?;
-    let finishing = Instant::now();
-    writer.finish()?;
-    let image = Rendered {
-        width,
-        height,
-        rgba: Vec::new(),
-        aovs: None,
-        spectrum: None,
-    };
-    Ok((image, stats, Some(finishing.elapsed())))
+/// The frame the writer is writing.
+struct Writing {
+    entry: FrameEntry,
+    size: (u32, u32),
+    /// `None` once it failed (the first error is kept).
+    file: std::result::Result<ExrBandWriter, String>,
+    failed: Arc<AtomicBool>,
+    /// Time spent writing its bands so far.
+    write: Duration,
 }
 
-pub(super) fn write_frame(
-    entry: &FrameEntry,
-    image: &Rendered,
-    info: &HeaderInfo,
-    exr: &ExrOutput,
-) -> Result<()> {
-    if let Some(dir) = entry.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
+impl Writing {
+    fn start(
+        entry: FrameEntry,
+        (info, exr, layout): (&HeaderInfo, &ExrOutput, &BandLayout),
+        size: (u32, u32),
+        failed: Arc<AtomicBool>,
+    ) -> Writing {
+        let started = Instant::now();
+        let file = (|| {
+            if let Some(dir) = entry.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
+            }
+            ExrBandWriter::create(&entry.output, info, exr, size, layout)
+        })()
+        .map_err(|e| e.to_string());
+        let writing = Writing {
+            entry,
+            size,
+            file,
+            failed,
+            write: started.elapsed(),
+        };
+        writing.note_failure();
+        writing
     }
-    image::write_exr_with(image, info, exr, &entry.output)?;
-    Ok(())
+
+    fn band(&mut self, y0: u32, image: &Rendered) {
+        let started = Instant::now();
+        if let Ok(file) = &mut self.file {
+            if let Err(e) = file.band(y0, image) {
+                self.file = Err(e.to_string());
+                self.note_failure();
+            }
+        }
+        self.write += started.elapsed();
+    }
+
+    /// Tells the shading stage to stop this frame.
+    fn note_failure(&self) {
+        if self.file.is_err() {
+            self.failed.store(true, Ordering::SeqCst);
+        }
+    }
+
+    /// The file complete and in place, or why not; and the time spent
+    /// writing it.
+    fn finish(self) -> Finished {
+        let started = Instant::now();
+        let done = self
+            .file
+            .and_then(|f| f.finish().map(|_| ()).map_err(|e| e.to_string()));
+        Finished {
+            entry: self.entry,
+            size: self.size,
+            done,
+            write: self.write + started.elapsed(),
+        }
+    }
+}
+
+/// A frame's writing, ended.
+struct Finished {
+    entry: FrameEntry,
+    size: (u32, u32),
+    done: std::result::Result<(), String>,
+    write: Duration,
 }
 
 pub(super) fn write_stage(
-    from_shader: Receiver<Shaded>,
+    from_shader: Receiver<ToWriter>,
     exr: ExrOutput,
-    aovs: bool,
     reporter: Reporter,
     in_flight: &InFlight,
 ) -> (Tally, Reporter) {
     let mut tally = Tally::default();
-    for shaded in from_shader {
-        if crate::cancel::requested().is_some() {
+    let token = super::super::signals::token();
+    let mut writing: Option<Writing> = None;
+    let fail = |tally: &mut Tally, entry: &FrameEntry, started: Instant, error: String| {
+        tally.failed += 1;
+        let mut line = FrameLine::new(entry, "failed");
+        line.wall_time_ms = Some(ms(started.elapsed()));
+        line.error = Some(error);
+        reporter.line(&line, Some(entry));
+    };
+    for message in from_shader {
+        if token.is_cancelled() {
             break;
         }
-        match shaded {
-            Shaded::Failed {
+        match message {
+            ToWriter::Start {
+                entry,
+                info,
+                layout,
+                size,
+                failed,
+            } => {
+                writing = Some(Writing::start(entry, (&info, &exr, &layout), size, failed));
+            }
+            ToWriter::Band { y0, image } => {
+                if let Some(w) = writing.as_mut() {
+                    w.band(y0, &image);
+                }
+            }
+            ToWriter::Failed {
                 entry,
                 started,
                 error,
                 pixels,
             } => {
                 in_flight.release(pixels);
-                tally.failed += 1;
-                let mut line = FrameLine::new(&entry, "failed");
-                line.wall_time_ms = Some(ms(started.elapsed()));
-                line.error = Some(error);
-                reporter.line(&line, Some(&entry));
-            }
-            Shaded::Done {
-                entry,
-                mut image,
-                info,
-                lights,
-                started,
-                load,
-                shade,
-                device_time_ns,
-                bands,
-                band_rows,
-                gbuffer_reused,
-                streamed,
-            } => {
-                let writing = Instant::now();
-                if !aovs {
-                    image.aovs = None;
-                }
-                let (written, write) = match streamed {
-                    Some(write) => (Ok(()), write),
-                    None => (write_frame(&entry, &image, &info, &exr), writing.elapsed()),
+                // The writer's own error, where it stopped the frame, says
+                // more than the shading's "writing stopped".
+                // (An unfinished file, dropped, leaves nothing behind.)
+                let error = match writing.take().map(|w| w.file) {
+                    Some(Err(why)) => why,
+                    _ => error,
                 };
-                let (w, h) = (image.width, image.height);
-                drop(image);
-                in_flight.release(if streamed.is_some() {
-                    0
-                } else {
-                    w as u64 * h as u64
-                });
+                fail(&mut tally, &entry, started, error);
+            }
+            ToWriter::Shaded(shaded) => {
+                in_flight.release(shaded.held);
+                let Some(Finished {
+                    entry,
+                    size: (w, h),
+                    done,
+                    write,
+                }) = writing.take().map(Writing::finish)
+                else {
+                    continue;
+                };
+                if let Err(error) = done {
+                    fail(&mut tally, &entry, shaded.started, error);
+                    continue;
+                }
+                let Shaded {
+                    lights,
+                    started,
+                    load,
+                    shade,
+                    stats,
+                    gbuffer_reused,
+                    streamed,
+                    ..
+                } = *shaded;
                 let mut line = FrameLine::new(&entry, "rendered");
                 line.wall_time_ms = Some(ms(started.elapsed()));
-                match written {
-                    Ok(()) => {
-                        tally.rendered += 1;
-                        tally.load += load;
-                        tally.shade += shade;
-                        tally.write += write;
-                        tally.device_time_ns += device_time_ns;
-                        line.width = Some(w);
-                        line.height = Some(h);
-                        line.lights = Some(lights);
-                        line.bands = Some(bands);
-                        line.band_rows = Some(band_rows);
-                        line.gbuffer_reused = Some(gbuffer_reused);
-                        line.streamed = Some(streamed.is_some());
-                        tally.gbuffers_reused += usize::from(gbuffer_reused);
-                        line.device_time_ms = Some(device_time_ns as f64 * 1e-6);
-                        line.load_ms = Some(ms(load));
-                        line.shade_ms = Some(ms(shade));
-                        line.write_ms = Some(ms(write));
-                        line.rss_bytes = Some(resident().rss_bytes);
-                    }
-                    Err(e) => {
-                        tally.failed += 1;
-                        line.status = "failed";
-                        line.error = Some(super::super::message(&e));
-                    }
-                }
+                tally.rendered += 1;
+                tally.load += load;
+                tally.shade += shade;
+                tally.write += write;
+                tally.device_time_ns += stats.device_time_ns;
+                tally.gbuffers_reused += usize::from(gbuffer_reused);
+                line.width = Some(w);
+                line.height = Some(h);
+                line.lights = Some(lights);
+                line.bands = Some(stats.bands);
+                line.band_rows = Some(stats.band_rows);
+                line.gbuffer_reused = Some(gbuffer_reused);
+                line.streamed = Some(streamed);
+                line.device_time_ms = Some(stats.device_time_ns as f64 * 1e-6);
+                line.load_ms = Some(ms(load));
+                line.shade_ms = Some(ms(shade));
+                line.write_ms = Some(ms(write));
+                line.rss_bytes = Some(resident().rss_bytes);
                 reporter.line(&line, Some(&entry));
-                if line.status == "rendered" {
-                    super::super::signals::batch_wrote_frame();
-                }
+                super::super::signals::batch_wrote_frame();
             }
         }
     }

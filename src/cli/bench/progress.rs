@@ -1,30 +1,24 @@
-//! `bench`'s progress on stderr.
+//! `bench`'s progress: the shared display (`cli/progress.rs`) with the
+//! cases done of all, the case running and its run; without a terminal,
+//! a line as each case starts.
 
-/// The bench's progress on stderr: on a terminal, a bar under the table
-/// with the cases done of all, the case running and its run; otherwise a
-/// line as each case starts.
+use crate::cli::progress::Progress;
+
 pub(super) struct BenchProgress {
-    pub(super) bar: Option<indicatif::ProgressBar>,
-    pub(super) done: usize,
-    pub(super) total: usize,
-    pub(super) case: String,
+    display: Progress,
+    done: usize,
+    total: usize,
+    case: String,
 }
 
 impl BenchProgress {
     pub(super) fn new(total: usize) -> BenchProgress {
-        use std::io::IsTerminal;
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let bar = indicatif::ProgressBar::new(total as u64);
-            if let Ok(style) = indicatif::ProgressStyle::with_template(
-                "{bar:20} {pos}/{len} cases  {elapsed}  {wide_msg}",
-            ) {
-                bar.set_style(style);
-            }
-            bar.enable_steady_tick(std::time::Duration::from_millis(250));
-            bar
-        });
         BenchProgress {
-            bar,
+            display: Progress::new(
+                total as u64,
+                "{bar:20} {pos}/{len} cases  {elapsed}  {wide_msg}",
+                |s| s,
+            ),
             done: 0,
             total,
             case: String::new(),
@@ -37,12 +31,10 @@ impl BenchProgress {
             self.done += 1;
         }
         self.case = case.to_string();
-        match &self.bar {
-            Some(bar) => {
-                bar.set_position(self.done as u64);
-                bar.set_message(case.to_string());
-            }
-            None => eprintln!("vkshade: case {} of {}: {case}", self.done + 1, self.total),
+        if self.display.is_bar() {
+            self.display.set(self.done as u64, case.to_string());
+        } else {
+            eprintln!("vkshade: case {} of {}: {case}", self.done + 1, self.total);
         }
     }
 
@@ -56,22 +48,15 @@ impl BenchProgress {
     }
 
     pub(super) fn message(&self, what: &str) {
-        if let Some(bar) = &self.bar {
-            bar.set_message(format!("{}: {what}", self.case));
-        }
+        self.display.message(format!("{}: {what}", self.case));
     }
 
     /// Prints to stdout without tearing the bar.
     pub(super) fn println(&self, text: &str) {
-        match &self.bar {
-            Some(bar) => bar.suspend(|| println!("{text}")),
-            None => println!("{text}"),
-        }
+        self.display.println(text);
     }
 
     pub(super) fn finish(&mut self) {
-        if let Some(bar) = self.bar.take() {
-            bar.finish_and_clear();
-        }
+        self.display.finish();
     }
 }
