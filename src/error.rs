@@ -8,6 +8,7 @@ use std::path::PathBuf;
 
 /// Everything that can go wrong, by what a caller would do about it.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A scene, G-buffer or option that is not acceptable, with its location:
     /// the file, then a JSON path, a pixel or a channel.
@@ -107,6 +108,23 @@ pub enum Error {
     },
 }
 
+/// A size in bytes as vkshade's messages give it (`512 B`, `1.5 GiB`), for
+/// programs that report sizes beside them.
+pub fn human_bytes(n: u64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut v = n as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u < UNITS.len() - 1 {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{n} B")
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}
+
 /// A result with vkshade's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
@@ -117,7 +135,8 @@ fn cancelled_message(signal: Option<i32>) -> String {
     }
 }
 
-/// The name of a signal vkshade stops on.
+/// The name of a signal a [`CancelToken`](crate::CancelToken) may be
+/// cancelled by, as its error says it (`SIGINT`, `SIGTERM`).
 pub fn signal_name(signal: i32) -> String {
     // Linux's numbers, which every platform vkshade runs on shares for these.
     match signal {
@@ -128,7 +147,8 @@ pub fn signal_name(signal: i32) -> String {
 }
 
 impl Error {
-    pub(crate) fn input(
+    /// Bad input at a place in a file ([`Error::Input`]).
+    pub fn input(
         file: impl Into<String>,
         place: impl Into<String>,
         message: impl Into<String>,

@@ -49,19 +49,17 @@
 //! # }
 //! ```
 //!
-//! Everything here is safe to call with any input: a bad scene, G-buffer
-//! or image is an [`Error`] that names the place, never a panic.
+//! Bad input (a scene, G-buffer, image or option) is an [`Error`] that
+//! names the place, never a panic; the fuzz targets and
+//! `tests/bad_inputs.rs` hold the library to that.
+//!
+//! The `vkshade` command line (the `vkshade-cli` package in
+//! `crates/cli`) is a client of this API alone.
 
 #![warn(missing_docs)]
 #![warn(unsafe_op_in_unsafe_fn)]
-// Without the command line, the parts only it uses are unused; the default
-// build (with `cli`) is the one that must have no dead code.
-#![cfg_attr(not(feature = "cli"), allow(dead_code, unused_imports))]
 
-mod bench_scenes;
 mod cancel;
-#[cfg(feature = "cli")]
-mod cli;
 mod error;
 mod exr;
 mod gbuffer;
@@ -71,51 +69,58 @@ mod inputs;
 mod oracle;
 mod output;
 mod scene;
-#[cfg(feature = "cli")]
-mod selftest;
+pub mod selftest;
 pub mod spectral;
 
 /// The vector types scenes are made of (`glam::DVec3`), for programs that
 /// do not depend on `glam` themselves.
 pub use glam;
 
-/// The benchmark scenes `vkshade bench` and `benches/shading.rs` share:
-/// public for that crate-external bench, not part of the library's API.
-#[doc(hidden)]
-pub use bench_scenes::{BenchCase, BenchKind};
 pub use cancel::CancelToken;
-pub use error::{Error, Result};
+pub use error::{Error, Result, human_bytes, signal_name};
 pub use exr::{ExrLimits, MAX_PIXELS};
-pub use gbuffer::GBuffer;
 pub use gbuffer::{
-    BLENDER_DEFAULT_LAYER, BandPixels, ExrBands, ExrLayers as GBufferLayers, GBufferBands,
-    Layout as GBufferLayout, PassProgress, WriteOptions as GBufferOutput,
+    BLENDER_DEFAULT_LAYER, BandPixels, ExrBands, ExrLayers, GBuffer, GBufferBandWriter,
+    GBufferBands, GBufferLayout, GBufferOutput, PassProgress, ProceduralBands,
 };
-pub use gpu::check_scene_file_lights;
 pub use gpu::{
-    AUTO_CULLING_MIN_LIGHTS, Context, ContextOptions, CullMethod, Culling, DeviceInfo, DeviceType,
-    FrameStats, GpuShader, MessageHook, ProgressHook, RenderOptions, RenderProgress, Severity,
-    auto_culls_on_device, choose_device, list_devices,
+    Context, ContextOptions, CullMethod, Culling, DeviceInfo, DeviceType, FrameStats, GpuShader,
+    MessageHook, ProgressHook, RenderOptions, RenderProgress, Roofline, Severity,
+    check_scene_file_lights, choose_device, device_abandoned, list_devices, measure_roofline,
 };
 pub use image::{
-    Aovs, BandLayout, BandSink, CompareReport, ExrBandWriter, ExrImage, ExrOutput, FrameBands,
-    HeaderInfo, OutputCompression, PreviewBands, Rendered, SampleType, SpectralImage, Tolerance,
-    Tonemap, compare_images,
+    Aovs, BandLayout, BandSink, CompareReport, Comparison, ExrBandWriter, ExrImage, ExrOutput,
+    FrameBands, HeaderInfo, Incomparable, OutputCompression, PreviewBands, Rendered, SampleType,
+    SpectralImage, Tolerance, Tonemap, compare_exr, compare_images, difference, pixel_errors,
 };
 pub use oracle::{render as render_oracle, render_bands as render_oracle_bands};
 pub use output::{WrittenFile, remove_stale_temporaries, remove_temporaries, write_atomic};
 pub use scene::format::Preset;
+pub use scene::parse_json;
 pub use scene::{
     Camera, ColorUse, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene,
     SpectralMaterial, SpectralScene, SpecularModel,
 };
 
-/// The `vkshade` command line, for `src/main.rs`: not part of the library.
-#[cfg(feature = "cli")]
-#[doc(hidden)]
-pub fn cli_main() -> std::process::ExitCode {
-    cli::main()
+/// What this build of vkshade is: its release, the git commit it was
+/// built from (`unknown` outside a checkout) and which glslang compiled
+/// its shaders (the system's static libraries, or a build from source).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct BuildInfo {
+    /// The crate's version.
+    pub version: &'static str,
+    /// `git rev-parse --short=12 HEAD` at build time.
+    pub commit: &'static str,
+    /// The shader compiler build.rs linked, in words.
+    pub glslang: &'static str,
 }
+
+/// This build ([`BuildInfo`]).
+pub const BUILD: BuildInfo = BuildInfo {
+    version: env!("CARGO_PKG_VERSION"),
+    commit: env!("VKSHADE_GIT_COMMIT"),
+    glslang: env!("VKSHADE_GLSLANG"),
+};
 
 /// The README's code, compiled and run as doctests: its `## As a library`
 /// program must work as it stands.

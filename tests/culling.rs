@@ -439,14 +439,11 @@ fn device_lists_through_the_staging_path_of_discrete_gpus() {
 #[test]
 fn auto_culls_on_the_host_on_a_cpu_device_and_on_the_device_on_a_gpu() {
     use vkshade::DeviceType;
-    assert!(!vkshade::auto_culls_on_device(DeviceType::Cpu));
-    assert!(!vkshade::auto_culls_on_device(DeviceType::Other));
-    for gpu in [
-        DeviceType::DiscreteGpu,
-        DeviceType::IntegratedGpu,
-        DeviceType::VirtualGpu,
-    ] {
-        assert!(vkshade::auto_culls_on_device(gpu), "{gpu:?}");
+    let info = with_gpu(|shader| shader.context().device_info().clone());
+    let chosen = Culling::Auto.method(1 << 20, &info);
+    match info.device_type {
+        DeviceType::Cpu | DeviceType::Other => assert_eq!(chosen, CullMethod::Host),
+        _ => assert_eq!(chosen, CullMethod::Device, "{:?}", info.device_type),
     }
     let s0 = small_scene(vec![]);
     let g = gbuffer_of(&s0);
@@ -456,13 +453,10 @@ fn auto_culls_on_the_host_on_a_cpu_device_and_on_the_device_on_a_gpu() {
         ..opts(true)
     };
     let (_, stats) = render_gpu_stats(&s, &g, &auto);
-    let device_type = with_gpu(|shader| shader.context().device_info().device_type);
-    let expected = if vkshade::auto_culls_on_device(device_type) {
-        CullMethod::Device
-    } else {
-        CullMethod::Host
-    };
-    assert_eq!(stats.cull_method, expected);
+    assert_eq!(
+        stats.cull_method, chosen,
+        "the frame culls where the policy says"
+    );
     let few = small_scene(lights_on_pixels(&g, 900, 0.5, 0.05));
     assert_eq!(
         render_gpu_stats(&few, &g, &auto).1.cull_method,

@@ -1,11 +1,13 @@
 //! The documentation holds together: every relative link in every
 //! Markdown file of the repository resolves inside it (the file exists,
-//! and so does the heading an anchor names), and every flag that any
-//! `vkshade … --help` prints is in docs/cli.md.
+//! and so does the heading an anchor names). (That every flag of the
+//! command line is in docs/cli.md is the command line's test.)
 
-use std::collections::BTreeSet;
+mod common;
+
 use std::path::{Component, Path, PathBuf};
-use std::process::Command;
+
+use common::anchors;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -76,37 +78,6 @@ fn link_targets(markdown: &str) -> Vec<String> {
     targets
 }
 
-/// GitHub's anchors for the headings of a Markdown file: lower case,
-/// everything but letters, digits, spaces, `-` and `_` dropped, spaces
-/// made `-`, and `-1`, `-2` … after repeats.
-fn anchors(markdown: &str) -> BTreeSet<String> {
-    let mut seen = BTreeSet::new();
-    let mut fenced = false;
-    for line in markdown.lines() {
-        if line.trim_start().starts_with("```") {
-            fenced = !fenced;
-        }
-        if fenced || !line.starts_with('#') {
-            continue;
-        }
-        let heading = line.trim_start_matches('#').trim();
-        let slug: String = heading
-            .to_lowercase()
-            .chars()
-            .filter(|c| c.is_alphanumeric() || matches!(c, ' ' | '-' | '_'))
-            .map(|c| if c == ' ' { '-' } else { c })
-            .collect();
-        let mut unique = slug.clone();
-        let mut n = 0;
-        while seen.contains(&unique) {
-            n += 1;
-            unique = format!("{slug}-{n}");
-        }
-        seen.insert(unique);
-    }
-    seen
-}
-
 /// `path` with `.` and `..` resolved, or `None` if it climbs out of `/`.
 fn normalise(path: &Path) -> Option<PathBuf> {
     let mut out = PathBuf::new();
@@ -166,79 +137,4 @@ fn every_relative_link_resolves_inside_the_repository() {
     }
     assert!(broken.is_empty(), "broken links:\n{}", broken.join("\n"));
     assert!(checked > 40, "only {checked} relative links checked");
-}
-
-/// The help text of `vkshade` followed by `words` and `--help`.
-fn help(words: &[&str]) -> String {
-    let o = Command::new(env!("CARGO_BIN_EXE_vkshade"))
-        .args(words)
-        .arg("--help")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{words:?} --help: {o:?}");
-    String::from_utf8(o.stdout).unwrap()
-}
-
-/// The subcommands a help text lists under `Commands:`.
-fn subcommands(help: &str) -> Vec<String> {
-    help.lines()
-        .skip_while(|l| !l.starts_with("Commands:"))
-        .skip(1)
-        .take_while(|l| l.starts_with("  "))
-        .filter_map(|l| l.split_whitespace().next())
-        .filter(|c| *c != "help")
-        .map(String::from)
-        .collect()
-}
-
-/// The long flags a help text names.
-fn flags(help: &str) -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    for word in help.split(|c: char| !(c.is_ascii_alphanumeric() || c == '-')) {
-        if let Some(name) = word.strip_prefix("--") {
-            if name.chars().next().is_some_and(|c| c.is_ascii_lowercase()) {
-                out.insert(format!("--{}", name.trim_end_matches('-')));
-            }
-        }
-    }
-    out
-}
-
-#[test]
-fn every_flag_of_every_help_is_in_the_command_line_reference() {
-    let doc = std::fs::read_to_string(root().join("docs/cli.md")).unwrap();
-    let mut commands: Vec<Vec<String>> = vec![vec![]];
-    let mut missing = Vec::new();
-    let mut seen = 0;
-    while let Some(words) = commands.pop() {
-        let refs: Vec<&str> = words.iter().map(String::as_str).collect();
-        let text = help(&refs);
-        for sub in subcommands(&text) {
-            let mut next = words.clone();
-            next.push(sub);
-            commands.push(next);
-        }
-        for flag in flags(&text) {
-            seen += 1;
-            if !doc.contains(&format!("`{flag}`")) {
-                missing.push(format!("vkshade {} {flag}", words.join(" ")));
-            }
-        }
-    }
-    assert!(
-        missing.is_empty(),
-        "flags that docs/cli.md does not name (as `--flag`):\n{}",
-        missing.join("\n")
-    );
-    assert!(seen > 60, "only {seen} flags seen");
-}
-
-#[test]
-fn every_command_has_its_section_in_the_command_line_reference() {
-    let doc = std::fs::read_to_string(root().join("docs/cli.md")).unwrap();
-    let heads = anchors(&doc);
-    for command in subcommands(&help(&[])) {
-        let anchor = format!("vkshade-{command}");
-        assert!(heads.contains(&anchor), "no section for vkshade {command}");
-    }
 }

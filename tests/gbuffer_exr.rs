@@ -7,46 +7,13 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+use common::gbuffer_files::*;
 use common::*;
 use exr::prelude::*;
-use vkshade::{Camera, Scene};
+use vkshade::Scene;
 use vkshade::{GBuffer, GBufferLayout, GBufferOutput, SampleType};
-
-fn scene() -> Scene {
-    small_scene(vec![
-        point([0.5, 3.0, 2.0], [2.0, 1.5, 1.0]),
-        spot(
-            [0.0, 4.0, 0.5],
-            [0.0, -1.0, -0.1],
-            50.0,
-            4.0,
-            [3.0, 2.5, 2.0],
-        ),
-        directional([-0.3, -1.0, -0.2], [0.4, 0.4, 0.4]),
-    ])
-}
-
-/// The scene's G-buffer without the demo's painted colours: the files this
-/// module builds by hand hold the three geometric quantities only
-/// (`tests/colors.rs` covers the colour channels).
-fn plain_gbuffer_of(s: &Scene) -> GBuffer {
-    GBuffer {
-        albedo: None,
-        gloss: None,
-        ..gbuffer_of(s)
-    }
-}
-
-/// The same scene seen by an orthographic camera, for a second view layer.
-fn other_view() -> GBuffer {
-    let mut s = scene();
-    s.camera = Camera::Orthographic {
-        direction: glam::DVec3::new(0.3, -0.6, -1.0).normalize(),
-    };
-    plain_gbuffer_of(&s)
-}
 
 /// `a` and `b` are the same G-buffer and shade to the same images, bit for
 /// bit, on both paths.
@@ -81,10 +48,6 @@ fn blender(layer: &str, half: bool) -> GBufferOutput {
         },
         half,
     }
-}
-
-fn path(dir: &Path, name: &str) -> PathBuf {
-    dir.join(name)
 }
 
 /// Reads back what a canonical FLOAT file of `g` holds.
@@ -152,81 +115,6 @@ fn half_files_blender_and_canonical_hold_the_half_rounded_gbuffer() {
     assert!(from_blender == want, "Blender HALF reads back as HALF(g)");
     assert_shades_identically(&s, &from_blender, &from_canonical);
     assert_shades_identically(&s, &from_blender, &canonical_read_back(dir.path(), &want));
-}
-
-/// One part's channels for `g` under Blender's names for `layer`, over the
-/// data window `window` (in display coordinates, the display window being
-/// `g`'s frame at the origin); pixels outside `g` hold zeros.
-fn blender_channels(
-    layer: &str,
-    g: &GBuffer,
-    window: IntegerBounds,
-    half: bool,
-) -> Vec<AnyChannel<FlatSamples>> {
-    let (w, h) = (g.width as i64, g.height as i64);
-    let inside = |x: i64, y: i64| (0..w).contains(&x) && (0..h).contains(&y);
-    let sample = |f: &dyn Fn(usize) -> f32| {
-        let mut out = Vec::with_capacity(window.size.area());
-        for y in 0..window.size.1 as i64 {
-            for x in 0..window.size.0 as i64 {
-                let (gx, gy) = (window.position.0 as i64 + x, window.position.1 as i64 + y);
-                out.push(if inside(gx, gy) {
-                    f((gy * w + gx) as usize)
-                } else {
-                    0.0
-                });
-            }
-        }
-        if half {
-            FlatSamples::F16(out.into_iter().map(f16::from_f32).collect())
-        } else {
-            FlatSamples::F32(out)
-        }
-    };
-    let mut list = Vec::new();
-    for (pass, data) in [("Position", &g.position), ("Normal", &g.normal)] {
-        for (axis, name) in ["X", "Y", "Z"].iter().enumerate() {
-            list.push(AnyChannel::new(
-                format!("{layer}.{pass}.{name}").as_str(),
-                sample(&|i| data[i][axis]),
-            ));
-        }
-    }
-    list.push(AnyChannel::new(
-        format!("{layer}.IndexMA.X").as_str(),
-        sample(&|i| g.material[i] as f32),
-    ));
-    list
-}
-
-fn part(
-    channels: Vec<AnyChannel<FlatSamples>>,
-    window: IntegerBounds,
-    name: Option<&str>,
-    encoding: Encoding,
-) -> Layer<AnyChannels<FlatSamples>> {
-    let mut attributes = match name {
-        Some(n) => LayerAttributes::named(n),
-        None => LayerAttributes::default(),
-    };
-    attributes.layer_position = window.position;
-    Layer::new(
-        window.size,
-        attributes,
-        encoding,
-        AnyChannels::sort(channels.into()),
-    )
-}
-
-fn write_parts(path: &Path, display: IntegerBounds, parts: Vec<Layer<AnyChannels<FlatSamples>>>) {
-    Image::from_layers(ImageAttributes::new(display), parts)
-        .write()
-        .to_file(path)
-        .unwrap();
-}
-
-fn frame(g: &GBuffer) -> IntegerBounds {
-    IntegerBounds::from_dimensions((g.width as usize, g.height as usize))
 }
 
 /// A Combined pass, as every Blender render has.
@@ -533,94 +421,6 @@ fn a_non_ascii_layer_name_round_trips_as_utf8() {
     assert!(back == g);
     let raw = vkshade::ExrImage::read(&p, &Default::default()).unwrap();
     assert!(raw.channels.contains_key("Vue_é 場景.Normal.X"));
-}
-
-/// A scene file over `gbuffer` (JSON) with materials for every ID of the
-/// demo preset.
-fn scene_json(gbuffer: &str) -> String {
-    format!(
-        r#"{{"camera": {{"position": [0, 2.6, 7.8]}}, "materials": [{{}}, {{}}, {{}}, {{}}, {{}}, {{}}],
-            "lights": [{{"type": "point", "position": [0.5, 3, 2], "color": [2, 2, 2]}}],
-            "gbuffer": {gbuffer}}}"#
-    )
-}
-
-#[test]
-fn without_a_layer_name_the_first_is_used_with_a_note() {
-    let s = scene();
-    let (g1, g2) = (plain_gbuffer_of(&s), other_view());
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let mut channels = blender_channels("ViewLayer", &g1, frame(&g1), false);
-    channels.extend(blender_channels("View Layer.001", &g2, frame(&g2), false));
-    write_parts(
-        &path(d, "layers.exr"),
-        frame(&g1),
-        vec![part(channels, frame(&g1), None, Encoding::SMALL_LOSSLESS)],
-    );
-    std::fs::write(
-        d.join("default.json"),
-        scene_json(r#"{"exr": "layers.exr"}"#),
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("picked.json"),
-        scene_json(r#"{"exr": "layers.exr", "layer": "View Layer.001"}"#),
-    )
-    .unwrap();
-    let o = vkshade(d, &["render", "default.json", "-o", "default.exr"]);
-    let (_, err) = text(&o);
-    assert_eq!(code(&o), 0, "{err}");
-    assert!(
-        err.contains("note: ")
-            && err.contains("layers.exr")
-            && err.contains("\"View Layer.001\", \"ViewLayer\"")
-            && err.contains("using \"View Layer.001\""),
-        "{err}"
-    );
-    let o = vkshade(d, &["render", "picked.json", "-o", "picked.exr"]);
-    let (_, err) = text(&o);
-    assert_eq!(code(&o), 0, "{err}");
-    assert!(!err.contains("note"), "a chosen layer needs no note: {err}");
-    let read = |f: &str| {
-        vkshade::ExrImage::read(&d.join(f), &Default::default())
-            .unwrap()
-            .rgba()
-            .unwrap()
-    };
-    assert_eq!(read("default.exr"), read("picked.exr"));
-
-    // The choice comes from the library, which says it and prints nothing.
-    let layers = vkshade::GBuffer::exr_layers(&path(d, "layers.exr")).unwrap();
-    assert!(!layers.canonical && layers.is_ambiguous(), "{layers:?}");
-    assert_eq!(layers.view_layers, ["View Layer.001", "ViewLayer"]);
-    assert_eq!(layers.default_layer(), Some("View Layer.001"));
-    let library = std::process::Command::new(std::env::current_exe().unwrap())
-        .args([
-            "--exact",
-            "reads_a_file_for_the_parent_test",
-            "--ignored",
-            "--nocapture",
-        ])
-        .env("VKSHADE_TEST_READ", path(d, "layers.exr"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&library.stderr);
-    assert!(library.status.success(), "{stderr}");
-    assert!(
-        String::from_utf8_lossy(&library.stdout).contains("1 passed"),
-        "the child test ran"
-    );
-    assert!(stderr.trim().is_empty(), "the library printed: {stderr}");
-}
-
-/// Not a test of its own: the child process of the test above, which reads
-/// the file it names with the library.
-#[test]
-#[ignore = "run by without_a_layer_name_the_first_is_used_with_a_note"]
-fn reads_a_file_for_the_parent_test() {
-    let p = std::env::var_os("VKSHADE_TEST_READ").expect("run by the parent test");
-    vkshade::GBuffer::read_exr(std::path::Path::new(&p), None).unwrap();
 }
 
 #[test]

@@ -216,10 +216,16 @@ fn absolute(at: &[String], path: &[String], children: &BTreeSet<String>) -> Opti
     Some(base)
 }
 
-/// Reads every module file under `src` (the crate root `lib.rs`).
+/// Reads every module file under `src` (the crate root `lib.rs`, or a
+/// binary's `main.rs`).
 fn read_modules(src: &Path) -> BTreeMap<ModPath, Module> {
     let mut modules = BTreeMap::new();
-    let mut stack = vec![(src.join("lib.rs"), Vec::<String>::new())];
+    let root = ["lib.rs", "main.rs"]
+        .map(|f| src.join(f))
+        .into_iter()
+        .find(|f| f.exists())
+        .unwrap_or_else(|| panic!("{}: no lib.rs or main.rs", src.display()));
+    let mut stack = vec![(root, Vec::<String>::new())];
     while let Some((file, path)) = stack.pop() {
         let text =
             std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
@@ -229,11 +235,12 @@ fn read_modules(src: &Path) -> BTreeMap<ModPath, Module> {
             ..Module::default()
         };
         // `mod name;` declarations: child files.
-        let dir = if file.ends_with("lib.rs") || file.ends_with("mod.rs") {
-            file.parent().unwrap().to_path_buf()
-        } else {
-            file.with_extension("")
-        };
+        let dir =
+            if file.ends_with("lib.rs") || file.ends_with("main.rs") || file.ends_with("mod.rs") {
+                file.parent().unwrap().to_path_buf()
+            } else {
+                file.with_extension("")
+            };
         for line in code.lines() {
             let l = line.trim();
             let l = l
@@ -482,17 +489,21 @@ fn loops(modules: &BTreeMap<ModPath, Module>) -> Vec<String> {
 
 #[test]
 fn no_module_imports_one_that_imports_it_back() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
-    let modules = read_modules(&src);
-    assert!(
-        modules.len() > 40,
-        "the crate's modules were found: {}",
-        modules.len()
-    );
-    let references: usize = modules.values().map(|m| m.references.len()).sum();
-    assert!(references > 300, "and their imports: {references}");
-    let found = loops(&modules);
-    assert!(found.is_empty(), "{}", found.join("\n"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // The library, and the command line (a client of its public API).
+    for (src, at_least) in [(root.join("src"), 40), (root.join("crates/cli/src"), 20)] {
+        let modules = read_modules(&src);
+        assert!(
+            modules.len() > at_least,
+            "{}: the crate's modules were found: {}",
+            src.display(),
+            modules.len()
+        );
+        let references: usize = modules.values().map(|m| m.references.len()).sum();
+        assert!(references > 100, "and their imports: {references}");
+        let found = loops(&modules);
+        assert!(found.is_empty(), "{}: {}", src.display(), found.join("\n"));
+    }
 }
 
 /// The check itself, on a small crate written out here: a path in a

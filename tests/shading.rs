@@ -505,7 +505,16 @@ fn a_frame_with_no_covered_pixel() {
 /// with a few; `On` and `Off` force it.
 #[test]
 fn the_renderer_chooses_culling_per_frame() {
-    use vkshade::{AUTO_CULLING_MIN_LIGHTS, Culling, RenderOptions};
+    use vkshade::{CullMethod, Culling, RenderOptions};
+    // The fewest ranged lights `Auto` culls on this device.
+    let info = with_gpu(|shader| shader.context().device_info().clone());
+    let threshold = (1..1024)
+        .find(|&n| Culling::Auto.method(n, &info) != CullMethod::None)
+        .expect("Auto culls many ranged lights");
+    assert!(
+        threshold > 1,
+        "a frame of one ranged light is not worth lists"
+    );
     let ranged = |n: u64| {
         light_set(
             "point",
@@ -515,8 +524,8 @@ fn the_renderer_chooses_culling_per_frame() {
             r#", "range": [0.5, 1.0], "falloff": "inverse_square""#,
         )
     };
-    let few = small_scene(ranged(AUTO_CULLING_MIN_LIGHTS as u64 - 1));
-    let many = small_scene(ranged(AUTO_CULLING_MIN_LIGHTS as u64));
+    let few = small_scene(ranged(threshold as u64 - 1));
+    let many = small_scene(ranged(threshold as u64));
     let unranged = small_scene(vec![point(ABOVE, [2.0, 1.5, 1.0]); 200]);
     for (name, s, auto) in [
         ("few", &few, false),

@@ -1,4 +1,4 @@
-//! Writing G-buffer EXR files, in either layout ([`Layout`]): whole
+//! Writing G-buffer EXR files, in either layout ([`GBufferLayout`]): whole
 //! ([`write_exr_with`]) or band by band ([`GBufferBandWriter`]), the same
 //! file either way. The writer makes Blender-style files too, so that
 //! they can be made (for tests and examples) by the same code that reads
@@ -19,7 +19,7 @@ use crate::exr::{Rows, RowsWriter};
 
 /// How a G-buffer file names its channels.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Layout {
+pub enum GBufferLayout {
     /// vkshade's `P.*`, `N.*` and `materialID` (UINT); in FLOAT every
     /// pixel is stored as it is, so the file reads back bit for bit.
     Canonical,
@@ -34,19 +34,19 @@ pub enum Layout {
 
 /// How a G-buffer EXR is written.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct WriteOptions {
+pub struct GBufferOutput {
     /// Which channel names.
-    pub layout: Layout,
+    pub layout: GBufferLayout,
     /// Positions and normals (and Blender's material index) as HALF rather
     /// than FLOAT, with zeros in empty pixels; the canonical `materialID`
     /// stays UINT.
     pub half: bool,
 }
 
-impl Default for WriteOptions {
+impl Default for GBufferOutput {
     fn default() -> Self {
-        WriteOptions {
-            layout: Layout::Canonical,
+        GBufferOutput {
+            layout: GBufferLayout::Canonical,
             half: false,
         }
     }
@@ -62,7 +62,7 @@ const HALF_EXACT_INTEGER_MAX: u32 = 2048;
 pub fn write_exr_with(
     g: &GBuffer,
     path: &Path,
-    options: &WriteOptions,
+    options: &GBufferOutput,
 ) -> Result<crate::output::WrittenFile> {
     let label = path.display().to_string();
     let names = layout_names(&label, &options.layout)?;
@@ -72,10 +72,10 @@ pub fn write_exr_with(
 }
 
 /// The channel names of a layout (a view layer name checked).
-pub(super) fn layout_names(label: &str, layout: &Layout) -> Result<Names> {
+pub(super) fn layout_names(label: &str, layout: &GBufferLayout) -> Result<Names> {
     Ok(match layout {
-        Layout::Canonical => Names::canonical(),
-        Layout::Blender { layer } => {
+        GBufferLayout::Canonical => Names::canonical(),
+        GBufferLayout::Blender { layer } => {
             check_layer_name(label, layer)?;
             Names::blender(layer)
         }
@@ -100,13 +100,13 @@ pub(super) fn gbuffer_layer(
 pub(super) fn channels(
     g: &GBuffer,
     names: &Names,
-    options: &WriteOptions,
+    options: &GBufferOutput,
     label: &str,
     y0: u32,
 ) -> Result<AnyChannels<FlatSamples>> {
     // Blender writes zeros where there is no geometry; in HALF, whatever an
     // empty pixel held might not fit, and is of no use to anyone.
-    let zero_empty = options.half || matches!(options.layout, Layout::Blender { .. });
+    let zero_empty = options.half || matches!(options.layout, GBufferLayout::Blender { .. });
     let covered = |i: usize| !g.is_empty_pixel(i);
     let keep = |i: usize| !zero_empty || covered(i);
 
@@ -139,8 +139,10 @@ pub(super) fn channels(
     }
     let material = |i: usize| if keep(i) { g.material[i] } else { 0 };
     let material_samples = match (&options.layout, options.half) {
-        (Layout::Canonical, _) => FlatSamples::U32((0..g.pixel_count()).map(material).collect()),
-        (Layout::Blender { .. }, half) => {
+        (GBufferLayout::Canonical, _) => {
+            FlatSamples::U32((0..g.pixel_count()).map(material).collect())
+        }
+        (GBufferLayout::Blender { .. }, half) => {
             let limit = if half {
                 HALF_EXACT_INTEGER_MAX
             } else {
@@ -226,7 +228,7 @@ fn check_layer_name(label: &str, layer: &str) -> Result<()> {
 pub struct GBufferBandWriter {
     writer: RowsWriter,
     names: Names,
-    options: WriteOptions,
+    options: GBufferOutput,
     label: String,
 }
 
@@ -235,7 +237,7 @@ impl GBufferBandWriter {
     /// colours `(albedo, gloss)` says it has.
     pub fn create(
         path: &Path,
-        options: &WriteOptions,
+        options: &GBufferOutput,
         (width, height): (u32, u32),
         (albedo, gloss): (bool, bool),
     ) -> Result<GBufferBandWriter> {

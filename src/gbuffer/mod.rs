@@ -20,7 +20,7 @@ use glam::DVec3;
 
 pub use exr::{BLENDER_DEFAULT_LAYER, ExrLayers};
 pub use exr_read::ExrBands;
-pub use exr_write::{GBufferBandWriter, Layout, WriteOptions, write_exr_with};
+pub use exr_write::{GBufferBandWriter, GBufferLayout, GBufferOutput, write_exr_with};
 pub(crate) use procedural::render_rows as render_procedural_rows;
 pub(crate) use stream::take_band;
 pub use stream::{BandPixels, GBufferBands, PassProgress, ProceduralBands};
@@ -277,7 +277,7 @@ impl GBuffer {
 
     /// [`GBuffer::check`] for a band of a frame whose first row is row
     /// `y0` of the frame: the error names the pixel in the frame.
-    pub(crate) fn check_rows(&self, label: &str, material_count: usize, y0: u32) -> Result<()> {
+    pub fn check_rows(&self, label: &str, material_count: usize, y0: u32) -> Result<()> {
         check_size(label, self.width, self.height)?;
         let n = self.pixel_count();
         let colors_fit = [&self.albedo, &self.gloss]
@@ -387,7 +387,7 @@ impl GBuffer {
     pub fn write_exr(
         &self,
         path: &Path,
-        options: &WriteOptions,
+        options: &GBufferOutput,
     ) -> Result<crate::output::WrittenFile> {
         write_exr_with(self, path, options)
     }

@@ -8,6 +8,7 @@ use crate::error::{Error, Result};
 /// What kind of device it is; written `discrete GPU`, `integrated GPU`,
 /// `virtual GPU`, `CPU` or `other` (in `vkshade devices` and its JSON).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[non_exhaustive]
 pub enum DeviceType {
     /// A GPU of its own.
     #[serde(rename = "discrete GPU")]
@@ -47,6 +48,7 @@ impl std::fmt::Display for DeviceType {
 
 /// What `vkshade devices` shows about one physical device.
 #[derive(Debug, Clone, serde::Serialize)]
+#[non_exhaustive]
 pub struct DeviceInfo {
     /// The index `--device` and [`ContextOptions::device`] accept.
     ///

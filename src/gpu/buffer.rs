@@ -14,7 +14,7 @@ use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 
 use super::context::Context;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, human_bytes};
 
 pub struct Buffer {
     ctx: Arc<Context>,
@@ -256,21 +256,6 @@ impl DeviceBuffer {
 
     pub(crate) fn is_staged(&self) -> bool {
         self.staging.is_some()
-    }
-}
-
-pub fn human_bytes(n: u64) -> String {
-    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
-    let mut v = n as f64;
-    let mut u = 0;
-    while v >= 1024.0 && u < UNITS.len() - 1 {
-        v /= 1024.0;
-        u += 1;
-    }
-    if u == 0 {
-        format!("{n} B")
-    } else {
-        format!("{v:.1} {}", UNITS[u])
     }
 }
 

@@ -19,6 +19,7 @@ pub const LOADER_ENV: &str = "VKSHADE_VULKAN_LOADER";
 
 /// How serious a validation message is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Severity {
     /// A use of Vulkan that the specification forbids.
     Error,

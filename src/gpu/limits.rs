@@ -5,11 +5,11 @@
 use std::path::Path;
 
 use super::adapter::DeviceInfo;
-use super::buffer::human_bytes;
 use super::options::RenderOptions;
 use super::pack::lights::light_texels;
 use super::pack::spectral::texels_per_spectrum;
 use super::types::{GpuAov, GpuPixel, GpuSums, INTERLEAVE, TEXEL_BYTES, TILE};
+use crate::error::human_bytes;
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 use crate::scene::format::{LightSetKind, LightType, SceneFile};

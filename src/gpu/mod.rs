@@ -35,13 +35,9 @@ mod submit;
 mod types;
 
 pub use adapter::{DeviceInfo, DeviceType, choose_device, list_devices};
-pub use buffer::human_bytes;
 pub use context::{Context, ContextOptions, device_abandoned};
 pub use instance::{MessageHook, Severity};
 pub use limits::check_scene_file_lights;
-pub use options::{
-    AUTO_CULLING_MIN_LIGHTS, CullMethod, Culling, FrameStats, ProgressHook, RenderOptions,
-    RenderProgress, auto_culls_on_device,
-};
-pub use roofline::{Roofline, measure as measure_roofline};
+pub use options::{CullMethod, Culling, FrameStats, ProgressHook, RenderOptions, RenderProgress};
+pub use roofline::{Roofline, measure_roofline};
 pub use shade::GpuShader;

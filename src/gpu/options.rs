@@ -5,26 +5,26 @@
 
 use std::time::Duration;
 
-use super::adapter::DeviceType;
+use super::adapter::{DeviceInfo, DeviceType};
 
 /// Below this many ranged lights, [`Culling::Auto`] shades without lists:
 /// building and walking them costs more than the lights they skip
 /// (measured on lavapipe at 1080p: even at 16; see docs/performance.md).
-pub const AUTO_CULLING_MIN_LIGHTS: u32 = 16;
+const AUTO_CULLING_MIN_LIGHTS: u32 = 16;
 
 /// Whether, and where, a frame's ranged lights are culled per tile.
 /// Either way the lists are exact, and the same lists: device lists equal
 /// host lists, so the images are bit for bit the same.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Culling {
-    /// Cull when the frame has at least [`AUTO_CULLING_MIN_LIGHTS`] ranged
-    /// lights: on the host on a CPU device (lavapipe), on the device on a
-    /// GPU (docs/design.md says why).
+    /// Cull when the frame has enough ranged lights to pay (16): on the
+    /// host on a CPU device (lavapipe), on the device on a GPU
+    /// (docs/design.md says why); [`Culling::method`] tells which.
     #[default]
     Auto,
-    /// Cull on the host whenever the frame has a ranged light (the CLI's
-    /// `--culling on` is this too).
+    /// Cull on the host whenever the frame has a ranged light.
     Host,
     /// Cull on the device, in compute passes before the shading, whenever
     /// the frame has a ranged light.
@@ -36,6 +36,7 @@ pub enum Culling {
 /// Where a frame's tile lists were built.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum CullMethod {
     /// Not culled: every light on every pixel.
     #[default]
@@ -47,15 +48,11 @@ pub enum CullMethod {
 }
 
 impl Culling {
-    /// The name host culling had before device culling came (0.2.0 and
-    /// earlier), kept so that code written against it still builds.
-    #[deprecated(note = "use `Culling::Host`")]
-    #[allow(non_upper_case_globals)]
-    pub const On: Culling = Culling::Host;
-
-    /// Where a frame with `ranged` lights that have a range culls them, on
-    /// a device of `device_type`.
-    pub(crate) fn method(self, ranged: u32, device_type: DeviceType) -> CullMethod {
+    /// Where a frame with `ranged` lights that have a range builds its
+    /// tile lists on `device`, asked for this way (what [`FrameStats`]'s
+    /// `cull_method` will say).
+    pub fn method(self, ranged: u32, device: &DeviceInfo) -> CullMethod {
+        let device_type = device.device_type;
         let on_device = |device: bool| {
             if device {
                 CullMethod::Device
@@ -79,7 +76,7 @@ impl Culling {
 /// the device's compute passes run on the host's own cores, testing every
 /// light against every tile where the host grid walks only the cells
 /// near it, nor on an unknown kind (docs/design.md).
-pub fn auto_culls_on_device(device_type: DeviceType) -> bool {
+fn auto_culls_on_device(device_type: DeviceType) -> bool {
     matches!(
         device_type,
         DeviceType::DiscreteGpu | DeviceType::IntegratedGpu | DeviceType::VirtualGpu
@@ -90,6 +87,7 @@ pub fn auto_culls_on_device(device_type: DeviceType) -> bool {
 /// light window of each band (a band's light loop is cut into windows of
 /// at most 16384 light pairs, one submission each).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct RenderProgress {
     /// The band in progress, from 1.
     pub band: u32,
@@ -202,6 +200,7 @@ impl Default for RenderOptions {
 
 /// Timings and counts of one frame.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+#[non_exhaustive]
 pub struct FrameStats {
     /// Device time of all dispatches, from timestamp queries.
     pub device_time_ns: u64,
@@ -258,18 +257,4 @@ pub(crate) fn timed<T>(ns: &mut u64, f: impl FnOnce() -> T) -> T {
     let result = f();
     *ns += started.elapsed().as_nanos() as u64;
     result
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Culling;
-
-    /// Code written against 0.2.0's `Culling::On` still builds, and means
-    /// host culling.
-    #[test]
-    #[allow(deprecated)]
-    fn the_old_name_of_host_culling_is_host_culling() {
-        assert_eq!(Culling::On, Culling::Host);
-        assert_ne!(Culling::On, Culling::Device);
-    }
 }

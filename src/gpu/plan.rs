@@ -130,7 +130,7 @@ impl FramePlan {
             (groups, lights)
         });
         let ranged = lights.ranged();
-        let mut cull = options.culling.method(ranged, info.device_type);
+        let mut cull = options.culling.method(ranged, info);
         let bounds = if cull != CullMethod::None {
             bounds()?
         } else {
@@ -196,7 +196,7 @@ impl FramePlan {
     ) -> Result<PipelineKey> {
         let px = pixels_per_invocation(info, options, scene)?;
         let lights = PackedLights::layout_of(&scene.lights);
-        let culled = options.culling.method(lights.ranged(), info.device_type) != CullMethod::None;
+        let culled = options.culling.method(lights.ranged(), info) != CullMethod::None;
         let runs = every_pixel_runs(&lights, culled);
         Ok(pipeline_key(
             scene,

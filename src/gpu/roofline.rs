@@ -15,7 +15,10 @@ use super::shaders;
 use super::submit::Submitter;
 use crate::error::Result;
 
+/// A device's measured peaks ([`measure_roofline`]): what a shading
+/// kernel's arithmetic and memory traffic are held against.
 #[derive(Debug, Clone, Copy, Serialize)]
+#[non_exhaustive]
 pub struct Roofline {
     /// Fused multiply-adds, counted as two flops each.
     pub fma_gflops: f64,
@@ -40,7 +43,7 @@ fn fastest(v: &[u64]) -> u64 {
 
 /// Runs each kernel `runs` times (at least [`MIN_RUNS`], after one
 /// warm-up) and takes the fastest run.
-pub fn measure(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
+pub fn measure_roofline(ctx: &Arc<Context>, runs: usize) -> Result<Roofline> {
     let runs = runs.max(MIN_RUNS);
     let timeout = Duration::from_secs(120);
     let submit = Submitter::new(ctx)?;

@@ -55,6 +55,7 @@ impl Tolerance {
 
 /// The outcome of a comparison: the error statistics and the verdict.
 #[derive(Debug, Clone, Serialize)]
+#[non_exhaustive]
 pub struct CompareReport {
     /// Width of both images.
     pub width: u32,
@@ -246,12 +247,16 @@ pub fn compare_with_bands(
 pub enum Incomparable {
     /// The data windows differ in size: `(width, height)` of each.
     Sizes {
+        /// The image under test's.
         test: (u32, u32),
+        /// The reference's.
         reference: (u32, u32),
     },
     /// One of them lacks an `R`, `G` or `B` channel: the channels of each.
     Channels {
+        /// The image under test's channels.
         test: Vec<String>,
+        /// The reference's.
         reference: Vec<String>,
     },
 }
@@ -259,8 +264,11 @@ pub enum Incomparable {
 /// Two EXR images compared: the report and the RGBA pixels it was made of.
 #[derive(Debug, Clone)]
 pub struct Comparison {
+    /// What the precision rule found.
     pub report: CompareReport,
+    /// The image under test's pixels.
     pub test: Vec<[f32; 4]>,
+    /// The reference's.
     pub reference: Vec<[f32; 4]>,
 }
 

@@ -38,7 +38,7 @@ pub struct HeaderInfo {
 
 /// The lossless compressions a rendered EXR can be written with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[non_exhaustive]
 pub enum OutputCompression {
     /// ZIP over blocks of 16 scanlines: small files, what Blender and most
     /// tools write by default.
@@ -182,6 +182,7 @@ fn push_aovs(list: &mut SmallVec<[AnyChannel<FlatSamples>; 4]>, aovs: &Aovs, img
 
 /// How an EXR channel stores its samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum SampleType {
     /// 16-bit float (OpenEXR HALF).
     F16,

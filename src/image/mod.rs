@@ -3,8 +3,6 @@
 
 mod compare;
 mod exr;
-mod font;
-pub mod heatmap;
 mod preview;
 mod stream;
 
@@ -16,9 +14,8 @@ pub use compare::{
     CompareReport, Comparison, Incomparable, Tolerance, compare_exr, difference, pixel_errors,
 };
 pub use exr::{ExrImage, ExrOutput, HeaderInfo, OutputCompression, SampleType};
-pub(crate) use preview::srgb_encode;
-
-pub use preview::{Tonemap, write_preview};
+pub use preview::Tonemap;
+use preview::write_preview;
 pub use stream::{BandLayout, BandSink, ExrBandWriter, FrameBands, PreviewBands};
 
 /// A shaded frame: straight (not premultiplied) RGBA, alpha 0 on empty

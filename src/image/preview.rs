@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 
 /// How a preview maps HDR values into [0, 1] before sRGB encoding.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[non_exhaustive]
 pub enum Tonemap {
     /// Clip to [0, 1].
     Clamp,

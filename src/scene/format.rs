@@ -96,6 +96,7 @@ pub struct CameraFile {
 /// The specular lobe (`docs/model.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum SpecularModel {
     /// Phong: `(r·v)^n` with `r` the light direction mirrored about `n`.
     Phong,
@@ -228,6 +229,7 @@ pub enum ColorUse {
 /// The built-in analytic scenes a G-buffer can be ray-cast from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Preset {
     /// Spheres and a box on a floor, one material each (the demo's).
     Demo,

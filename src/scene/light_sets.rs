@@ -136,8 +136,10 @@ impl Draw {
     }
 }
 
-/// The lights of one (already checked) set.
-pub fn generate(set: &LightSetFile) -> Vec<Light> {
+/// The lights of one (already checked) set, collected (what the tests
+/// pin).
+#[cfg(test)]
+fn generate(set: &LightSetFile) -> Vec<Light> {
     let mut lights = Vec::new();
     lights.par_extend(lights_of(set));
     lights

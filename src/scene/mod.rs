@@ -18,7 +18,7 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 pub use format::{ColorUse, Falloff, SpecularModel};
-pub use light_sets::{MAX_SET_COUNT, generate as generate_light_set};
+pub use light_sets::MAX_SET_COUNT;
 
 /// A scene: the camera, the materials, the lights and where the G-buffer
 /// comes from (`docs/scene-format.md`). One from [`Scene::load`] or
@@ -301,9 +301,11 @@ pub fn parse_file(text: &str, label: &str) -> Result<format::SceneFile> {
     parse_json(text, label)
 }
 
-/// Parses JSON text into `T`, with errors that give the JSON path or the
-/// line and column, as [`parse_file`] does (batch manifests use it too).
-pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, label: &str) -> Result<T> {
+/// Parses JSON text into `T` as vkshade parses scene files: an error gives
+/// the JSON path (for type errors and unknown fields) or the line and
+/// column (for syntax errors), with `label` naming the text (batch
+/// manifests are read this way too).
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, label: &str) -> Result<T> {
     let mut de = serde_json::Deserializer::from_str(text);
     let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();

@@ -1,13 +1,17 @@
-//! `vkshade selftest`: cases shaded on a device and by the oracle and
-//! compared, for checking a Vulkan driver (docs/selftest.md).
+//! Checking a Vulkan driver (docs/selftest.md): cases shaded on a device
+//! and by the oracle, and judged. [`fixed_suite`] and [`random_suite`]
+//! make the cases, [`Case::run`] shades one on a [`GpuShader`] and gives
+//! its [`Outcome`], and [`Case::keep`] writes one where `vkshade render`
+//! reproduces it. `vkshade selftest` is these and its report (text,
+//! JSON, JUnit XML).
 //!
 //! A case passes when both of these hold:
 //!
 //! * the precision rule of docs/model.md, exactly as `vkshade compare`
 //!   applies it to `R,G,B`;
 //! * no pixel fails the rule's per-sample bound unless the oracle finds a
-//!   light at one of the model's step functions there
-//!   ([`oracle::uncertainty`]). The rule allows `max(1, 0.01%)` failing
+//!   light at one of the model's step functions there (the oracle's
+//!   uncertainty, which it works out per pixel). The rule allows `max(1, 0.01%)` failing
 //!   pixels because of those steps; where no step is near, a driver has no
 //!   excuse, and a single wrong sample fails the case.
 //!
@@ -27,7 +31,7 @@ use serde::Serialize;
 
 use crate::error::Result;
 use crate::gbuffer::GBuffer;
-use crate::gbuffer::WriteOptions;
+use crate::gbuffer::GBufferOutput;
 use crate::gpu::{Culling, FrameStats, GpuShader, RenderOptions};
 use crate::image::{ExrOutput, HeaderInfo, Rendered, Tolerance, compare_images};
 use crate::oracle;
@@ -45,11 +49,15 @@ pub struct Case {
     pub about: String,
     /// The seed that regenerates a random case (`--random 1 --seed S`).
     pub seed: Option<u64>,
-    /// Validated.
+    /// The scene, validated.
     pub scene: Scene,
+    /// The G-buffer it shades.
     pub gbuffer: GBuffer,
+    /// Whether the AOVs are rendered and compared too.
     pub aovs: bool,
+    /// How its lights are culled.
     pub culling: Culling,
+    /// Rows per band, where the case forces bands.
     pub band_rows: Option<u32>,
     /// What the case is there to exercise, checked on the frame's
     /// statistics so that a case cannot pass without doing it.
@@ -70,7 +78,9 @@ pub struct Expects {
 /// The largest error of a case relative to the tolerance, and where.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Worst {
+    /// The pixel's column.
     pub x: u32,
+    /// The pixel's row.
     pub y: u32,
     /// `R`, `G`, `B`, or an AOV's channel (`diffuse.G`, `lightcount`).
     pub channel: String,
@@ -85,29 +95,39 @@ pub struct Worst {
 /// A case's result.
 #[derive(Debug, Clone, Serialize)]
 pub struct Outcome {
+    /// The case's name.
     pub name: String,
+    /// What it checks.
     pub about: String,
+    /// A random case's seed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
+    /// Whether it passed.
     pub passed: bool,
+    /// The frame's width.
     pub width: u32,
+    /// The frame's height.
     pub height: u32,
+    /// The scene's lights.
     pub lights: usize,
     /// The largest error relative to the tolerance over every sample off
     /// a step (0 for identical images).
     pub worst_ratio: f64,
+    /// Where that is.
     pub worst: Option<Worst>,
     /// Samples outside the bound where no step excuses them.
     pub failing_samples: usize,
     /// Covered pixels with a light at a step, where only the rule applies.
     pub step_pixels: usize,
-    /// The rule's own count of failing pixels, and how many it allows.
+    /// The rule's own count of failing pixels.
     pub rule_failing_pixels: usize,
+    /// And how many it allows.
     pub rule_allowed_pixels: usize,
     /// Why the case failed, in one line; empty when it passed.
     pub message: String,
     /// Wall time: device render, oracle and comparison.
     pub seconds: f64,
+    /// The device render's statistics, where it finished.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stats: Option<FrameStats>,
     /// The render's error, if it did not finish (JUnit's `<error>`).
@@ -119,6 +139,7 @@ pub struct Outcome {
 }
 
 impl Case {
+    /// The options it is rendered with.
     pub fn options(&self) -> RenderOptions {
         RenderOptions {
             aovs: self.aovs,
@@ -212,7 +233,8 @@ impl Case {
     pub fn keep(&self, dir: &Path, oracle: Option<&Rendered>) -> Result<String> {
         std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
         let gbuffer = dir.join(format!("{}-gbuffer.exr", self.name));
-        self.gbuffer.write_exr(&gbuffer, &WriteOptions::default())?;
+        self.gbuffer
+            .write_exr(&gbuffer, &GBufferOutput::default())?;
         let mut scene = self.scene.clone();
         scene.gbuffer = GBufferSource::Exr {
             path: PathBuf::from(gbuffer.file_name().unwrap()),

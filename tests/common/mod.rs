@@ -2,8 +2,13 @@
 //! context per test binary (validation on), and the oracle check.
 #![allow(dead_code)] // each test binary uses a different subset
 
+pub mod bad_files;
+pub mod colors;
+pub mod gbuffer_files;
+pub mod spectral;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use glam::DVec3;
@@ -327,16 +332,6 @@ pub fn exr_gbuffer(g: &GBuffer, name: &str) -> PathBuf {
     path
 }
 
-/// Runs the `vkshade` binary in `dir`, with validation on.
-pub fn vkshade(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vkshade"))
-        .args(args)
-        .current_dir(dir)
-        .env("VKSHADE_VALIDATION", "1")
-        .output()
-        .expect("run vkshade")
-}
-
 /// The names of the files in `dir`, sorted: what a command left there.
 pub fn names(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
@@ -424,37 +419,6 @@ pub fn wait_at_most(
     child.wait_with_output().unwrap()
 }
 
-/// Runs `vkshade` in `dir` with a command line written as one string,
-/// split at spaces (use [`vkshade`] for arguments with spaces).
-pub fn run(dir: &Path, line: &str) -> Output {
-    vkshade(dir, &line.split_whitespace().collect::<Vec<_>>())
-}
-
-/// A scene with lights of every kind over a small demo G-buffer, for
-/// command-line tests.
-pub const SCENE: &str = r#"{
-  "camera": { "position": [0, 2.6, 7.8] },
-  "ambient": [0.02, 0.02, 0.02],
-  "background": [0.1, 0.1, 0.1],
-  "materials": [ { "diffuse": [0.8, 0.2, 0.2], "exponent": 64, "ks": 0.5 }, { "exponent": 500 } ],
-  "lights": [
-    { "type": "point", "position": [1, 3, 2], "color": [4, 4, 4], "falloff": "inverse_square" },
-    { "type": "parallel", "direction": [-0.3, -1, -0.2], "luminance": 0.6, "chroma": [0.4, 0.35, 0.25] },
-    { "type": "spot", "position": [0, 4, 0], "direction": [0, -1, 0], "cone_angle": 40, "exponent": 8,
-      "color": [10, 9, 8], "range": 12, "falloff": "inverse_square", "intensity": 2 }
-  ],
-  "light_sets": [ { "kind": "point", "count": 200, "seed": 7, "bounds": { "min": [-5, 0.2, -5], "max": [5, 2, 5] },
-                    "range": [0.5, 1.5], "luminance": [0.2, 0.6] } ],
-  "gbuffer": { "procedural": { "preset": "demo", "width": 120, "height": 80 } }
-}"#;
-
-/// Writes `json` as `dir/name` and returns its path.
-pub fn write_scene(dir: &Path, name: &str, json: &str) -> PathBuf {
-    let path = dir.join(name);
-    std::fs::write(&path, json).unwrap();
-    path
-}
-
 /// Whether the tests' device is a CPU one (lavapipe or alike). Tests that
 /// rely on a CPU device's speed (a frame that takes seconds, so that a
 /// signal or a timeout lands while it shades) call this and skip, saying
@@ -514,3 +478,52 @@ pub mod heatmap {
         ]
     }
 }
+
+/// GitHub's anchors for the headings of a Markdown file: lower case,
+/// everything but letters, digits, spaces, `-` and `_` dropped, spaces
+/// made `-`, and `-1`, `-2` … after repeats.
+pub fn anchors(markdown: &str) -> std::collections::BTreeSet<String> {
+    let mut seen = std::collections::BTreeSet::new();
+    let mut fenced = false;
+    for line in markdown.lines() {
+        if line.trim_start().starts_with("```") {
+            fenced = !fenced;
+        }
+        if fenced || !line.starts_with('#') {
+            continue;
+        }
+        let heading = line.trim_start_matches('#').trim();
+        let slug: String = heading
+            .to_lowercase()
+            .chars()
+            .filter(|c| c.is_alphanumeric() || matches!(c, ' ' | '-' | '_'))
+            .map(|c| if c == ' ' { '-' } else { c })
+            .collect();
+        let mut unique = slug.clone();
+        let mut n = 0;
+        while seen.contains(&unique) {
+            n += 1;
+            unique = format!("{slug}-{n}");
+        }
+        seen.insert(unique);
+    }
+    seen
+}
+
+/// A scene with lights of every kind over a small demo G-buffer, for
+/// command-line tests.
+pub const SCENE: &str = r#"{
+  "camera": { "position": [0, 2.6, 7.8] },
+  "ambient": [0.02, 0.02, 0.02],
+  "background": [0.1, 0.1, 0.1],
+  "materials": [ { "diffuse": [0.8, 0.2, 0.2], "exponent": 64, "ks": 0.5 }, { "exponent": 500 } ],
+  "lights": [
+    { "type": "point", "position": [1, 3, 2], "color": [4, 4, 4], "falloff": "inverse_square" },
+    { "type": "parallel", "direction": [-0.3, -1, -0.2], "luminance": 0.6, "chroma": [0.4, 0.35, 0.25] },
+    { "type": "spot", "position": [0, 4, 0], "direction": [0, -1, 0], "cone_angle": 40, "exponent": 8,
+      "color": [10, 9, 8], "range": 12, "falloff": "inverse_square", "intensity": 2 }
+  ],
+  "light_sets": [ { "kind": "point", "count": 200, "seed": 7, "bounds": { "min": [-5, 0.2, -5], "max": [5, 2, 5] },
+                    "range": [0.5, 1.5], "luminance": [0.2, 0.6] } ],
+  "gbuffer": { "procedural": { "preset": "demo", "width": 120, "height": 80 } }
+}"#;

@@ -673,7 +673,7 @@ mod tests {
     use crate::gpu::cull::LightGrid;
     use crate::gpu::cull::grid::bounding_sphere;
     use crate::gpu::pack::lights::PackedLights;
-    use crate::scene::{Falloff, Light, LightKind};
+    use crate::scene::{Falloff, Light, LightKind, Scene};
 
     /// Lights of many sizes (several grid levels, and some larger than
     /// the whole grid) over a G-buffer with a depth step inside tiles.
@@ -909,19 +909,28 @@ mod tests {
     fn lists_are_the_ones_recorded_before() {
         let (lights, g) = crowd();
         let crowd = digests(&lights, &g, &[(0, 29), (3, 17)]);
-        let bench = |kind, count| {
-            crate::BenchCase {
-                lights: count,
-                width: 320,
-                height: 180,
-                kind,
-                ranged: true,
-            }
-            .build()
-            .unwrap()
+        // `vkshade bench`'s ranged scenes at 320x180 (its constant density:
+        // range 17.5 / count^(1/3)), as a scene file's light set.
+        let bench = |kind: &str, count: u32, cone: &str| {
+            let range = 17.5 * (count as f64).powf(-1.0 / 3.0);
+            let json = format!(
+                r#"{{"camera": {{"position": [0, 2.6, 7.8]}}, "materials": [{{}}],
+                    "light_sets": [{{"kind": "{kind}", "count": {count}, "seed": 1,
+                        "bounds": {{"min": [-6, 0.05, -6], "max": [6, 2.5, 6]}},
+                        "luminance": [0.02, 0.06], "range": [{range:?}, {range:?}],
+                        "falloff": "inverse_square" {cone}}}],
+                    "gbuffer": {{"procedural": {{"preset": "demo", "width": 320, "height": 180, "fov_deg": 42}}}}}}"#
+            );
+            let scene = Scene::parse(&json, "bench", std::path::Path::new(".")).unwrap();
+            let g = GBuffer::for_scene(&scene).unwrap();
+            (scene, g)
         };
-        let (points, g) = bench(crate::BenchKind::Point, 65536);
-        let (spots, _) = bench(crate::BenchKind::Spot, 4096);
+        let (points, g) = bench("point", 65536, "");
+        let (spots, _) = bench(
+            "spot",
+            4096,
+            r#", "cone_angle": [40, 90], "exponent": [1, 4]"#,
+        );
         let mut mixed = points.lights.clone();
         mixed.extend(spots.lights.iter().map(|l| Light {
             range: l.range.map(|r| r * 0.5),
