@@ -332,6 +332,9 @@ fn render_frame(
     let gpu = matches!(renderer, Renderer::Gpu { .. });
     let t = Instant::now();
     let stats = renderer.shade(scene, source.as_mut(), &mut sinks, options)?;
+    // A stop asked for during the last band fails the command here, before
+    // anything is put in place.
+    crate::signals::token().check()?;
     let loop_ms = ms_since(t);
     let read_ms = source.read_time().as_secs_f64() * 1e3;
     drop(source);
@@ -443,11 +446,13 @@ fn albedo_preview(scene: &Scene, png: &Path) -> vkshade::Result<vkshade::Written
 }
 
 /// While `VKSHADE_TEST_HOLD` is set, the render holds after its first
-/// light window until its command is cancelled (at most a minute), having
-/// said so on stderr: the signal tests stop a render that is surely
-/// shading, whatever the device's speed. Not for users; undocumented.
+/// light window, having said so on stderr: with `cancel`, until its
+/// command is cancelled; with `stuck`, for a minute whatever happens (as
+/// a dispatch that will not end would). The signal tests stop a render
+/// that is surely shading this way, whatever the device's speed. Not for
+/// users; undocumented.
 fn test_hold(hook: Option<vkshade::ProgressHook>) -> Option<vkshade::ProgressHook> {
-    std::env::var_os("VKSHADE_TEST_HOLD")?;
+    let stuck = std::env::var("VKSHADE_TEST_HOLD").ok()? == "stuck";
     let held = std::sync::atomic::AtomicBool::new(false);
     Some(Arc::new(move |p: &vkshade::RenderProgress| {
         if let Some(hook) = &hook {
@@ -459,7 +464,7 @@ fn test_hold(hook: Option<vkshade::ProgressHook>) -> Option<vkshade::ProgressHoo
         eprintln!("vkshade: test hold: shading band {} of {}", p.band, p.bands);
         let token = crate::signals::token();
         let until = Instant::now() + Duration::from_secs(60);
-        while !token.is_cancelled() && Instant::now() < until {
+        while (stuck || !token.is_cancelled()) && Instant::now() < until {
             std::thread::sleep(Duration::from_millis(10));
         }
     }))

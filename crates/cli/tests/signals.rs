@@ -11,8 +11,7 @@ use std::time::{Duration, Instant};
 
 use common::{names, text};
 
-/// A render that takes seconds on lavapipe: every light on every pixel,
-/// in bands of 16 rows, so that a stop is noticed between bands.
+/// A frame of every light on every pixel, in bands of 16 rows.
 const HEAVY: &str = r#"{
   "camera": { "position": [0, 2.6, 7.8] },
   "materials": [ {} ],
@@ -21,55 +20,82 @@ const HEAVY: &str = r#"{
   "gbuffer": { "procedural": { "preset": "demo", "width": 1280, "height": 720 } }
 }"#;
 
-fn spawn_render(dir: &Path, output: &str, extra: &[&str]) -> Child {
+/// A render held after its first light window, and its stderr.
+struct Held {
+    child: Child,
+    stderr: std::thread::JoinHandle<String>,
+}
+
+/// Starts `vkshade render` of [`HEAVY`] held after its first light window
+/// (`VKSHADE_TEST_HOLD`: `cancel` holds until the command is cancelled,
+/// `stuck` for a minute whatever happens), and returns once it says it is
+/// shading there: a signal sent then lands mid-frame on any device,
+/// however fast, and on any machine, however loaded.
+fn start_held(dir: &Path, hold: &str, extra: &[&str]) -> Held {
     std::fs::write(dir.join("heavy.json"), HEAVY).unwrap();
-    Command::new(env!("CARGO_BIN_EXE_vkshade"))
-        .args(["render", "heavy.json", "-o", output, "--no-culling"])
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vkshade"))
+        .args(["render", "heavy.json", "-o", "out.exr", "--no-culling"])
         .args(["--band-rows", "16", "--preview", "out.png"])
         .args(extra)
         .current_dir(dir)
         .env("VKSHADE_VALIDATION", "1")
-        .stdout(Stdio::piped())
+        .env("VKSHADE_TEST_HOLD", hold)
+        .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("start vkshade")
+        .expect("start vkshade");
+    // stderr is read on a thread, which says when the hold is announced
+    // and keeps every line for the test.
+    let pipe = child.stderr.take().unwrap();
+    let (held, at_hold) = std::sync::mpsc::channel();
+    let stderr = std::thread::spawn(move || {
+        use std::io::BufRead;
+        let mut text = String::new();
+        for line in std::io::BufReader::new(pipe).lines().map_while(Result::ok) {
+            if line.contains("test hold: shading") {
+                let _ = held.send(());
+            }
+            text += &line;
+            text.push('\n');
+        }
+        text
+    });
+    at_hold
+        .recv_timeout(Duration::from_secs(120))
+        .expect("the render reached its first light window");
+    assert!(child.try_wait().unwrap().is_none(), "it holds there");
+    Held { child, stderr }
 }
 
-fn send(child: &Child, signal: i32) {
-    // SAFETY: kill(2) on a child that has not been waited for yet.
-    let r = unsafe { libc::kill(child.id() as libc::pid_t, signal) };
-    assert_eq!(r, 0, "kill({}, {signal})", child.id());
-}
+impl Held {
+    fn send(&self, signal: i32) {
+        // SAFETY: kill(2) on a child that has not been waited for yet.
+        let r = unsafe { libc::kill(self.child.id() as libc::pid_t, signal) };
+        assert_eq!(r, 0, "kill({}, {signal})", self.child.id());
+    }
 
-fn wait_at_most(child: Child, limit: Duration) -> std::process::Output {
-    common::wait_at_most(child, limit, "vkshade did not stop after the signal")
-}
-
-/// Waits until the render has surely started shading: the process is
-/// still running after its device has been opened. Two seconds covers
-/// instance and pipeline creation with the validation layer on lavapipe;
-/// the frame itself takes several more.
-fn let_it_start(child: &mut Child) {
-    std::thread::sleep(Duration::from_secs(2));
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "the render ended before the signal; the test scene is too light"
-    );
+    /// Waits for it to end (at most `limit`): its exit code, and stderr.
+    fn wait(mut self, limit: Duration) -> (Option<i32>, String) {
+        let start = Instant::now();
+        while self.child.try_wait().unwrap().is_none() {
+            if start.elapsed() > limit {
+                let _ = self.child.kill();
+                panic!("vkshade did not stop within {limit:?} of the signal");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let code = self.child.wait().unwrap().code();
+        (code, self.stderr.join().unwrap())
+    }
 }
 
 fn stopped_by(signal: i32, name: &str) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let mut child = spawn_render(d, "out.exr", &[]);
-    let_it_start(&mut child);
-    send(&child, signal);
-    let o = wait_at_most(child, Duration::from_secs(15));
-    let (_, err) = text(&o);
-    assert_eq!(
-        o.status.code(),
-        Some(128 + signal),
-        "exits 128 + {name}, having caught it: {err}"
-    );
+    let held = start_held(d, "cancel", &[]);
+    held.send(signal);
+    let (code, err) = held.wait(Duration::from_secs(60));
+    assert_eq!(code, Some(128 + signal), "exits 128 + {name}: {err}");
     assert!(err.contains(&format!("stopped by {name}")), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     assert!(
@@ -85,47 +111,40 @@ fn stopped_by(signal: i32, name: &str) {
 
 #[test]
 fn sigint_during_a_render_stops_it_and_leaves_no_file() {
-    if !common::slow_enough_for("sigint_during_a_render_stops_it_and_leaves_no_file") {
-        return;
-    }
     stopped_by(libc::SIGINT, "SIGINT");
 }
 
 #[test]
 fn sigterm_during_a_render_stops_it_and_leaves_no_file() {
-    if !common::slow_enough_for("sigterm_during_a_render_stops_it_and_leaves_no_file") {
-        return;
-    }
     stopped_by(libc::SIGTERM, "SIGTERM");
 }
 
-/// The CPU oracle does not look at the flag mid-frame; the watchdog ends
-/// the process after its grace period, having removed the temporaries.
+/// Work that does not unwind within the grace period (held for a minute,
+/// whatever the signal asks: a dispatch that will not end, an oracle in
+/// the middle of a band) is ended by the watchdog, which removes the
+/// temporary files first; on the device and on the oracle.
 #[test]
-fn sigint_during_a_cpu_render_is_handled_by_the_watchdog() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let mut child = spawn_render(d, "out.exr", &["--backend", "cpu"]);
-    let_it_start(&mut child);
-    send(&child, libc::SIGINT);
-    let o = wait_at_most(child, Duration::from_secs(15));
-    assert_eq!(o.status.code(), Some(130), "{:?}", text(&o));
-    assert!(text(&o).1.contains("SIGINT"), "{:?}", text(&o));
-    assert_eq!(names(d), ["heavy.json"]);
+fn a_render_that_does_not_stop_is_ended_by_the_watchdog() {
+    for backend in ["gpu", "cpu"] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let held = start_held(d, "stuck", &["--backend", backend]);
+        held.send(libc::SIGINT);
+        let (code, err) = held.wait(Duration::from_secs(30));
+        assert_eq!(code, Some(130), "{backend}: {err}");
+        assert!(err.contains("SIGINT"), "{backend}: {err}");
+        assert_eq!(names(d), ["heavy.json"], "{backend}");
+    }
 }
 
 #[test]
 fn sigkill_leaves_nothing_under_the_final_name() {
-    if !common::slow_enough_for("sigkill_leaves_nothing_under_the_final_name") {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let mut child = spawn_render(d, "out.exr", &[]);
-    let_it_start(&mut child);
-    send(&child, libc::SIGKILL);
-    let o = wait_at_most(child, Duration::from_secs(15));
-    assert_eq!(o.status.code(), None, "ended by the signal");
+    let held = start_held(d, "cancel", &[]);
+    held.send(libc::SIGKILL);
+    let (code, _) = held.wait(Duration::from_secs(15));
+    assert_eq!(code, None, "ended by the signal");
     let left = names(d);
     assert!(
         !left.iter().any(|n| n == "out.exr" || n == "out.png"),
@@ -240,7 +259,7 @@ fn a_failing_render_never_removes_another_process_output() {
     let mut reader = std::fs::File::open(&fifo).unwrap();
     std::io::Read::read_exact(&mut reader, &mut [0u8; 1]).unwrap();
     drop(reader);
-    let o = wait_at_most(child, Duration::from_secs(30));
+    let o = common::wait_at_most(child, Duration::from_secs(30), "the render did not end");
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(1), "the preview failed: {err}");
     assert!(err.contains("preview.fifo"), "{err}");
