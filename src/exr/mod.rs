@@ -13,6 +13,7 @@
 
 mod attribute_order;
 mod stream;
+mod zip;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -18,7 +18,7 @@ use super::types::{
     SPEC_SPECULAR_MODEL, SPEC_WORKGROUP_ROWS, SPECULAR_BLINN, SPECULAR_PHONG, ShadeConstants, TILE,
 };
 use crate::error::{Error, Result};
-use crate::scene::{Light, Scene, SpecularModel};
+use crate::scene::{Scene, SpecularModel};
 
 /// Which specialisation of `shade.comp` a frame uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -121,7 +121,6 @@ impl FramePlan {
         bounds: impl FnOnce() -> Result<Option<(DVec3, DVec3)>>,
         options: &RenderOptions,
     ) -> Result<FramePlan> {
-        let px = pixels_per_invocation(info, options, scene)?;
         let mut pack_time_ns = 0;
         let packed = timed(&mut pack_time_ns, || lights_by_spectrum_row(scene));
         let (groups, lights) = timed(&mut pack_time_ns, || {
@@ -140,15 +139,15 @@ impl FramePlan {
             cull = CullMethod::None;
         }
         let culled = bounds.is_some();
+        let (key, runs) = pipeline_key(info, scene, options, &lights, culled)?;
         let mut stats = FrameStats {
             culled,
             cull_method: cull,
-            pixels_per_invocation: px,
+            pixels_per_invocation: key.pixels_per_invocation,
             pack_time_ns,
             ..FrameStats::default()
         };
-        let ranged_lights =
-            || -> Vec<&Light> { groups[3].iter().chain(&groups[4]).copied().collect() };
+        let ranged_lights = || groups.ranged();
         let (grid, spheres) = match bounds {
             Some((lo, hi)) => timed(&mut stats.cull_time_ns, || {
                 (
@@ -160,7 +159,6 @@ impl FramePlan {
             None => (None, None),
         };
 
-        let runs = every_pixel_runs(&lights, culled);
         let mut push = ShadeConstants::for_scene(scene, width);
         [
             (push.directional_texel, push.directional_pairs),
@@ -169,7 +167,6 @@ impl FramePlan {
             (push.plain_spot_texel, push.plain_spot_pairs),
             (push.spot_texel, push.spot_pairs),
         ] = runs.map(|run| (run.texel, run.pairs));
-        let key = pipeline_key(scene, options, px, &runs, culled.then_some(&lights));
         let band_rows = band_rows(info, width, height, options, key.band_texels);
         stats.band_rows = band_rows;
         Ok(FramePlan {
@@ -194,17 +191,9 @@ impl FramePlan {
         scene: &Scene,
         options: &RenderOptions,
     ) -> Result<PipelineKey> {
-        let px = pixels_per_invocation(info, options, scene)?;
         let lights = PackedLights::layout_of(&scene.lights);
         let culled = options.culling.method(lights.ranged(), info) != CullMethod::None;
-        let runs = every_pixel_runs(&lights, culled);
-        Ok(pipeline_key(
-            scene,
-            options,
-            px,
-            &runs,
-            culled.then_some(&lights),
-        ))
+        Ok(pipeline_key(info, scene, options, &lights, culled)?.0)
     }
 
     /// The host grid of a frame that culls on the device, for a band whose
@@ -212,8 +201,7 @@ impl FramePlan {
     pub fn fallback_grid(&self, scene: &Scene) -> Option<LightGrid> {
         let (lo, hi) = self.bounds?;
         let packed = lights_by_spectrum_row(scene);
-        let groups = kind_groups(&packed);
-        let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
+        let ranged = kind_groups(&packed).ranged();
         Some(LightGrid::build(&ranged, lo, hi))
     }
 
@@ -242,15 +230,19 @@ fn every_pixel_runs(lights: &PackedLights, culled: bool) -> [Run; 5] {
     ]
 }
 
-/// The pipeline a frame needs: its loops are those with lights, the
-/// listed ones when it culls (`listed` then holds the lights).
+/// The pipeline a frame of `lights` needs (the one place it is worked
+/// out, for planning and for `prepare` alike), and the runs every pixel
+/// takes: its loops are those with lights, the listed ones when it culls.
 fn pipeline_key(
+    info: &DeviceInfo,
     scene: &Scene,
     options: &RenderOptions,
-    px: u32,
-    runs: &[Run; 5],
-    listed: Option<&PackedLights>,
-) -> PipelineKey {
+    lights: &PackedLights,
+    culled: bool,
+) -> Result<(PipelineKey, [Run; 5])> {
+    let px = pixels_per_invocation(info, options, scene)?;
+    let runs = every_pixel_runs(lights, culled);
+    let listed = culled.then_some(lights);
     let listed_pairs = |r: fn(&PackedLights) -> Run| listed.map_or(0, |l| r(l).pairs);
     let pairs = runs.map(|r| r.pairs).into_iter().chain([
         listed_pairs(|l| l.ranged_points),
@@ -269,7 +261,7 @@ fn pipeline_key(
         .zip(bits)
         .filter(|&(p, _)| p > 0)
         .fold(0, |loops, (_, bit)| loops | bit);
-    PipelineKey {
+    let key = PipelineKey {
         specular_model: match scene.specular_model {
             SpecularModel::Phong => SPECULAR_PHONG,
             SpecularModel::Blinn => SPECULAR_BLINN,
@@ -278,5 +270,6 @@ fn pipeline_key(
         loops,
         aovs: options.aovs,
         band_texels: band_texels(scene),
-    }
+    };
+    Ok((key, runs))
 }

@@ -7,6 +7,8 @@
 //! are final (`c_L` with intensity applied) and generated light sets are
 //! expanded. Nothing downstream needs to know the file's spellings.
 
+mod checker;
+mod colour;
 mod expand;
 pub mod format;
 pub(crate) mod light_sets;

@@ -32,7 +32,6 @@ use ash::vk;
 
 use super::grid::DeviceSpheres;
 use crate::error::Result;
-use crate::gbuffer::GBuffer;
 use crate::gpu::bindings::{self, Binding};
 use crate::gpu::buffer::{Direction, StorageBuffer, TexelBuffer};
 use crate::gpu::context::Context;
@@ -42,8 +41,8 @@ use crate::gpu::shaders;
 use crate::gpu::submit::Submitter;
 use crate::gpu::types::{
     CULL_BLOCK_TILES, CULL_LIGHTS_PER_DISPATCH, CULL_PASS_ALLOCATE, CULL_PASS_BLOCK,
-    CULL_PASS_COUNT, CULL_PASS_FILL, CULL_PASS_RESET, CullConstants, CullTotals, GpuPoint, GpuSpot,
-    TEXEL_BYTES, TILE, Texel, TileInfo, texels_of,
+    CULL_PASS_COUNT, CULL_PASS_FILL, CULL_PASS_RESET, CullConstants, CullTotals, TEXEL_BYTES, TILE,
+    Texel, TileInfo,
 };
 
 /// The lists' room at first, in texels (64 MiB), within the device's
@@ -351,82 +350,4 @@ impl DeviceLists {
             bytemuck::cast_slice(self.tile_lights.get_mut()?.host_bytes()).to_vec();
         Ok((info, texels))
     }
-}
-
-/// The light-pixel pairs that lists `tiles` (records in `texels`) of rows
-/// `y0..y0 + rows` of `g` list, and those that contribute: the pixel is
-/// covered and lies inside the light's range (and, for a spot, its cone).
-/// Padding records are not counted. Exact, in f64, in parallel over tiles.
-pub fn list_pairs(
-    tiles: &[TileInfo],
-    texels: &[Texel],
-    g: &GBuffer,
-    y0: u32,
-    rows: u32,
-) -> (u64, u64) {
-    use glam::DVec3;
-    use rayon::prelude::*;
-    let tiles_x = g.width.div_ceil(TILE);
-    let v = |t: &Texel| DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64);
-    tiles
-        .par_iter()
-        .enumerate()
-        .map(|(t, info)| {
-            let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
-            let pixels: Vec<DVec3> = (ty * TILE..((ty + 1) * TILE).min(rows))
-                .flat_map(|y| {
-                    (tx * TILE..((tx + 1) * TILE).min(g.width))
-                        .map(move |x| ((y0 + y) * g.width + x) as usize)
-                })
-                .filter(|&i| !g.is_empty_pixel(i))
-                .map(|i| DVec3::from(g.position[i].map(f64::from)))
-                .collect();
-            if pixels.is_empty() {
-                return (0, 0);
-            }
-            let first = info.first_texel as usize;
-            let (pn, sn) = (
-                texels_of::<GpuPoint>() as usize,
-                texels_of::<GpuSpot>() as usize,
-            );
-            let points = (0..2 * info.point_pairs as usize).map(|k| first + pn * k);
-            let spot_start = first + 2 * pn * info.point_pairs as usize;
-            let spots = (0..2 * info.spot_pairs as usize).map(|k| spot_start + sn * k);
-            let (mut listed, mut contributing) = (0u64, 0u64);
-            for at in points {
-                let Some(record) = texels.get(at..at + pn) else {
-                    continue;
-                };
-                if record[1][3] == 0.0 {
-                    continue; // padding: code 0
-                }
-                let (pos, inv_r2) = (v(&record[0]), record[0][3] as f64);
-                listed += pixels.len() as u64;
-                contributing += pixels
-                    .iter()
-                    .filter(|p| (**p - pos).length_squared() * inv_r2 < 1.0)
-                    .count() as u64;
-            }
-            for at in spots {
-                let Some(record) = texels.get(at..at + sn) else {
-                    continue;
-                };
-                if record[2][3] > 1.0 {
-                    continue; // padding: outside any cone
-                }
-                let (pos, inv_r2) = (v(&record[0]), record[0][3] as f64);
-                let (dir, cos_half) = (v(&record[2]), record[2][3] as f64);
-                listed += pixels.len() as u64;
-                contributing += pixels
-                    .iter()
-                    .filter(|p| {
-                        let d = **p - pos;
-                        let inside = d.length_squared() * inv_r2 < 1.0;
-                        inside && d.normalize_or_zero().dot(dir) >= cos_half
-                    })
-                    .count() as u64;
-            }
-            (listed, contributing)
-        })
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
 }

@@ -137,7 +137,7 @@ impl Spheres {
 }
 
 /// Ranged lights binned for culling; all light indices are local to the
-/// ranged lights in `pack::lights::kind_order`: the ranged points, then
+/// ranged lights in `pack::lights::KindGroups::ranged`'s order: the ranged points, then
 /// the ranged spots.
 #[derive(Debug, Clone, Default)]
 pub struct LightGrid {

@@ -9,7 +9,11 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::grid::{LightGrid, Spheres};
-use crate::gbuffer::{EMPTY_NORMAL_LENGTH, GBuffer};
+use super::records::write_records;
+use super::tile_boxes::{
+    Lanes, PixelBox, Summary, add_to_group, group_key, grow, row_summaries, tile_boxes,
+};
+use crate::gbuffer::GBuffer;
 use crate::gpu::pack::lights::PackedLights;
 use crate::gpu::types::{GpuPoint, GpuSpot, TILE, Texel, TileInfo, texels_of};
 
@@ -133,55 +137,10 @@ struct Scratch {
     candidates: Spheres,
 }
 
-/// A box around some of a tile's covered pixels: the key of the grouping
-/// cell it was made for, and its corners.
-type PixelBox = (u32, [f32; 3], [f32; 3]);
-
 /// Tiles along each side of a block, whose candidate lights are gathered
 /// from the grid once for all its tiles and then tested against each
 /// tile's boxes.
 const BLOCK: u32 = 4;
-
-/// Writes the records of ranged lights `locals` (all points or all spots)
-/// at the start of `out`, padded to a whole pair; returns the texels.
-fn write_records(out: &mut [Texel], lights: &PackedLights, locals: &[u32], spots: bool) -> usize {
-    if spots {
-        let first = lights.ranged_points.lights;
-        let records = &lights.texels[lights.ranged_spots.texel as usize..];
-        let pad: [Texel; 3] = bytemuck::cast(GpuSpot::PADDING);
-        copy_records(out, records, first, locals, pad)
-    } else {
-        let records = &lights.texels[lights.ranged_points.texel as usize..];
-        let pad: [Texel; 2] = bytemuck::cast(GpuPoint::PADDING);
-        copy_records(out, records, 0, locals, pad)
-    }
-}
-
-/// [`write_records`] for records `N` texels long, the first of them
-/// light `first`'s: a copy of known length each (a copy of a length
-/// looked up per light was a library call each).
-fn copy_records<const N: usize>(
-    out: &mut [Texel],
-    records: &[Texel],
-    first: u32,
-    locals: &[u32],
-    pad: [Texel; N],
-) -> usize {
-    let texels = N * locals.len().next_multiple_of(2);
-    assert!(out.len() >= texels, "room for a list's records");
-    let mut chunks = out.chunks_exact_mut(N);
-    for (&l, out) in locals.iter().zip(&mut chunks) {
-        let at = (l - first) as usize * N;
-        out.copy_from_slice(&records[at..at + N]);
-    }
-    if locals.len() % 2 == 1 {
-        chunks
-            .next()
-            .expect("room for the padding")
-            .copy_from_slice(&pad);
-    }
-    texels
-}
 
 impl TileLists {
     /// The texels of all lists.
@@ -363,206 +322,6 @@ impl TileLists {
     }
 }
 
-/// Covered pixels per tile of rows `y0..y0 + rows` of `g`, in tile order.
-pub fn covered_per_tile(g: &GBuffer, y0: u32, rows: u32) -> Vec<u32> {
-    let tiles_x = g.width.div_ceil(TILE);
-    (0..rows.div_ceil(TILE))
-        .into_par_iter()
-        .flat_map_iter(|ty| {
-            let mut counts = vec![0u32; tiles_x as usize];
-            let top = y0 + ty * TILE;
-            for y in top..(top + TILE).min(y0 + rows) {
-                let row = y as usize * g.width as usize;
-                for x in 0..g.width {
-                    if !g.is_empty_pixel(row + x as usize) {
-                        counts[(x / TILE) as usize] += 1;
-                    }
-                }
-            }
-            counts
-        })
-        .collect()
-}
-
-/// The covered pixels of each tile of one row of tiles, counted, and
-/// their box.
-#[derive(Debug, Clone, Copy)]
-struct Summary {
-    covered: u32,
-    lo: [f32; 3],
-    hi: [f32; 3],
-}
-
-/// A tile's [`Summary`] while its rows are read: a lane per pixel column,
-/// so that the compiler keeps the lanes in SIMD registers.
-#[derive(Clone, Copy)]
-struct Lanes {
-    covered: [u32; TILE as usize],
-    lo: [[f32; TILE as usize]; 3],
-    hi: [[f32; TILE as usize]; 3],
-}
-
-impl Lanes {
-    const EMPTY: Lanes = Lanes {
-        covered: [0; TILE as usize],
-        lo: [[f32::MAX; TILE as usize]; 3],
-        hi: [[f32::MIN; TILE as usize]; 3],
-    };
-
-    /// Adds the `TILE` pixels of a tile's row, without branches: the test
-    /// of [`GBuffer::is_empty_pixel`], and plain compares (which make the
-    /// box `f32::min`/`max` make of finite positions).
-    #[inline]
-    fn add(&mut self, normal: &[[f32; 3]], position: &[[f32; 3]]) {
-        const N: usize = TILE as usize;
-        let normal: &[[f32; 3]; N] = normal.try_into().expect("a tile's row");
-        let position: &[[f32; 3]; N] = position.try_into().expect("a tile's row");
-        for j in 0..N {
-            let [x, y, z] = normal[j];
-            let empty = (x * x + y * y + z * z).sqrt() < EMPTY_NORMAL_LENGTH;
-            let covered = !empty;
-            self.covered[j] += covered as u32;
-            for (k, &v) in position[j].iter().enumerate() {
-                let (low, high) = if covered {
-                    (v, v)
-                } else {
-                    (f32::MAX, f32::MIN)
-                };
-                let (lo, hi) = (&mut self.lo[k][j], &mut self.hi[k][j]);
-                *lo = if low < *lo { low } else { *lo };
-                *hi = if high > *hi { high } else { *hi };
-            }
-        }
-    }
-
-    fn summary(&self) -> Summary {
-        let fold = |lanes: &[f32; TILE as usize], pick: fn(f32, f32) -> f32| {
-            lanes.iter().copied().fold(lanes[0], pick)
-        };
-        Summary {
-            covered: self.covered.iter().sum(),
-            lo: self.lo.map(|l| fold(&l, f32::min)),
-            hi: self.hi.map(|h| fold(&h, f32::max)),
-        }
-    }
-}
-
-/// Appends to `out` the [`Summary`] of each tile of the row of tiles whose
-/// first image row is `top` (rows from `bottom` on belong to the next
-/// band), reading its pixels row after row, as they lie in memory (tile
-/// by tile, in short runs from many rows, the lists took 1.3 times as
-/// long).
-fn row_summaries(
-    g: &GBuffer,
-    top: u32,
-    bottom: u32,
-    lanes: &mut Vec<Lanes>,
-    out: &mut Vec<Summary>,
-) {
-    let width = g.width as usize;
-    let whole = width / TILE as usize;
-    let tiles = width.div_ceil(TILE as usize);
-    lanes.clear();
-    lanes.resize(whole, Lanes::EMPTY);
-    let first = out.len();
-    out.resize(
-        first + tiles,
-        Summary {
-            covered: 0,
-            lo: [f32::MAX; 3],
-            hi: [f32::MIN; 3],
-        },
-    );
-    let rows = top..(top + TILE).min(bottom);
-    for y in rows.clone() {
-        let row = y as usize * width..(y as usize + 1) * width;
-        let n = TILE as usize;
-        let normals = g.normal[row.clone()].chunks_exact(n);
-        let positions = g.position[row].chunks_exact(n);
-        for ((lanes, normal), position) in lanes.iter_mut().zip(normals).zip(positions) {
-            lanes.add(normal, position);
-        }
-    }
-    for (s, lanes) in out[first..].iter_mut().zip(lanes.iter()) {
-        *s = lanes.summary();
-    }
-    if whole < tiles {
-        // The narrower last tile, pixel by pixel.
-        let s = &mut out[first + whole];
-        for y in rows {
-            let row = y as usize * width;
-            for i in row + whole * TILE as usize..row + width {
-                if !g.is_empty_pixel(i) {
-                    s.covered += 1;
-                    grow(&mut s.lo, &mut s.hi, g.position[i], g.position[i]);
-                }
-            }
-        }
-    }
-}
-
-/// Appends to `boxes` the boxes of the covered pixels of tile `tx`, whose
-/// first row is `top` (rows from `bottom` on belong to the next band) and
-/// whose pixels `summary` holds: one box, or one per grid cell when they
-/// spread wider than a cell.
-fn tile_boxes(
-    grid: &LightGrid,
-    g: &GBuffer,
-    summary: Summary,
-    (top, bottom): (u32, u32),
-    tx: u32,
-    boxes: &mut Vec<PixelBox>,
-) {
-    let Summary { covered, lo, hi } = summary;
-    let size = grid.group_size;
-    if covered == 0 {
-        return;
-    }
-    if (0..3).all(|k| hi[k] - lo[k] <= size) {
-        boxes.push((0, lo, hi));
-        return;
-    }
-    // Grouped by cells of that size (any grouping is exact; this one
-    // keeps each box within a cell): the tile read again, which only the
-    // few tiles on a silhouette need.
-    let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(g.width));
-    let origin = grid.origin.as_vec3().to_array();
-    let first = boxes.len();
-    for y in top..(top + TILE).min(bottom) {
-        let row = y as usize * g.width as usize;
-        for i in row + x0 as usize..row + x1 as usize {
-            if g.is_empty_pixel(i) {
-                continue;
-            }
-            let p = g.position[i];
-            add_to_group(boxes, first, group_key(p, origin, size), p, p);
-        }
-    }
-}
-
-/// The key of the cell of size `size` (from `origin`) that holds `p`.
-fn group_key(p: [f32; 3], origin: [f32; 3], size: f32) -> u32 {
-    let c = [0, 1, 2].map(|k| ((p[k] - origin[k]) / size).max(0.0) as u32);
-    c[0] ^ c[1].rotate_left(11) ^ c[2].rotate_left(22)
-}
-
-/// Grows the box of `groups[first..]` keyed `key` to hold the box
-/// `a..b`, or adds one, keyed `key`, that is `a..b`.
-fn add_to_group(groups: &mut Vec<PixelBox>, first: usize, key: u32, a: [f32; 3], b: [f32; 3]) {
-    match groups[first..].iter_mut().find(|(k, _, _)| *k == key) {
-        Some((_, lo, hi)) => grow(lo, hi, a, b),
-        None => groups.push((key, a, b)),
-    }
-}
-
-/// Grows the box `lo..hi` to hold the box `a..b`.
-fn grow(lo: &mut [f32; 3], hi: &mut [f32; 3], a: [f32; 3], b: [f32; 3]) {
-    for k in 0..3 {
-        lo[k] = lo[k].min(a[k]);
-        hi[k] = hi[k].max(b[k]);
-    }
-}
-
 /// Gathers into `scratch.candidates` the lights whose spheres touch a box
 /// that holds some of the block's tile boxes, each once, in light order:
 /// the tile boxes in one box, or, where they spread wider than a grid
@@ -665,6 +424,84 @@ fn select(candidates: &Spheres, boxes: &[PixelBox], out: &mut Vec<u32>) {
         at += 8;
     }
     out.truncate(start + len);
+}
+
+/// The light-pixel pairs that lists `tiles` (records in `texels`) of rows
+/// `y0..y0 + rows` of `g` list, and those that contribute: the pixel is
+/// covered and lies inside the light's range (and, for a spot, its cone).
+/// Padding records are not counted. Exact, in f64, in parallel over tiles.
+pub fn list_pairs(
+    tiles: &[TileInfo],
+    texels: &[Texel],
+    g: &GBuffer,
+    y0: u32,
+    rows: u32,
+) -> (u64, u64) {
+    use glam::DVec3;
+    use rayon::prelude::*;
+    let tiles_x = g.width.div_ceil(TILE);
+    let v = |t: &Texel| DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64);
+    tiles
+        .par_iter()
+        .enumerate()
+        .map(|(t, info)| {
+            let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
+            let pixels: Vec<DVec3> = (ty * TILE..((ty + 1) * TILE).min(rows))
+                .flat_map(|y| {
+                    (tx * TILE..((tx + 1) * TILE).min(g.width))
+                        .map(move |x| ((y0 + y) * g.width + x) as usize)
+                })
+                .filter(|&i| !g.is_empty_pixel(i))
+                .map(|i| DVec3::from(g.position[i].map(f64::from)))
+                .collect();
+            if pixels.is_empty() {
+                return (0, 0);
+            }
+            let first = info.first_texel as usize;
+            let (pn, sn) = (
+                texels_of::<GpuPoint>() as usize,
+                texels_of::<GpuSpot>() as usize,
+            );
+            let points = (0..2 * info.point_pairs as usize).map(|k| first + pn * k);
+            let spot_start = first + 2 * pn * info.point_pairs as usize;
+            let spots = (0..2 * info.spot_pairs as usize).map(|k| spot_start + sn * k);
+            let (mut listed, mut contributing) = (0u64, 0u64);
+            for at in points {
+                let Some(record) = texels.get(at..at + pn) else {
+                    continue;
+                };
+                if record[1][3] == 0.0 {
+                    continue; // padding: code 0
+                }
+                let (pos, inv_r2) = (v(&record[0]), record[0][3] as f64);
+                listed += pixels.len() as u64;
+                contributing += pixels
+                    .iter()
+                    .filter(|p| (**p - pos).length_squared() * inv_r2 < 1.0)
+                    .count() as u64;
+            }
+            for at in spots {
+                let Some(record) = texels.get(at..at + sn) else {
+                    continue;
+                };
+                if record[2][3] > 1.0 {
+                    continue; // padding: outside any cone
+                }
+                let (pos, inv_r2) = (v(&record[0]), record[0][3] as f64);
+                let (dir, cos_half) = (v(&record[2]), record[2][3] as f64);
+                listed += pixels.len() as u64;
+                contributing += pixels
+                    .iter()
+                    .filter(|p| {
+                        let d = **p - pos;
+                        let inside = d.length_squared() * inv_r2 < 1.0;
+                        inside && d.normalize_or_zero().dot(dir) >= cos_half
+                    })
+                    .count() as u64;
+            }
+            (listed, contributing)
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
 }
 
 #[cfg(test)]
@@ -880,7 +717,7 @@ mod tests {
     fn digests(lights: &[Light], g: &GBuffer, bands: &[(u32, u32)]) -> Vec<u64> {
         let groups = crate::gpu::pack::lights::kind_groups(lights);
         let packed = PackedLights::from_groups(&groups);
-        let ranged: Vec<&Light> = groups[3].iter().chain(&groups[4]).copied().collect();
+        let ranged = groups.ranged();
         let (mut lo, mut hi) = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
         for i in (0..g.pixel_count()).filter(|&i| !g.is_empty_pixel(i)) {
             let p = DVec3::from(g.position[i].map(f64::from));

@@ -1,5 +1,7 @@
 //! Exact light culling: on the host, the light grid (`grid.rs`), built
-//! once a frame, and the tile lists (`lists.rs`), built per band from it;
+//! once a frame, and the tile lists (`lists.rs`), built per band from it
+//! and the tiles' boxes (`tile_boxes.rs`), written as records
+//! (`records.rs`);
 //! on the device (`device.rs`, `shaders/cull.comp`), the same lists built
 //! by compute passes before each band's shading, from the spheres and
 //! split-box size the grid would use ([`DeviceSpheres`]).
@@ -33,16 +35,14 @@
 //! 3. `shade.comp` applies the unranged lights to every pixel and each
 //!    tile's list to its pixels.
 //!
-//! This was a two-pass compute shader until the lists moved here: on a CPU
-//! driver it cost 35-280 ms a frame, and a round trip to the host between
-//! its passes; on the host, in parallel over tile rows, it is a few
-//! milliseconds (docs in the README's performance section). Device lists
-//! came back for GPUs without the round trip (docs/design.md).
 
 mod device;
 mod grid;
 mod lists;
+mod records;
+mod tile_boxes;
 
-pub use device::{DeviceLists, list_pairs};
+pub use device::DeviceLists;
 pub use grid::{DeviceSpheres, LightGrid};
-pub use lists::{TileLists, covered_per_tile};
+pub use lists::{TileLists, list_pairs};
+pub use tile_boxes::covered_per_tile;

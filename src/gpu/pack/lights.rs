@@ -1,5 +1,5 @@
 //! The scene's lights as the shader reads them: records of RGBA32F texels
-//! in one texel buffer, grouped by kind (`kind_order`), each group a run of
+//! in one texel buffer, grouped by kind ([`LightGroup`]), each group a run of
 //! its own padded to an even length, so that every loop takes two lights
 //! at a time; plain point lights (no range, no falloff) two to a record.
 //! [`PackedLights::layout`] gives where every run lies from the counts
@@ -98,45 +98,112 @@ impl GpuSpot {
     }
 }
 
-/// The order the shader wants lights in (each group in scene order):
-/// directional; points that are plain (no range, no falloff), with falloff
-/// only, with a range; spots with a range, with falloff only, plain. Each
-/// group is a run with its own loop, the points but the plain ones are one
-/// run and so are the spots, and the ranged lights, which culling may take
-/// from a tile's list instead, are a run within each.
-pub fn kind_order(light: &Light) -> u8 {
-    let ranged = light.reach().is_some();
-    let plain = !ranged && light.falloff == Falloff::None;
-    match (light.kind, ranged, plain) {
-        (LightKind::Directional { .. }, _, _) => 0,
-        (LightKind::Point { .. }, _, true) => 1,
-        (LightKind::Point { .. }, false, false) => 2,
-        (LightKind::Point { .. }, true, _) => 3,
-        (LightKind::Spot { .. }, true, _) => 4,
-        (LightKind::Spot { .. }, false, false) => 5,
-        (LightKind::Spot { .. }, _, true) => 6,
+/// The groups the shader wants lights in, in this order (each group in
+/// scene order): directional; points that are plain (no range, no
+/// falloff), with falloff only, with a range; spots with a range, with
+/// falloff only, plain. Each group is a run with its own loop, the points
+/// but the plain ones are one run and so are the spots, and the ranged
+/// lights, which culling may take from a tile's list instead, are a run
+/// within each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum LightGroup {
+    Directional,
+    PlainPoints,
+    FalloffPoints,
+    RangedPoints,
+    RangedSpots,
+    FalloffSpots,
+    PlainSpots,
+}
+
+impl LightGroup {
+    /// Every group, in the shader's order.
+    pub const ALL: [LightGroup; 7] = [
+        LightGroup::Directional,
+        LightGroup::PlainPoints,
+        LightGroup::FalloffPoints,
+        LightGroup::RangedPoints,
+        LightGroup::RangedSpots,
+        LightGroup::FalloffSpots,
+        LightGroup::PlainSpots,
+    ];
+
+    /// The group of `light`.
+    pub fn of(light: &Light) -> LightGroup {
+        let ranged = light.reach().is_some();
+        let plain = !ranged && light.falloff == Falloff::None;
+        match (light.kind, ranged, plain) {
+            (LightKind::Directional { .. }, _, _) => LightGroup::Directional,
+            (LightKind::Point { .. }, _, true) => LightGroup::PlainPoints,
+            (LightKind::Point { .. }, false, false) => LightGroup::FalloffPoints,
+            (LightKind::Point { .. }, true, _) => LightGroup::RangedPoints,
+            (LightKind::Spot { .. }, true, _) => LightGroup::RangedSpots,
+            (LightKind::Spot { .. }, false, false) => LightGroup::FalloffSpots,
+            (LightKind::Spot { .. }, _, true) => LightGroup::PlainSpots,
+        }
+    }
+
+    /// The texels of one of its records (a plain point record holds two
+    /// lights).
+    const fn record_texels(self) -> u32 {
+        match self {
+            LightGroup::Directional => texels_of::<GpuDirectional>(),
+            LightGroup::PlainPoints => texels_of::<GpuPointPair>(),
+            LightGroup::FalloffPoints | LightGroup::RangedPoints => texels_of::<GpuPoint>(),
+            LightGroup::RangedSpots | LightGroup::FalloffSpots | LightGroup::PlainSpots => {
+                texels_of::<GpuSpot>()
+            }
+        }
     }
 }
 
-/// The scene's lights in [`kind_order`]: one group per order, each in
-/// scene order, except that an odd plain point light out goes to the end
-/// of the points with falloff (where it is exact too, with F = W = 1), so
-/// that plain points always come in pairs.
-pub fn kind_groups(lights: &[Light]) -> [Vec<&Light>; 7] {
-    let orders: Vec<u8> = lights.iter().map(kind_order).collect();
+/// A scene's lights in their [`LightGroup`]s.
+#[derive(Debug, Clone, Default)]
+pub struct KindGroups<'a>([Vec<&'a Light>; 7]);
+
+impl<'a> KindGroups<'a> {
+    /// The lights of `group`.
+    pub fn get(&self, group: LightGroup) -> &[&'a Light] {
+        &self.0[group as usize]
+    }
+
+    /// The ranged lights, as culling numbers them: the ranged points, then
+    /// the ranged spots.
+    pub fn ranged(&self) -> Vec<&'a Light> {
+        let points = self.get(LightGroup::RangedPoints);
+        let spots = self.get(LightGroup::RangedSpots);
+        points.iter().chain(spots).copied().collect()
+    }
+
+    /// Every group's size, in the shader's order.
+    fn sizes(&self) -> [usize; 7] {
+        self.0.each_ref().map(Vec::len)
+    }
+}
+
+/// The scene's lights in their groups, each in scene order, except that
+/// an odd plain point light out goes to the end of the points with
+/// falloff (where it is exact too, with F = W = 1), so that plain points
+/// always come in pairs.
+pub fn kind_groups(lights: &[Light]) -> KindGroups<'_> {
+    let groups: Vec<LightGroup> = lights.iter().map(LightGroup::of).collect();
     let mut counts = [0usize; 7];
-    for &o in &orders {
-        counts[o as usize] += 1;
+    for &g in &groups {
+        counts[g as usize] += 1;
     }
-    let mut groups = counts.map(Vec::with_capacity);
-    for (l, &o) in lights.iter().zip(&orders) {
-        groups[o as usize].push(l);
+    let mut out = counts.map(Vec::with_capacity);
+    for (l, &g) in lights.iter().zip(&groups) {
+        out[g as usize].push(l);
     }
-    if groups[1].len() % 2 == 1 {
-        let odd = groups[1].pop().expect("odd, so not empty");
-        groups[2].push(odd);
+    let (plain, falloff) = (
+        LightGroup::PlainPoints as usize,
+        LightGroup::FalloffPoints as usize,
+    );
+    if out[plain].len() % 2 == 1 {
+        let odd = out[plain].pop().expect("odd, so not empty");
+        out[falloff].push(odd);
     }
-    groups
+    KindGroups(out)
 }
 
 /// A run of lights of one kind in the light buffer: `pairs` pairs of
@@ -149,10 +216,10 @@ pub struct Run {
     pub pairs: u32,
 }
 
-/// The scene's lights as the shader reads them: records of texels in
-/// [`kind_order`], each of the seven groups of [`kind_groups`] in a run of
-/// its own padded to an even length (plain points are pair records, and
-/// even already), then one [`GpuSpot::PADDING`] record for the lists.
+/// The scene's lights as the shader reads them: records of texels, each
+/// [`LightGroup`] (of [`kind_groups`]) in a run of its own padded to an
+/// even length (plain points are pair records, and even already), then
+/// one [`GpuSpot::PADDING`] record for the lists.
 #[derive(Debug, Clone, Default)]
 pub struct PackedLights {
     pub texels: Vec<Texel>,
@@ -178,18 +245,6 @@ pub fn light_texels(points: u64, spots: u64, directional: u64) -> u64 {
         .saturating_add(8 * 3)
 }
 
-/// The texels of one record of each group of [`kind_groups`] (a plain
-/// point record holds two lights).
-const RECORD_TEXELS: [u32; 7] = [
-    texels_of::<GpuDirectional>(),
-    texels_of::<GpuPointPair>(),
-    texels_of::<GpuPoint>(),
-    texels_of::<GpuPoint>(),
-    texels_of::<GpuSpot>(),
-    texels_of::<GpuSpot>(),
-    texels_of::<GpuSpot>(),
-];
-
 impl PackedLights {
     /// The lights packed into records, in kind order.
     #[cfg(test)]
@@ -197,15 +252,15 @@ impl PackedLights {
         PackedLights::from_groups(&kind_groups(lights))
     }
 
-    /// Where every run lies for groups of these sizes, with no texels:
-    /// enough to plan a frame.
+    /// Where every run lies for groups of these sizes (in the shader's
+    /// order), with no texels: enough to plan a frame.
     pub fn layout(sizes: [usize; 7]) -> PackedLights {
         let mut runs = [Run::default(); 7];
         let mut texel = 0u32;
-        for (g, run) in runs.iter_mut().enumerate() {
-            let lights = sizes[g] as u32;
+        for ((run, group), size) in runs.iter_mut().zip(LightGroup::ALL).zip(sizes) {
+            let lights = size as u32;
             // Plain points are pairs already; other odd runs end in padding.
-            let records = if g == 1 {
+            let records = if group == LightGroup::PlainPoints {
                 lights / 2
             } else {
                 lights.div_ceil(2) * 2
@@ -215,7 +270,7 @@ impl PackedLights {
                 lights,
                 pairs: lights.div_ceil(2),
             };
-            texel += records * RECORD_TEXELS[g];
+            texel += records * group.record_texels();
         }
         let [
             directional,
@@ -243,21 +298,29 @@ impl PackedLights {
     pub fn layout_of(lights: &[Light]) -> PackedLights {
         let mut sizes = [0usize; 7];
         for l in lights {
-            sizes[kind_order(l) as usize] += 1;
+            sizes[LightGroup::of(l) as usize] += 1;
         }
-        if sizes[1] % 2 == 1 {
+        let (plain, falloff) = (
+            LightGroup::PlainPoints as usize,
+            LightGroup::FalloffPoints as usize,
+        );
+        if sizes[plain] % 2 == 1 {
             // As kind_groups moves it.
-            sizes[1] -= 1;
-            sizes[2] += 1;
+            sizes[plain] -= 1;
+            sizes[falloff] += 1;
         }
         PackedLights::layout(sizes)
     }
 
     /// Packs lights already grouped by [`kind_groups`], each run in
     /// parallel.
-    pub fn from_groups(groups: &[Vec<&Light>; 7]) -> PackedLights {
-        assert!(groups[1].len() % 2 == 0, "plain points come in pairs");
-        let mut packed = PackedLights::layout(groups.each_ref().map(|g| g.len()));
+    pub fn from_groups(groups: &KindGroups) -> PackedLights {
+        use LightGroup::*;
+        assert!(
+            groups.get(PlainPoints).len() % 2 == 0,
+            "plain points come in pairs"
+        );
+        let mut packed = PackedLights::layout(groups.sizes());
         let total = packed.padding_texel as usize + texels_of::<GpuSpot>() as usize;
         let mut texels = vec![[0.0f32; 4]; total];
         let (runs, padding) = texels.split_at_mut(packed.padding_texel as usize);
@@ -280,17 +343,38 @@ impl PackedLights {
             (rest, at) = (tail, end);
         }
         let [d, pp, fp, rp, rs, fs, ps]: [&mut [Texel]; 7] = slices.try_into().expect("seven runs");
-        fill(d, &groups[0], GpuDirectional::pack, GpuDirectional::PADDING);
-        for (out, pair) in pp.chunks_exact_mut(3).zip(groups[1].chunks_exact(2)) {
+        fill(
+            d,
+            groups.get(Directional),
+            GpuDirectional::pack,
+            GpuDirectional::PADDING,
+        );
+        let pairs = groups.get(PlainPoints).chunks_exact(2);
+        for (out, pair) in pp.chunks_exact_mut(3).zip(pairs) {
             out.copy_from_slice(&bytemuck::cast::<GpuPointPair, [Texel; 3]>(
                 GpuPointPair::pack(pair[0], pair[1]),
             ));
         }
-        fill(fp, &groups[2], GpuPoint::pack, GpuPoint::PADDING);
-        fill(rp, &groups[3], GpuPoint::pack, GpuPoint::PADDING);
-        fill(rs, &groups[4], GpuSpot::pack, GpuSpot::PADDING);
-        fill(fs, &groups[5], GpuSpot::pack, GpuSpot::PADDING);
-        fill(ps, &groups[6], GpuSpot::pack, GpuSpot::PADDING);
+        fill(
+            fp,
+            groups.get(FalloffPoints),
+            GpuPoint::pack,
+            GpuPoint::PADDING,
+        );
+        fill(
+            rp,
+            groups.get(RangedPoints),
+            GpuPoint::pack,
+            GpuPoint::PADDING,
+        );
+        fill(rs, groups.get(RangedSpots), GpuSpot::pack, GpuSpot::PADDING);
+        fill(
+            fs,
+            groups.get(FalloffSpots),
+            GpuSpot::pack,
+            GpuSpot::PADDING,
+        );
+        fill(ps, groups.get(PlainSpots), GpuSpot::pack, GpuSpot::PADDING);
         packed.texels = texels;
         packed
     }
@@ -305,7 +389,7 @@ impl PackedLights {
         join(self.ranged_spots, self.falloff_spots)
     }
 
-    /// The ranged lights' index in the scene's sorted lights.
+    /// Where the ranged lights start among the grouped lights.
     #[cfg(test)]
     pub fn ranged_begin(&self) -> u32 {
         self.directional.lights + self.plain_points.lights + self.falloff_points.lights
@@ -317,7 +401,7 @@ impl PackedLights {
     }
 
     /// The texel of ranged light `local`: the ranged points, then the
-    /// ranged spots, in [`kind_order`].
+    /// ranged spots, as [`KindGroups::ranged`] numbers them.
     #[cfg(test)]
     pub fn ranged_texel(&self, local: u32) -> u32 {
         self.ranged_record(local).0 as u32
@@ -449,7 +533,13 @@ mod tests {
         };
         let lights: Vec<Light> = (0..5).map(|i| plain(i as f64)).collect();
         let groups = kind_groups(&lights);
-        assert_eq!((groups[1].len(), groups[2].len()), (4, 1));
+        assert_eq!(
+            (
+                groups.get(LightGroup::PlainPoints).len(),
+                groups.get(LightGroup::FalloffPoints).len()
+            ),
+            (4, 1)
+        );
         let p = PackedLights::from_groups(&groups);
         assert_eq!((p.plain_points.lights, p.plain_points.pairs), (4, 2));
         assert_eq!(p.falloff_points.texel, p.plain_points.texel + 6);
