@@ -41,17 +41,17 @@ layout(set = 0, binding = 8) uniform usamplerBuffer occupied_tiles;
 // Read once a pixel, after the lights.
 layout(set = 0, binding = 9) uniform samplerBuffer pixel_colors;
 
-// Spectral mode (docs/spectral.md): BAND_TEXELS texels of four bands each
+// Spectral mode (docs/spectral.md): SPECTRUM_TEXELS texels of four bands each
 // per spectrum; 0 in RGB mode, where the bindings below are placeholders.
 // A light's record carries the row of its spectrum in `color.x`; the
 // geometry of a light-pixel pair is computed once and applied to every
 // band.
-layout(constant_id = 6) const uint BAND_TEXELS = 0u;
-const bool SPECTRAL = BAND_TEXELS > 0u;
-const uint TS = SPECTRAL ? BAND_TEXELS : 1u;
-// Each light's c_L per band, BAND_TEXELS texels a light.
+layout(constant_id = 6) const uint SPECTRUM_TEXELS = 0u;
+const bool SPECTRAL = SPECTRUM_TEXELS > 0u;
+const uint TS = SPECTRAL ? SPECTRUM_TEXELS : 1u;
+// Each light's c_L per band, SPECTRUM_TEXELS texels a light.
 layout(set = 0, binding = 10) uniform samplerBuffer light_spectra;
-// The frame's spectral constants, each BAND_TEXELS texels: x̄, ȳ, z̄ (the
+// The frame's spectral constants, each SPECTRUM_TEXELS texels: x̄, ȳ, z̄ (the
 // bands' weights in X, Y, Z), Smits' seven basis spectra, the background;
 // then per material k_d C_d, k_s C_s, k_a (C_a o I_a).
 layout(set = 0, binding = 11) uniform samplerBuffer spectral_data;
@@ -107,7 +107,7 @@ void main() {
         s[j].zero_pow = s[j].exponent == 0.0 ? 1.0 : 0.0;
         sums[j] = Sums(vec3(0.0), vec3(0.0), 0u);
         if (SPECTRAL) {
-            [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
+            [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {
                 sd[j * TS + t] = vec4(0.0);
                 ss[j * TS + t] = vec4(0.0);
             }
@@ -116,10 +116,10 @@ void main() {
             GpuSums p = partial[y * pc.width + x];
             sums[j] = Sums(p.diffuse, p.specular, p.count);
             if (SPECTRAL) {
-                uint at = 2u * BAND_TEXELS * (y * pc.width + x);
-                [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
+                uint at = 2u * SPECTRUM_TEXELS * (y * pc.width + x);
+                [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {
                     sd[j * TS + t] = partial_spectrum[at + t];
-                    ss[j * TS + t] = partial_spectrum[at + BAND_TEXELS + t];
+                    ss[j * TS + t] = partial_spectrum[at + SPECTRUM_TEXELS + t];
                 }
             }
         }

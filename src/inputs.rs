@@ -29,7 +29,7 @@ pub fn check_scene(scene: &Scene) -> Result<()> {
         ));
     }
     if let Some(s) = &scene.spectral {
-        let n = s.bands.count as usize;
+        let n = s.wavelengths.count as usize;
         let lengths = [s.ambient.len(), s.background.len()]
             .into_iter()
             .chain(s.lights.iter().map(Vec::len))

@@ -213,7 +213,7 @@ pub fn shade_pixel_spectral<'a>(
     material_id: u32,
     colors: PixelColors,
 ) -> SpectralShade {
-    let bands = &spectral.bands;
+    let bands = &spectral.wavelengths;
     let n = n_raw.normalize();
     let material = &scene.materials[material_id as usize];
     let spectra = &spectral.materials[material_id as usize];
@@ -268,7 +268,7 @@ pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Result<Rendered> {
     };
     let layout = BandLayout {
         aovs,
-        spectrum: scene.spectral.as_ref().map(|s| s.bands.centres()),
+        spectrum: scene.spectral.as_ref().map(|s| s.wavelengths.centres()),
     };
     let mut frame = FrameBands::new(g.width, &layout);
     render_bands(scene, &mut &*g, &mut frame, &options)?;
@@ -351,15 +351,22 @@ fn shade_checked(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> Re
             assemble(g.width, height, shades, background, aovs, None)
         }
         Some(spectral) => {
-            let observer = crate::spectral::Observer::new(&spectral.bands);
+            let observer = crate::spectral::Observer::new(&spectral.wavelengths);
             let shades = shade_rows(g, rows, |p, n, material, colors| {
                 let shade = shade_pixel_spectral(scene, spectral, p, n, material, colors);
                 Stored::spectral(&shade, &observer, aovs)
             });
             let bands = spectral.background.iter().map(|&v| v as f32).collect();
             let background = Stored::background(observer.rgb(&spectral.background), bands);
-            let bands_nm = spectral.bands.centres();
-            assemble(g.width, height, shades, background, aovs, Some(bands_nm))
+            let wavelengths_nm = spectral.wavelengths.centres();
+            assemble(
+                g.width,
+                height,
+                shades,
+                background,
+                aovs,
+                Some(wavelengths_nm),
+            )
         }
     }
 }
@@ -427,7 +434,7 @@ fn assemble(
     shades: Vec<Option<Stored>>,
     background: Stored,
     aovs: bool,
-    bands_nm: Option<Vec<f64>>,
+    wavelengths_nm: Option<Vec<f64>>,
 ) -> Rendered {
     fn or<'a>(s: &'a Option<Stored>, background: &'a Stored) -> &'a Stored {
         s.as_ref().unwrap_or(background)
@@ -449,8 +456,8 @@ fn assemble(
             lightcount: shades.iter().map(|s| at(s).lightcount).collect(),
         }
     });
-    let spectrum = bands_nm.map(|bands_nm| SpectralImage {
-        bands_nm,
+    let spectrum = wavelengths_nm.map(|wavelengths_nm| SpectralImage {
+        wavelengths_nm,
         values: shades
             .iter()
             .flat_map(|s| at(s).bands.iter().copied())

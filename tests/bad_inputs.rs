@@ -229,16 +229,24 @@ fn accessors_refuse_rows_and_bands_that_are_not_there() {
     assert!(e.to_string().contains("rows 65536..65537"), "{e}");
 
     let none = vkshade::SpectralImage {
-        bands_nm: vec![],
+        wavelengths_nm: vec![],
         values: vec![],
     };
-    assert_eq!(none.band(0), None, "an image with no bands has no band 0");
+    assert_eq!(
+        none.wavelength(0),
+        None,
+        "an image with no bands has no band 0"
+    );
     let three = vkshade::SpectralImage {
-        bands_nm: vec![450.0, 550.0, 650.0],
+        wavelengths_nm: vec![450.0, 550.0, 650.0],
         values: (0..6).map(|v| v as f32).collect(),
     };
-    assert_eq!(three.band(1), Some(vec![1.0, 4.0]));
-    assert_eq!(three.band(3), None, "band 3 of 3 is not pixel 1's band 0");
+    assert_eq!(three.wavelength(1), Some(vec![1.0, 4.0]));
+    assert_eq!(
+        three.wavelength(3),
+        None,
+        "band 3 of 3 is not pixel 1's band 0"
+    );
 }
 
 /// G-buffer bytes truncated everywhere and mangled at random, and scene

@@ -11,7 +11,7 @@ use std::process::Command;
 
 use common::spectral::every_form;
 use common::*;
-use vkshade::spectral::{Bands, Illuminant, Observer};
+use vkshade::spectral::{Illuminant, Observer, Wavelengths};
 use vkshade::{Culling, GBuffer, RenderOptions, Rendered, Scene};
 
 fn parse(json: &str) -> Scene {
@@ -39,7 +39,7 @@ fn assert_matches(name: &str, s: &Scene, g: &GBuffer, o: &RenderOptions) -> (Ren
     let (gpu, stats) = render_gpu_stats(s, g, o);
     let cpu = vkshade::render_oracle(s, g, true).unwrap();
     let r = check(&gpu, &cpu, s);
-    let bands = s.spectral.as_ref().unwrap().bands.count as usize;
+    let bands = s.spectral.as_ref().unwrap().wavelengths.count as usize;
     assert_eq!(r.bands_compared, bands, "{name}: band channels compared");
     assert!(r.matches, "{name} ({stats:?}): {r:#?}");
     assert!(
@@ -71,7 +71,7 @@ fn every_spectral_form_and_light_type_matches_the_oracle() {
     let s = parse(&every_form(96, 64, "phong"));
     let g = gbuffer_of(&s);
     let sp = s.spectral.as_ref().unwrap();
-    assert_eq!(sp.bands.count, 36);
+    assert_eq!(sp.wavelengths.count, 36);
     assert_eq!(sp.lights.len(), 85);
     for (culling, px, rows) in [
         (Culling::Off, None, None),
@@ -83,7 +83,7 @@ fn every_spectral_form_and_light_type_matches_the_oracle() {
         let name = format!("culling {culling:?}, px {px:?}, band rows {rows:?}");
         let (gpu, _) = assert_matches(&name, &s, &g, &options(culling, px, rows));
         let spectrum = gpu.spectrum.as_ref().expect("band values");
-        assert_eq!(spectrum.bands_nm, sp.bands.centres());
+        assert_eq!(spectrum.wavelengths_nm, sp.wavelengths.centres());
         assert_eq!(spectrum.values.len(), g.pixel_count() * 36);
     }
     // Device lists are the host's: the same band values, bit for bit.
@@ -170,7 +170,7 @@ fn more_lights_than_one_light_window_and_sixty_four_bands() {
                 "[0.3, 0.5, 0.7]",
             ),
     );
-    assert_eq!(wide.spectral.as_ref().unwrap().bands.count, 64);
+    assert_eq!(wide.spectral.as_ref().unwrap().wavelengths.count, 64);
     assert_matches(
         "64 bands",
         &wide,
@@ -223,7 +223,7 @@ fn doubling_a_spectrum_doubles_its_light_and_bands_outside_it_stay_dark() {
     let (a, _) = assert_matches("once", &one, &g, &o);
     let (b, _) = assert_matches("twice", &two, &g, &o);
     let (sa, sb) = (a.spectrum.unwrap(), b.spectrum.unwrap());
-    let bands = sa.bands_nm.clone();
+    let bands = sa.wavelengths_nm.clone();
     let mut lit = 0;
     for i in 0..g.pixel_count() {
         for (k, nm) in bands.iter().enumerate() {
@@ -246,8 +246,8 @@ fn doubling_a_spectrum_doubles_its_light_and_bands_outside_it_stay_dark() {
 #[test]
 fn a_flat_spectrum_has_y_one_and_d65_comes_out_white() {
     for bands in [
-        Bands::new(380.0, 730.0, 10.0),
-        Bands::new(400.0, 700.0, 5.0),
+        Wavelengths::new(380.0, 730.0, 10.0),
+        Wavelengths::new(400.0, 700.0, 5.0),
     ] {
         let b = bands.unwrap();
         let o = Observer::new(&b);
@@ -272,7 +272,7 @@ fn the_conversion_agrees_with_colour_science() {
         (400.0, 700.0, 5.0),
         (360.0, 830.0, 10.0),
     ] {
-        let b = Bands::new(start, end, step).unwrap();
+        let b = Wavelengths::new(start, end, step).unwrap();
         let o = Observer::new(&b);
         let spectra: Vec<(&str, Vec<f64>)> = vec![
             ("flat 1", b.flat(1.0)),
@@ -474,7 +474,7 @@ fn luminance_scales_a_spectrum_to_cie_y_and_defaults_are_flat() {
         "gbuffer": {"procedural": {"preset": "demo", "width": 8, "height": 8}}}"#,
     );
     let sp = s.spectral.as_ref().unwrap();
-    let o = Observer::new(&sp.bands);
+    let o = Observer::new(&sp.wavelengths);
     assert!((o.luminance(&sp.lights[0]) - 5.0).abs() < 1e-9);
     assert_eq!(
         sp.materials[0].diffuse,
@@ -497,7 +497,7 @@ fn the_metamers_example_matches_the_oracle_and_its_pair_parts_under_sodium() {
     let g = gbuffer_of(&s);
     let (_, cpu) = assert_matches("metamers", &s, &g, &options(Culling::Auto, None, None));
 
-    let o = Observer::new(&sp.bands);
+    let o = Observer::new(&sp.wavelengths);
     let under = |light: &[f64], r: &[f64]| {
         let lit: Vec<f64> = light.iter().zip(r).map(|(l, r)| l * r).collect();
         o.rgb(&lit)
@@ -517,7 +517,7 @@ fn the_metamers_example_matches_the_oracle_and_its_pair_parts_under_sodium() {
     // A few covered pixels of the oracle's image, bands and RGB, checked by
     // colour-science.
     let spectrum = cpu.spectrum.as_ref().unwrap();
-    let n = spectrum.band_count();
+    let n = spectrum.wavelength_count();
     let picked: Vec<usize> = (0..g.pixel_count())
         .filter(|&i| !g.is_empty_pixel(i))
         .step_by(4999)
@@ -541,7 +541,7 @@ fn the_metamers_example_matches_the_oracle_and_its_pair_parts_under_sodium() {
         .collect();
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("metamers.json");
-    let doc = serde_json::json!({"bands_nm": spectrum.bands_nm, "step_nm": sp.bands.step_nm, "cases": cases});
+    let doc = serde_json::json!({"bands_nm": spectrum.wavelengths_nm, "step_nm": sp.wavelengths.step_nm, "cases": cases});
     std::fs::write(&file, doc.to_string()).unwrap();
     run_check_script(&file);
 }

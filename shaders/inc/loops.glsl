@@ -81,9 +81,9 @@ uvec2 window(uint slot, uint n) {
             sums[j].count += c0 + c1;                                          \
         }                                                                      \
     }                                                                          \
-    uint ra = uint(a.color.x) * BAND_TEXELS;                                   \
-    uint rb = uint(b.color.x) * BAND_TEXELS;                                   \
-    [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {                       \
+    uint ra = uint(a.color.x) * SPECTRUM_TEXELS;                                   \
+    uint rb = uint(b.color.x) * SPECTRUM_TEXELS;                                   \
+    [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {                       \
         vec4 la = texelFetch(light_spectra, int(ra + t));                      \
         vec4 lb = texelFetch(light_spectra, int(rb + t));                      \
         [[unroll]] for (uint j = 0u; j < PX; ++j) {                            \

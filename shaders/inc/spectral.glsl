@@ -8,7 +8,7 @@
 
 // Texel t of row `row` of the frame's spectral constants (SD_*).
 vec4 spectral_row(uint row, uint t) {
-    return texelFetch(spectral_data, int(row * BAND_TEXELS + t));
+    return texelFetch(spectral_data, int(row * SPECTRUM_TEXELS + t));
 }
 
 // Smits' upsampling of `rgb` at band texel t: the weights of his seven
@@ -39,16 +39,16 @@ vec4 smits(vec3 rgb, uint t) {
 void shade_spectral(uint i, uint j, bool covered, uint material, uint count) {
     if ((pc.flags & FLAG_LAST_WINDOW) == 0u) {
         partial[i] = GpuSums(vec3(0.0), count, vec3(0.0), 0u);
-        uint at = 2u * BAND_TEXELS * i;
-        [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
+        uint at = 2u * SPECTRUM_TEXELS * i;
+        [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {
             partial_spectrum[at + t] = sd[j * TS + t];
-            partial_spectrum[at + BAND_TEXELS + t] = ss[j * TS + t];
+            partial_spectrum[at + SPECTRUM_TEXELS + t] = ss[j * TS + t];
         }
         return;
     }
     if (!covered) {
-        [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
-            spectrum[i * BAND_TEXELS + t] = spectral_row(SD_BACKGROUND, t);
+        [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {
+            spectrum[i * SPECTRUM_TEXELS + t] = spectral_row(SD_BACKGROUND, t);
         }
         color[i] = vec4(pc.background, 0.0);
         if (AOVS) {
@@ -61,7 +61,7 @@ void shade_spectral(uint i, uint j, bool covered, uint material, uint count) {
     vec3 albedo = fetch_albedo(i);
     vec3 gloss = fetch_gloss(i);
     vec3 xyz_a = vec3(0.0), xyz_d = vec3(0.0), xyz_s = vec3(0.0);
-    [[unroll]] for (uint t = 0u; t < BAND_TEXELS; ++t) {
+    [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {
         vec4 kd_diffuse = (pc.flags & FLAG_ALBEDO) != 0u
                               ? m.kd * smits(albedo, t)
                               : spectral_row(row, t);
@@ -71,7 +71,7 @@ void shade_spectral(uint i, uint j, bool covered, uint material, uint count) {
         vec4 ambient = spectral_row(row + 2u, t);
         vec4 diffuse = kd_diffuse * sd[j * TS + t];
         vec4 specular = ks_specular * ss[j * TS + t];
-        spectrum[i * BAND_TEXELS + t] = ambient + diffuse + specular;
+        spectrum[i * SPECTRUM_TEXELS + t] = ambient + diffuse + specular;
         vec4 cx = spectral_row(SD_CMF + 0u, t);
         vec4 cy = spectral_row(SD_CMF + 1u, t);
         vec4 cz = spectral_row(SD_CMF + 2u, t);

@@ -35,7 +35,7 @@ const uint LOOP_LISTED_POINTS = 32u; // the tile's list of point lights
 const uint LOOP_LISTED_SPOTS = 64u;  // the tile's list of spot lights
 
 // The rows of a spectral frame's constants (shade.comp's spectral_data),
-// BAND_TEXELS texels each, in the order src/gpu/pack/spectral.rs writes
+// SPECTRUM_TEXELS texels each, in the order src/gpu/pack/spectral.rs writes
 // them.
 const uint SD_CMF = 0u;               // x̄, ȳ, z̄: each band's weight in X, Y, Z
 const uint SD_SMITS = 3u;             // Smits' seven basis spectra

@@ -240,7 +240,7 @@ pub fn prepare(
     frame.occupied.fill(ctx, &tiles.occupied)?;
     let windows = tiles.windows();
     frame.size_partial(ctx, pixels, windows)?;
-    frame.size_spectral(ctx, pixels, plan.key.band_texels, windows)?;
+    frame.size_spectral(ctx, pixels, plan.key.spectrum_texels, windows)?;
     let mut push = plan.push;
     push.flags |= color_flags;
     push.rows = band.rows;
@@ -325,7 +325,7 @@ impl Shading<'_> {
             if w + 1 == windows {
                 let mut outputs =
                     self.frame
-                        .outputs(band_pixels, options.aovs, plan.key.band_texels)?;
+                        .outputs(band_pixels, options.aovs, plan.key.spectrum_texels)?;
                 if let Some(d) = device {
                     outputs.extend(d.downloads(options.measure_lists)?);
                 }
@@ -454,9 +454,9 @@ pub fn read_back(
     };
     let mut band_values = match (out.values, &scene.spectral) {
         (Some(values), Some(spectral)) => {
-            let n = spectral.bands.count as usize;
+            let n = spectral.wavelengths.count as usize;
             if shaded {
-                let t = super::pack::spectral::texels_per_spectrum(&spectral.bands) as usize;
+                let t = super::pack::spectral::texels_per_spectrum(&spectral.wavelengths) as usize;
                 let texels = frame.spectrum(count * t)?;
                 for (pixel, texels) in values.chunks_exact_mut(n).zip(texels.chunks_exact(t)) {
                     let flat: &[f32] = bytemuck::cast_slice(texels);

@@ -69,19 +69,19 @@ impl FrameBuffers {
     }
 
     /// Sizes the band-value buffers for bands of `band_pixels` with
-    /// `band_texels` texels of bands each (0: an RGB frame, placeholders),
+    /// `spectrum_texels` texels of bands each (0: an RGB frame, placeholders),
     /// shaded in `windows` dispatches.
     pub fn size_spectral(
         &mut self,
         ctx: &Arc<Context>,
         band_pixels: u64,
-        band_texels: u32,
+        spectrum_texels: u32,
         windows: u32,
     ) -> Result<()> {
-        let t = band_texels.max(1) as u64;
-        let pixels = if band_texels > 0 { band_pixels } else { 1 };
+        let t = spectrum_texels.max(1) as u64;
+        let pixels = if spectrum_texels > 0 { band_pixels } else { 1 };
         self.spectrum.ensure(ctx, pixels * t * COLOR_BYTES)?;
-        let partial = if band_texels > 0 && windows > 1 {
+        let partial = if spectrum_texels > 0 && windows > 1 {
             band_pixels
         } else {
             1
@@ -90,7 +90,7 @@ impl FrameBuffers {
             .ensure(ctx, partial * 2 * t * COLOR_BYTES)
     }
 
-    /// A band's band values, `pixels × band_texels` texels.
+    /// A band's band values, `pixels × spectrum_texels` texels.
     pub fn spectrum(&mut self, texels: usize) -> Result<&[[f32; 4]]> {
         let bytes = &self.spectrum.get_mut()?.host_bytes()[..texels * COLOR_BYTES as usize];
         Ok(bytemuck::cast_slice(bytes))
@@ -182,14 +182,14 @@ impl FrameBuffers {
         &self,
         pixels: u64,
         aovs: bool,
-        band_texels: u32,
+        spectrum_texels: u32,
     ) -> Result<Vec<(&DeviceBuffer, u64)>> {
         let mut out = vec![(self.color.get()?, pixels * COLOR_BYTES)];
         if aovs {
             out.push((self.aovs.get()?, pixels * AOV_BYTES));
         }
-        if band_texels > 0 {
-            let bytes = pixels * band_texels as u64 * COLOR_BYTES;
+        if spectrum_texels > 0 {
+            let bytes = pixels * spectrum_texels as u64 * COLOR_BYTES;
             out.push((self.spectrum.get()?, bytes));
         }
         Ok(out)

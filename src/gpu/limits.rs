@@ -13,7 +13,7 @@ use crate::error::human_bytes;
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 use crate::scene::format::{LightSetKind, LightType, SceneFile};
-use crate::spectral::Bands;
+use crate::spectral::Wavelengths;
 
 /// The most bytes one band's largest buffer may take.
 pub const BAND_BYTES_CAP: u64 = 128 << 20;
@@ -32,7 +32,7 @@ pub struct LightCounts {
     pub directional: u64,
     /// The bands of a spectral frame, whose lights also take a spectrum
     /// each.
-    pub bands: Option<Bands>,
+    pub bands: Option<Wavelengths>,
 }
 
 impl LightCounts {
@@ -40,7 +40,7 @@ impl LightCounts {
     pub fn of_scene(scene: &Scene) -> LightCounts {
         use crate::scene::LightKind;
         let mut counts = LightCounts {
-            bands: scene.spectral.as_ref().map(|s| s.bands),
+            bands: scene.spectral.as_ref().map(|s| s.wavelengths),
             ..LightCounts::default()
         };
         for l in &scene.lights {
@@ -54,13 +54,13 @@ impl LightCounts {
     }
 
     /// The lights a scene file asks for, explicit and generated, counted
-    /// before any light set is generated. (Bands the file gets wrong are
+    /// before any light set is generated. (Wavelengths the file gets wrong are
     /// left to validation, which reports them.)
     pub fn of_file(file: &SceneFile) -> LightCounts {
         let mut counts = LightCounts {
             bands: file
                 .spectral
-                .and_then(|s| Bands::new(s.start_nm, s.end_nm, s.step_nm).ok()),
+                .and_then(|s| Wavelengths::new(s.start_nm, s.end_nm, s.step_nm).ok()),
             ..LightCounts::default()
         };
         for l in &file.lights {
@@ -158,14 +158,14 @@ pub fn check_scene_file_lights(
 }
 
 /// Rows per band for a frame `width` wide whose spectra take
-/// `band_texels` texels (0: RGB), within the device's limits and
+/// `spectrum_texels` texels (0: RGB), within the device's limits and
 /// `options.band_rows`.
 pub fn band_rows(
     info: &DeviceInfo,
     width: u32,
     height: u32,
     options: &RenderOptions,
-    band_texels: u32,
+    spectrum_texels: u32,
 ) -> u32 {
     // The largest per-pixel buffers: the G-buffer and the partial sums
     // (32 bytes), and the AOVs (48) when asked for.
@@ -174,8 +174,8 @@ pub fn band_rows(
     } else {
         std::mem::size_of::<GpuPixel>().max(std::mem::size_of::<GpuSums>())
     } as u64;
-    // A spectral band's partial sums: two spectra of `band_texels`.
-    let per_pixel = per_pixel.max(2 * band_texels as u64 * TEXEL_BYTES);
+    // A spectral band's partial sums: two spectra of `spectrum_texels`.
+    let per_pixel = per_pixel.max(2 * spectrum_texels as u64 * TEXEL_BYTES);
     let cap = info.max_storage_buffer_range.min(BAND_BYTES_CAP);
     let rows = (cap / (per_pixel * width as u64)).max(1) as u32;
     // A band's tiles, rounded up to whole INTERLEAVE runs, are one

@@ -213,7 +213,7 @@ pub struct FrameStats {
     /// lights, materials and spectra once, each band's pixels and tile
     /// records. With `cull_time_ns`, the host's share of a frame.
     pub pack_time_ns: u64,
-    /// Bands of rows the frame was cut into, to stay within the device's
+    /// Wavelengths of rows the frame was cut into, to stay within the device's
     /// limits (a submission or more each).
     pub bands: u32,
     /// Rows a band has (the last may have fewer).
@@ -222,7 +222,7 @@ pub struct FrameStats {
     pub culled: bool,
     /// Where its lists were built.
     pub cull_method: CullMethod,
-    /// Bands whose device lists did not fit their buffer: each was shaded
+    /// Wavelengths whose device lists did not fit their buffer: each was shaded
     /// again from host lists (and the buffer grown for the next).
     pub device_cull_overflows: u32,
     /// Tiles with a covered pixel, of the culled frame's bands.

@@ -11,11 +11,12 @@ use super::cull::{DeviceSpheres, LightGrid};
 use super::limits::band_rows;
 use super::options::{CullMethod, FrameStats, RenderOptions, timed};
 use super::pack::lights::{PackedLights, Run, kind_groups};
-use super::pack::spectral::{band_texels, lights_by_spectrum_row};
+use super::pack::spectral::{lights_by_spectrum_row, spectrum_texels};
 use super::types::{
     LOOP_DIRECTIONAL, LOOP_LISTED_POINTS, LOOP_LISTED_SPOTS, LOOP_PLAIN_POINTS, LOOP_PLAIN_SPOTS,
-    LOOP_POINTS, LOOP_SPOTS, SPEC_AOVS, SPEC_BAND_TEXELS, SPEC_COUNT_LIGHTS, SPEC_LOOPS, SPEC_PX,
-    SPEC_SPECULAR_MODEL, SPEC_WORKGROUP_ROWS, SPECULAR_BLINN, SPECULAR_PHONG, ShadeConstants, TILE,
+    LOOP_POINTS, LOOP_SPOTS, SPEC_AOVS, SPEC_COUNT_LIGHTS, SPEC_LOOPS, SPEC_PX,
+    SPEC_SPECTRUM_TEXELS, SPEC_SPECULAR_MODEL, SPEC_WORKGROUP_ROWS, SPECULAR_BLINN, SPECULAR_PHONG,
+    ShadeConstants, TILE,
 };
 use crate::error::{Error, Result};
 use crate::scene::{Scene, SpecularModel};
@@ -28,7 +29,7 @@ pub(super) struct PipelineKey {
     pub loops: u32,
     pub aovs: bool,
     /// Texels of four bands per spectrum; 0 for an RGB frame.
-    pub band_texels: u32,
+    pub spectrum_texels: u32,
 }
 
 impl PipelineKey {
@@ -41,7 +42,7 @@ impl PipelineKey {
             (SPEC_WORKGROUP_ROWS, TILE / self.pixels_per_invocation),
             (SPEC_COUNT_LIGHTS, u32::from(self.aovs)),
             (SPEC_AOVS, u32::from(self.aovs)),
-            (SPEC_BAND_TEXELS, self.band_texels),
+            (SPEC_SPECTRUM_TEXELS, self.spectrum_texels),
         ]
     }
 }
@@ -88,7 +89,7 @@ pub fn default_pixels_per_invocation(info: &DeviceInfo) -> u32 {
 /// their number (36 bands: 2 pixels, about 2 s to compile; 4 pixels take
 /// 7 s for 1.4× the speed, docs/performance.md).
 fn pixels_per_invocation(info: &DeviceInfo, options: &RenderOptions, scene: &Scene) -> Result<u32> {
-    let t = band_texels(scene);
+    let t = spectrum_texels(scene);
     let px = options.pixels_per_invocation.unwrap_or_else(|| {
         let px = default_pixels_per_invocation(info);
         if t == 0 {
@@ -167,7 +168,7 @@ impl FramePlan {
             (push.plain_spot_texel, push.plain_spot_pairs),
             (push.spot_texel, push.spot_pairs),
         ] = runs.map(|run| (run.texel, run.pairs));
-        let band_rows = band_rows(info, width, height, options, key.band_texels);
+        let band_rows = band_rows(info, width, height, options, key.spectrum_texels);
         stats.band_rows = band_rows;
         Ok(FramePlan {
             every_pixel_lights: runs.iter().map(|r| r.lights).sum(),
@@ -269,7 +270,7 @@ fn pipeline_key(
         pixels_per_invocation: px,
         loops,
         aovs: options.aovs,
-        band_texels: band_texels(scene),
+        spectrum_texels: spectrum_texels(scene),
     };
     Ok((key, runs))
 }

@@ -289,7 +289,7 @@ impl GpuShader {
                     let n = scene
                         .spectral
                         .as_ref()
-                        .map_or(0, |s| s.bands.count as usize);
+                        .map_or(0, |s| s.wavelengths.count as usize);
                     let out = band::BandOut {
                         rgba: &mut image.rgba[range.clone()],
                         aovs: aovs.as_deref_mut().map(|a| &mut a[range.clone()]),
@@ -377,7 +377,7 @@ impl GpuShader {
             .fill(ctx, &pack::frame::materials(scene))?;
         match &scene.spectral {
             Some(spectral) => {
-                let t = plan.key.band_texels as usize;
+                let t = plan.key.spectrum_texels as usize;
                 let spectra = pack::spectral::light_spectra(spectral, t);
                 self.frame.light_spectra.fill(ctx, &spectra)?;
                 let constants = pack::spectral::constants(scene, spectral, t);
@@ -434,8 +434,8 @@ fn blank(scene: &Scene, width: u32, height: u32) -> Rendered {
         rgba: vec![[0.0; 4]; pixels],
         aovs: None,
         spectrum: scene.spectral.as_ref().map(|s| SpectralImage {
-            bands_nm: s.bands.centres(),
-            values: vec![0.0; pixels * s.bands.count as usize],
+            wavelengths_nm: s.wavelengths.centres(),
+            values: vec![0.0; pixels * s.wavelengths.count as usize],
         }),
     }
 }

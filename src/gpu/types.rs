@@ -60,7 +60,7 @@ pub const SPEC_LOOPS: u32 = 2;
 pub const SPEC_WORKGROUP_ROWS: u32 = 3;
 pub const SPEC_COUNT_LIGHTS: u32 = 4;
 pub const SPEC_AOVS: u32 = 5;
-pub const SPEC_BAND_TEXELS: u32 = 6;
+pub const SPEC_SPECTRUM_TEXELS: u32 = 6;
 
 /// A directional light: two texels.
 #[repr(C)]
@@ -651,7 +651,7 @@ mod tests {
             ("LOOPS", SPEC_LOOPS),
             ("COUNT_LIGHTS", SPEC_COUNT_LIGHTS),
             ("AOVS", SPEC_AOVS),
-            ("BAND_TEXELS", SPEC_BAND_TEXELS),
+            ("SPECTRUM_TEXELS", SPEC_SPECTRUM_TEXELS),
         ]
         .into_iter()
         .collect();

@@ -127,9 +127,9 @@ pub fn shared_bands<'a>(
     pixels: usize,
 ) -> Option<(&'a SpectralImage, &'a SpectralImage)> {
     let (t, r) = (test?, reference?);
-    let n = r.band_count();
+    let n = r.wavelength_count();
     (n > 0
-        && t.bands_nm == r.bands_nm
+        && t.wavelengths_nm == r.wavelengths_nm
         && t.values.len() == pixels * n
         && r.values.len() == pixels * n)
         .then_some((t, r))
@@ -153,7 +153,7 @@ pub fn compare_with_bands(
         "compare needs images of one size"
     );
     let finite = |p: &[f32; 4]| p.iter().all(|v| v.is_finite());
-    let n = bands.map_or(0, |(_, r)| r.band_count());
+    let n = bands.map_or(0, |(_, r)| r.wavelength_count());
     let (rtol, atol, peak) = tol.bounds(reference, bands.map_or(&[][..], |(_, r)| &r.values[..]));
     let mut max_band = None;
 
@@ -200,7 +200,7 @@ pub fn compare_with_bands(
                 if e > max_err {
                     max_err = e;
                     max_at = (xy.0, xy.1, 'S');
-                    max_band = Some(rb.bands_nm[b]);
+                    max_band = Some(rb.wavelengths_nm[b]);
                 }
                 fails |= e > atol + rtol * rv.abs();
             }

@@ -148,8 +148,8 @@ pub(super) fn channel_list(img: &Rendered, half: bool, aovs: bool) -> AnyChannel
         push_aovs(&mut list, parts, img);
     }
     if let Some(spectrum) = &img.spectrum {
-        for (b, &nm) in spectrum.bands_nm.iter().enumerate() {
-            let band = spectrum.band(b).unwrap_or_default();
+        for (b, &nm) in spectrum.wavelengths_nm.iter().enumerate() {
+            let band = spectrum.wavelength(b).unwrap_or_default();
             let samples = if half {
                 FlatSamples::F16(band.iter().map(|&v| f16::from_f32(v)).collect())
             } else {
@@ -254,7 +254,7 @@ impl ExrImage {
             }
         }
         Some(SpectralImage {
-            bands_nm: bands.iter().map(|b| b.0).collect(),
+            wavelengths_nm: bands.iter().map(|b| b.0).collect(),
             values,
         })
     }

@@ -39,20 +39,21 @@ pub struct Rendered {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpectralImage {
     /// The band centres, in nm.
-    pub bands_nm: Vec<f64>,
+    pub wavelengths_nm: Vec<f64>,
     /// Pixel-major: pixel `i`'s band `b` is `values[i * bands + b]`.
     pub values: Vec<f32>,
 }
 
 impl SpectralImage {
     /// How many bands.
-    pub fn band_count(&self) -> usize {
-        self.bands_nm.len()
+    pub fn wavelength_count(&self) -> usize {
+        self.wavelengths_nm.len()
     }
 
-    /// Band `b` of every pixel, or `None` where the image has no band `b`.
-    pub fn band(&self, b: usize) -> Option<Vec<f32>> {
-        let n = self.band_count();
+    /// Wavelength band `b` of every pixel, or `None` where the image has
+    /// no band `b`.
+    pub fn wavelength(&self, b: usize) -> Option<Vec<f32>> {
+        let n = self.wavelength_count();
         (b < n).then(|| self.values.iter().skip(b).step_by(n).copied().collect())
     }
 }

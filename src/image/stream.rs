@@ -53,7 +53,7 @@ impl BandLayout {
                 lightcount: Vec::new(),
             }),
             spectrum: self.spectrum.as_ref().map(|bands| SpectralImage {
-                bands_nm: bands.clone(),
+                wavelengths_nm: bands.clone(),
                 values: Vec::new(),
             }),
         }
@@ -180,7 +180,7 @@ impl BandSink for PreviewBands {
     }
 }
 
-/// Bands gathered into the whole frame (tests compare it with a whole-frame
+/// Wavelengths gathered into the whole frame (tests compare it with a whole-frame
 /// render).
 pub struct FrameBands {
     /// The frame so far.

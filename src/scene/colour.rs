@@ -9,12 +9,12 @@ use super::checker::Checker;
 use super::format::ColorFile;
 use super::{SpectralMaterial, SpectralScene};
 use crate::error::Result;
-use crate::spectral::{self, Bands, Illuminant, Observer};
+use crate::spectral::{self, Illuminant, Observer, Wavelengths};
 
 /// How a scene's colours are read: as RGB, or as spectra at its bands.
 pub(super) struct Palette<'a> {
     pub(super) c: &'a Checker<'a>,
-    pub(super) spectral: Option<(Bands, Observer)>,
+    pub(super) spectral: Option<(Wavelengths, Observer)>,
 }
 
 /// A colour as the validated scene holds it: RGB, or in a spectral scene a

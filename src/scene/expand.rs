@@ -125,9 +125,9 @@ pub(super) fn to_file(s: &Scene) -> SceneFile {
     };
     SceneFile {
         spectral: spectral.map(|sp| format::SpectralFile {
-            start_nm: sp.bands.start_nm,
-            end_nm: sp.bands.end_nm(),
-            step_nm: sp.bands.step_nm,
+            start_nm: sp.wavelengths.start_nm,
+            end_nm: sp.wavelengths.end_nm(),
+            step_nm: sp.wavelengths.step_nm,
         }),
         camera,
         ambient: Some(colour(s.ambient, &|sp| Some(sp.ambient.clone()))),

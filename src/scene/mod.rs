@@ -60,7 +60,7 @@ pub struct Scene {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpectralScene {
     /// The bands.
-    pub bands: crate::spectral::Bands,
+    pub wavelengths: crate::spectral::Wavelengths,
     /// The ambient light `I_a` per band.
     pub ambient: Vec<f64>,
     /// The background per band.
@@ -248,10 +248,10 @@ impl Scene {
     /// RGB by Smits' method, as if each had been written `[r, g, b]` (for
     /// `bench --spectral`: the same scene, shaded per band). A scene that
     /// is spectral already is re-upsampled from its RGB colours.
-    pub fn upsampled(&self, bands: crate::spectral::Bands) -> Scene {
+    pub fn upsampled(&self, bands: crate::spectral::Wavelengths) -> Scene {
         let up = |c: DVec3| crate::spectral::smits(c, &bands);
         let spectral = SpectralScene {
-            bands,
+            wavelengths: bands,
             ambient: up(self.ambient),
             background: up(self.background),
             materials: self

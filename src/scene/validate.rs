@@ -16,7 +16,7 @@ use super::{
     Camera, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpectralScene, light_sets,
 };
 use crate::error::Result;
-use crate::spectral::{self, Bands, Observer};
+use crate::spectral::{self, Observer, Wavelengths};
 
 /// The largest procedural G-buffer side, as for any frame (docs/cli.md).
 pub const MAX_SIDE: u32 = 16384;
@@ -26,7 +26,7 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
     let bands = file
         .spectral
         .map(|s| {
-            Bands::new(s.start_nm, s.end_nm, s.step_nm)
+            Wavelengths::new(s.start_nm, s.end_nm, s.step_nm)
                 .map_err(|e| c.err(format!("spectral.{}", e.field), e.message))
         })
         .transpose()?;
@@ -60,7 +60,7 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
     let background = palette.colour("background", file.background.as_ref(), DVec3::ZERO)?;
     let (ambient_rgb, background_rgb) = (ambient.rgb(), background.rgb());
     let mut spectra = Spectra(bands.map(|bands| SpectralScene {
-        bands,
+        wavelengths: bands,
         ambient: ambient.into_spectrum().unwrap_or_default(),
         background: background.into_spectrum().unwrap_or_default(),
         materials: Vec::new(),

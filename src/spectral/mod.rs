@@ -12,7 +12,7 @@ mod tables;
 use glam::{DMat3, DVec3};
 
 /// The most bands a scene may have.
-pub const MAX_BANDS: u32 = 64;
+pub const MAX_WAVELENGTHS: u32 = 64;
 
 /// The second radiation constant `c2 = hc/k` of today's CODATA value, in
 /// m·K, as docs/spectral.md fixes it for `blackbody_k`.
@@ -29,31 +29,31 @@ const WIEN_X: f64 = 4.965_114_231_744_276;
 /// A scene's bands: centres `start + i·step` for `i = 0 … count-1`, each
 /// `step` wide.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bands {
+pub struct Wavelengths {
     /// The first band's centre, in nm.
     pub start_nm: f64,
     /// The distance between centres and each band's width, in nm.
     pub step_nm: f64,
-    /// How many bands, 1 to [`MAX_BANDS`].
+    /// How many bands, 1 to [`MAX_WAVELENGTHS`].
     pub count: u32,
 }
 
 /// A band rule broken: the field it names (`spectral.start_nm`, …) and
 /// why.
 #[derive(Debug, Clone, PartialEq)]
-pub struct BandsError {
+pub struct WavelengthsError {
     /// `start_nm`, `end_nm` or `step_nm`.
     pub field: &'static str,
     /// What is wrong.
     pub message: String,
 }
 
-impl Bands {
+impl Wavelengths {
     /// The bands from `start` to `end` nm every `step` nm, under
     /// docs/spectral.md's rules: `360 ≤ start ≤ end ≤ 830`, `step > 0`,
     /// `(end - start) / step` whole within 1e-9, and at most 64 bands.
-    pub fn new(start: f64, end: f64, step: f64) -> Result<Bands, BandsError> {
-        let err = |field, message: String| Err(BandsError { field, message });
+    pub fn new(start: f64, end: f64, step: f64) -> Result<Wavelengths, WavelengthsError> {
+        let err = |field, message: String| Err(WavelengthsError { field, message });
         for (field, v) in [("start_nm", start), ("end_nm", end), ("step_nm", step)] {
             if !v.is_finite() {
                 return err(field, format!("expected a finite number, got {v}"));
@@ -82,29 +82,29 @@ impl Bands {
             );
         }
         let count = whole + 1.0;
-        if count > MAX_BANDS as f64 {
+        if count > MAX_WAVELENGTHS as f64 {
             return err(
                 "step_nm",
-                format!("gives {count} bands, more than the {MAX_BANDS} allowed"),
+                format!("gives {count} bands, more than the {MAX_WAVELENGTHS} allowed"),
             );
         }
-        Ok(Bands {
+        Ok(Wavelengths {
             start_nm: start,
             step_nm: step,
             count: count as u32,
         })
     }
 
-    /// `n` bands (1 to [`MAX_BANDS`]) evenly from 380 to 730 nm (one band:
+    /// `n` bands (1 to [`MAX_WAVELENGTHS`]) evenly from 380 to 730 nm (one band:
     /// 560 nm, 10 nm wide), as `bench --spectral` uses.
-    pub fn evenly(n: u32) -> Result<Bands, BandsError> {
+    pub fn evenly(n: u32) -> Result<Wavelengths, WavelengthsError> {
         match n {
-            0 => Err(BandsError {
+            0 => Err(WavelengthsError {
                 field: "step_nm",
                 message: "at least one band is needed".into(),
             }),
-            1 => Bands::new(560.0, 560.0, 10.0),
-            _ => Bands::new(380.0, 730.0, 350.0 / (n - 1) as f64),
+            1 => Wavelengths::new(560.0, 560.0, 10.0),
+            _ => Wavelengths::new(380.0, 730.0, 350.0 / (n - 1) as f64),
         }
     }
 
@@ -199,7 +199,7 @@ pub fn planck(nm: f64, t: f64, c2: f64) -> f64 {
 
 /// A blackbody of `t` kelvin at the bands, scaled so that the continuous
 /// function's largest value over 360–830 nm is 1 (docs/spectral.md).
-pub fn blackbody(bands: &Bands, t: f64) -> Vec<f64> {
+pub fn blackbody(bands: &Wavelengths, t: f64) -> Vec<f64> {
     let peak_nm = (C2 / (WIEN_X * t) * 1e9).clamp(360.0, 830.0);
     let peak = planck(peak_nm, t, C2);
     bands.sample(|nm| planck(nm, t, C2) / peak)
@@ -245,14 +245,14 @@ impl Illuminant {
     }
 
     /// At every band.
-    pub fn spectrum(self, bands: &Bands) -> Vec<f64> {
+    pub fn spectrum(self, bands: &Wavelengths) -> Vec<f64> {
         bands.sample(|nm| self.at(nm))
     }
 }
 
 /// Linear interpolation of `(nm, value)` samples at increasing
 /// wavelengths, 0 outside them.
-pub fn from_samples(samples: &[[f64; 2]], bands: &Bands) -> Vec<f64> {
+pub fn from_samples(samples: &[[f64; 2]], bands: &Wavelengths) -> Vec<f64> {
     bands.sample(|nm| {
         let (first, last) = (samples[0], samples[samples.len() - 1]);
         if nm < first[0] || nm > last[0] {
@@ -330,7 +330,7 @@ pub(crate) fn smits_weights(rgb: DVec3) -> [f64; 7] {
 }
 
 /// `rgb` upsampled by Smits' method at the bands.
-pub fn smits(rgb: DVec3, bands: &Bands) -> Vec<f64> {
+pub fn smits(rgb: DVec3, bands: &Wavelengths) -> Vec<f64> {
     let w = smits_weights(rgb);
     bands.sample(|nm| (0..7).map(|b| w[b] * smits_basis_at(b, nm)).sum())
 }
@@ -346,10 +346,10 @@ pub struct Observer {
 
 impl Observer {
     /// The conversion at `bands`.
-    pub fn new(bands: &Bands) -> Observer {
+    pub fn new(bands: &Wavelengths) -> Observer {
         let raw: Vec<[f64; 3]> = bands.centres().into_iter().map(cmf).collect();
         let k: f64 = raw.iter().map(|c| c[1] * bands.step_nm).sum();
-        // Bands where ȳ is 0 throughout (none inside 360–830) would give
+        // Wavelengths where ȳ is 0 throughout (none inside 360–830) would give
         // K = 0: then every band weighs nothing.
         let scale = if k > 0.0 { bands.step_nm / k } else { 0.0 };
         Observer {
@@ -404,8 +404,8 @@ pub fn srgb_luminance_weights() -> DVec3 {
 mod tests {
     use super::*;
 
-    fn visible() -> Bands {
-        Bands::new(380.0, 730.0, 10.0).unwrap()
+    fn visible() -> Wavelengths {
+        Wavelengths::new(380.0, 730.0, 10.0).unwrap()
     }
 
     #[test]
@@ -413,7 +413,7 @@ mod tests {
         let b = visible();
         assert_eq!(b.count, 36);
         assert_eq!(b.end_nm(), 730.0);
-        assert_eq!(Bands::new(560.0, 560.0, 1.0).unwrap().count, 1);
+        assert_eq!(Wavelengths::new(560.0, 560.0, 1.0).unwrap().count, 1);
         for (start, end, step, field) in [
             (350.0, 700.0, 10.0, "start_nm"),
             (400.0, 900.0, 10.0, "end_nm"),
@@ -423,11 +423,11 @@ mod tests {
             (360.0, 830.0, 5.0, "step_nm"),
             (400.0, f64::NAN, 5.0, "end_nm"),
         ] {
-            let e = Bands::new(start, end, step).unwrap_err();
+            let e = Wavelengths::new(start, end, step).unwrap_err();
             assert_eq!(e.field, field, "{start} {end} {step}: {e:?}");
         }
-        assert_eq!(Bands::new(380.0, 695.0, 5.0).unwrap().count, 64);
-        assert!(Bands::new(380.0, 700.0, 5.0).is_err(), "65 bands");
+        assert_eq!(Wavelengths::new(380.0, 695.0, 5.0).unwrap().count, 64);
+        assert!(Wavelengths::new(380.0, 700.0, 5.0).is_err(), "65 bands");
     }
 
     #[test]
@@ -463,7 +463,7 @@ mod tests {
         let today = planck(450.0, 2848.0 * C2 / C2_ILLUMINANT_A, C2)
             / planck(560.0, 2848.0 * C2 / C2_ILLUMINANT_A, C2);
         assert!((a - today).abs() < 1e-12);
-        let fine = Bands::new(360.0, 830.0, 10.0).unwrap();
+        let fine = Wavelengths::new(360.0, 830.0, 10.0).unwrap();
         for t in [1000.0, 5000.0, 6500.0, 20000.0] {
             let s = blackbody(&fine, t);
             let max = s.iter().cloned().fold(0.0, f64::max);
@@ -484,7 +484,7 @@ mod tests {
 
     #[test]
     fn samples_interpolate_and_are_zero_outside() {
-        let b = Bands::new(400.0, 700.0, 100.0).unwrap();
+        let b = Wavelengths::new(400.0, 700.0, 100.0).unwrap();
         let s = from_samples(&[[450.0, 1.0], [550.0, 3.0], [650.0, 3.0]], &b);
         assert_eq!(s, vec![0.0, 2.0, 3.0, 0.0]);
     }

@@ -299,7 +299,7 @@ fn render_frame(
         scene: scene.label.clone(),
         max_exponent: scene.max_exponent(),
     };
-    let spectrum = scene.spectral.as_ref().map(|s| s.bands.centres());
+    let spectrum = scene.spectral.as_ref().map(|s| s.wavelengths.centres());
     let t = Instant::now();
     let exr_layout = BandLayout {
         aovs: to.aov_channels,

@@ -6,7 +6,7 @@ mod common;
 
 use common::spectral::every_form;
 use common::*;
-use vkshade::spectral::{Bands, Observer};
+use vkshade::spectral::{Observer, Wavelengths};
 use vkshade::{Rendered, Scene};
 
 #[test]
@@ -31,7 +31,7 @@ fn expand_writes_every_spectrum_per_band_and_round_trips() {
     let a = Scene::load(&d.join("s.json")).unwrap();
     let b = Scene::load(&d.join("x.json")).unwrap();
     let (sa, sb) = (a.spectral.unwrap(), b.spectral.unwrap());
-    assert_eq!(sa.bands, sb.bands);
+    assert_eq!(sa.wavelengths, sb.wavelengths);
     let close = |x: &[f64], y: &[f64]| {
         x.iter()
             .zip(y)
@@ -66,7 +66,7 @@ fn compare_checks_band_channels_and_the_cli_renders_spectral_exrs() {
     // luminance.Y is the CIE Y of each pixel's bands.
     let gpu = vkshade::ExrImage::read(&d.join("gpu.exr"), &Default::default()).unwrap();
     let bands = gpu.spectrum().unwrap();
-    let observer = Observer::new(&Bands::new(380.0, 730.0, 10.0).unwrap());
+    let observer = Observer::new(&Wavelengths::new(380.0, 730.0, 10.0).unwrap());
     let mut covered = 0;
     for (i, y) in gpu.channels["luminance.Y"].iter().enumerate() {
         if gpu.channels["A"][i] == 0.0 {

@@ -11,19 +11,19 @@ use crate::gpu::types::{
     SD_BACKGROUND, SD_CMF, SD_MATERIALS, SD_ROWS_PER_MATERIAL, SD_SMITS, Texel,
 };
 use crate::scene::{Light, Scene, SpectralScene};
-use crate::spectral::{Bands, Observer, smits_basis_at};
+use crate::spectral::{Observer, Wavelengths, smits_basis_at};
 
 /// Texels of four bands a spectrum at `bands` takes.
-pub fn texels_per_spectrum(bands: &Bands) -> u32 {
+pub fn texels_per_spectrum(bands: &Wavelengths) -> u32 {
     bands.count.div_ceil(4)
 }
 
 /// Texels of four bands a spectrum of `scene` takes (0: an RGB scene).
-pub fn band_texels(scene: &Scene) -> u32 {
+pub fn spectrum_texels(scene: &Scene) -> u32 {
     scene
         .spectral
         .as_ref()
-        .map_or(0, |s| texels_per_spectrum(&s.bands))
+        .map_or(0, |s| texels_per_spectrum(&s.wavelengths))
 }
 
 /// The lights as the GPU packs them: a spectral scene's carry the index
@@ -66,7 +66,7 @@ pub fn light_spectra(spectral: &SpectralScene, t: usize) -> Vec<Texel> {
 /// `SD_*`: x̄, ȳ, z̄ band weights, Smits' seven basis spectra, the
 /// background, then per material `k_d C_d`, `k_s C_s` and `k_a (C_a o I_a)`.
 pub fn constants(scene: &Scene, spectral: &SpectralScene, t: usize) -> Vec<Texel> {
-    let bands = &spectral.bands;
+    let bands = &spectral.wavelengths;
     let observer = Observer::new(bands);
     let count = SD_MATERIALS + SD_ROWS_PER_MATERIAL * scene.materials.len() as u32;
     let mut rows: Vec<Vec<f64>> = vec![Vec::new(); count as usize];

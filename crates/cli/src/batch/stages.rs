@@ -214,7 +214,7 @@ pub(super) fn shade_stage(
             },
             layout: BandLayout {
                 aovs: options.aovs,
-                spectrum: f.scene.spectral.as_ref().map(|s| s.bands.centres()),
+                spectrum: f.scene.spectral.as_ref().map(|s| s.wavelengths.centres()),
             },
             size: f.source.size(),
             failed: failed.clone(),

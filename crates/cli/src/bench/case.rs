@@ -56,7 +56,7 @@ impl Bench<'_> {
             label,
         } = scenario;
         let scene = spectral.unwrap_or(scene);
-        let bands = scene.spectral.as_ref().map_or(0, |s| s.bands.count);
+        let bands = scene.spectral.as_ref().map_or(0, |s| s.wavelengths.count);
         let (lights, width, height) = (case.lights, case.width, case.height);
         let culled = culling != CullingAxis::Off;
         let covered = (0..g.pixel_count())

@@ -137,7 +137,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
         .spectral
         .iter()
         .map(|&n| {
-            vkshade::spectral::Bands::evenly(n)
+            vkshade::spectral::Wavelengths::evenly(n)
                 .map_err(|e| anyhow::anyhow!("--spectral {n}: {}", e.message))
         })
         .collect::<Result<Vec<_>>>()?;
@@ -169,7 +169,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
             for scene in std::iter::once(None).chain(spectral.iter().map(Some)) {
                 let bands = scene
                     .and_then(|s| s.spectral.as_ref())
-                    .map_or(0, |s| s.bands.count);
+                    .map_or(0, |s| s.wavelengths.count);
                 progress.start(&describe(&scenario.case, variant.0, bands));
                 match bench.case(&scenario, scene, variant, &mut progress)? {
                     Ok(mut r) => {

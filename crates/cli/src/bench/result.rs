@@ -49,7 +49,7 @@ pub struct CaseResult {
     /// light's range and cone, over all pairs they hold (one untimed run
     /// counts them, exactly, from the lists); none unculled.
     pub list_efficiency: Option<f64>,
-    /// Bands whose device lists overflowed (shaded again from host lists).
+    /// Wavelengths whose device lists overflowed (shaded again from host lists).
     pub device_cull_overflows: u32,
     pub wall_ms: f64,
     /// Light evaluations done per frame.
