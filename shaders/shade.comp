@@ -11,15 +11,15 @@
 // Pixels one invocation shades (1, 2, 4 or 8), chosen per device: on a
 // CPU driver several pixels share each light's fetch and the loop's
 // overhead; a GPU prefers one.
-layout(constant_id = 1) const uint PX = 1u;
+layout(constant_id = SPEC_PX) const uint PX = 1u;
 // The light loops this pipeline has (LOOP_*). lavapipe runs the body of
 // any loop at least once, even with no lights, so a frame's pipeline
 // leaves out the loops it has no lights for.
-layout(constant_id = 2) const uint LOOPS = 127u;
-// Whether the AOVs are written (constant_id 4, COUNT_LIGHTS, goes with it).
-layout(constant_id = 5) const bool AOVS = true;
-// The workgroup is TILE x (TILE / PX): the host sets id 3 to TILE / PX.
-layout(local_size_x = TILE, local_size_y_id = 3, local_size_z = 1) in;
+layout(constant_id = SPEC_LOOPS) const uint LOOPS = 127u;
+// Whether the AOVs are written (COUNT_LIGHTS goes with it).
+layout(constant_id = SPEC_AOVS) const bool AOVS = true;
+// The workgroup is TILE x (TILE / PX): the host sets its rows to TILE / PX.
+layout(local_size_x = TILE, local_size_y_id = SPEC_WORKGROUP_ROWS, local_size_z = 1) in;
 
 // Two texels per pixel: (position, material bits), (normal, 0).
 layout(set = 0, binding = 0) uniform samplerBuffer pixel_texels;
@@ -46,7 +46,7 @@ layout(set = 0, binding = 9) uniform samplerBuffer pixel_colors;
 // A light's record carries the row of its spectrum in `color.x`; the
 // geometry of a light-pixel pair is computed once and applied to every
 // band.
-layout(constant_id = 6) const uint SPECTRUM_TEXELS = 0u;
+layout(constant_id = SPEC_SPECTRUM_TEXELS) const uint SPECTRUM_TEXELS = 0u;
 const bool SPECTRAL = SPECTRUM_TEXELS > 0u;
 const uint TS = SPECTRAL ? SPECTRUM_TEXELS : 1u;
 // Each light's c_L per band, SPECTRUM_TEXELS texels a light.

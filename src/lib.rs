@@ -66,6 +66,7 @@ mod gbuffer;
 mod gpu;
 mod image;
 mod inputs;
+mod interface;
 mod oracle;
 mod output;
 mod scene;

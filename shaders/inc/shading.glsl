@@ -26,10 +26,10 @@
 
 #include "types.glsl"
 
-layout(constant_id = 0) const uint SPECULAR_MODEL = SPECULAR_PHONG;
+layout(constant_id = SPEC_SPECULAR_MODEL) const uint SPECULAR_MODEL = SPECULAR_PHONG;
 // Whether the lights that reach each pixel are counted (the lightcount
 // AOV); without it, a light's test is one compare fewer.
-layout(constant_id = 4) const bool COUNT_LIGHTS = true;
+layout(constant_id = SPEC_COUNT_LIGHTS) const bool COUNT_LIGHTS = true;
 
 // The smallest positive normal float, to keep log2 finite.
 const float TINY = 1.17549435e-38;

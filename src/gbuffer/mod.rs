@@ -54,8 +54,7 @@ pub(crate) fn check_size(label: &str, width: u32, height: u32) -> Result<()> {
     Ok(())
 }
 
-/// Normals shorter than this mark an empty pixel (docs/model.md).
-pub const EMPTY_NORMAL_LENGTH: f32 = 1e-6;
+pub use crate::interface::EMPTY_NORMAL_LENGTH;
 
 /// A G-buffer: per pixel, the world-space position, normal and material ID
 /// of the surface seen there. Build one with [`GBuffer::for_scene`],

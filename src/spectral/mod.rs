@@ -376,12 +376,9 @@ impl Observer {
     }
 }
 
-/// CIE XYZ to linear sRGB (Rec. 709 primaries, D65 white; IEC 61966-2-1).
-pub const XYZ_TO_SRGB: [[f64; 3]; 3] = [
-    [3.2404542, -1.5371385, -0.4985314],
-    [-0.9692660, 1.8760108, 0.0415560],
-    [0.0556434, -0.2040259, 1.0572252],
-];
+/// CIE XYZ to linear sRGB (Rec. 709 primaries, D65 white; IEC 61966-2-1),
+/// row by row: the shaders' matrix too (both from `src/interface/table.rs`).
+pub const XYZ_TO_SRGB: [[f64; 3]; 3] = crate::interface::XYZ_TO_SRGB;
 
 /// [`XYZ_TO_SRGB`] as a matrix (glam is column-major).
 pub(crate) fn xyz_to_srgb_matrix() -> DMat3 {

@@ -1,0 +1,328 @@
+// The data that crosses to the GPU, defined once: every struct the
+// shaders and the host share (field for field, in std430 layout, with
+// explicit padding), every constant both sides use, and the ids of the
+// shaders' specialization constants.
+//
+// This file is one macro call, read twice: `src/interface/mod.rs` expands
+// it into the `#[repr(C)]` structs and the constants, and `build.rs` into
+// `types.glsl` (the GLSL structs, constants and `SPEC_*` ids every shader
+// includes) and `layout.comp` (a shader that declares every struct, for
+// the layout test). A field or constant added here is on both sides.
+// Types are GLSL's: `vec3`, `float`, `uint`; the doc comments become the
+// GLSL's comments.
+
+gpu_interface! {
+    constants {
+        /// `ShadeConstants::camera_kind`: a perspective camera (`camera`
+        /// is the eye).
+        CAMERA_PERSPECTIVE = 0;
+        /// An orthographic camera (`camera` is the view direction `v`).
+        CAMERA_ORTHOGRAPHIC = 1;
+        /// The `SPECULAR_MODEL` specialization: Phong's reflection vector.
+        SPECULAR_PHONG = 0;
+        /// Blinn's half vector.
+        SPECULAR_BLINN = 1;
+        /// The edge of a screen tile in pixels: a workgroup's tile, and
+        /// culling's.
+        TILE = 8;
+        /// How `shade.comp` spreads workgroups over a band's tiles.
+        INTERLEAVE = 64;
+        /// `ShadeConstants::flags`: start the sums from zero.
+        FLAG_FIRST_WINDOW = 1;
+        /// Write the pixel, not the sums.
+        FLAG_LAST_WINDOW = 2;
+        /// The band has per-pixel diffuse colours (texel `2i` of
+        /// `pixel_colors`).
+        FLAG_ALBEDO = 4;
+        /// The band has per-pixel specular colours (texel `2i + 1`).
+        FLAG_GLOSS = 8;
+        /// The light loops a pipeline has (its `LOOPS` specialization),
+        /// in the order of a pixel's sequence: directional lights, every
+        /// pixel. "Plain" lights have no range and no falloff.
+        LOOP_DIRECTIONAL = 1;
+        /// Plain point lights, every pixel.
+        LOOP_PLAIN_POINTS = 2;
+        /// Other point lights, every pixel.
+        LOOP_POINTS = 4;
+        /// Plain spot lights, every pixel.
+        LOOP_PLAIN_SPOTS = 8;
+        /// Other spot lights, every pixel.
+        LOOP_SPOTS = 16;
+        /// The tile's list of point lights.
+        LOOP_LISTED_POINTS = 32;
+        /// The tile's list of spot lights.
+        LOOP_LISTED_SPOTS = 64;
+        /// The rows of a spectral frame's constants (`spectral_data`),
+        /// `SPECTRUM_TEXELS` texels each, in the order
+        /// `pack::spectral::constants` writes them: x̄, ȳ, z̄, each band's
+        /// weight in X, Y and Z.
+        SD_CMF = 0;
+        /// Smits' seven basis spectra.
+        SD_SMITS = 3;
+        /// The background spectrum.
+        SD_BACKGROUND = 10;
+        /// Then per material:
+        SD_MATERIALS = 11;
+        /// k_d C_d, k_s C_s, k_a (C_a o I_a).
+        SD_ROWS_PER_MATERIAL = 3;
+        /// `cull.comp`'s passes (`CullConstants::pass`): count each tile's
+        /// lights, a window of candidates.
+        CULL_PASS_COUNT = 0;
+        /// Place each tile's list; pad it.
+        CULL_PASS_ALLOCATE = 1;
+        /// Copy each tile's lights, a window of candidates.
+        CULL_PASS_FILL = 2;
+        /// Zero the totals (and compile the shader).
+        CULL_PASS_RESET = 3;
+        /// Each block's candidates, a window of lights.
+        CULL_PASS_BLOCK = 4;
+        /// Tiles along each side of a device-culling block.
+        CULL_BLOCK_TILES = 4;
+        /// The ranged lights (or a block's candidates) one BLOCK, COUNT or
+        /// FILL dispatch tests, 64 an invocation, which keeps every
+        /// invocation's loops inside lavapipe's budget of 65535 iterations.
+        CULL_LIGHTS_PER_DISPATCH = 4096;
+    }
+
+    floats {
+        /// Normals shorter than this mark an empty pixel (docs/model.md).
+        EMPTY_NORMAL_LENGTH = 1e-6;
+    }
+
+    matrices {
+        /// CIE XYZ to linear sRGB (IEC 61966-2-1), row by row (the GLSL
+        /// `mat3` is its transpose, column-major).
+        XYZ_TO_SRGB = [
+            [3.2404542, -1.5371385, -0.4985314],
+            [-0.9692660, 1.8760108, 0.0415560],
+            [0.0556434, -0.2040259, 1.0572252],
+        ];
+    }
+
+    specialization {
+        /// `shade.comp`'s specialization constants, by `constant_id`
+        /// (`SPEC_<NAME>` on both sides): the specular model
+        /// (`SPECULAR_*`).
+        SPEC_SPECULAR_MODEL = 0;
+        /// Pixels one invocation shades: 1, 2, 4 or 8.
+        SPEC_PX = 1;
+        /// The light loops the pipeline has (`LOOP_*`).
+        SPEC_LOOPS = 2;
+        /// The workgroup's rows, `TILE / PX` (`local_size_y_id`).
+        SPEC_WORKGROUP_ROWS = 3;
+        /// Whether lights are counted per pixel (with the AOVs).
+        SPEC_COUNT_LIGHTS = 4;
+        /// Whether the AOVs are written.
+        SPEC_AOVS = 5;
+        /// Texels of four bands each per spectrum; 0 in RGB mode.
+        SPEC_SPECTRUM_TEXELS = 6;
+    }
+
+    structs {
+        /// A directional light: two texels.
+        struct GpuDirectional {
+            /// Where the rays travel (unit).
+            direction: vec3,
+            /// 1; 0 for padding.
+            weight: float,
+            /// c_L with intensity applied.
+            color: vec3,
+            pad0: float,
+        }
+
+        /// A point light: two texels. `code` is 1 for no falloff, -1 for
+        /// inverse-square falloff, 0 for padding (the light then weighs
+        /// nothing).
+        struct GpuPoint {
+            position: vec3,
+            /// 1 / r², or 0 for no range.
+            inv_range_sq: float,
+            color: vec3,
+            code: float,
+        }
+
+        /// Two plain point lights (no range, no falloff) in three texels.
+        /// Plain points only come in pairs (see
+        /// `pack::lights::kind_groups`), so they need no code.
+        struct GpuPointPair {
+            position0: vec3,
+            color0_r: float,
+            color0_g: float,
+            color0_b: float,
+            position1_x: float,
+            position1_y: float,
+            position1_z: float,
+            color1_r: float,
+            color1_g: float,
+            color1_b: float,
+        }
+
+        /// A spot light: three texels. `code` is `1 + n_L`, negated for
+        /// inverse-square falloff; padding has `cos_half_angle` 2,
+        /// outside any cone.
+        struct GpuSpot {
+            position: vec3,
+            inv_range_sq: float,
+            color: vec3,
+            code: float,
+            /// The aim (unit).
+            direction: vec3,
+            /// cos(cone_angle / 2).
+            cos_half_angle: float,
+        }
+
+        /// A material with its factors and colours multiplied out (three
+        /// texels), with the scene's ambient light c_a.
+        struct GpuMaterial {
+            /// k_d c_m.
+            kd_diffuse: vec3,
+            /// n_s.
+            exponent: float,
+            /// k_s c_s.
+            ks_specular: vec3,
+            /// k_d, for a pixel with its own diffuse colour.
+            kd: float,
+            /// k_a (c_a ∘ c_am).
+            ka_ambient: vec3,
+            /// k_s, for a pixel with its own specular colour.
+            ks: float,
+        }
+
+        /// One G-buffer pixel: two texels.
+        struct GpuPixel {
+            position: vec3,
+            material: uint,
+            /// Not normalised; shorter than `EMPTY_NORMAL_LENGTH` marks an
+            /// empty pixel.
+            normal: vec3,
+            pad0: uint,
+        }
+
+        /// A pixel's AOVs.
+        struct GpuAov {
+            ambient: vec3,
+            lightcount: uint,
+            diffuse: vec3,
+            pad0: uint,
+            specular: vec3,
+            pad1: uint,
+        }
+
+        /// The push constants of one shading dispatch. A pixel's lights
+        /// are one sequence of light pairs, the loops' runs in the order
+        /// of `LOOP_*`; each dispatch applies the part [window_begin,
+        /// window_end) of it, which keeps every invocation's loops inside
+        /// lavapipe's budget of 65535 iterations.
+        struct ShadeConstants {
+            /// Perspective: the eye's position; orthographic: v.
+            camera: vec3,
+            /// `CAMERA_*`.
+            camera_kind: uint,
+            background: vec3,
+            /// `FLAG_*`.
+            flags: uint,
+            /// Pixels per row.
+            width: uint,
+            /// Rows in this band.
+            rows: uint,
+            /// Tiles per row.
+            tiles_x: uint,
+            /// Tiles this band shades: those with a covered pixel.
+            tile_count: uint,
+            /// ceil(tile_count / INTERLEAVE): the visiting order.
+            tile_stride: uint,
+            material_count: uint,
+            /// The window, in light pairs.
+            window_begin: uint,
+            window_end: uint,
+            /// Where the run of directional lights starts, and its length
+            /// in pairs.
+            directional_texel: uint,
+            directional_pairs: uint,
+            /// The plain point lights.
+            plain_point_texel: uint,
+            plain_point_pairs: uint,
+            /// The other point lights every pixel takes.
+            point_texel: uint,
+            point_pairs: uint,
+            plain_spot_texel: uint,
+            plain_spot_pairs: uint,
+            /// The other spot lights every pixel takes.
+            spot_texel: uint,
+            spot_pairs: uint,
+            pad0: uint,
+            pad1: uint,
+        }
+
+        /// Partial sums of one pixel between the dispatches of a band.
+        struct GpuSums {
+            diffuse: vec3,
+            count: uint,
+            specular: vec3,
+            pad0: uint,
+        }
+
+        /// One tile's light list: from texel `first_texel` of the list
+        /// buffer, `point_pairs` pairs of point records (`GpuPoint`), then
+        /// `spot_pairs` pairs of spot records (`GpuSpot`), copies of the
+        /// lights'.
+        struct TileInfo {
+            first_texel: uint,
+            point_pairs: uint,
+            spot_pairs: uint,
+            pad0: uint,
+        }
+
+        /// The push constants of one `cull.comp` dispatch.
+        struct CullConstants {
+            /// Where the host grid's cells start (its split boxes).
+            origin: vec3,
+            /// A tile wider than this gets a box per cell.
+            group_size: float,
+            /// `CULL_PASS_*`.
+            pass: uint,
+            /// Pixels per row.
+            width: uint,
+            /// Rows in this band.
+            rows: uint,
+            /// Tiles per row.
+            tiles_x: uint,
+            /// Tiles in this band.
+            tile_count: uint,
+            /// The window: of ranged lights (BLOCK), or of a block's
+            /// candidates (COUNT, FILL).
+            light_begin: uint,
+            light_end: uint,
+            /// 1: counts start from zero.
+            first_window: uint,
+            /// Ranged-local lights below this are points.
+            ranged_points: uint,
+            /// The first ranged point record in the light buffer.
+            point_texel: uint,
+            /// The first ranged spot record.
+            spot_texel: uint,
+            /// The padding record (`GpuSpot`'s, read as either kind).
+            padding_texel: uint,
+            /// The lists' room.
+            capacity_texels: uint,
+            /// Blocks per row.
+            blocks_x: uint,
+            /// Candidates a block holds; past it, its tiles test every
+            /// light.
+            block_capacity: uint,
+            /// The ranged lights.
+            light_count: uint,
+        }
+
+        /// What `cull.comp` left for the host after one band.
+        struct CullTotals {
+            /// The list texels placed.
+            texels: uint,
+            /// Tiles whose list found no room (listed nothing).
+            overflowed_tiles: uint,
+            /// The most pairs of any tile's list.
+            longest_pairs: uint,
+            pad0: uint,
+        }
+    }
+}
