@@ -29,7 +29,7 @@ layout(std430, set = 0, binding = 3) writeonly restrict buffer Color { vec4 colo
 layout(std430, set = 0, binding = 4) writeonly restrict buffer Aovs { GpuAov aovs[]; };
 // Per tile (culled frames): the tile's TileInfo; the lists, each light's
 // record copied, so that a tile's lights are read in order, with no index
-// to look up first (src/gpu/cull.rs).
+// to look up first (src/gpu/cull/).
 layout(set = 0, binding = 5) uniform usamplerBuffer tile_info;
 layout(set = 0, binding = 6) uniform samplerBuffer tile_lights;
 layout(std430, set = 0, binding = 7) restrict buffer Partial { GpuSums partial[]; };

@@ -18,7 +18,7 @@
 // * a point light's inverse-square factor 1 / max(d^2, 1e-4) is
 //   min(r^2, 1e4) with r = inversesqrt(d^2), which the direction needs
 //   anyway: one division fewer per light;
-// * "plain" lights (no range, no falloff: the seed's model) skip the
+// * "plain" lights (no range, no falloff: the model at its simplest) skip the
 //   attenuation altogether.
 
 #ifndef VKSHADE_SHADING_GLSL

@@ -226,7 +226,7 @@ impl Tiles {
 }
 
 /// Uploads the band's occupied tiles, sizes its per-pixel buffers for its
-/// windows, and gives its push constants (but the window's fields).
+/// windows, and gives its push constants (all except the window's fields).
 pub fn prepare(
     ctx: &std::sync::Arc<Context>,
     frame: &mut FrameBuffers,

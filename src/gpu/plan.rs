@@ -59,7 +59,7 @@ pub(super) struct FramePlan {
     /// The box around the covered pixels, when it culls.
     pub bounds: Option<(DVec3, DVec3)>,
     pub key: PipelineKey,
-    /// The push constants but the band's and the window's fields.
+    /// The push constants, all except the band's and the window's fields.
     pub push: ShadeConstants,
     /// Lights, and light pairs, that every pixel takes (the listed ones
     /// come on top).

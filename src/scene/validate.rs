@@ -372,7 +372,7 @@ mod tests {
         r#"{"camera": {"direction": [0, 0, -2]}, "materials": [{}], "gbuffer": {"exr": "g.exr"}}"#;
 
     #[test]
-    fn defaults_are_shading_md_s() {
+    fn defaults_are_those_of_docs_model_md() {
         let s = parse(MINIMAL).unwrap();
         assert_eq!(
             s.camera,

@@ -66,7 +66,7 @@ pub struct DeviceLists {
     pipeline: Option<ComputePipeline>,
     /// The lists' room in texels; 0 until first sized.
     capacity: u64,
-    /// The band's push constants (but the pass's fields) and its tiles.
+    /// The band's push constants (all except the pass's fields) and its tiles.
     push: CullConstants,
     tiles: u32,
 }

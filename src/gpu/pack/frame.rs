@@ -84,7 +84,7 @@ pub fn pixel_colors_into(g: &GBuffer, start: usize, out: &mut [Texel]) {
 }
 
 impl ShadeConstants {
-    /// Everything but the band and the window, which are set per dispatch,
+    /// Everything except the band and the window, which are set per dispatch,
     /// and the light runs, set from the frame's culling choice.
     pub fn for_scene(scene: &Scene, width: u32) -> ShadeConstants {
         let (camera, camera_kind) = match scene.camera {

@@ -102,7 +102,7 @@ impl GpuSpot {
 /// scene order): directional; points that are plain (no range, no
 /// falloff), with falloff only, with a range; spots with a range, with
 /// falloff only, plain. Each group is a run with its own loop, the points
-/// but the plain ones are one run and so are the spots, and the ranged
+/// other than the plain ones are one run and so are the spots, and the ranged
 /// lights, which culling may take from a tile's list instead, are a run
 /// within each.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
