@@ -94,7 +94,7 @@ pub use image::{
     FrameBands, HeaderInfo, Incomparable, OutputCompression, PreviewBands, Rendered, SampleType,
     SpectralImage, Tolerance, Tonemap, compare_exr, compare_images, difference, pixel_errors,
 };
-pub use oracle::{render as render_oracle, render_bands as render_oracle_bands};
+pub use oracle::{render_oracle, render_oracle_bands};
 pub use output::{WrittenFile, remove_stale_temporaries, remove_temporaries, write_atomic};
 pub use scene::format::Preset;
 pub use scene::parse_json;

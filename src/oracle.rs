@@ -260,8 +260,8 @@ pub fn shade_pixel_spectral<'a>(
 
 /// Shades a whole G-buffer; `aovs` keeps the separated components. The
 /// inputs are checked as the GPU path checks them (the same errors). It
-/// is [`render_bands`] gathering the frame.
-pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Result<Rendered> {
+/// is [`render_oracle_bands`] gathering the frame.
+pub fn render_oracle(scene: &Scene, g: &GBuffer, aovs: bool) -> Result<Rendered> {
     let options = RenderOptions {
         aovs,
         ..RenderOptions::default()
@@ -271,7 +271,7 @@ pub fn render(scene: &Scene, g: &GBuffer, aovs: bool) -> Result<Rendered> {
         spectrum: scene.spectral.as_ref().map(|s| s.wavelengths.centres()),
     };
     let mut frame = FrameBands::new(g.width, &layout);
-    render_bands(scene, &mut &*g, &mut frame, &options)?;
+    render_oracle_bands(scene, &mut &*g, &mut frame, &options)?;
     Ok(frame.image)
 }
 
@@ -285,7 +285,7 @@ const BAND_PIXELS: u64 = 1 << 20;
 /// they come. Of `options` it takes `aovs`, `band_rows`, `cancel` (looked
 /// at between bands) and `progress` (told after each band); the stats it
 /// returns count bands and light evaluations.
-pub fn render_bands(
+pub fn render_oracle_bands(
     scene: &Scene,
     source: &mut dyn GBufferBands,
     sink: &mut dyn BandSink,

@@ -1,7 +1,8 @@
 //! The example scenes in `examples/`: each loads, and shades on the GPU as
-//! the oracle does (procedural ones at a reduced size); the Blender-style
-//! G-buffer there is exactly what `vkshade gbuffer --layout blender` makes
-//! of its source scene; the README shows pictures that exist.
+//! the oracle does (procedural ones at a reduced size); the README shows
+//! pictures that exist. (That the Blender-style G-buffer is what `vkshade
+//! gbuffer` makes is checked through the command line, in
+//! crates/cli/tests/examples.rs.)
 
 mod common;
 

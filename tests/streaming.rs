@@ -279,7 +279,7 @@ fn a_frame_streamed_from_its_file_is_the_whole_frame_render_for_every_compressio
         whole_g == g,
         "the canonical FLOAT file reads back bit for bit"
     );
-    // Wavelengths of 13 rows: no chunk height (1, 16, 32) divides them, and
+    // Bands of 13 rows: no chunk height (1, 16, 32) divides them, and
     // the frame's last band is short.
     let options = RenderOptions {
         aovs: true,

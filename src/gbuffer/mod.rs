@@ -236,9 +236,14 @@ impl GBuffer {
     /// EXR file read whole (within the default [`ExrLimits`]), or a
     /// procedural preset ray-cast.
     pub fn for_scene(scene: &Scene) -> Result<GBuffer> {
+        GBuffer::for_scene_within(scene, &ExrLimits::default())
+    }
+
+    /// [`GBuffer::for_scene`], an EXR file read within `limits`.
+    pub fn for_scene_within(scene: &Scene, limits: &ExrLimits) -> Result<GBuffer> {
         let (gbuffer, label) = match &scene.gbuffer {
             GBufferSource::Exr { path, .. } => {
-                let bands = ExrBands::for_scene(scene, &ExrLimits::default())?
+                let bands = ExrBands::for_scene(scene, limits)?
                     .ok_or_else(|| Error::Internal("a file with no file".into()))?;
                 (bands.read_all()?, path.display().to_string())
             }

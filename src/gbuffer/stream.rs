@@ -112,7 +112,7 @@ pub trait GBufferBands {
         false
     }
 
-    /// Rows `y0..y0 + rows` of the frame. Wavelengths are asked for from the
+    /// Rows `y0..y0 + rows` of the frame. Bands are asked for from the
     /// top, each once.
     fn band(&mut self, y0: u32, rows: u32) -> Result<BandPixels<'_>>;
 

@@ -97,9 +97,10 @@ pub struct RenderProgress {
     pub window: u32,
     /// This band's light windows.
     pub windows: u32,
-    /// Where the frame is read from a file band by band, the part of its
-    /// first pass done (the covered pixels' bounds, read before the first
-    /// band), from 0 to 1; `None` for a G-buffer in memory.
+    /// Where the frame's source has a first pass (a file or a preset read
+    /// band by band, whose covered pixels' bounds are found before the
+    /// first band), the part of it done, from 0 to 1; `None` for a
+    /// G-buffer in memory.
     pub first_pass: Option<f64>,
 }
 
@@ -213,7 +214,7 @@ pub struct FrameStats {
     /// lights, materials and spectra once, each band's pixels and tile
     /// records. With `cull_time_ns`, the host's share of a frame.
     pub pack_time_ns: u64,
-    /// Wavelengths of rows the frame was cut into, to stay within the device's
+    /// Bands of rows the frame was cut into, to stay within the device's
     /// limits (a submission or more each).
     pub bands: u32,
     /// Rows a band has (the last may have fewer).
@@ -222,7 +223,7 @@ pub struct FrameStats {
     pub culled: bool,
     /// Where its lists were built.
     pub cull_method: CullMethod,
-    /// Wavelengths whose device lists did not fit their buffer: each was shaded
+    /// Bands whose device lists did not fit their buffer: each was shaded
     /// again from host lists (and the buffer grown for the next).
     pub device_cull_overflows: u32,
     /// Tiles with a covered pixel, of the culled frame's bands.

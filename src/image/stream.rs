@@ -180,7 +180,7 @@ impl BandSink for PreviewBands {
     }
 }
 
-/// Wavelengths gathered into the whole frame (tests compare it with a whole-frame
+/// Bands gathered into the whole frame (tests compare it with a whole-frame
 /// render).
 pub struct FrameBands {
     /// The frame so far.

@@ -209,7 +209,7 @@ impl Case {
             Err(e) => return failed(outcome, "the render", e),
         };
         outcome.stats = Some(stats);
-        let reference = match oracle::render(&self.scene, &self.gbuffer, self.aovs) {
+        let reference = match oracle::render_oracle(&self.scene, &self.gbuffer, self.aovs) {
             Ok(r) => r,
             Err(e) => return failed(outcome, "the oracle", e),
         };
@@ -251,7 +251,7 @@ impl Case {
         let reference = match oracle {
             Some(r) => r,
             None => {
-                rendered = oracle::render(&self.scene, &self.gbuffer, self.aovs)?;
+                rendered = oracle::render_oracle(&self.scene, &self.gbuffer, self.aovs)?;
                 &rendered
             }
         };

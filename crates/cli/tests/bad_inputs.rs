@@ -1,4 +1,4 @@
-//! README's table of bad inputs, one test per row: each exits 1 with a
+//! docs/robustness.md's table of bad inputs, one test per row: each exits 1 with a
 //! message that names the file and the place, and leaves no output file.
 //! docs/scene-format.md's scene errors are rows too (`scene_files` below). No input,
 //! however mangled, makes vkshade panic; and the library checks what a

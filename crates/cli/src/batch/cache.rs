@@ -5,8 +5,8 @@ use std::sync::Arc;
 use std::time::SystemTime;
 
 use glam::DVec3;
-use vkshade::GBuffer;
 use vkshade::Result;
+use vkshade::{ExrLimits, GBuffer};
 
 use vkshade::{Camera, ColorUse, GBufferSource, Procedural, Scene};
 
@@ -78,8 +78,9 @@ pub struct GBufferCache {
 }
 
 impl GBufferCache {
-    /// The checked G-buffer of `scene`, and whether it was reused.
-    pub fn load(&mut self, scene: &Scene) -> Result<(Arc<GBuffer>, bool)> {
+    /// The checked G-buffer of `scene` (a file read within `limits`), and
+    /// whether it was reused.
+    pub fn load(&mut self, scene: &Scene, limits: &ExrLimits) -> Result<(Arc<GBuffer>, bool)> {
         let key = SourceKey::of(scene);
         if let (Some(key), Some((last, g))) = (&key, &self.last) {
             if key == last {
@@ -87,7 +88,7 @@ impl GBufferCache {
             }
         }
         self.last = None;
-        let g = Arc::new(GBuffer::for_scene(scene)?);
+        let g = Arc::new(GBuffer::for_scene_within(scene, limits)?);
         if let Some(key) = key {
             self.last = Some((key, g.clone()));
         }
@@ -120,29 +121,49 @@ mod tests {
             .unwrap();
         let exr = r#"{ "exr": "g.exr" }"#;
         let mut cache = GBufferCache::default();
-        let (a, reused) = cache.load(&scene_over(d, exr, 1)).unwrap();
+        let (a, reused) = cache
+            .load(&scene_over(d, exr, 1), &ExrLimits::default())
+            .unwrap();
         assert!(!reused);
-        let (b, reused) = cache.load(&scene_over(d, exr, 1)).unwrap();
+        let (b, reused) = cache
+            .load(&scene_over(d, exr, 1), &ExrLimits::default())
+            .unwrap();
         assert!(reused && Arc::ptr_eq(&a, &b));
         // Another material count checks differently: loaded again.
-        assert!(!cache.load(&scene_over(d, exr, 2)).unwrap().1);
+        assert!(
+            !cache
+                .load(&scene_over(d, exr, 2), &ExrLimits::default())
+                .unwrap()
+                .1
+        );
         // The file rewritten: read again, with its new size.
         GBuffer::empty(6, 3)
             .unwrap()
             .write_exr(&path, &Default::default())
             .unwrap();
-        let (c, reused) = cache.load(&scene_over(d, exr, 2)).unwrap();
+        let (c, reused) = cache
+            .load(&scene_over(d, exr, 2), &ExrLimits::default())
+            .unwrap();
         assert!(!reused);
         assert_eq!((c.width, c.height), (6, 3));
 
         let demo = |w: u32| {
             format!(r#"{{ "procedural": {{ "preset": "demo", "width": {w}, "height": 6 }} }}"#)
         };
-        let (p, reused) = cache.load(&scene_over(d, &demo(8), 1)).unwrap();
+        let (p, reused) = cache
+            .load(&scene_over(d, &demo(8), 1), &ExrLimits::default())
+            .unwrap();
         assert!(!reused);
-        let (q, reused) = cache.load(&scene_over(d, &demo(8), 1)).unwrap();
+        let (q, reused) = cache
+            .load(&scene_over(d, &demo(8), 1), &ExrLimits::default())
+            .unwrap();
         assert!(reused && Arc::ptr_eq(&p, &q));
-        assert!(!cache.load(&scene_over(d, &demo(9), 1)).unwrap().1);
+        assert!(
+            !cache
+                .load(&scene_over(d, &demo(9), 1), &ExrLimits::default())
+                .unwrap()
+                .1
+        );
         // A G-buffer that fails its check is not kept.
         let bad = GBuffer {
             material: vec![5; 8 * 4],
@@ -150,7 +171,31 @@ mod tests {
             ..GBuffer::empty(8, 4).unwrap()
         };
         bad.write_exr(&path, &Default::default()).unwrap();
-        assert!(cache.load(&scene_over(d, exr, 1)).is_err());
-        assert!(cache.load(&scene_over(d, exr, 1)).is_err());
+        assert!(
+            cache
+                .load(&scene_over(d, exr, 1), &ExrLimits::default())
+                .is_err()
+        );
+        assert!(
+            cache
+                .load(&scene_over(d, exr, 1), &ExrLimits::default())
+                .is_err()
+        );
+    }
+
+    #[test]
+    fn the_cache_reads_a_file_within_the_limits_it_is_given() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        GBuffer::empty(8, 4)
+            .unwrap()
+            .write_exr(&d.join("g.exr"), &Default::default())
+            .unwrap();
+        let scene = scene_over(d, r#"{ "exr": "g.exr" }"#, 1);
+        let tight = ExrLimits::with_max_pixels(31);
+        let err = GBufferCache::default().load(&scene, &tight).unwrap_err();
+        assert!(err.to_string().contains("pixels"), "{err}");
+        let exact = ExrLimits::with_max_pixels(32);
+        assert!(GBufferCache::default().load(&scene, &exact).is_ok());
     }
 }

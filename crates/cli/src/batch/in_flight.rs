@@ -1,7 +1,7 @@
 //! A bound on the pixels a pipelined batch holds at once.
 //!
-//! The stages of `vkshade batch` are joined by channels that hold one frame
-//! each, which bounds the frames in flight (five) but not their size: five
+//! The stages of `vkshade batch` are joined by bounded channels, which
+//! bound the frames in flight (four) but not their size: four
 //! 16384 × 16384 frames would need tens of GiB. So the loader also waits,
 //! before reading the next frame, until the frames already loaded and not
 //! yet written hold fewer pixels than a budget. Small frames never wait;

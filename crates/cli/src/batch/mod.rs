@@ -3,9 +3,10 @@
 //! Three stages run at once on three threads, joined by bounded channels:
 //! a loader (scene parse, G-buffer read or ray-cast, validation), the main
 //! thread shading on the device, and a writer (EXR encode and atomic
-//! write, and all reporting). Each channel holds one frame, so at most five
-//! frames are in flight (one being loaded, one queued, one shading, one
-//! queued, one being written); and the loader waits while the frames
+//! write, and all reporting). The loader's channel holds one frame and the
+//! writer's two messages (a frame's start, a band, its end), so at most
+//! four frames are in flight (one being loaded, one queued, one shading,
+//! one being written); and the loader waits while the frames
 //! loaded and not yet written hold more than [`PIXELS_IN_FLIGHT`] pixels,
 //! so huge frames go one at a time. Host memory stays bounded whatever
 //! the batch's length and its frames' sizes. A frame that fails in any stage is reported by the

@@ -105,7 +105,7 @@ fn load_gbuffer(
         return Ok((source, 0, false));
     }
     drop(source);
-    let (g, reused) = gbuffers.load(scene)?;
+    let (g, reused) = gbuffers.load(scene, &crate::exr_limits())?;
     let held = g.pixel_count() as u64;
     Ok((Box::new(g), held, reused))
 }
