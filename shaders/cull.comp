@@ -1,66 +1,107 @@
 #version 460
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_arithmetic : require
+#extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_EXT_control_flow_attributes : require
-// Device culling: one band's tile lists, built on the device in the layout
-// shade.comp reads (TileInfo, then each tile's point records padded to a
-// pair, then its spot records, likewise), the same lists as the host's
-// (src/gpu/cull/lists.rs), in passes with no read-back between:
+// Device culling: a band's tile lists built on the device by the host's
+// algorithm (src/gpu/cull/lists.rs) from the host's light grid, so that
+// `TileInfo` and the list buffer are the host's bit for bit. Three passes,
+// one pipeline each (the CULL_PASS specialization), one subgroup a
+// workgroup (llvmpipe runs a workgroup of one SIMD group without
+// coroutine switches, and a GPU's subgroup operations need no shared
+// memory):
 //
-// BLOCK (a window of lights a dispatch): each workgroup, a block of 4x4
-//   tiles, boxes the block's covered pixels and keeps, in light order, the
-//   ranged lights whose sphere touches the box: its candidates. A light
-//   that touches a tile's box touches its block's (f32 rounding is
-//   monotone), so no list loses a light; a block with more candidates
-//   than it has room for takes every light instead.
-// COUNT (a window of candidates a dispatch): each workgroup, one 8x8 tile,
-//   finds its covered pixels' boxes (one, or one per grid cell when they
-//   spread wider than `group_size`, exactly as the host groups them) and
-//   counts the candidates whose f32 sphere touches one, in the host's
-//   arithmetic (`precise`: no fused multiply-add).
-// ALLOCATE: one invocation a tile places its list (an atomic counter
-//   against the room, CAS so that it never wraps), writes its TileInfo and
-//   its padding; a list that finds no room lists nothing and is counted in
-//   `overflowed_tiles`, and the host shades that band from host lists.
-// FILL (windows again): the same tests, each hit written at its rank in
-//   candidate order, which is light order (one scan over the workgroup a
-//   dispatch), so every list is ascending: points, then spots, as the host
-//   sorts them.
-// Each invocation tests a run of 64 lights (or candidates) and keeps its
-// hits as a 64-bit mask, so a dispatch has one scan, not one a light.
+// LIST (a workgroup per block of 4x4 tiles): each tile's covered pixels
+//   counted and boxed (one box, or one per grouping cell where they spread
+//   wider than `group_size`, keyed as the host keys them); the block's
+//   query boxes (one around its tiles' boxes, or those grouped by the cell
+//   of their centres); each query walks each grid level's cells within
+//   reach, row by row, and keeps the lights whose sphere touches it (the
+//   large lights too): the block's candidates, sorted by light and
+//   without repeats, so in the host's order; each tile keeps the
+//   candidates that touch one of its boxes (the host's f32 test, no fused
+//   multiply-add) as a bit mask, and writes them, in order, to its run of
+//   `hit_lights`, reserved for the block with one atomic add.
+// SCAN (one workgroup): the tiles' list lengths in tile order, each
+//   tile's `TileInfo` at the running offset, as the host lays them out;
+//   the totals (texels, pairs, the longest list) for the host.
+// FILL (a workgroup per block): each tile's lights' records copied to its
+//   list, points then spots, each kind padded to a pair.
+//
+// A block with more candidates or boxes than it holds, or more loop
+// iterations than lavapipe allows (`budget`), marks its tiles failed and
+// counts itself: the host then lists the band. Hits past their
+// room, or lists past theirs, write nothing and are seen in the totals:
+// the host grows the buffer and runs the passes again, before shading.
 
 #include "types.glsl"
 
-layout(local_size_x = TILE, local_size_y = TILE, local_size_z = 1) in;
+layout(constant_id = SPEC_CULL_PASS) const uint CULL_PASS = CULL_PASS_LIST;
+layout(local_size_x_id = SPEC_CULL_GROUP, local_size_y = 1, local_size_z = 1) in;
 
 // Two texels per pixel: (position, material bits), (normal, 0).
 layout(set = 0, binding = 0) uniform samplerBuffer pixel_texels;
 layout(set = 0, binding = 1) uniform samplerBuffer light_texels;
-// Per ranged light: its bounding sphere's centre and squared radius, the
-// host grid's f32 values; a negative r² reaches no covered pixel.
-layout(set = 0, binding = 2) uniform samplerBuffer spheres;
-layout(std430, set = 0, binding = 3) restrict buffer Tiles { TileInfo tile_info[]; };
-layout(std430, set = 0, binding = 4) writeonly restrict buffer Lists { vec4 tile_lights[]; };
-// Per tile: (points, spots) found, (points, spots) written.
-layout(std430, set = 0, binding = 5) restrict buffer Counts { uvec4 counts[]; };
-layout(std430, set = 0, binding = 6) restrict buffer Totals { CullTotals totals; };
-// Per block: `block_capacity` candidates, ranged-local light indices.
-layout(std430, set = 0, binding = 7) restrict buffer Candidates { uint candidates[]; };
-// Per block: (candidates, whether they overflowed: every light then, 0, 0).
-layout(std430, set = 0, binding = 8) restrict buffer Blocks { uvec4 blocks[]; };
+// Per grid entry (the cells' lights, then the large ones): the light's
+// f32 bounding sphere, centre and squared radius, and its ranged-local
+// index; and per ranged light, its sphere.
+layout(set = 0, binding = 2) uniform samplerBuffer grid_spheres;
+layout(set = 0, binding = 3) uniform usamplerBuffer grid_lights;
+layout(set = 0, binding = 4) uniform samplerBuffer light_spheres;
+// Per level, its cells' first entries and the end of its last.
+layout(set = 0, binding = 5) uniform usamplerBuffer cell_starts;
+layout(std430, set = 0, binding = 6) readonly restrict buffer Levels { CullLevel levels[]; };
+layout(std430, set = 0, binding = 7) restrict buffer Infos { TileInfo tile_info[]; };
+layout(std430, set = 0, binding = 8) writeonly restrict buffer Lists { vec4 tile_lights[]; };
+layout(std430, set = 0, binding = 9) restrict buffer Hits { TileHits tile_hits[]; };
+layout(std430, set = 0, binding = 10) restrict buffer HitLights { uint hit_lights[]; };
+layout(std430, set = 0, binding = 11) restrict buffer Totals { CullTotals totals; };
+// Split tiles' boxes past their first: (lo, 0), (hi, 0) each.
+layout(std430, set = 0, binding = 12) restrict buffer ExtraBoxes { vec4 extra_boxes[]; };
 
 layout(push_constant) uniform Push { CullConstants pc; };
 
-const uint GROUP = TILE * TILE;
-// The lights (or candidates) one invocation tests in a dispatch.
-const uint RUN = CULL_LIGHTS_PER_DISPATCH / GROUP;
+const uint N = gl_WorkGroupSize.x;
+const uint BLOCK_TILES = CULL_BLOCK_TILES * CULL_BLOCK_TILES;
+const uint TILE_PIXELS = TILE * TILE;
+const uint NO_ENTRY = 0xffffffffu;
 const float BIG = 3.402823466e38;
+// The steps of `row_of`'s search, and its loop's last pass.
+const uint SEARCH = 7u;
 
-shared vec3 s_pos[GROUP];
-shared bool s_cov[GROUP];
-shared uint s_key[GROUP];
-shared vec3 box_lo[GROUP];
-shared vec3 box_hi[GROUP];
-shared uint box_count;
-shared uint scan[GROUP];
+// The block's tiles: covered pixels and first boxes. The boxes past a
+// split tile's first are its extras, in `extra_boxes` from `x_first`:
+// one run a split tile.
+shared uint t_covered[BLOCK_TILES];
+shared vec3 t_lo[BLOCK_TILES];
+shared vec3 t_hi[BLOCK_TILES];
+shared uint x_first[BLOCK_TILES];
+shared uint x_count[BLOCK_TILES];
+shared uint x_tile[BLOCK_TILES];
+// Boxes being grouped by key (a split tile's pixels, or the block's
+// boxes for its queries), and the groups found.
+shared vec3 p_lo[TILE_PIXELS];
+shared vec3 p_hi[TILE_PIXELS];
+shared uint p_key[TILE_PIXELS];
+shared vec3 g_lo[TILE_PIXELS];
+shared vec3 g_hi[TILE_PIXELS];
+shared vec3 q_lo[CULL_QUERIES];
+shared vec3 q_hi[CULL_QUERIES];
+// A walk's rows: each lane's first entry and where its entries start
+// among the rows'.
+shared uint w_begin[CULL_MAX_GROUP];
+shared uint w_offset[CULL_MAX_GROUP];
+// The candidates (grid entries while the walk finds them, then lights,
+// sorted), and the tiles each touches, a bit a tile.
+shared uint c_light[CULL_CANDIDATES];
+shared uint c_tiles[CULL_CANDIDATES];
+
+// Shared memory written by some lanes, then read by others: the workgroup
+// is one subgroup.
+void sync() {
+    subgroupMemoryBarrierShared();
+    subgroupBarrier();
+}
 
 // The host's gap from [lo, hi] to c along one axis (0 inside).
 float gap(float c, float lo, float hi) {
@@ -70,6 +111,8 @@ float gap(float c, float lo, float hi) {
     return d > 0.0 ? d : 0.0;
 }
 
+// Whether sphere s (centre, squared radius) touches [lo, hi]: the host's
+// `touch_mask`, operation for operation.
 bool touches(vec4 s, vec3 lo, vec3 hi) {
     float dx = gap(s.x, lo.x, hi.x);
     float dy = gap(s.y, lo.y, hi.y);
@@ -78,328 +121,562 @@ bool touches(vec4 s, vec3 lo, vec3 hi) {
     return d2 <= s.w;
 }
 
-void copy_texels(uint to, uint from, uint n) {
-    [[unroll]] for (uint k = 0u; k < 3u; ++k) {
-        if (k < n) {
-            tile_lights[to + k] = texelFetch(light_texels, int(from + k));
-        }
-    }
-}
-
-// The pixel's position, and whether it is covered (the host's test).
+// The pixel's position, and whether it is covered: the host's test of
+// its normal, which it wrote into the material.
 bool pixel_at(uint x, uint y, out vec3 p) {
-    p = vec3(0.0);
-    if (x >= pc.width || y >= pc.rows) {
-        return false;
-    }
-    uint i = y * pc.width + x;
-    vec4 a = texelFetch(pixel_texels, int(2u * i));
-    vec4 n = texelFetch(pixel_texels, int(2u * i + 1u));
-    precise float len_sq = n.x * n.x + n.y * n.y + n.z * n.z;
+    bool inside = x < pc.width && y < pc.rows;
+    vec4 a = texelFetch(pixel_texels, int(inside ? 2u * (y * pc.width + x) : 0u));
     p = a.xyz;
-    return sqrt(len_sq) >= EMPTY_NORMAL_LENGTH;
-}
-
-// An inclusive scan of `v` over the workgroup; returns it, and the total
-// in `total`. Call from uniform control flow.
-uint scan_group(uint v, out uint total) {
-    uint lid = gl_LocalInvocationIndex;
-    scan[lid] = v;
-    barrier();
-    [[unroll]] for (uint d = 1u; d < GROUP; d <<= 1u) {
-        uint u = lid >= d ? scan[lid - d] : 0u;
-        barrier();
-        scan[lid] += u;
-        barrier();
-    }
-    uint mine = scan[lid];
-    total = scan[GROUP - 1u];
-    barrier();
-    return mine;
-}
-
-bool bit(uvec2 m, uint k) {
-    return ((k < 32u ? m.x >> k : m.y >> (k - 32u)) & 1u) == 1u;
-}
-
-uvec2 with_bit(uvec2 m, uint k) {
-    return k < 32u ? uvec2(m.x | (1u << k), m.y) : uvec2(m.x, m.y | (1u << (k - 32u)));
-}
-
-// BLOCK: block (gl_WorkGroupID) keeps its candidates of this window.
-void block_pass() {
-    uint lid = gl_LocalInvocationIndex;
-    uint block = gl_WorkGroupID.y * pc.blocks_x + gl_WorkGroupID.x;
-    const uint SIDE = CULL_BLOCK_TILES * TILE;
-    uvec2 origin = gl_WorkGroupID.xy * SIDE;
-    vec3 lo = vec3(BIG);
-    vec3 hi = vec3(-BIG);
-    bool any_covered = false;
-    [[unroll]] for (uint k = 0u; k < SIDE * SIDE / GROUP; ++k) {
-        uint at = lid + GROUP * k;
-        vec3 p;
-        if (pixel_at(origin.x + at % SIDE, origin.y + at / SIDE, p)) {
-            lo = min(lo, p);
-            hi = max(hi, p);
-            any_covered = true;
-        }
-    }
-    box_lo[lid] = lo;
-    box_hi[lid] = hi;
-    s_cov[lid] = any_covered;
-    barrier();
-    [[unroll]] for (uint j = 0u; j < GROUP; ++j) {
-        if (s_cov[j]) {
-            lo = min(lo, box_lo[j]);
-            hi = max(hi, box_hi[j]);
-            any_covered = true;
-        }
-    }
-    uvec4 state = pc.first_window == 1u ? uvec4(0u) : blocks[block];
-    // Uniform: every invocation saw the same boxes and state.
-    if (!any_covered || state.y != 0u) {
-        if (lid == 0u && pc.first_window == 1u) {
-            blocks[block] = uvec4(0u);
-        }
-        return;
-    }
-    uint first = pc.light_begin + lid * RUN;
-    uvec2 mask = uvec2(0u);
-    uint n = 0u;
-    for (uint k = 0u; k < RUN; ++k) {
-        uint l = first + k;
-        if (l >= pc.light_end) {
-            break;
-        }
-        vec4 s = texelFetch(spheres, int(l));
-        if (s.w >= 0.0 && touches(s, lo, hi)) {
-            mask = with_bit(mask, k);
-            n += 1u;
-        }
-    }
-    uint total;
-    uint before = scan_group(n, total) - n;
-    bool over = state.x + total > pc.block_capacity;
-    if (!over) {
-        uint at = block * pc.block_capacity + state.x + before;
-        for (uint k = 0u; k < RUN; ++k) {
-            if (bit(mask, k)) {
-                candidates[at] = first + k;
-                at += 1u;
-            }
-        }
-    }
-    if (lid == 0u) {
-        blocks[block] = over ? uvec4(state.x, 1u, 0u, 0u) : uvec4(state.x + total, 0u, 0u, 0u);
-    }
-}
-
-// ALLOCATE: invocation t places tile t's list.
-void allocate(uint tile) {
-    uvec4 c = counts[tile];
-    uint pp = (c.x + 1u) / 2u;
-    uint sp = (c.y + 1u) / 2u;
-    uint texels = 4u * pp + 6u * sp;
-    counts[tile].zw = uvec2(0u);
-    if (texels == 0u) {
-        tile_info[tile] = TileInfo(0u, 0u, 0u, 0u);
-        return;
-    }
-    uint cur = totals.texels;
-    bool placed = false;
-    // Each failed compare-and-swap is another tile's success.
-    for (uint tries = 0u; tries < 1000000u; ++tries) {
-        if (texels > pc.capacity_texels || cur > pc.capacity_texels - texels) {
-            break;
-        }
-        uint prev = atomicCompSwap(totals.texels, cur, cur + texels);
-        if (prev == cur) {
-            placed = true;
-            break;
-        }
-        cur = prev;
-    }
-    if (!placed) {
-        atomicAdd(totals.overflowed_tiles, 1u);
-        tile_info[tile] = TileInfo(0u, 0u, 0u, 1u);
-        return;
-    }
-    tile_info[tile] = TileInfo(cur, pp, sp, 0u);
-    atomicMax(totals.longest_pairs, pp + sp);
-    if ((c.x & 1u) == 1u) {
-        copy_texels(cur + 2u * c.x, pc.padding_texel, 2u);
-    }
-    if ((c.y & 1u) == 1u) {
-        copy_texels(cur + 4u * pp + 3u * c.y, pc.padding_texel, 3u);
-    }
+    return inside && floatBitsToUint(a.w) != EMPTY_MATERIAL;
 }
 
 uint rotl(uint v, uint n) {
     return (v << n) | (v >> (32u - n));
 }
 
-// COUNT and FILL: tile (gl_WorkGroupID) tests this window of its block's
-// candidates against its boxes.
-void tile_pass(bool fill) {
-    uint lid = gl_LocalInvocationIndex;
-    uint tile = gl_WorkGroupID.y * pc.tiles_x + gl_WorkGroupID.x;
-    if (!fill && pc.first_window == 1u && lid == 0u) {
-        counts[tile] = uvec4(0u);
-    }
-    uvec2 b = gl_WorkGroupID.xy / CULL_BLOCK_TILES;
-    uint block = b.y * pc.blocks_x + b.x;
-    uvec4 state = blocks[block];
-    bool every = state.y != 0u;
-    uint end = min(pc.light_end, every ? pc.light_count : state.x);
-    // Uniform: nothing in this window for the tile's block.
-    if (pc.light_begin >= end) {
-        return;
-    }
-    TileInfo info = TileInfo(0u, 0u, 0u, 0u);
-    uvec2 done = uvec2(0u);
-    if (fill) {
-        info = tile_info[tile];
-        // No list (no room, or no light): nothing to copy. Uniform.
-        if (info.pad0 != 0u || info.point_pairs + info.spot_pairs == 0u) {
-            return;
-        }
-        done = counts[tile].zw;
-    }
+// The host's `group_key`: the cell of `group_size` that holds p.
+uint group_key(vec3 p) {
+    precise vec3 q = (p - pc.origin) * pc.group_inv;
+    uvec3 c = uvec3(max(q, vec3(0.0)));
+    return c.x ^ rotl(c.y, 11u) ^ rotl(c.z, 22u);
+}
 
-    // The tile's covered pixels, and the box around them.
-    uint x = gl_WorkGroupID.x * TILE + gl_LocalInvocationID.x;
-    uint y = gl_WorkGroupID.y * TILE + gl_LocalInvocationID.y;
-    vec3 p;
-    bool cov = pixel_at(x, y, p);
-    s_pos[lid] = p;
-    s_cov[lid] = cov;
-    if (lid == 0u) {
-        box_count = 0u;
-    }
-    barrier();
-    vec3 lo = vec3(BIG);
-    vec3 hi = vec3(-BIG);
-    bool any_covered = false;
-    [[unroll]] for (uint j = 0u; j < GROUP; ++j) {
-        if (s_cov[j]) {
-            lo = min(lo, s_pos[j]);
-            hi = max(hi, s_pos[j]);
-            any_covered = true;
-        }
-    }
-    // Uniform over the workgroup: every invocation saw the same pixels.
-    if (!any_covered) {
-        return;
-    }
+bool spread_within(vec3 lo, vec3 hi) {
     precise vec3 spread = hi - lo;
-    if (all(lessThanEqual(spread, vec3(pc.group_size)))) {
-        if (lid == 0u) {
-            box_lo[0] = lo;
-            box_hi[0] = hi;
-            box_count = 1u;
-        }
-    } else {
-        // A box per cell of the host grid's group size, as the host keys
-        // them (a hash whose collisions merely merge boxes, there too).
-        uint key = 0u;
-        if (cov) {
-            precise vec3 q = (p - pc.origin) / pc.group_size;
-            uvec3 c = uvec3(max(q, vec3(0.0)));
-            key = c.x ^ rotl(c.y, 11u) ^ rotl(c.z, 22u);
-        }
-        s_key[lid] = key;
-        barrier();
-        if (cov) {
-            bool leader = true;
-            vec3 blo = p;
-            vec3 bhi = p;
-            [[unroll]] for (uint j = 0u; j < GROUP; ++j) {
-                if (s_cov[j] && s_key[j] == key) {
-                    leader = leader && j >= lid;
-                    blo = min(blo, s_pos[j]);
-                    bhi = max(bhi, s_pos[j]);
-                }
-            }
-            if (leader) {
-                uint at = atomicAdd(box_count, 1u);
-                box_lo[at] = blo;
-                box_hi[at] = bhi;
-            }
-        }
-    }
-    barrier();
-    uint boxes = box_count;
+    return all(lessThanEqual(spread, vec3(pc.group_size)));
+}
 
-    // This invocation's run of the window's candidates.
-    uint first = pc.light_begin + lid * RUN;
-    uint base = block * pc.block_capacity;
-    uvec2 mask = uvec2(0u);
-    uint found = 0u; // points in the low half, spots in the high half
-    for (uint k = 0u; k < RUN; ++k) {
-        uint at = first + k;
-        if (at >= end) {
-            break;
-        }
-        uint l = every ? at : candidates[base + at];
-        vec4 s = texelFetch(spheres, int(l));
-        bool hit = false;
-        if (s.w >= 0.0) {
-            for (uint j = 0u; j < boxes; ++j) {
-                if (touches(s, box_lo[j], box_hi[j])) {
-                    hit = true;
-                    break;
+// Groups boxes [0, n) of p_lo/p_hi by p_key (NO_ENTRY: none) into
+// g_lo/g_hi, a box a key: each box's lane finds whether an earlier box
+// has its key, and if not, grows its box over its key's boxes. Returns the
+// groups; counts its loops.
+uint group_boxes(uint n, inout uint iterations) {
+    uint groups = 0u;
+    for (uint k0 = 0u; k0 < n; k0 += N) {
+        uint k = k0 + gl_SubgroupInvocationID;
+        bool leader = false;
+        vec3 lo = vec3(BIG);
+        vec3 hi = vec3(-BIG);
+        uint key = k < n ? p_key[k] : NO_ENTRY;
+        if (key != NO_ENTRY) {
+            leader = true;
+            for (uint j = 0u; j < n; ++j) {
+                if (p_key[j] == key) {
+                    leader = leader && j >= k;
+                    lo = min(lo, p_lo[j]);
+                    hi = max(hi, p_hi[j]);
                 }
             }
         }
-        if (hit) {
-            mask = with_bit(mask, k);
-            found += l < pc.ranged_points ? 1u : 0x10000u;
+        iterations += n + 1u;
+        uvec4 ballot = subgroupBallot(leader);
+        uint slot = groups + subgroupBallotExclusiveBitCount(ballot);
+        if (leader) {
+            g_lo[slot] = lo;
+            g_hi[slot] = hi;
+        }
+        groups += subgroupBallotBitCount(ballot);
+    }
+    iterations += n / N + 2u;
+    sync();
+    return groups;
+}
+
+// The slot of the row holding flat entry j of a walk's rows (the last row
+// whose offset is at most j: empty rows share the next row's offset).
+uint row_of(uint j) {
+    uint s = 0u;
+    for (uint step = CULL_MAX_GROUP / 2u; step > 0u; step >>= 1u) {
+        if (s + step < N && w_offset[s + step] <= j) {
+            s += step;
         }
     }
-    uint total;
-    uint before = scan_group(found, total) - found;
-    if (fill) {
-        uvec2 rank = done + uvec2(before & 0xffffu, before >> 16u);
-        for (uint k = 0u; k < RUN; ++k) {
-            if (!bit(mask, k)) {
-                continue;
+    return s;
+}
+
+// The cell along one axis of a coordinate local to the grid, clamped.
+int cell_of(float local, float cell_size, int top) {
+    float c = clamp(local / cell_size, 0.0, float(top));
+    return int(c);
+}
+
+// The distance along one axis from [lo, hi] to the slab of cell i (the
+// face cells reach to infinity), less the margin.
+float slab_gap(int i, int top, float lo, float hi, float cell_size, float margin) {
+    float below = i == 0 ? -BIG : float(i) * cell_size;
+    float above = i == top ? BIG : float(i + 1) * cell_size;
+    return max(max(below - hi, lo - above) - margin, 0.0);
+}
+
+// Whether sphere s touches each of the block's tiles' boxes, a bit a tile:
+// their first boxes (in registers), then the extra boxes of split tiles.
+uint tiles_touched(vec4 s, vec3 lo[BLOCK_TILES], vec3 hi[BLOCK_TILES], uint runs) {
+    uint bits = 0u;
+    [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
+        bits |= touches(s, lo[t], hi[t]) ? 1u << t : 0u;
+    }
+    for (uint r = 0u; r < runs; ++r) {
+        uint end = x_first[r] + x_count[r];
+        for (uint x = x_first[r]; x < end; ++x) {
+            bool hit = touches(s, extra_boxes[2u * x].xyz, extra_boxes[2u * x + 1u].xyz);
+            bits |= hit ? 1u << x_tile[r] : 0u;
+        }
+    }
+    return bits;
+}
+
+// LIST: block gl_WorkGroupID lists its tiles' lights into tile_hits and
+// hit_lights.
+void list_pass() {
+    uint lane = gl_SubgroupInvocationID;
+    uvec2 block = gl_WorkGroupID.xy;
+    uint iterations = 0u;
+    bool failed = false;
+    uint tests = 0u;
+    // The split tiles' runs of extra boxes, and all their boxes.
+    uint runs = 0u;
+    uint extras = 0u;
+
+    // Each tile's covered pixels and boxes.
+    for (uint t = 0u; t < BLOCK_TILES; ++t) {
+        uint tx = block.x * CULL_BLOCK_TILES + t % CULL_BLOCK_TILES;
+        uint ty = block.y * CULL_BLOCK_TILES + t / CULL_BLOCK_TILES;
+        bool in_band = tx < pc.tiles_x && ty < pc.tile_rows;
+        vec3 lo = vec3(BIG);
+        vec3 hi = vec3(-BIG);
+        uint covered = 0u;
+        for (uint k0 = 0u; k0 < TILE_PIXELS; k0 += N) {
+            uint k = k0 + lane;
+            vec3 p;
+            if (pixel_at(tx * TILE + k % TILE, ty * TILE + k / TILE, p) && in_band) {
+                lo = min(lo, p);
+                hi = max(hi, p);
+                covered += 1u;
             }
-            uint at = first + k;
-            uint l = every ? at : candidates[base + at];
-            if (l < pc.ranged_points) {
-                copy_texels(info.first_texel + 2u * rank.x, pc.point_texel + 2u * l, 2u);
-                rank.x += 1u;
-            } else {
-                uint spot = l - pc.ranged_points;
-                copy_texels(info.first_texel + 4u * info.point_pairs + 3u * rank.y,
-                            pc.spot_texel + 3u * spot, 3u);
-                rank.y += 1u;
+        }
+        iterations += TILE_PIXELS / N + 1u;
+        lo = subgroupMin(lo);
+        hi = subgroupMax(hi);
+        covered = subgroupAdd(covered);
+        if (covered > 0u && spread_within(lo, hi)) {
+            if (lane == 0u) {
+                t_lo[t] = lo;
+                t_hi[t] = hi;
+            }
+        } else if (covered > 0u) {
+            // A box per grouping cell, as the host's `tile_boxes`: the
+            // tile read again, which only tiles on a silhouette need. The
+            // first box is the tile's, the others extras.
+            for (uint k0 = 0u; k0 < TILE_PIXELS; k0 += N) {
+                uint k = k0 + lane;
+                vec3 p;
+                bool cov = pixel_at(tx * TILE + k % TILE, ty * TILE + k / TILE, p);
+                p_lo[k] = p;
+                p_hi[k] = p;
+                p_key[k] = cov ? group_key(p) : NO_ENTRY;
+            }
+            iterations += TILE_PIXELS / N + 1u;
+            sync();
+            uint groups = group_boxes(TILE_PIXELS, iterations);
+            uint more = groups - 1u;
+            uint first = 0u;
+            if (lane == 0u) {
+                first = atomicAdd(totals.boxes, more);
+                x_first[runs] = first;
+                x_count[runs] = more;
+                x_tile[runs] = t;
+                t_lo[t] = g_lo[0];
+                t_hi[t] = g_hi[0];
+            }
+            first = subgroupBroadcastFirst(first);
+            // Past the buffer: the host makes room and lists the band again.
+            failed = failed || first + more > pc.box_capacity || first + more < first;
+            for (uint g = 1u + lane; g < groups && !failed; g += N) {
+                extra_boxes[2u * (first + g - 1u)] = vec4(g_lo[g], 0.0);
+                extra_boxes[2u * (first + g - 1u) + 1u] = vec4(g_hi[g], 0.0);
+            }
+            iterations += groups / N + 1u;
+            runs += 1u;
+            extras += more;
+        }
+        if (lane == 0u) {
+            t_covered[t] = covered;
+            if (covered == 0u) {
+                t_lo[t] = vec3(BIG);
+                t_hi[t] = vec3(-BIG);
+            }
+        }
+        sync();
+    }
+
+    // The query boxes: the box around the block's boxes, or those grouped
+    // by the cell of their centres (the host's `gather`).
+    uint boxes = BLOCK_TILES + extras;
+    vec3 lo = lane < BLOCK_TILES ? t_lo[min(lane, BLOCK_TILES - 1u)] : vec3(BIG);
+    vec3 hi = lane < BLOCK_TILES ? t_hi[min(lane, BLOCK_TILES - 1u)] : vec3(-BIG);
+    for (uint k = lane + N; k < BLOCK_TILES; k += N) {
+        lo = min(lo, t_lo[k]);
+        hi = max(hi, t_hi[k]);
+    }
+    for (uint r = 0u; r < runs; ++r) {
+        for (uint x = x_first[r] + lane; x < x_first[r] + x_count[r]; x += N) {
+            lo = min(lo, extra_boxes[2u * x].xyz);
+            hi = max(hi, extra_boxes[2u * x + 1u].xyz);
+        }
+        iterations += x_count[r] / N + 2u;
+    }
+    iterations += 2u;
+    lo = subgroupMin(lo);
+    hi = subgroupMax(hi);
+    uint queries = 0u;
+    if (lo.x <= hi.x) {
+        queries = 1u;
+        if (lane == 0u) {
+            q_lo[0] = lo;
+            q_hi[0] = hi;
+        }
+        // (A block of more boxes than a group holds walks the one box.)
+        if (!spread_within(lo, hi) && boxes <= TILE_PIXELS) {
+            for (uint k = lane; k < BLOCK_TILES; k += N) {
+                p_lo[k] = t_lo[k];
+                p_hi[k] = t_hi[k];
+                precise vec3 centre = 0.5 * (t_lo[k] + t_hi[k]);
+                p_key[k] = t_covered[k] > 0u ? group_key(centre) : NO_ENTRY;
+            }
+            uint at = BLOCK_TILES;
+            for (uint r = 0u; r < runs; ++r) {
+                for (uint j = lane; j < x_count[r]; j += N) {
+                    uint x = x_first[r] + j;
+                    vec3 a = extra_boxes[2u * x].xyz;
+                    vec3 b = extra_boxes[2u * x + 1u].xyz;
+                    p_lo[at + j] = a;
+                    p_hi[at + j] = b;
+                    precise vec3 centre = 0.5 * (a + b);
+                    p_key[at + j] = group_key(centre);
+                }
+                at += x_count[r];
+                iterations += x_count[r] / N + 2u;
+            }
+            iterations += boxes / N + 1u;
+            sync();
+            uint groups = group_boxes(boxes, iterations);
+            if (groups <= CULL_QUERIES) {
+                queries = groups;
+                for (uint g = lane; g < groups; g += N) {
+                    q_lo[g] = g_lo[g];
+                    q_hi[g] = g_hi[g];
+                }
             }
         }
     }
-    if (lid == 0u) {
-        uvec2 sum = uvec2(total & 0xffffu, total >> 16u);
-        if (fill) {
-            counts[tile].zw = done + sum;
-        } else {
-            counts[tile].xy += sum;
+    sync();
+
+    // The walk: each query, each level's cells within reach, row by row;
+    // then the large lights. Candidates are kept as grid entries.
+    uint n = 0u;
+    for (uint q = 0u; q < queries && !failed; ++q) {
+        vec3 qlo = q_lo[q];
+        vec3 qhi = q_hi[q];
+        vec3 local_lo = qlo - pc.origin;
+        vec3 local_hi = qhi - pc.origin;
+        // Slack for the f32 walk against the host's f64 one.
+        vec3 far = max(abs(qlo), abs(qhi)) + abs(pc.origin);
+        float scale = max(far.x, max(far.y, far.z));
+        for (uint k = 0u; k < pc.levels && !failed; ++k) {
+            CullLevel level = levels[k];
+            float cs = level.cell_size;
+            float margin = 1e-4 * cs + 1e-6 * level.reach + 1e-6 * scale;
+            float reach = level.reach + margin;
+            ivec3 top = ivec3(level.dims_x, level.dims_y, level.dims_z) - 1;
+            ivec3 a = ivec3(cell_of(local_lo.x - reach, cs, top.x),
+                            cell_of(local_lo.y - reach, cs, top.y),
+                            cell_of(local_lo.z - reach, cs, top.z));
+            ivec3 b = ivec3(cell_of(local_hi.x + reach, cs, top.x),
+                            cell_of(local_hi.y + reach, cs, top.y),
+                            cell_of(local_hi.z + reach, cs, top.z));
+            uint ny = uint(b.y - a.y + 1);
+            uint rows = uint(b.z - a.z + 1) * ny;
+            for (uint r0 = 0u; r0 < rows && !failed; r0 += N) {
+                uint r = r0 + lane;
+                uint begin = 0u;
+                uint len = 0u;
+                if (r < rows) {
+                    int z = a.z + int(r / ny);
+                    int y = a.y + int(r % ny);
+                    float dz = slab_gap(z, top.z, local_lo.z, local_hi.z, cs, margin);
+                    float dy = slab_gap(y, top.y, local_lo.y, local_hi.y, cs, margin);
+                    float left = reach * reach - dz * dz - dy * dy;
+                    if (left >= 0.0) {
+                        float dx = sqrt(left) + margin;
+                        int x0 = cell_of(local_lo.x - dx, cs, top.x);
+                        int x1 = cell_of(local_hi.x + dx, cs, top.x);
+                        uint row = (uint(z) * level.dims_y + uint(y)) * level.dims_x;
+                        uint first = level.first_start + row;
+                        begin = texelFetch(cell_starts, int(first + uint(x0))).x;
+                        len = texelFetch(cell_starts, int(first + uint(x1) + 1u)).x - begin;
+                    }
+                }
+                uint offset = subgroupExclusiveAdd(len);
+                uint total = subgroupAdd(len);
+                w_begin[lane] = begin;
+                w_offset[lane] = r < rows ? offset : total;
+                sync();
+                iterations += 2u;
+                for (uint j0 = 0u; j0 < total; j0 += N) {
+                    uint j = j0 + lane;
+                    bool hit = false;
+                    uint entry = 0u;
+                    if (j < total) {
+                        uint s = row_of(j);
+                        entry = w_begin[s] + (j - w_offset[s]);
+                        hit = touches(texelFetch(grid_spheres, int(entry)), qlo, qhi);
+                    }
+                    uvec4 ballot = subgroupBallot(hit);
+                    uint slot = n + subgroupBallotExclusiveBitCount(ballot);
+                    if (hit && slot < pc.candidate_cap) {
+                        c_light[slot] = entry;
+                    }
+                    n += subgroupBallotBitCount(ballot);
+                    iterations += 1u + SEARCH;
+                }
+                tests += total;
+                sync();
+                failed = failed || n > pc.candidate_cap || iterations > pc.budget;
+            }
+        }
+        for (uint j0 = 0u; j0 < pc.large_count && !failed; j0 += N) {
+            uint j = j0 + lane;
+            uint entry = pc.large_first + j;
+            bool hit = j < pc.large_count
+                && touches(texelFetch(grid_spheres, int(entry)), qlo, qhi);
+            uvec4 ballot = subgroupBallot(hit);
+            uint slot = n + subgroupBallotExclusiveBitCount(ballot);
+            if (hit && slot < pc.candidate_cap) {
+                c_light[slot] = entry;
+            }
+            n += subgroupBallotBitCount(ballot);
+            iterations += 1u;
+        }
+        tests += pc.large_count;
+        failed = failed || n > pc.candidate_cap || iterations > pc.budget;
+    }
+    sync();
+
+    // The candidates' lights, sorted (bitonic, padded to a power of two);
+    // a light two queries found is kept once.
+    uint size = N;
+    while (size < n && !failed) {
+        size <<= 1u;
+    }
+    if (!failed) {
+        for (uint i = lane; i < size; i += N) {
+            c_light[i] = i < n ? texelFetch(grid_lights, int(c_light[i])).x : NO_ENTRY;
+        }
+        iterations += size / N + 1u;
+        sync();
+        for (uint k = 2u; k <= size; k <<= 1u) {
+            for (uint j = k >> 1u; j > 0u; j >>= 1u) {
+                for (uint i = lane; i < size / 2u; i += N) {
+                    uint low = ((i & ~(j - 1u)) << 1u) | (i & (j - 1u));
+                    uint high = low | j;
+                    uint a = c_light[low];
+                    uint b = c_light[high];
+                    bool ascending = (low & k) == 0u;
+                    c_light[low] = ascending ? min(a, b) : max(a, b);
+                    c_light[high] = ascending ? max(a, b) : min(a, b);
+                }
+                iterations += size / (2u * N) + 1u;
+                sync();
+            }
+        }
+    }
+
+    // The tiles' first boxes in registers (an empty tile's touches
+    // nothing); the extras are read where they are.
+    vec3 box_lo[BLOCK_TILES];
+    vec3 box_hi[BLOCK_TILES];
+    uint tiles_covered = 0u;
+    [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
+        box_lo[t] = t_lo[t];
+        box_hi[t] = t_hi[t];
+        tiles_covered += t_covered[t] > 0u ? 1u : 0u;
+    }
+
+    // Each candidate's tiles: each lane takes a run of consecutive
+    // candidates and counts, per tile, the points and spots it finds.
+    uint run = (n + N - 1u) / N;
+    uint mine = lane * run;
+    uint points[BLOCK_TILES];
+    uint spots[BLOCK_TILES];
+    [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
+        points[t] = 0u;
+        spots[t] = 0u;
+    }
+    uint real_count = 0u;
+    for (uint c = 0u; c < run && !failed; ++c) {
+        uint i = min(mine + c, CULL_CANDIDATES - 1u);
+        uint light = c_light[i];
+        bool real = mine + c < n && (i == 0u || light != c_light[max(i, 1u) - 1u]);
+        uint bits = 0u;
+        if (real) {
+            bits = tiles_touched(texelFetch(light_spheres, int(light)), box_lo, box_hi, runs);
+            real_count += 1u;
+        }
+        if (mine + c < n) {
+            c_tiles[i] = bits;
+        }
+        uint point = light < pc.ranged_points ? 1u : 0u;
+        [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
+            uint hit = bits >> t & 1u;
+            points[t] += hit & point;
+            spots[t] += hit & (point ^ 1u);
+        }
+        iterations += extras + 2u * runs + 1u;
+    }
+    tests += (tiles_covered + extras) * subgroupAdd(real_count);
+    iterations += run + 1u; // the writing below
+    failed = failed || iterations > pc.budget;
+    sync();
+
+    // The block's hits reserved at once; each lane's hits of each tile go
+    // after those of the lanes before it, which hold earlier candidates:
+    // each tile's list is in candidate order, which is light order.
+    uint first[BLOCK_TILES];
+    uint listed = 0u;
+    [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
+        uint mine_t = points[t] + spots[t];
+        first[t] = listed + subgroupExclusiveAdd(mine_t);
+        points[t] = subgroupAdd(points[t]);
+        spots[t] = subgroupAdd(spots[t]);
+        listed += points[t] + spots[t];
+    }
+    uint base = 0u;
+    if (lane == 0u) {
+        if (failed) {
+            atomicAdd(totals.failed_blocks, 1u);
+        } else if (listed > 0u) {
+            base = atomicAdd(totals.hits, listed);
+        }
+        uint before = atomicAdd(totals.tests, tests);
+        if (before + tests < before) {
+            atomicAdd(totals.tests_carry, 1u);
+        }
+    }
+    base = subgroupBroadcastFirst(base);
+    bool room = !failed && base + listed <= pc.hit_capacity && base + listed >= base;
+    uint tile_first = base;
+    [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
+        uint tx = block.x * CULL_BLOCK_TILES + t % CULL_BLOCK_TILES;
+        uint ty = block.y * CULL_BLOCK_TILES + t / CULL_BLOCK_TILES;
+        if (lane == 0u && tx < pc.tiles_x && ty < pc.tile_rows) {
+            tile_hits[ty * pc.tiles_x + tx] = failed
+                ? TileHits(0u, CULL_FAILED, 0u, t_covered[t])
+                : TileHits(tile_first, points[t], spots[t], t_covered[t]);
+        }
+        tile_first += points[t] + spots[t];
+        first[t] += base;
+    }
+    for (uint c = 0u; c < run && room; ++c) {
+        uint i = min(mine + c, CULL_CANDIDATES - 1u);
+        uint bits = mine + c < n ? c_tiles[i] : 0u;
+        uint light = c_light[i];
+        [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
+            if ((bits >> t & 1u) == 1u) {
+                hit_lights[first[t]] = light;
+                first[t] += 1u;
+            }
+        }
+    }
+}
+
+// SCAN: every tile's list placed in tile order, as the host places them.
+void scan_pass() {
+    uint lane = gl_SubgroupInvocationID;
+    if (pc.tile_count == 0u) {
+        // Over no tile: the totals reset for the band's passes.
+        if (lane == 0u) {
+            totals = CullTotals(0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
+        }
+        return;
+    }
+    uint running = 0u;
+    uint pairs = 0u;
+    uint longest = 0u;
+    for (uint t0 = 0u; t0 < pc.tile_count; t0 += N) {
+        uint t = t0 + lane;
+        uint pp = 0u;
+        uint sp = 0u;
+        if (t < pc.tile_count) {
+            TileHits h = tile_hits[t];
+            if (h.points != CULL_FAILED) {
+                pp = (h.points + 1u) / 2u;
+                sp = (h.spots + 1u) / 2u;
+            }
+        }
+        uint texels = 4u * pp + 6u * sp;
+        uint offset = running + subgroupExclusiveAdd(texels);
+        if (t < pc.tile_count) {
+            tile_info[t] = TileInfo(offset, pp, sp, 0u);
+        }
+        running += subgroupAdd(texels);
+        pairs += subgroupAdd(pp + sp);
+        longest = max(longest, subgroupMax(pp + sp));
+    }
+    if (lane == 0u) {
+        totals.texels = running;
+        totals.pairs = pairs;
+        totals.longest_pairs = longest;
+    }
+}
+
+void copy_texels(uint to, uint from, uint n) {
+    for (uint k = 0u; k < n; ++k) {
+        tile_lights[to + k] = texelFetch(light_texels, int(from + k));
+    }
+}
+
+// FILL: block gl_WorkGroupID's tiles' lists, from their hits.
+void fill_pass() {
+    uint lane = gl_SubgroupInvocationID;
+    uvec2 block = gl_WorkGroupID.xy;
+    // Lists that do not fit, or a band the host lists: nothing to write.
+    if (totals.texels > pc.capacity_texels || totals.hits > pc.hit_capacity
+        || totals.failed_blocks > 0u) {
+        return;
+    }
+    for (uint t = 0u; t < BLOCK_TILES; ++t) {
+        uint tx = block.x * CULL_BLOCK_TILES + t % CULL_BLOCK_TILES;
+        uint ty = block.y * CULL_BLOCK_TILES + t / CULL_BLOCK_TILES;
+        if (tx >= pc.tiles_x || ty >= pc.tile_rows) {
+            continue;
+        }
+        uint tile = ty * pc.tiles_x + tx;
+        TileInfo info = tile_info[tile];
+        TileHits h = tile_hits[tile];
+        for (uint k = lane; k < h.points; k += N) {
+            uint l = hit_lights[h.first + k];
+            copy_texels(info.first_texel + 2u * k, pc.point_texel + 2u * l, 2u);
+        }
+        uint spots = info.first_texel + 4u * info.point_pairs;
+        for (uint k = lane; k < h.spots; k += N) {
+            uint l = hit_lights[h.first + h.points + k] - pc.ranged_points;
+            copy_texels(spots + 3u * k, pc.spot_texel + 3u * l, 3u);
+        }
+        if (lane == 0u && h.points % 2u == 1u) {
+            copy_texels(info.first_texel + 2u * h.points, pc.padding_texel, 2u);
+        }
+        if (lane == 0u && h.spots % 2u == 1u) {
+            copy_texels(spots + 3u * h.spots, pc.padding_texel, 3u);
         }
     }
 }
 
 void main() {
-    if (pc.pass == CULL_PASS_RESET) {
-        if (gl_WorkGroupID.x == 0u && gl_LocalInvocationIndex == 0u) {
-            totals = CullTotals(0u, 0u, 0u, 0u);
-        }
-    } else if (pc.pass == CULL_PASS_ALLOCATE) {
-        uint tile = gl_WorkGroupID.x * GROUP + gl_LocalInvocationIndex;
-        if (tile < pc.tile_count) {
-            allocate(tile);
-        }
-    } else if (pc.pass == CULL_PASS_BLOCK) {
-        block_pass();
+    if (CULL_PASS == CULL_PASS_LIST) {
+        list_pass();
+    } else if (CULL_PASS == CULL_PASS_SCAN) {
+        scan_pass();
     } else {
-        tile_pass(pc.pass == CULL_PASS_FILL);
+        fill_pass();
     }
 }

@@ -2,7 +2,8 @@
 //! docs/model.md's rule on scenes built to break it, and culling does skip
 //! work where it can. Every culled render is made twice, with host and
 //! with device lists, which must give the same image bit for bit and the
-//! same lists (the same light-pixel pairs listed and contributing).
+//! same lists: the same digest of every band's `TileInfo` and list texels,
+//! so the same buffers, bit for bit.
 
 mod common;
 
@@ -27,14 +28,24 @@ fn ranged(mut l: Light, r: f64) -> Light {
     l
 }
 
+/// Whether device culling lists a scene's bands itself, or hands each to
+/// host lists before shading it (a block of more candidates than the
+/// device holds, or lists past their room).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum OnDevice {
+    Listed,
+    HandedToHost,
+}
+
 /// The same render with device lists: the same image, bit for bit, as
-/// with host lists, and the same lists (counted in pairs); returns the
-/// device render's stats.
+/// with host lists, and the same lists (their buffers' digests, and the
+/// pairs they list); returns the device render's stats.
 fn assert_device_equals_host(
     name: &str,
     s: &Scene,
     g: &GBuffer,
     host: RenderOptions,
+    on_device: OnDevice,
 ) -> FrameStats {
     let measured = |culling| RenderOptions {
         culling,
@@ -45,6 +56,19 @@ fn assert_device_equals_host(
     let (device_img, device_stats) = render_gpu_stats(s, g, &measured(Culling::Device));
     assert_eq!(host_stats.cull_method, CullMethod::Host, "{name}");
     assert_eq!(device_stats.cull_method, CullMethod::Device, "{name}");
+    let handed = match on_device {
+        OnDevice::Listed => 0,
+        OnDevice::HandedToHost => device_stats.bands,
+    };
+    assert_eq!(
+        device_stats.device_cull_overflows, handed,
+        "{name}: {device_stats:?}"
+    );
+    assert_ne!(host_stats.lists_digest, 0, "{name}");
+    assert_eq!(
+        host_stats.lists_digest, device_stats.lists_digest,
+        "{name}: device lists are not the host's, bit for bit"
+    );
     assert!(
         host_img == device_img,
         "{name}: device lists shade differently from host lists"
@@ -72,7 +96,19 @@ fn assert_device_equals_host(
 /// Culled against unculled against the oracle, and host lists against
 /// device lists; returns the host-culled stats.
 fn assert_exact(name: &str, s: &Scene, g: &GBuffer, culled_options: RenderOptions) -> FrameStats {
-    assert_device_equals_host(name, s, g, culled_options.clone());
+    assert_exact_on(name, s, g, culled_options, OnDevice::Listed)
+}
+
+/// [`assert_exact`], the device listing the bands or handing them to host
+/// lists as `on_device` says.
+fn assert_exact_on(
+    name: &str,
+    s: &Scene,
+    g: &GBuffer,
+    culled_options: RenderOptions,
+    on_device: OnDevice,
+) -> FrameStats {
+    assert_device_equals_host(name, s, g, culled_options.clone(), on_device);
     let (culled, stats) = render_gpu_stats(s, g, &culled_options);
     let unculled = render_gpu_with(s, g, &opts(false));
     let cpu = vkshade::render_oracle(s, g, true).unwrap();
@@ -214,7 +250,9 @@ fn more_lights_on_one_tile_than_any_fixed_list_holds() {
         })
         .collect();
     let s = small_scene(lights);
-    let stats = assert_exact("crowded-tile", &s, &g, opts(true));
+    // Its block holds more candidates (4,000) than the device's (2,048):
+    // the device hands the band to host lists.
+    let stats = assert_exact_on("crowded-tile", &s, &g, opts(true), OnDevice::HandedToHost);
     assert_eq!(
         stats.fallback_tiles, 0,
         "lists are sized from counts, so they never overflow"
@@ -236,16 +274,17 @@ fn lists_that_do_not_fit_fall_back_to_every_light_and_stay_exact() {
         max_list_entries: Some(500),
         ..opts(true)
     };
-    let stats = assert_exact("fallback", &s, &g, tight.clone());
+    // Lists past their room are the host's, which fall back: the device
+    // hands each band to them.
+    let stats = assert_exact_on("fallback", &s, &g, tight.clone(), OnDevice::HandedToHost);
     assert!(
         stats.fallback_tiles > 0,
         "the tiny list budget forces a fallback: {stats:?}"
     );
     let roomy = render_gpu_stats(&s, &g, &opts(true)).1;
     assert_eq!(roomy.fallback_tiles, 0);
-    // On the device the same budget overflows the lists' buffer: detected
-    // there, and the band shaded again from host lists (checked above to
-    // be the host image), for every band.
+    // On the device the same budget is found past before shading, and each
+    // band takes host lists (checked above to be the host image).
     let banded = |culling| RenderOptions {
         culling,
         band_rows: Some(16),
@@ -255,6 +294,7 @@ fn lists_that_do_not_fit_fall_back_to_every_light_and_stay_exact() {
     assert_eq!(stats.cull_method, CullMethod::Device);
     assert!(stats.device_cull_overflows > 0, "{stats:?}");
     assert!(stats.device_cull_overflows <= stats.bands);
+    assert_eq!(stats.device_cull_reruns, 0, "no pass runs again: {stats:?}");
     assert!(device == render_gpu_with(&s, &g, &banded(Culling::Host)));
     let roomy = render_gpu_stats(
         &s,
@@ -396,6 +436,45 @@ fn more_lights_per_pixel_than_one_dispatch_may_loop_over() {
             "culling {culling:?}, {px} px"
         );
     }
+}
+
+/// Device culling's buffers start too small for a band with split tiles:
+/// the split tiles' boxes, the hits and the lists each grow, and the band's
+/// passes run again before it is shaded, giving the host's lists.
+#[test]
+fn device_buffers_too_small_for_a_band_grow_before_it_is_shaded() {
+    use vkshade::{Context, ContextOptions, GpuShader};
+    let ctx = Context::new(&ContextOptions {
+        device: std::env::var("VKSHADE_DEVICE").ok(),
+        validation: true,
+        ..ContextOptions::default()
+    })
+    .unwrap();
+    let mut shader = GpuShader::new(&ctx).unwrap();
+    let s0 = small_scene(vec![]);
+    let g = gbuffer_of(&s0);
+    let s = small_scene(lights_on_pixels(&g, 7, 0.4, 0.05));
+    let measured = |culling| RenderOptions {
+        culling,
+        measure_lists: true,
+        ..opts(true)
+    };
+    shader.set_device_list_room(8, 4, 1);
+    let (img, stats) = shader.render(&s, &g, &measured(Culling::Device)).unwrap();
+    let (host, host_stats) = render_gpu_stats(&s, &g, &measured(Culling::Host));
+    assert_eq!(stats.cull_method, CullMethod::Device);
+    assert_eq!(stats.device_cull_overflows, 0, "{stats:?}");
+    // The boxes, then the hits (both with the passes again), then the
+    // lists (the filling again).
+    assert_eq!(stats.device_cull_reruns, 3, "{stats:?}");
+    assert_eq!(stats.lists_digest, host_stats.lists_digest);
+    assert_eq!(stats.light_evaluations, host_stats.light_evaluations);
+    assert!(img == host, "the host's image");
+    // Grown, they hold the next frame's at once.
+    let (again, stats) = shader.render(&s, &g, &measured(Culling::Device)).unwrap();
+    assert_eq!(stats.device_cull_reruns, 0, "{stats:?}");
+    assert!(again == host);
+    assert_eq!(ctx.validation_messages(), 0, "{:#?}", ctx.validation_log());
 }
 
 /// On a discrete GPU the device lists, their counts and totals come back

@@ -86,10 +86,19 @@ fn every_spectral_form_and_light_type_matches_the_oracle() {
         assert_eq!(spectrum.wavelengths_nm, sp.wavelengths.centres());
         assert_eq!(spectrum.values.len(), g.pixel_count() * 36);
     }
-    // Device lists are the host's: the same band values, bit for bit.
-    let (host, _) = render_gpu_stats(&s, &g, &options(Culling::Host, Some(1), Some(8)));
-    let (device, stats) = render_gpu_stats(&s, &g, &options(Culling::Device, Some(1), Some(8)));
+    // Device lists are the host's, bit for bit (the digests of every band's
+    // lists): the same band values, bit for bit.
+    let measured = |culling| vkshade::RenderOptions {
+        measure_lists: true,
+        ..options(culling, Some(1), Some(8))
+    };
+    let (host, host_stats) = render_gpu_stats(&s, &g, &measured(Culling::Host));
+    let (device, stats) = render_gpu_stats(&s, &g, &measured(Culling::Device));
     assert_eq!(stats.cull_method, vkshade::CullMethod::Device);
+    assert_eq!(stats.device_cull_overflows, 0, "{stats:?}");
+    assert!(stats.bands > 1, "{stats:?}");
+    assert_ne!(host_stats.lists_digest, 0);
+    assert_eq!(host_stats.lists_digest, stats.lists_digest);
     assert!(
         host == device,
         "device lists shade a spectral frame as host lists do"

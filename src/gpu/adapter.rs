@@ -74,6 +74,16 @@ pub struct DeviceInfo {
     pub max_compute_workgroup_count: [u32; 3],
     /// The subgroup size (8 on lavapipe, 32 or 64 on GPUs).
     pub subgroup_size: u32,
+    /// The workgroup device culling runs in: one subgroup, of a size the
+    /// device keeps fixed (or is told to keep, through
+    /// `VK_EXT_subgroup_size_control`), with the subgroup operations it
+    /// uses (arithmetic and ballot) in compute shaders; `None` where the
+    /// device cannot promise one, and then device culling is unavailable.
+    pub cull_workgroup: Option<u32>,
+    /// Whether vkshade enables `VK_EXT_subgroup_size_control` on it, to
+    /// pin device culling's subgroup to `cull_workgroup`.
+    #[serde(skip)]
+    pub(crate) subgroup_size_control: bool,
     /// Nanoseconds a timestamp tick lasts.
     pub timestamp_period_ns: f32,
     /// The largest device-local heap, in bytes.
@@ -85,15 +95,57 @@ pub struct DeviceInfo {
     rank: u32,
 }
 
+/// The subgroup-size-control extension: with it, a pipeline can ask for
+/// subgroups of one size.
+pub(super) const SUBGROUP_SIZE_CONTROL: &std::ffi::CStr = ash::ext::subgroup_size_control::NAME;
+
 fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> DeviceInfo {
+    // SAFETY: `pd` came from this instance.
+    let extensions =
+        unsafe { instance.enumerate_device_extension_properties(pd) }.unwrap_or_default();
+    let has_size_control = extensions
+        .iter()
+        .any(|e| e.extension_name_as_c_str() == Ok(SUBGROUP_SIZE_CONTROL));
     let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut size_control = vk::PhysicalDeviceSubgroupSizeControlPropertiesEXT::default();
     let mut props2 = vk::PhysicalDeviceProperties2::default()
         .push_next(&mut subgroup)
         .push_next(&mut driver);
-    // SAFETY: `pd` came from this instance; the chained structs live on the stack.
+    if has_size_control {
+        props2 = props2.push_next(&mut size_control);
+    }
+    // SAFETY: `pd` came from this instance; the chained structs live on the
+    // stack, and the size-control one only where the device has it.
     unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
     let p = props2.properties;
+    let mut size_control_features = vk::PhysicalDeviceSubgroupSizeControlFeaturesEXT::default();
+    if has_size_control {
+        let mut features =
+            vk::PhysicalDeviceFeatures2::default().push_next(&mut size_control_features);
+        // SAFETY: as above.
+        unsafe { instance.get_physical_device_features2(pd, &mut features) };
+    }
+    let can_pin = has_size_control
+        && size_control_features.subgroup_size_control == vk::TRUE
+        && size_control
+            .required_subgroup_size_stages
+            .contains(vk::ShaderStageFlags::COMPUTE);
+    let fixed =
+        has_size_control && size_control.min_subgroup_size == size_control.max_subgroup_size;
+    let needed = vk::SubgroupFeatureFlags::BASIC
+        | vk::SubgroupFeatureFlags::ARITHMETIC
+        | vk::SubgroupFeatureFlags::BALLOT;
+    let size = subgroup.subgroup_size;
+    let cull_workgroup = (subgroup
+        .supported_stages
+        .contains(vk::ShaderStageFlags::COMPUTE)
+        && subgroup.supported_operations.contains(needed)
+        && size.is_power_of_two()
+        && (4..=crate::gpu::types::CULL_MAX_GROUP).contains(&size)
+        && p.limits.max_compute_shared_memory_size >= crate::gpu::cull::CULL_SHARED_BYTES
+        && (can_pin || fixed))
+        .then_some(size);
     // SAFETY: as above.
     let memory = unsafe { instance.get_physical_device_memory_properties(pd) };
     // SAFETY: as above.
@@ -139,6 +191,8 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
         max_compute_workgroup_invocations: p.limits.max_compute_work_group_invocations,
         max_compute_workgroup_count: p.limits.max_compute_work_group_count,
         subgroup_size: subgroup.subgroup_size,
+        cull_workgroup,
+        subgroup_size_control: can_pin,
         timestamp_period_ns: p.limits.timestamp_period,
         device_local_heap: heap,
         usable,

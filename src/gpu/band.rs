@@ -12,15 +12,18 @@ use bytemuck::Zeroable;
 
 use super::buffer::DeviceBuffer;
 use super::context::Context;
-use super::cull::{DeviceLists, LightGrid, TileLists, covered_per_tile, list_pairs};
-use super::frame::FrameBuffers;
-use super::options::{CullMethod, FrameStats, RenderOptions, RenderProgress};
+use super::cull::{
+    DeviceLists, LightGrid, Listed, TileLists, covered_per_tile, digest_lists, list_pairs,
+};
+use super::frame::{FrameBuffers, Uploads};
+use super::options::{FrameStats, RenderOptions, RenderProgress};
 use super::pack::frame::{color_flags, pixel_colors_into};
 use super::pipeline::ComputePipeline;
 use super::plan::FramePlan;
 use super::submit::Submitter;
 use super::types::{
     FLAG_FIRST_WINDOW, FLAG_LAST_WINDOW, GpuAov, GpuPixel, INTERLEAVE, ShadeConstants, TILE, Texel,
+    TileInfo,
 };
 use crate::error::Result;
 use crate::gbuffer::GBuffer;
@@ -59,21 +62,18 @@ pub struct Tiles {
     /// The tiles with a covered pixel: the ones shaded.
     pub occupied: Vec<u32>,
     /// The light pairs of the longest pixel sequence: every pixel's runs
-    /// and the longest list (with device lists, a list of every ranged
-    /// light: the host does not know their lengths before shading).
+    /// and the longest list.
     pub sequence: u32,
     /// Whether the lists are built on the device, before the shading.
     pub device: bool,
 }
 
-/// Where a band's lists come from.
+/// Where a band's lists come from on the host.
 pub enum Lists<'a> {
     /// None: the frame does not cull.
     None,
     /// The host, from the frame's grid.
     Host(&'a LightGrid),
-    /// The device, in passes before the shading.
-    Device(&'a mut DeviceLists),
 }
 
 /// The lights the tiles' own host lists may hold: at most three texels
@@ -117,9 +117,9 @@ pub fn upload_pixels(
 
 /// The band's tiles: with host culling, their lists built and written
 /// into the frame's list buffers (the time counted as culling; the light
-/// evaluations and fallback tiles counted into `stats`); with device
-/// culling, the device's buffers sized and bound for the band's passes
-/// (counted after the band, [`device_stats`]).
+/// evaluations, tests and fallback tiles counted into `stats`); without,
+/// their covered pixels. Lists built on the device are counted by
+/// [`device_tiles`].
 #[allow(clippy::too_many_arguments)] // the band's inputs, each an argument
 pub fn tile_lists(
     ctx: &std::sync::Arc<Context>,
@@ -138,17 +138,9 @@ pub fn tile_lists(
             let covered = covered_per_tile(g, band.y0, band.rows);
             let sum: u64 = covered.iter().map(|&c| c as u64).sum();
             stats.light_evaluations += sum * every_pixel;
+            let needed = windows_needed(plan, std::iter::empty());
+            stats.light_windows_needed = stats.light_windows_needed.max(needed);
             return Ok(Tiles::new(covered, plan.every_pixel_pairs));
-        }
-        Lists::Device(device) => {
-            let covered = covered_per_tile(g, band.y0, band.rows);
-            let room = host_capacity(ctx, plan, options);
-            let size = (g.width, band.rows);
-            device.prepare_band(ctx, &frame.pixels, &frame.lights, size, room)?;
-            let every = plan.lights.ranged_points.pairs + plan.lights.ranged_spots.pairs;
-            let mut tiles = Tiles::new(covered, plan.every_pixel_pairs + every);
-            tiles.device = true;
-            return Ok(tiles);
         }
     };
     let capacity = host_capacity(ctx, plan, options);
@@ -159,10 +151,11 @@ pub fn tile_lists(
     let texels: &mut [Texel] = bytemuck::cast_slice_mut(texels);
     lists.write_texels(&plan.lights, texels);
     stats.cull_time_ns += started.elapsed().as_nanos() as u64;
+    stats.cull_tests += lists.tests;
     if options.measure_lists {
-        let (listed, contributing) = list_pairs(&lists.tiles, texels, g, band.y0, band.rows);
-        stats.listed_pairs += listed;
-        stats.contributing_pairs += contributing;
+        // (The buffer holds a texel at least, past an empty band's lists.)
+        let texels = &texels[..lists.texel_count()];
+        measure(&lists.tiles, texels, g, band, stats);
     }
     let covered: u64 = lists.covered.iter().map(|&c| c as u64).sum();
     stats.light_evaluations += lists.listed_evaluations + covered * every_pixel;
@@ -175,40 +168,68 @@ pub fn tile_lists(
         .filter(|(_, c)| **c > 0)
         .map(|(t, _)| 2 * (t.point_pairs + t.spot_pairs) as u64)
         .sum::<u64>();
+    let needed = windows_needed(
+        plan,
+        lists.tiles.iter().map(|t| (t.point_pairs, t.spot_pairs)),
+    );
+    stats.light_windows_needed = stats.light_windows_needed.max(needed);
     Ok(Tiles::new(
         lists.covered,
         plan.every_pixel_pairs + lists.longest_pairs,
     ))
 }
 
-/// Counts a band's device lists into `stats`, as [`tile_lists`] counts
-/// host lists (and, with `measure_lists`, their pairs): after the band,
-/// when they fitted.
-pub fn device_stats(
+/// Counts what `tiles`' lists (records in `texels`) list into `stats`:
+/// their light-pixel pairs, those that contribute, and the lists' digest.
+fn measure(tiles: &[TileInfo], texels: &[Texel], g: &GBuffer, band: Band, stats: &mut FrameStats) {
+    let (listed, contributing) = list_pairs(tiles, texels, g, band.y0, band.rows);
+    stats.listed_pairs += listed;
+    stats.contributing_pairs += contributing;
+    digest_lists(&mut stats.lists_digest, tiles, texels);
+}
+
+/// The light windows a band's longest pixel sequence needs: its every-pixel
+/// runs and the longest of `lists` (each a tile's point and spot pairs).
+fn windows_needed(plan: &FramePlan, lists: impl Iterator<Item = (u32, u32)>) -> u32 {
+    let longest = lists.map(|(p, s)| p + s).max().unwrap_or(0);
+    (plan.every_pixel_pairs + longest)
+        .div_ceil(PAIRS_PER_DISPATCH)
+        .max(1)
+}
+
+/// The band's tiles from lists the device built, counted into `stats` as
+/// [`tile_lists`] counts host lists (and, with `measure_lists`, their
+/// pairs and digest, from the lists brought back).
+pub fn device_tiles(
     device: &mut DeviceLists,
     plan: &FramePlan,
     g: &GBuffer,
     band: Band,
-    tiles: &Tiles,
+    listed: Listed,
     options: &RenderOptions,
     stats: &mut FrameStats,
-) -> Result<()> {
-    let outcome = device.outcome()?;
+) -> Result<Tiles> {
     let every_pixel = plan.every_pixel_lights as u64;
-    for (&(p, s), &c) in outcome.counts.iter().zip(&tiles.covered) {
+    let pairs = |(p, s): (u32, u32)| (p.div_ceil(2), s.div_ceil(2));
+    for (&(p, s), &c) in listed.counts.iter().zip(&listed.covered) {
         stats.light_evaluations += c as u64 * (every_pixel + (p + s) as u64);
         if c > 0 {
             stats.culled_tiles += 1;
             stats.list_entries += 2 * (p.div_ceil(2) + s.div_ceil(2)) as u64;
         }
     }
+    let needed = windows_needed(plan, listed.counts.iter().map(|&c| pairs(c)));
+    stats.light_windows_needed = stats.light_windows_needed.max(needed);
     if options.measure_lists {
-        let (info, texels) = device.lists()?;
-        let (listed, contributing) = list_pairs(&info, &texels, g, band.y0, band.rows);
-        stats.listed_pairs += listed;
-        stats.contributing_pairs += contributing;
+        let (info, texels) = device.lists(listed.covered.len(), listed.texels as usize)?;
+        measure(&info, &texels, g, band, stats);
     }
-    Ok(())
+    let mut tiles = Tiles::new(
+        listed.covered,
+        plan.every_pixel_pairs + listed.longest_pairs,
+    );
+    tiles.device = true;
+    Ok(tiles)
 }
 
 impl Tiles {
@@ -265,8 +286,7 @@ impl Shading<'_> {
     /// Shades the band's occupied tiles, one submission per light window
     /// (so that progress is told and a cancel noticed between them; the
     /// partial sums stay on the device), the first with the staging copies
-    /// of the band's inputs (and, with `upload_frame`, the frame's lights
-    /// and materials), the last with the copies of its results back.
+    /// `uploads` names, the last with the copies of its results back.
     #[allow(clippy::too_many_arguments)] // the band's steps, each an argument
     pub fn submit(
         &self,
@@ -274,7 +294,7 @@ impl Shading<'_> {
         mut push: ShadeConstants,
         tiles: &Tiles,
         band_pixels: u64,
-        upload_frame: bool,
+        uploads: Uploads,
         options: &RenderOptions,
         progress: &mut RenderProgress,
         stats: &mut FrameStats,
@@ -291,57 +311,28 @@ impl Shading<'_> {
             // `begin` orders this submission after the last one: a window
             // reads the sums the one before wrote.
             s.begin()?;
-            let culls = w == 0 && device.is_some();
             if w == 0 {
-                let culled = plan.cull != CullMethod::None;
-                let lists = !tiles.device && (culled || upload_frame);
-                let mut staged =
-                    self.frame
-                        .record_uploads(&self.ctx.device, s.cmd, upload_frame, lists);
-                if let Some(d) = device.filter(|_| upload_frame) {
-                    staged |= d.record_upload(&self.ctx.device, s.cmd);
-                }
-                if staged {
-                    s.barrier(
-                        vk::PipelineStageFlags::TRANSFER,
-                        vk::AccessFlags::TRANSFER_WRITE,
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::AccessFlags::SHADER_READ,
-                    );
-                }
+                let staged = self.frame.record_uploads(&self.ctx.device, s.cmd, uploads);
+                s.after_uploads(staged);
                 self.record_warm_up();
-                if let Some(d) = device {
-                    d.record_reset(s)?;
-                }
             }
             s.timestamp(0);
-            if let Some(d) = device.filter(|_| culls) {
-                d.record_passes(s)?;
-                s.timestamp(1);
-            }
             self.record_window(&mut push, tiles.sequence, (w, windows));
-            let stamps = if culls { 3 } else { 2 };
-            s.timestamp(stamps - 1);
+            s.timestamp(1);
             if w + 1 == windows {
-                let mut outputs =
+                let outputs =
                     self.frame
                         .outputs(band_pixels, options.aovs, plan.key.spectrum_texels)?;
-                if let Some(d) = device {
-                    outputs.extend(d.downloads(options.measure_lists)?);
-                }
                 for (buffer, bytes) in outputs {
-                    self.record_download(buffer, bytes);
+                    record_download(self.ctx, s, buffer, bytes);
                 }
             }
             let times = s.submit_and_wait(
                 "the shading dispatch",
                 options.timeout,
-                stamps,
+                2,
                 options.cancel.as_ref(),
             )?;
-            if culls {
-                stats.cull_device_time_ns += times[0];
-            }
             stats.device_time_ns += times.iter().sum::<u64>();
             progress.tell(w + 1, windows, options);
         }
@@ -378,33 +369,32 @@ impl Shading<'_> {
             .record_dispatch(self.submit.cmd, bytemuck::bytes_of(&*push), groups);
         push.flags = base_flags;
     }
+}
 
-    /// Makes shader writes to `buffer` (its first `bytes`) visible to the
-    /// host, through its staging copy where it has one.
-    fn record_download(&self, buffer: &DeviceBuffer, bytes: u64) {
-        let s = self.submit;
-        if buffer.is_staged() {
-            s.barrier(
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::AccessFlags::SHADER_WRITE,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::AccessFlags::TRANSFER_READ,
-            );
-            buffer.record_copy(&self.ctx.device, s.cmd, bytes);
-            s.barrier(
-                vk::PipelineStageFlags::TRANSFER,
-                vk::AccessFlags::TRANSFER_WRITE,
-                vk::PipelineStageFlags::HOST,
-                vk::AccessFlags::HOST_READ,
-            );
-        } else {
-            s.barrier(
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::AccessFlags::SHADER_WRITE,
-                vk::PipelineStageFlags::HOST,
-                vk::AccessFlags::HOST_READ,
-            );
-        }
+/// Records what makes shader writes to `buffer` (its first `bytes`)
+/// visible to the host, through its staging copy where it has one.
+pub fn record_download(ctx: &Context, s: &Submitter, buffer: &DeviceBuffer, bytes: u64) {
+    if buffer.is_staged() {
+        s.barrier(
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_READ,
+        );
+        buffer.record_copy(&ctx.device, s.cmd, bytes);
+        s.barrier(
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_WRITE,
+            vk::PipelineStageFlags::HOST,
+            vk::AccessFlags::HOST_READ,
+        );
+    } else {
+        s.barrier(
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+            vk::PipelineStageFlags::HOST,
+            vk::AccessFlags::HOST_READ,
+        );
     }
 }
 

@@ -113,13 +113,17 @@ table! {
     Cull {
         pixel_texels: Texels,
         light_texels: Texels,
-        spheres: Texels,
+        grid_spheres: Texels,
+        grid_lights: Texels,
+        light_spheres: Texels,
+        cell_starts: Texels,
+        levels: Storage,
         tile_info: Storage,
         tile_lights: Storage,
-        counts: Storage,
+        tile_hits: Storage,
+        hit_lights: Storage,
         totals: Storage,
-        candidates: Storage,
-        blocks: Storage,
+        extra_boxes: Storage,
     }
 }
 

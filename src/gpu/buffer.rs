@@ -365,6 +365,8 @@ pub struct StorageBuffer {
     name: &'static str,
     direction: Direction,
     texels: Option<(vk::Format, u64)>,
+    /// Bytes written by the last [`StorageBuffer::fill`].
+    filled: u64,
 }
 
 impl StorageBuffer {
@@ -375,6 +377,30 @@ impl StorageBuffer {
             name,
             direction,
             texels: None,
+            filled: 0,
+        }
+    }
+
+    /// Fills an upload buffer with `items` (growing it if needed), for
+    /// [`StorageBuffer::record_upload`] to copy. The device must not be
+    /// using it.
+    pub fn fill<T: bytemuck::Pod>(&mut self, ctx: &Arc<Context>, items: &[T]) -> Result<()> {
+        let bytes: &[u8] = bytemuck::cast_slice(items);
+        self.ensure(ctx, bytes.len() as u64)?;
+        self.get_mut()?.host_bytes()[..bytes.len()].copy_from_slice(bytes);
+        self.filled = bytes.len() as u64;
+        Ok(())
+    }
+
+    /// Records the staging copy of what the last fill wrote; returns
+    /// whether there was one (and so a barrier is needed).
+    pub(crate) fn record_upload(&self, device: &ash::Device, cmd: vk::CommandBuffer) -> bool {
+        match &self.buffer {
+            Some(b) if b.is_staged() && self.direction == Direction::Upload => {
+                b.record_copy(device, cmd, self.filled);
+                true
+            }
+            _ => false,
         }
     }
 

@@ -114,7 +114,16 @@ impl Context {
         let queues = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
-        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
+        // Device culling pins its subgroup's size where the device lets it.
+        let extensions = [super::adapter::SUBGROUP_SIZE_CONTROL.as_ptr()];
+        let mut size_control =
+            vk::PhysicalDeviceSubgroupSizeControlFeaturesEXT::default().subgroup_size_control(true);
+        let mut device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
+        if info.subgroup_size_control {
+            device_info = device_info
+                .enabled_extension_names(&extensions)
+                .push_next(&mut size_control);
+        }
         // SAFETY: `device_info` points at locals that outlive the call.
         let device = unsafe { instance.raw.create_device(pd, &device_info, None) }
             .map_err(Error::vk("vkCreateDevice"))?;

@@ -20,6 +20,19 @@ use crate::error::Result;
 const COLOR_BYTES: u64 = std::mem::size_of::<[f32; 4]>() as u64;
 const AOV_BYTES: u64 = std::mem::size_of::<GpuAov>() as u64;
 
+/// Which of the host's writes a submission copies to the device.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Uploads {
+    /// The band's pixels and per-pixel colours.
+    pub pixels: bool,
+    /// Its occupied tiles.
+    pub occupied: bool,
+    /// The frame's lights, materials and spectra.
+    pub frame: bool,
+    /// Host-built tile lists (or a frame's placeholder lists).
+    pub lists: bool,
+}
+
 pub(super) struct FrameBuffers {
     pub pixels: TexelBuffer,
     pub lights: TexelBuffer,
@@ -150,26 +163,30 @@ impl FrameBuffers {
         })
     }
 
-    /// Records the staging copies of what the host wrote for this band
-    /// (and, with `frame`, for the frame: lights, materials) where the
-    /// device's memory is not the host's; returns whether it recorded any.
+    /// Records the staging copies of what the host wrote (`what`) where
+    /// the device's memory is not the host's; returns whether it recorded
+    /// any.
     pub fn record_uploads(
         &self,
         device: &ash::Device,
         cmd: vk::CommandBuffer,
-        frame: bool,
-        lists: bool,
+        what: Uploads,
     ) -> bool {
-        let mut staged = self.pixels.record_copy(device, cmd);
-        staged |= self.colors.record_copy(device, cmd);
-        staged |= self.occupied.record_copy(device, cmd);
-        if frame {
+        let mut staged = false;
+        if what.pixels {
+            staged |= self.pixels.record_copy(device, cmd);
+            staged |= self.colors.record_copy(device, cmd);
+        }
+        if what.occupied {
+            staged |= self.occupied.record_copy(device, cmd);
+        }
+        if what.frame {
             staged |= self.lights.record_copy(device, cmd);
             staged |= self.materials.record_copy(device, cmd);
             staged |= self.light_spectra.record_copy(device, cmd);
             staged |= self.spectral_data.record_copy(device, cmd);
         }
-        if lists {
+        if what.lists {
             staged |= self.tile_info.record_copy(device, cmd);
             staged |= self.tile_lights.record_copy(device, cmd);
         }

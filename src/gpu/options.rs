@@ -60,15 +60,33 @@ impl Culling {
                 CullMethod::Host
             }
         };
+        let able = device.cull_workgroup.is_some();
         match self {
             Culling::Auto if ranged >= AUTO_CULLING_MIN_LIGHTS => {
-                on_device(auto_culls_on_device(device_type))
+                on_device(able && auto_culls_on_device(device_type))
             }
             Culling::Host if ranged > 0 => CullMethod::Host,
-            Culling::Device if ranged > 0 => CullMethod::Device,
+            Culling::Device if ranged > 0 => on_device(able),
             _ => CullMethod::None,
         }
     }
+}
+
+/// Why `device` cannot build tile lists, if it cannot: device culling
+/// runs in a workgroup of one subgroup ([`DeviceInfo::cull_workgroup`]).
+pub fn device_culling_unavailable(device: &DeviceInfo) -> Option<String> {
+    device.cull_workgroup.is_none().then(|| {
+        format!(
+            "{} cannot build tile lists on the device: device culling needs compute \
+             subgroups with arithmetic and ballot operations, of one size from 4 to 64 that \
+             the device keeps or lets vkshade fix (VK_EXT_subgroup_size_control; its \
+             subgroups are {} wide), and {} bytes of shared memory (it has {})",
+            device.name,
+            device.subgroup_size,
+            crate::gpu::cull::CULL_SHARED_BYTES,
+            device.max_compute_shared_memory
+        )
+    })
 }
 
 /// Whether [`Culling::Auto`] builds the lists on a device of this type:
@@ -208,7 +226,7 @@ pub struct FrameStats {
     /// Of it, the device time of the culling passes (device culling).
     pub cull_device_time_ns: u64,
     /// Host time spent building the light grid and the tile lists (or,
-    /// culling on the device, the spheres it tests).
+    /// culling on the device, the grid, which the device walks).
     pub cull_time_ns: u64,
     /// Host time spent packing the frame into the device's layouts:
     /// lights, materials and spectra once, each band's pixels and tile
@@ -223,9 +241,21 @@ pub struct FrameStats {
     pub culled: bool,
     /// Where its lists were built.
     pub cull_method: CullMethod,
-    /// Bands whose device lists did not fit their buffer: each was shaded
-    /// again from host lists (and the buffer grown for the next).
+    /// Bands culled on the device whose lists were built on the host
+    /// instead, before shading: a block the device could not list (more
+    /// candidates than it holds, a tile of more boxes, lavapipe's loop
+    /// budget), or lists past what host lists may hold, or past the
+    /// device's buffers.
     pub device_cull_overflows: u32,
+    /// Runs of device culling's passes again after a buffer grew to hold
+    /// the band's hits or lists (before shading: no band is shaded twice).
+    pub device_cull_reruns: u32,
+    /// Device culling's dispatches, over all bands (0 on the host).
+    pub cull_dispatches: u32,
+    /// Sphere–box tests the culling did (host or device): the light
+    /// grid's entries its walks tested, and each tile's candidates times
+    /// its boxes. Over `list_entries`, the assignment's efficiency.
+    pub cull_tests: u64,
     /// Tiles with a covered pixel, of the culled frame's bands.
     pub culled_tiles: u64,
     /// Light-list entries of those tiles, padding included.
@@ -250,6 +280,13 @@ pub struct FrameStats {
     /// The most dispatches one band's light loop was split into (past
     /// the shader's loop budget of 16,384 light pairs a dispatch).
     pub light_windows: u32,
+    /// The most one band's longest pixel sequence needed, from its lists:
+    /// `light_windows` is never more.
+    pub light_windows_needed: u32,
+    /// With [`RenderOptions::measure_lists`], a digest of every band's
+    /// lists (each tile's `TileInfo`, then every texel of their records):
+    /// host and device lists are the same lists where these are equal.
+    pub lists_digest: u64,
 }
 
 /// Runs `f`, adding the host time it took to `ns`.

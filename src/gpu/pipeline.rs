@@ -31,6 +31,19 @@ impl ComputePipeline {
         push_bytes: u32,
         constants: &[(u32, u32)],
     ) -> Result<ComputePipeline> {
+        ComputePipeline::with_subgroup::<T>(ctx, spirv, push_bytes, constants, None)
+    }
+
+    /// [`ComputePipeline::new`], its subgroups `subgroup` invocations wide
+    /// where given (`VK_EXT_subgroup_size_control`, which the context
+    /// enabled where it says so).
+    pub fn with_subgroup<T: Table>(
+        ctx: &Arc<Context>,
+        spirv: &[u8],
+        push_bytes: u32,
+        constants: &[(u32, u32)],
+        subgroup: Option<u32>,
+    ) -> Result<ComputePipeline> {
         let bindings = T::DECLARED;
         let code = ash::util::read_spv(&mut Cursor::new(spirv))
             .map_err(|e| Error::Internal(format!("the embedded SPIR-V is malformed: {e}")))?;
@@ -97,11 +110,16 @@ impl ComputePipeline {
             let specialization = vk::SpecializationInfo::default()
                 .map_entries(&entries)
                 .data(data);
-            let stage = vk::PipelineShaderStageCreateInfo::default()
+            let mut required = vk::PipelineShaderStageRequiredSubgroupSizeCreateInfoEXT::default()
+                .required_subgroup_size(subgroup.unwrap_or(0));
+            let mut stage = vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::COMPUTE)
                 .module(module)
                 .name(c"main")
                 .specialization_info(&specialization);
+            if subgroup.is_some() && ctx.info.subgroup_size_control {
+                stage = stage.push_next(&mut required);
+            }
             let info = [vk::ComputePipelineCreateInfo::default()
                 .stage(stage)
                 .layout(p.layout)];

@@ -7,9 +7,9 @@
 use glam::DVec3;
 
 use super::adapter::{DeviceInfo, DeviceType};
-use super::cull::{DeviceSpheres, LightGrid};
+use super::cull::LightGrid;
 use super::limits::band_rows;
-use super::options::{CullMethod, FrameStats, RenderOptions, timed};
+use super::options::{CullMethod, Culling, FrameStats, RenderOptions, timed};
 use super::pack::lights::{PackedLights, Run, kind_groups};
 use super::pack::spectral::{lights_by_spectrum_row, spectrum_texels};
 use super::types::{
@@ -52,12 +52,9 @@ pub(super) struct FramePlan {
     pub lights: PackedLights,
     /// Where the frame culls.
     pub cull: CullMethod,
-    /// The ranged lights binned, when the frame culls on the host.
+    /// The ranged lights binned, when the frame culls (on the host, or on
+    /// the device, which walks the same grid).
     pub grid: Option<LightGrid>,
-    /// Their spheres, when it culls on the device.
-    pub spheres: Option<DeviceSpheres>,
-    /// The box around the covered pixels, when it culls.
-    pub bounds: Option<(DVec3, DVec3)>,
     pub key: PipelineKey,
     /// The push constants, all except the band's and the window's fields.
     pub push: ShadeConstants,
@@ -130,6 +127,13 @@ impl FramePlan {
             (groups, lights)
         });
         let ranged = lights.ranged();
+        if let (Culling::Device, true, Some(why)) = (
+            options.culling,
+            ranged > 0,
+            super::options::device_culling_unavailable(info),
+        ) {
+            return Err(Error::input("the render options", "culling", why));
+        }
         let mut cull = options.culling.method(ranged, info);
         let bounds = if cull != CullMethod::None {
             bounds()?
@@ -148,17 +152,11 @@ impl FramePlan {
             pack_time_ns,
             ..FrameStats::default()
         };
-        let ranged_lights = || groups.ranged();
-        let (grid, spheres) = match bounds {
-            Some((lo, hi)) => timed(&mut stats.cull_time_ns, || {
-                (
-                    (cull == CullMethod::Host).then(|| LightGrid::build(&ranged_lights(), lo, hi)),
-                    (cull == CullMethod::Device)
-                        .then(|| DeviceSpheres::new(&ranged_lights(), lo, hi)),
-                )
-            }),
-            None => (None, None),
-        };
+        let grid = bounds.map(|(lo, hi)| {
+            timed(&mut stats.cull_time_ns, || {
+                LightGrid::build(&groups.ranged(), lo, hi)
+            })
+        });
 
         let mut push = ShadeConstants::for_scene(scene, width);
         [
@@ -176,8 +174,6 @@ impl FramePlan {
             lights,
             cull,
             grid,
-            spheres,
-            bounds,
             key,
             push,
             band_rows,
@@ -195,15 +191,6 @@ impl FramePlan {
         let lights = PackedLights::layout_of(&scene.lights);
         let culled = options.culling.method(lights.ranged(), info) != CullMethod::None;
         Ok(pipeline_key(info, scene, options, &lights, culled)?.0)
-    }
-
-    /// The host grid of a frame that culls on the device, for a band whose
-    /// device lists did not fit (`scene` the frame's).
-    pub fn fallback_grid(&self, scene: &Scene) -> Option<LightGrid> {
-        let (lo, hi) = self.bounds?;
-        let packed = lights_by_spectrum_row(scene);
-        let ranged = kind_groups(&packed).ranged();
-        Some(LightGrid::build(&ranged, lo, hi))
     }
 
     /// The frame's bands: (first row, rows) from the top.

@@ -21,8 +21,8 @@ use bytemuck::Zeroable;
 use super::band::{self, Band, Shading};
 use super::bindings;
 use super::context::Context;
-use super::cull::{DeviceLists, LightGrid};
-use super::frame::FrameBuffers;
+use super::cull::DeviceLists;
+use super::frame::{FrameBuffers, Uploads};
 use super::limits::LightCounts;
 use super::options::{CullMethod, FrameStats, RenderOptions, RenderProgress, timed};
 use super::pack;
@@ -74,6 +74,14 @@ impl GpuShader {
             pipelines: HashMap::new(),
             ctx: ctx.clone(),
         })
+    }
+
+    /// Starts device culling's buffers at these rooms: the lists' texels,
+    /// the tiles' hits and the split tiles' extra boxes (they grow as a
+    /// band needs, running its passes again). For tests of that growth.
+    #[doc(hidden)]
+    pub fn set_device_list_room(&mut self, texels: u64, hits: u64, boxes: u64) {
+        self.device.set_room(texels, hits, boxes);
     }
 
     /// The device it shades on.
@@ -203,7 +211,11 @@ impl GpuShader {
         }
         self.pipeline(plan.key)?;
         let mut stats = plan.stats;
-        timed(&mut stats.pack_time_ns, || self.upload_frame(scene, &plan))?;
+        let mut plan = plan;
+        timed(&mut stats.pack_time_ns, || {
+            self.upload_frame(scene, &mut plan)
+        })?;
+        stats.cull_method = plan.cull;
         let band_pixels = plan.band_rows as u64 * width as u64;
         self.frame
             .size_outputs(&self.ctx, band_pixels, options.aovs)?;
@@ -214,12 +226,9 @@ impl GpuShader {
             .collect();
         progress.bands = bands.len() as u32;
         // The frame's lights and materials go to the device with the first
-        // band that is shaded.
+        // band that is shaded (with device culling, the first band).
         let mut frame_uploaded = false;
         let mut covered = 0u64;
-        // The host grid of a frame culled on the device, made if a band's
-        // device lists overflow.
-        let mut fallback: Option<LightGrid> = None;
         for band in bands {
             crate::cancel::check(options.cancel.as_ref())?;
             progress.band += 1;
@@ -235,49 +244,15 @@ impl GpuShader {
                 y0: pixels.first_row(band.y0),
                 rows: band.rows,
             };
-            let on_device = plan.cull == CullMethod::Device;
-            let mut tiles = self.shade_band(
+            let (tiles, uploaded) = self.shade_band(
                 &plan,
                 g,
                 local,
-                on_device,
-                fallback.as_ref(),
                 !frame_uploaded,
                 options,
                 (&mut progress, &mut stats),
             )?;
-            if tiles.device && !tiles.occupied.is_empty() {
-                if self.device.outcome()?.overflowed_tiles > 0 {
-                    // Never silently wrong: the band again, from host lists,
-                    // and more room for the next band.
-                    stats.device_cull_overflows += 1;
-                    self.device.grow(&self.ctx);
-                    if fallback.is_none() {
-                        fallback = timed(&mut stats.cull_time_ns, || plan.fallback_grid(scene));
-                    }
-                    tiles = self.shade_band(
-                        &plan,
-                        g,
-                        local,
-                        false,
-                        fallback.as_ref(),
-                        false,
-                        options,
-                        (&mut progress, &mut stats),
-                    )?;
-                } else {
-                    band::device_stats(
-                        &mut self.device,
-                        &plan,
-                        g,
-                        local,
-                        &tiles,
-                        options,
-                        &mut stats,
-                    )?;
-                }
-            }
-            frame_uploaded |= !tiles.occupied.is_empty();
+            frame_uploaded |= uploaded;
             stats.bands += 1;
             covered += tiles.covered.iter().map(|&c| c as u64).sum::<u64>();
             // The band's G-buffer is no longer needed.
@@ -322,37 +297,78 @@ impl GpuShader {
         Ok(stats)
     }
 
-    /// Uploads one band, builds or prepares its lists (on the device with
-    /// `on_device`, else from the plan's grid or `fallback`), and shades
-    /// it (the frame's lights and materials go up with it on `upload`).
-    #[allow(clippy::too_many_arguments)] // the band's inputs, each an argument
+    /// Uploads one band, builds its lists (on the host or the device, as
+    /// the plan says), and shades it (the frame's lights and materials go
+    /// up with it on `upload`); returns its tiles, and whether the frame's
+    /// lights and materials went up.
     fn shade_band(
         &mut self,
         plan: &FramePlan,
         g: &GBuffer,
         band: Band,
-        on_device: bool,
-        fallback: Option<&LightGrid>,
         upload: bool,
         options: &RenderOptions,
         (progress, stats): (&mut RenderProgress, &mut FrameStats),
-    ) -> Result<band::Tiles> {
+    ) -> Result<(band::Tiles, bool)> {
         let ctx = &self.ctx;
         let flags = timed(&mut stats.pack_time_ns, || {
             band::upload_pixels(ctx, &mut self.frame, g, band)
         })?;
-        let lists = match (&plan.grid, fallback) {
-            _ if on_device => band::Lists::Device(&mut self.device),
-            (Some(grid), _) | (None, Some(grid)) => band::Lists::Host(grid),
-            (None, None) => band::Lists::None,
+        let mut uploads = Uploads {
+            pixels: true,
+            occupied: true,
+            frame: upload,
+            lists: upload,
         };
-        let tiles = band::tile_lists(ctx, &mut self.frame, plan, lists, g, band, options, stats)?;
+        let mut device_listed = None;
+        if plan.cull == CullMethod::Device {
+            let room = band::host_capacity(ctx, plan, options);
+            let size = (g.width, band.rows);
+            let measure = options.measure_lists;
+            let outcome = self.device.cull_band(
+                ctx,
+                &self.submit,
+                &self.frame,
+                size,
+                upload,
+                room,
+                measure,
+                options,
+            )?;
+            stats.cull_device_time_ns += outcome.device_ns;
+            stats.device_time_ns += outcome.device_ns;
+            stats.cull_tests += outcome.tests;
+            stats.cull_dispatches += outcome.dispatches;
+            stats.device_cull_reruns += outcome.reruns;
+            // The band's pixels and the frame's data are on the device.
+            uploads.pixels = false;
+            uploads.frame = false;
+            match outcome.listed {
+                Some(listed) => device_listed = Some(listed),
+                None => stats.device_cull_overflows += 1,
+            }
+        }
+        let tiles = match (device_listed, &plan.grid) {
+            (Some(listed), _) => {
+                uploads.lists = false;
+                band::device_tiles(&mut self.device, plan, g, band, listed, options, stats)?
+            }
+            (None, Some(grid)) => {
+                uploads.lists = true;
+                let lists = band::Lists::Host(grid);
+                band::tile_lists(ctx, &mut self.frame, plan, lists, g, band, options, stats)?
+            }
+            (None, None) => {
+                let lists = band::Lists::None;
+                band::tile_lists(ctx, &mut self.frame, plan, lists, g, band, options, stats)?
+            }
+        };
         let push = timed(&mut stats.pack_time_ns, || {
             band::prepare(ctx, &mut self.frame, plan, band, g, &tiles, flags)
         })?;
         if tiles.occupied.is_empty() {
             progress.tell(1, 1, options);
-            return Ok(tiles);
+            return Ok((tiles, !uploads.frame && upload));
         }
         let shading = Shading {
             ctx,
@@ -362,14 +378,18 @@ impl GpuShader {
             device: Some(&self.device),
         };
         let pixels = band.rows as u64 * g.width as u64;
-        shading.submit(plan, push, &tiles, pixels, upload, options, progress, stats)?;
-        Ok(tiles)
+        shading.submit(
+            plan, push, &tiles, pixels, uploads, options, progress, stats,
+        )?;
+        Ok((tiles, upload))
     }
 
     /// Fills the frame's light and material buffers (copied to the device
     /// with the first band), the spectral ones (placeholders in an RGB
     /// frame), and placeholder lists for a frame that does not cull.
-    fn upload_frame(&mut self, scene: &Scene, plan: &FramePlan) -> Result<()> {
+    /// A frame whose grid does not fit the device's culling buffers culls
+    /// on the host instead (`plan.cull` says so).
+    fn upload_frame(&mut self, scene: &Scene, plan: &mut FramePlan) -> Result<()> {
         let ctx = &self.ctx;
         self.frame.lights.fill(ctx, &plan.lights.texels)?;
         self.frame
@@ -391,8 +411,10 @@ impl GpuShader {
         if plan.grid.is_none() {
             self.frame.no_lists(ctx)?;
         }
-        if let Some(spheres) = &plan.spheres {
-            self.device.prepare_frame(ctx, spheres, &plan.lights)?;
+        if let (CullMethod::Device, Some(grid)) = (plan.cull, &plan.grid) {
+            if !self.device.prepare_frame(ctx, grid, &plan.lights)? {
+                plan.cull = CullMethod::Host;
+            }
         }
         Ok(())
     }

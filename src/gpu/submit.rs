@@ -149,6 +149,19 @@ impl Submitter {
         };
     }
 
+    /// Orders the shaders recorded next after the staging copies recorded
+    /// before, where `staged` says there were some.
+    pub fn after_uploads(&self, staged: bool) {
+        if staged {
+            self.barrier(
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::AccessFlags::SHADER_READ,
+            );
+        }
+    }
+
     /// Writes timestamp `index` (0 before the work, 1 after it).
     pub fn timestamp(&self, index: u32) {
         if self.queries == vk::QueryPool::null() {

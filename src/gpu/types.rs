@@ -168,13 +168,11 @@ mod tests {
         }
     }
 
-    /// shade.comp's specialization constants: each one's `constant_id`
-    /// against the table's `SPEC_<name>`, and its workgroup: `TILE` wide,
-    /// its rows the constant `SPEC_WORKGROUP_ROWS`.
-    #[test]
-    fn specialization_ids_and_workgroup_match_the_shader() {
+    /// A shader's specialization constants (each one's name, by
+    /// `constant_id`), and its workgroup size: each dimension's spec id, or
+    /// its constant.
+    fn specialization_of(spirv: &[u8]) -> (HashMap<u32, String>, [Result<u32, u32>; 3]) {
         use crate::gpu::spirv::*;
-        let spirv = include_bytes!(concat!(env!("OUT_DIR"), "/shade.debug.spv"));
         let (mut names, mut spec_ids, mut constants) =
             (HashMap::new(), HashMap::new(), HashMap::new());
         let mut workgroup = None;
@@ -201,33 +199,70 @@ mod tests {
                 _ => {}
             }
         }
-        let table: HashMap<&str, u32> = SPECIALIZATION
+        let size = &composites[&workgroup.expect("the shader declares its workgroup size")];
+        let dims = [0, 1, 2].map(|k| match spec_ids.get(&size[k]) {
+            Some(&spec) => Ok(spec),
+            None => Err(constants[&size[k]]),
+        });
+        let named = spec_ids
             .iter()
-            .map(|(name, id)| (name.strip_prefix("SPEC_").unwrap_or(name), *id))
+            .filter(|(id, _)| !size.contains(id))
+            .map(|(id, &spec)| {
+                let name = names
+                    .get(id)
+                    .unwrap_or_else(|| panic!("constant_id {spec} has no name"));
+                (spec, name.clone())
+            })
             .collect();
-        let size = composites[&workgroup.expect("shade.comp declares its workgroup size")].clone();
-        assert_eq!(constants.get(&size[0]), Some(&TILE), "local_size_x is TILE");
-        assert_eq!(
-            spec_ids.get(&size[1]),
-            Some(&SPEC_WORKGROUP_ROWS),
-            "local_size_y_id is SPEC_WORKGROUP_ROWS"
-        );
-        let mut seen = 1;
-        for (id, spec) in &spec_ids {
-            if *id == size[1] {
-                continue;
-            }
-            let name = names
-                .get(id)
-                .unwrap_or_else(|| panic!("constant_id {spec} has no name"));
+        (named, dims)
+    }
+
+    /// Each of a shader's specialization constants has the table's
+    /// `SPEC_<name>` as its `constant_id`, and the shader has every one of
+    /// `table` (the table's that are its, by name) but its workgroup's.
+    fn check_specialization(shader: &str, named: &HashMap<u32, String>, table: &[(&str, u32)]) {
+        for (spec, name) in named {
+            let want = table
+                .iter()
+                .find(|(n, _)| n.strip_prefix("SPEC_") == Some(name.as_str()))
+                .map(|(_, id)| *id);
             assert_eq!(
-                table.get(name.as_str()),
-                Some(spec),
-                "{name}: its constant_id in shade.comp against SPEC_{name}"
+                want,
+                Some(*spec),
+                "{name}: its constant_id in {shader} against SPEC_{name}"
             );
-            seen += 1;
         }
-        assert_eq!(seen, table.len(), "every SPEC_ constant is in shade.comp");
+        assert_eq!(
+            named.len(),
+            table.len(),
+            "every SPEC_ constant of {shader} is in it"
+        );
+    }
+
+    /// shade.comp's specialization constants against the table's, and its
+    /// workgroup: `TILE` wide, its rows the constant `SPEC_WORKGROUP_ROWS`;
+    /// cull.comp's, and its workgroup `SPEC_CULL_GROUP` wide.
+    #[test]
+    fn specialization_ids_and_workgroup_match_the_shader() {
+        let (named, dims) =
+            specialization_of(include_bytes!(concat!(env!("OUT_DIR"), "/shade.debug.spv")));
+        assert_eq!(dims, [Err(TILE), Ok(SPEC_WORKGROUP_ROWS), Err(1)]);
+        let shade: Vec<(&str, u32)> = SPECIALIZATION
+            .iter()
+            .copied()
+            .filter(|(n, id)| !n.starts_with("SPEC_CULL_") && *id != SPEC_WORKGROUP_ROWS)
+            .collect();
+        check_specialization("shade.comp", &named, &shade);
+
+        let (named, dims) =
+            specialization_of(include_bytes!(concat!(env!("OUT_DIR"), "/cull.debug.spv")));
+        assert_eq!(dims, [Ok(SPEC_CULL_GROUP), Err(1), Err(1)]);
+        let cull: Vec<(&str, u32)> = SPECIALIZATION
+            .iter()
+            .copied()
+            .filter(|(n, id)| n.starts_with("SPEC_CULL_") && *id != SPEC_CULL_GROUP)
+            .collect();
+        check_specialization("cull.comp", &named, &cull);
     }
 
     #[test]

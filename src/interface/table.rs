@@ -25,6 +25,10 @@ gpu_interface! {
         /// The edge of a screen tile in pixels: a workgroup's tile, and
         /// culling's.
         TILE = 8;
+        /// `GpuPixel::material` of an empty pixel (the host's test of its
+        /// normal, made once): FLT_MAX's bits, a finite float that no
+        /// device changes on its way through a texel buffer.
+        EMPTY_MATERIAL = 2_139_095_039u32;
         /// How `shade.comp` spreads workgroups over a band's tiles.
         INTERLEAVE = 64;
         /// `ShadeConstants::flags`: start the sums from zero.
@@ -65,23 +69,28 @@ gpu_interface! {
         SD_MATERIALS = 11;
         /// k_d C_d, k_s C_s, k_a (C_a o I_a).
         SD_ROWS_PER_MATERIAL = 3;
-        /// `cull.comp`'s passes (`CullConstants::pass`): count each tile's
-        /// lights, a window of candidates.
-        CULL_PASS_COUNT = 0;
-        /// Place each tile's list; pad it.
-        CULL_PASS_ALLOCATE = 1;
-        /// Copy each tile's lights, a window of candidates.
+        /// `cull.comp`'s passes (its `CULL_PASS` specialization), one
+        /// pipeline each: LIST each block's tiles' lights from the grid.
+        CULL_PASS_LIST = 0;
+        /// SCAN the tiles' list lengths, in tile order, into `TileInfo`s.
+        CULL_PASS_SCAN = 1;
+        /// FILL each block's tiles' lists with copies of their lights.
         CULL_PASS_FILL = 2;
-        /// Zero the totals (and compile the shader).
-        CULL_PASS_RESET = 3;
-        /// Each block's candidates, a window of lights.
-        CULL_PASS_BLOCK = 4;
-        /// Tiles along each side of a device-culling block.
+        /// Tiles along each side of a device-culling block: one LIST or
+        /// FILL workgroup each.
         CULL_BLOCK_TILES = 4;
-        /// The ranged lights (or a block's candidates) one BLOCK, COUNT or
-        /// FILL dispatch tests, 64 an invocation, which keeps every
-        /// invocation's loops inside lavapipe's budget of 65535 iterations.
-        CULL_LIGHTS_PER_DISPATCH = 4096;
+        /// A block's candidates at most (held in shared memory, sorted
+        /// there); a block with more is listed on the host.
+        CULL_CANDIDATES = 2048;
+        /// A block's query boxes at most; past it, the block walks the box
+        /// around all its tiles' boxes.
+        CULL_QUERIES = 16;
+        /// The largest culling workgroup (a subgroup: 8 on lavapipe, 32 or
+        /// 64 on GPUs).
+        CULL_MAX_GROUP = 64;
+        /// `TileHits::points` of a tile in a block the device could not
+        /// list (the band's lists are then built on the host).
+        CULL_FAILED = 4_294_967_295u32;
     }
 
     floats {
@@ -116,6 +125,10 @@ gpu_interface! {
         SPEC_AOVS = 5;
         /// Texels of four bands each per spectrum; 0 in RGB mode.
         SPEC_SPECTRUM_TEXELS = 6;
+        /// `cull.comp`'s pass (`CULL_PASS_*`).
+        SPEC_CULL_PASS = 7;
+        /// `cull.comp`'s workgroup, one subgroup (`local_size_x_id`).
+        SPEC_CULL_GROUP = 8;
     }
 
     structs {
@@ -191,6 +204,7 @@ gpu_interface! {
         /// One G-buffer pixel: two texels.
         struct GpuPixel {
             position: vec3,
+            /// `EMPTY_MATERIAL` for an empty pixel.
             material: uint,
             /// Not normalised; shorter than `EMPTY_NORMAL_LENGTH` marks an
             /// empty pixel.
@@ -273,28 +287,32 @@ gpu_interface! {
             pad0: uint,
         }
 
-        /// The push constants of one `cull.comp` dispatch.
+        /// The push constants of every `cull.comp` dispatch of a band.
         struct CullConstants {
-            /// Where the host grid's cells start (its split boxes).
+            /// The light grid's origin (its cells, and the split boxes').
             origin: vec3,
-            /// A tile wider than this gets a box per cell.
+            /// A tile (or block) whose pixels spread wider than this gets a
+            /// box per cell of this size.
             group_size: float,
-            /// `CULL_PASS_*`.
-            pass: uint,
-            /// Pixels per row.
+            /// Pixels per row of the band.
             width: uint,
-            /// Rows in this band.
+            /// Rows in the band.
             rows: uint,
             /// Tiles per row.
             tiles_x: uint,
-            /// Tiles in this band.
+            /// Rows of tiles.
+            tile_rows: uint,
+            /// Blocks per row.
+            blocks_x: uint,
+            /// Tiles in the band.
             tile_count: uint,
-            /// The window: of ranged lights (BLOCK), or of a block's
-            /// candidates (COUNT, FILL).
-            light_begin: uint,
-            light_end: uint,
-            /// 1: counts start from zero.
-            first_window: uint,
+            /// The grid's levels (`levels`).
+            levels: uint,
+            /// The entry of the first light larger than the coarsest
+            /// level, which every block tests: the grid's entries before it.
+            large_first: uint,
+            /// The large lights.
+            large_count: uint,
             /// Ranged-local lights below this are points.
             ranged_points: uint,
             /// The first ranged point record in the light buffer.
@@ -303,26 +321,65 @@ gpu_interface! {
             spot_texel: uint,
             /// The padding record (`GpuSpot`'s, read as either kind).
             padding_texel: uint,
-            /// The lists' room.
+            /// The lists' room, in texels: FILL writes nothing past it.
             capacity_texels: uint,
-            /// Blocks per row.
-            blocks_x: uint,
-            /// Candidates a block holds; past it, its tiles test every
-            /// light.
-            block_capacity: uint,
-            /// The ranged lights.
-            light_count: uint,
+            /// The hits' room (`hit_lights`), in lights.
+            hit_capacity: uint,
+            /// A block's candidates at most (`CULL_CANDIDATES` or fewer).
+            candidate_cap: uint,
+            /// The loop iterations a LIST workgroup may run (lavapipe stops
+            /// a shader's loops after 65535).
+            budget: uint,
+            /// `1 / group_size` in f32, as the host's `group_key` takes it.
+            group_inv: float,
+            /// The split tiles' extra boxes' room (`extra_boxes`).
+            box_capacity: uint,
+            pad0: uint,
         }
 
-        /// What `cull.comp` left for the host after one band.
-        struct CullTotals {
-            /// The list texels placed.
-            texels: uint,
-            /// Tiles whose list found no room (listed nothing).
-            overflowed_tiles: uint,
-            /// The most pairs of any tile's list.
-            longest_pairs: uint,
+        /// One level of the light grid, as `cull.comp` walks it: lights of
+        /// sphere radius at most `reach`, each in the cell of its centre,
+        /// `cell_size` wide.
+        struct CullLevel {
+            reach: float,
+            cell_size: float,
+            /// Where its `dims_x × dims_y × dims_z + 1` cell starts begin in
+            /// `cell_starts`.
+            first_start: uint,
             pad0: uint,
+            dims_x: uint,
+            dims_y: uint,
+            dims_z: uint,
+            pad1: uint,
+        }
+
+        /// What LIST found for one tile: its lights are `hit_lights[first
+        /// ..]`, `points` points then `spots` spots, in light order.
+        struct TileHits {
+            first: uint,
+            points: uint,
+            spots: uint,
+            /// Its covered pixels.
+            covered: uint,
+        }
+
+        /// What `cull.comp` leaves for the host after a band's passes.
+        struct CullTotals {
+            /// Lights the blocks' tiles listed (`hit_lights` reserved).
+            hits: uint,
+            /// Blocks the device could not list.
+            failed_blocks: uint,
+            /// The lists' texels (SCAN).
+            texels: uint,
+            /// The most pairs of any tile's list (SCAN).
+            longest_pairs: uint,
+            /// The pairs of all lists (SCAN).
+            pairs: uint,
+            /// Sphere–box tests, modulo 2^32, and the carries.
+            tests: uint,
+            tests_carry: uint,
+            /// Split tiles' extra boxes (`extra_boxes` reserved).
+            boxes: uint,
         }
     }
 }

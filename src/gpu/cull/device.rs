@@ -1,83 +1,133 @@
-//! Device culling: one band's tile lists built by `shaders/cull.comp` in
-//! compute passes recorded before the band's shading, in the same
-//! submission, with no read-back in between.
+//! Device culling: a band's tile lists built by `shaders/cull.comp` from
+//! the host's light grid, by the host's algorithm, so that `TileInfo` and
+//! the lists are the host's bit for bit (tested against them).
 //!
-//! The host gives the device what the host grid would have chosen
-//! ([`DeviceSpheres`]: each ranged light's f32 sphere, the grid's origin
-//! and group size, computed once a frame); the device finds each tile's
-//! boxes from the band's G-buffer, tests every ranged light against them
-//! with the host's f32 arithmetic, and writes the lists in light order, so
-//! they are the host's lists, record for record (tested against them), and
-//! the image is the host-culled image bit for bit. Each band:
+//! The frame's grid ([`DeviceGrid`]: the spheres and lights in cell
+//! order, each level's cell starts) goes to the device with the frame's
+//! first band. Each band is one submission before its shading, in four
+//! dispatches, none of which grows with the light count:
 //!
-//! 1. RESET the totals; BLOCK: each block of 4×4 tiles keeps the lights
-//!    that touch the box of all its covered pixels, its candidates (every
-//!    light, past the block's room), 4096 lights a dispatch (lavapipe's
-//!    loop budget);
-//! 2. COUNT each tile's lights among its block's candidates, 4096 a
-//!    dispatch, summing over dispatches;
-//! 3. ALLOCATE each tile's list from one counter against the buffer's room
-//!    and write its `TileInfo` and padding;
-//! 4. FILL the lists, the same tests again, each hit at its rank.
+//! 1. a one-workgroup LIST that resets the totals;
+//! 2. LIST: per block of 4×4 tiles, its tiles' boxes, its query boxes, a
+//!    walk of the grid's cells within reach, its candidates sorted, and
+//!    each tile's lights written to its run of hits;
+//! 3. SCAN: the tiles' `TileInfo` in tile order, and the totals;
+//! 4. FILL: per block, its tiles' lists copied from the lights' records.
 //!
-//! A list that finds no room lists nothing and is counted; the host sees
-//! the count when the band comes back, shades the band again from host
-//! lists and grows the buffer for the next band (never silently wrong).
-//! The host does not know a band's longest list before it is shaded, so a
-//! band's light windows are sized for a list of every ranged light.
+//! The host waits for it and reads the totals: the longest list sizes the
+//! shading's light windows exactly. Hits or lists past their buffers grow
+//! the buffer and the passes run again, before any shading; a block the
+//! device cannot list (more candidates than its shared memory holds,
+//! 2,048, or more loop iterations than lavapipe allows) or lists past what
+//! host lists may hold hand the band to the
+//! host's lists (counted in `FrameStats::device_cull_overflows`). No band
+//! is shaded twice.
 
 use std::sync::Arc;
 
 use ash::vk;
 
-use super::grid::DeviceSpheres;
-use crate::error::Result;
+use super::grid::{DeviceGrid, LightGrid};
+use crate::error::{Error, Result};
 use crate::gpu::bindings::{self, Binding};
 use crate::gpu::buffer::{Direction, StorageBuffer, TexelBuffer};
 use crate::gpu::context::Context;
+use crate::gpu::frame::{FrameBuffers, Uploads};
 use crate::gpu::pack::lights::PackedLights;
 use crate::gpu::pipeline::ComputePipeline;
 use crate::gpu::shaders;
 use crate::gpu::submit::Submitter;
 use crate::gpu::types::{
-    CULL_BLOCK_TILES, CULL_LIGHTS_PER_DISPATCH, CULL_PASS_ALLOCATE, CULL_PASS_BLOCK,
-    CULL_PASS_COUNT, CULL_PASS_FILL, CULL_PASS_RESET, CullConstants, CullTotals, TEXEL_BYTES, TILE,
-    Texel, TileInfo,
+    CULL_BLOCK_TILES, CULL_CANDIDATES, CULL_FAILED, CULL_MAX_GROUP, CULL_PASS_FILL, CULL_PASS_LIST,
+    CULL_PASS_SCAN, CULL_QUERIES, CullConstants, CullTotals, SPEC_CULL_GROUP, SPEC_CULL_PASS,
+    TEXEL_BYTES, TILE, Texel, TileHits, TileInfo,
 };
 
-/// The lists' room at first, in texels (64 MiB), within the device's
-/// limits; it grows fourfold after a band overflows it.
-const FIRST_CAPACITY: u64 = 1 << 22;
+/// The lists' room at first, in texels (16 MiB); it grows to what a band
+/// needs.
+const FIRST_CAPACITY: u64 = 1 << 20;
 
-/// The bytes of all blocks' candidates, at most (within the device's
-/// storage-buffer range): a block's room is its share.
-const CANDIDATE_BYTES: u64 = 64 << 20;
+/// The hits' room at first, in lights.
+const FIRST_HITS: u64 = 1 << 19;
 
-/// The device lists' pipeline and buffers, kept between frames.
+/// The split tiles' extra boxes' room at first.
+const FIRST_BOXES: u64 = 1 << 14;
+
+/// An extra box's bytes: two texels.
+const BOX_BYTES: u64 = 2 * TEXEL_BYTES;
+
+/// The loop iterations one LIST workgroup may run on a CPU device:
+/// lavapipe stops every loop of a shader run after 65,535 in all
+/// (docs/performance.md), and the shader counts its own loops, all but a
+/// few short ones, which the rest leaves room for.
+const CPU_LOOP_BUDGET: u32 = 60_000;
+
+/// The shared memory a LIST workgroup declares (vec3s taken as 16 bytes):
+/// the block's tiles (covered pixels, first boxes, runs of extra boxes),
+/// the boxes being grouped and their groups, the queries, the walk's
+/// rows, and the candidates with their tiles.
+pub const SHARED_BYTES: u32 = {
+    let tiles = CULL_BLOCK_TILES * CULL_BLOCK_TILES;
+    let pixels = TILE * TILE;
+    (4 * 4 + 2 * 16) * tiles
+        + (4 * 16 + 4) * pixels
+        + 2 * 16 * CULL_QUERIES
+        + 2 * 4 * CULL_MAX_GROUP
+        + 2 * 4 * CULL_CANDIDATES
+};
+
+/// The device lists' pipelines and buffers, kept between frames.
 pub struct DeviceLists {
-    // Fields drop in order: buffers and the pipeline before the context.
+    // Fields drop in order: buffers and the pipelines before the context.
     pub tile_info: StorageBuffer,
     pub tile_lights: StorageBuffer,
     spheres: TexelBuffer,
-    counts: StorageBuffer,
+    lights: TexelBuffer,
+    light_spheres: TexelBuffer,
+    cell_starts: TexelBuffer,
+    levels: StorageBuffer,
+    tile_hits: StorageBuffer,
+    hit_lights: StorageBuffer,
     totals: StorageBuffer,
-    candidates: StorageBuffer,
-    blocks: StorageBuffer,
-    pipeline: Option<ComputePipeline>,
-    /// The lists' room in texels; 0 until first sized.
+    extra_boxes: StorageBuffer,
+    /// LIST, SCAN and FILL, once made.
+    pipelines: Vec<ComputePipeline>,
+    /// The lists' room in texels, the hits' in lights, and the extra
+    /// boxes'.
     capacity: u64,
-    /// The band's push constants (all except the pass's fields) and its tiles.
+    hit_capacity: u64,
+    box_capacity: u64,
+    /// The frame's grid goes up with its first band.
+    grid_pending: bool,
+    /// The band's push constants.
     push: CullConstants,
-    tiles: u32,
 }
 
-/// What one band's device culling found, read after the band.
+/// A band's lists, built on the device.
 #[derive(Debug, Clone, Default)]
-pub struct DeviceOutcome {
-    /// Tiles whose list found no room: the band must be shaded again.
-    pub overflowed_tiles: u32,
-    /// Per tile, the ranged points and spots listed (padding not counted).
+pub struct Listed {
+    /// Per tile: covered pixels, and the points and spots listed.
+    pub covered: Vec<u32>,
     pub counts: Vec<(u32, u32)>,
+    /// The most pairs of any tile's list.
+    pub longest_pairs: u32,
+    /// The lists' texels.
+    pub texels: u32,
+}
+
+/// What a band's device culling did.
+#[derive(Debug, Clone, Default)]
+pub struct Outcome {
+    /// The lists, or `None` where the band must take host lists.
+    pub listed: Option<Listed>,
+    /// Sphere–box tests done, over all runs.
+    pub tests: u64,
+    /// Dispatches recorded.
+    pub dispatches: u32,
+    /// Runs of passes after a buffer grew.
+    pub reruns: u32,
+    /// Device time of the culling, in ns.
+    pub device_ns: u64,
 }
 
 impl Default for DeviceLists {
@@ -86,16 +136,25 @@ impl Default for DeviceLists {
     }
 }
 
+/// Which runs of passes a band records.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Run {
+    /// LIST, SCAN and FILL.
+    All,
+    /// FILL again, after the lists' buffer grew.
+    Fill,
+}
+
 impl DeviceLists {
     pub fn new() -> DeviceLists {
         let rgba32f = vk::Format::R32G32B32A32_SFLOAT;
-        let tile_info_bytes = std::mem::size_of::<TileInfo>() as u64;
+        let r32 = vk::Format::R32_UINT;
         DeviceLists {
             tile_info: StorageBuffer::texels(
                 "the device tile lists",
                 Direction::Download,
                 vk::Format::R32G32B32A32_UINT,
-                tile_info_bytes,
+                std::mem::size_of::<TileInfo>() as u64,
             ),
             tile_lights: StorageBuffer::texels(
                 "the device tile light lists",
@@ -103,16 +162,30 @@ impl DeviceLists {
                 rgba32f,
                 TEXEL_BYTES,
             ),
-            spheres: TexelBuffer::new("the light spheres", rgba32f, TEXEL_BYTES),
-            counts: StorageBuffer::new("the tile light counts", Direction::Download),
+            spheres: TexelBuffer::new("the light grid's spheres", rgba32f, TEXEL_BYTES),
+            lights: TexelBuffer::new("the light grid's lights", r32, 4),
+            light_spheres: TexelBuffer::new("the ranged lights' spheres", rgba32f, TEXEL_BYTES),
+            cell_starts: TexelBuffer::new("the light grid's cells", r32, 4),
+            levels: StorageBuffer::new("the light grid's levels", Direction::Upload),
+            tile_hits: StorageBuffer::new("the tiles' hits", Direction::Download),
+            hit_lights: StorageBuffer::new("the tiles' hit lights", Direction::DeviceOnly),
             totals: StorageBuffer::new("the culling totals", Direction::Download),
-            candidates: StorageBuffer::new("the blocks' candidates", Direction::DeviceOnly),
-            blocks: StorageBuffer::new("the culling blocks", Direction::DeviceOnly),
-            pipeline: None,
+            extra_boxes: StorageBuffer::new("the split tiles' boxes", Direction::DeviceOnly),
+            pipelines: Vec::new(),
             capacity: 0,
+            hit_capacity: FIRST_HITS,
+            box_capacity: FIRST_BOXES,
+            grid_pending: false,
             push: bytemuck::Zeroable::zeroed(),
-            tiles: 0,
         }
+    }
+
+    /// Sets the rooms the lists (texels), hits (lights) and split tiles'
+    /// extra boxes start from; they grow as bands need.
+    pub fn set_room(&mut self, texels: u64, hits: u64, boxes: u64) {
+        self.capacity = texels.max(1);
+        self.hit_capacity = hits.max(1);
+        self.box_capacity = boxes.max(1);
     }
 
     /// The most texels the lists may take on this device: one storage
@@ -123,231 +196,359 @@ impl DeviceLists {
             .min(ctx.info.max_storage_buffer_range / TEXEL_BYTES)
     }
 
-    /// Gets a frame ready: its spheres written (copied to the device with
-    /// the frame's lights), the pipeline made when first needed, and the
-    /// push constants' frame fields.
+    /// Gets a frame ready: the pipelines made when first needed, the grid
+    /// written for the device (copied with the first band), and the push
+    /// constants' frame fields. `Ok(false)` where the grid does not fit
+    /// the device's buffers: the frame then culls on the host.
     pub fn prepare_frame(
         &mut self,
         ctx: &Arc<Context>,
-        spheres: &DeviceSpheres,
+        grid: &LightGrid,
         lights: &PackedLights,
-    ) -> Result<()> {
-        if self.pipeline.is_none() {
+    ) -> Result<bool> {
+        let Some(group) = ctx.info.cull_workgroup else {
+            return Ok(false);
+        };
+        if self.pipelines.is_empty() {
             let push = std::mem::size_of::<CullConstants>() as u32;
-            self.pipeline = Some(ComputePipeline::new::<bindings::Cull>(
-                ctx,
-                shaders::CULL,
-                push,
-                &[],
-            )?);
+            for pass in [CULL_PASS_LIST, CULL_PASS_SCAN, CULL_PASS_FILL] {
+                self.pipelines
+                    .push(ComputePipeline::with_subgroup::<bindings::Cull>(
+                        ctx,
+                        shaders::CULL,
+                        push,
+                        &[(SPEC_CULL_PASS, pass), (SPEC_CULL_GROUP, group)],
+                        Some(group),
+                    )?);
+            }
         }
-        if spheres.spheres.is_empty() {
-            self.spheres.fill(ctx, &[Texel::default()])?;
-        } else {
-            self.spheres.fill(ctx, &spheres.spheres)?;
+        let DeviceGrid {
+            spheres,
+            lights: entry_lights,
+            levels,
+            cell_starts,
+            large_first,
+            large_count,
+        } = grid.device_grid();
+        let texels = ctx.info.max_texel_buffer_elements;
+        let ranged = lights.ranged() as usize;
+        if [spheres.len(), cell_starts.len(), ranged]
+            .iter()
+            .any(|&n| n as u64 > texels)
+        {
+            return Ok(false);
         }
+        // Each light's sphere where its entry is (a light the grid left
+        // out is never a candidate).
+        let mut by_light = vec![[0.0f32; 4]; ranged.max(1)];
+        for (sphere, &light) in spheres.iter().zip(&entry_lights) {
+            by_light[light as usize] = *sphere;
+        }
+        self.light_spheres.fill(ctx, &by_light)?;
+        self.spheres.fill(ctx, &pad(spheres, [0.0; 4]))?;
+        self.lights.fill(ctx, &pad(entry_lights, 0))?;
+        self.cell_starts.fill(ctx, &pad(cell_starts, 0))?;
+        self.levels
+            .fill(ctx, &pad(levels, bytemuck::Zeroable::zeroed()))?;
+        self.grid_pending = true;
+        let group_size = grid.group_size();
         self.push = CullConstants {
-            origin: spheres.origin,
-            group_size: spheres.group_size,
+            origin: grid.origin_f32(),
+            group_size,
+            group_inv: 1.0 / group_size,
+            levels: grid.levels.len() as u32,
+            large_first,
+            large_count,
             ranged_points: lights.ranged_points.lights,
             point_texel: lights.ranged_points.texel,
             spot_texel: lights.ranged_spots.texel,
             padding_texel: lights.padding_texel,
-            light_end: lights.ranged(),
-            light_count: lights.ranged(),
+            candidate_cap: CULL_CANDIDATES,
+            budget: if ctx.info.device_type == crate::gpu::adapter::DeviceType::Cpu {
+                CPU_LOOP_BUDGET
+            } else {
+                u32::MAX
+            },
             ..bytemuck::Zeroable::zeroed()
         };
-        Ok(())
+        Ok(true)
     }
 
-    /// Sizes the buffers for a band of `rows` rows of `width` pixels and
-    /// binds them with the band's pixels and the frame's lights; `host_room`
-    /// is the room host lists would have (in entries), which the device's
-    /// stays within, so that lists that fit here fit there too.
-    pub fn prepare_band(
+    /// Culls the band of `rows` rows of `width` pixels whose pixels (and,
+    /// with `upload_frame`, the frame's lights and materials) the host has
+    /// written into `frame`: one submission, waited for, and more where a
+    /// buffer must grow. `host_room` is the most entries host lists may
+    /// hold (lists past it are the host's, which fall back); `measure`
+    /// also brings the lists back to the host.
+    #[allow(clippy::too_many_arguments)] // the band's inputs, each an argument
+    pub fn cull_band(
         &mut self,
         ctx: &Arc<Context>,
-        pixels: &TexelBuffer,
-        lights: &TexelBuffer,
+        submit: &Submitter,
+        frame: &FrameBuffers,
         (width, rows): (u32, u32),
+        upload_frame: bool,
         host_room: u64,
-    ) -> Result<()> {
+        measure: bool,
+        options: &crate::gpu::options::RenderOptions,
+    ) -> Result<Outcome> {
+        let tiles_x = width.div_ceil(TILE);
+        let tile_rows = rows.div_ceil(TILE);
+        let tiles = tiles_x * tile_rows;
+        let group = ctx.info.cull_workgroup.unwrap_or(1);
+        let mut outcome = Outcome::default();
+        // SCAN's one workgroup takes the tiles `group` at a time.
+        if self.push.budget != u32::MAX && tiles / group + 2 > self.push.budget {
+            return Ok(outcome);
+        }
         let limit = Self::limit(ctx);
         if self.capacity == 0 {
             self.capacity = FIRST_CAPACITY.min(limit);
         }
-        let capacity = self.capacity.min(host_room.saturating_mul(2)).max(1);
-        let tiles_x = width.div_ceil(TILE);
-        let tiles = tiles_x * rows.div_ceil(TILE);
         let tile_bytes = tiles.max(1) as u64 * std::mem::size_of::<TileInfo>() as u64;
         self.tile_info.ensure(ctx, tile_bytes)?;
-        self.counts.ensure(ctx, tile_bytes)?;
+        self.tile_hits.ensure(ctx, tile_bytes)?;
         self.totals
             .ensure(ctx, std::mem::size_of::<CullTotals>() as u64)?;
-        self.tile_lights.ensure(ctx, capacity * TEXEL_BYTES)?;
-        let blocks_x = tiles_x.div_ceil(CULL_BLOCK_TILES);
-        let blocks = blocks_x * rows.div_ceil(TILE).div_ceil(CULL_BLOCK_TILES);
-        let room =
-            CANDIDATE_BYTES.min(ctx.info.max_storage_buffer_range) / 4 / blocks.max(1) as u64;
-        let block_capacity = room.min(self.push.light_count as u64).max(1);
-        self.candidates
-            .ensure(ctx, blocks.max(1) as u64 * block_capacity * 4)?;
-        self.blocks.ensure(ctx, blocks.max(1) as u64 * 16)?;
-        self.push.blocks_x = blocks_x;
-        self.push.block_capacity = block_capacity as u32;
-        self.tiles = tiles;
         self.push.width = width;
         self.push.rows = rows;
         self.push.tiles_x = tiles_x;
+        self.push.tile_rows = tile_rows;
         self.push.tile_count = tiles;
-        self.push.capacity_texels = capacity.min(u32::MAX as u64) as u32;
-        let pipeline = self.pipeline()?;
-        pipeline.bind(&bindings::Cull {
-            pixel_texels: Binding::texels(pixels)?,
-            light_texels: Binding::texels(lights)?,
-            spheres: Binding::texels(&self.spheres)?,
-            tile_info: Binding::storage(self.tile_info.get()?),
-            tile_lights: Binding::storage(self.tile_lights.get()?),
-            counts: Binding::storage(self.counts.get()?),
-            totals: Binding::storage(self.totals.get()?),
-            candidates: Binding::storage(self.candidates.get()?),
-            blocks: Binding::storage(self.blocks.get()?),
-        })
+        self.push.blocks_x = tiles_x.div_ceil(CULL_BLOCK_TILES);
+        let block_rows = tile_rows.div_ceil(CULL_BLOCK_TILES);
+
+        let mut run = Run::All;
+        let mut first = true;
+        loop {
+            self.tile_lights.ensure(ctx, self.capacity * TEXEL_BYTES)?;
+            self.hit_lights.ensure(ctx, self.hit_capacity * 4)?;
+            self.extra_boxes
+                .ensure(ctx, self.box_capacity * BOX_BYTES)?;
+            self.push.box_capacity = self.box_capacity.min(u32::MAX as u64) as u32;
+            self.push.capacity_texels = self.capacity.min(u32::MAX as u64) as u32;
+            self.push.hit_capacity = self.hit_capacity.min(u32::MAX as u64) as u32;
+            self.bind(frame)?;
+            submit.begin()?;
+            if first {
+                let mut staged = frame.record_uploads(
+                    &ctx.device,
+                    submit.cmd,
+                    Uploads {
+                        pixels: true,
+                        frame: upload_frame,
+                        ..Uploads::default()
+                    },
+                );
+                if self.grid_pending {
+                    staged |= self.spheres.record_copy(&ctx.device, submit.cmd);
+                    staged |= self.lights.record_copy(&ctx.device, submit.cmd);
+                    staged |= self.light_spheres.record_copy(&ctx.device, submit.cmd);
+                    staged |= self.cell_starts.record_copy(&ctx.device, submit.cmd);
+                    staged |= self.levels.record_upload(&ctx.device, submit.cmd);
+                }
+                submit.after_uploads(staged);
+            }
+            outcome.dispatches += self.record(submit, run, block_rows)?;
+            for (buffer, bytes) in self.downloads(tiles, measure)? {
+                crate::gpu::band::record_download(ctx, submit, buffer, bytes);
+            }
+            let times = submit.submit_and_wait(
+                "the culling dispatch",
+                options.timeout,
+                2,
+                options.cancel.as_ref(),
+            )?;
+            outcome.device_ns += times.iter().sum::<u64>();
+            self.grid_pending = false;
+            first = false;
+
+            let totals = self.read_totals()?;
+            if run == Run::All {
+                outcome.tests += (totals.tests_carry as u64) << 32 | totals.tests as u64;
+            }
+            let range = ctx.info.max_storage_buffer_range;
+            if totals.boxes as u64 > self.box_capacity {
+                // More split tiles' boxes than room (their blocks failed):
+                // more room, and the passes again.
+                let grown = (totals.boxes as u64).next_power_of_two();
+                if grown * BOX_BYTES > range {
+                    return Ok(outcome);
+                }
+                self.box_capacity = grown;
+                outcome.reruns += 1;
+                run = Run::All;
+                continue;
+            }
+            if totals.failed_blocks > 0 {
+                return Ok(outcome);
+            }
+            if totals.hits as u64 > self.hit_capacity {
+                // More hits than room: more room, and the passes again.
+                let grown = (totals.hits as u64).next_power_of_two();
+                if grown * 4 > range {
+                    return Ok(outcome);
+                }
+                self.hit_capacity = grown;
+                outcome.reruns += 1;
+                run = Run::All;
+                continue;
+            }
+            if 2 * totals.pairs as u64 > host_room {
+                return Ok(outcome); // host lists, which fall back past their room
+            }
+            if totals.texels as u64 > self.capacity {
+                if totals.texels as u64 > limit {
+                    return Ok(outcome);
+                }
+                self.capacity = (totals.texels as u64).next_power_of_two().min(limit);
+                outcome.reruns += 1;
+                run = Run::Fill;
+                continue;
+            }
+            outcome.listed = Some(self.listed(tiles, &totals)?);
+            return Ok(outcome);
+        }
     }
 
-    fn pipeline(&self) -> Result<&ComputePipeline> {
-        self.pipeline.as_ref().ok_or_else(|| {
-            crate::error::Error::Internal("device culling used before its frame".into())
-        })
-    }
-
-    /// The spheres' staging copy (with the frame's uploads); whether there
-    /// was one.
-    pub fn record_upload(&self, device: &ash::Device, cmd: vk::CommandBuffer) -> bool {
-        self.spheres.record_copy(device, cmd)
-    }
-
-    /// Records the totals' reset: a dispatch that also makes a CPU driver
-    /// compile the shader before the timestamps.
-    pub fn record_reset(&self, s: &Submitter) -> Result<()> {
-        // After the shading's warm-up, which may read the lists.
-        s.barrier(
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_READ,
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_WRITE,
-        );
-        let push = CullConstants {
-            pass: CULL_PASS_RESET,
-            ..self.push
-        };
-        self.pipeline()?
-            .record_dispatch(s.cmd, bytemuck::bytes_of(&push), [1, 1, 1]);
+    /// Binds the three pipelines to the buffers.
+    fn bind(&self, frame: &FrameBuffers) -> Result<()> {
+        for pipeline in &self.pipelines {
+            pipeline.bind(&bindings::Cull {
+                pixel_texels: Binding::texels(&frame.pixels)?,
+                light_texels: Binding::texels(&frame.lights)?,
+                grid_spheres: Binding::texels(&self.spheres)?,
+                grid_lights: Binding::texels(&self.lights)?,
+                light_spheres: Binding::texels(&self.light_spheres)?,
+                cell_starts: Binding::texels(&self.cell_starts)?,
+                levels: Binding::storage(self.levels.get()?),
+                tile_info: Binding::storage(self.tile_info.get()?),
+                tile_lights: Binding::storage(self.tile_lights.get()?),
+                tile_hits: Binding::storage(self.tile_hits.get()?),
+                hit_lights: Binding::storage(self.hit_lights.get()?),
+                totals: Binding::storage(self.totals.get()?),
+                extra_boxes: Binding::storage(self.extra_boxes.get()?),
+            })?;
+        }
         Ok(())
     }
 
-    /// Records the band's passes, each after the last, and a barrier that
-    /// orders the shading after them.
-    pub fn record_passes(&self, s: &Submitter) -> Result<()> {
-        let pipeline = self.pipeline()?;
+    /// Records `run`'s dispatches, the passes between the submission's
+    /// timestamps; returns the dispatches recorded.
+    fn record(&self, s: &Submitter, run: Run, block_rows: u32) -> Result<u32> {
+        let [list, scan, fill] = &self.pipelines[..] else {
+            return Err(Error::Internal(
+                "device culling used before its frame".into(),
+            ));
+        };
         let after = || {
             s.barrier(
                 vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::AccessFlags::SHADER_WRITE,
+                vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::SHADER_READ,
                 vk::PipelineStageFlags::COMPUTE_SHADER,
                 vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
             )
         };
-        after(); // the reset
-        let tile_groups = [
-            self.push.tiles_x,
-            self.push.tile_count / self.push.tiles_x,
-            1,
-        ];
-        let lights = self.push.light_end;
-        let windows = lights.div_ceil(CULL_LIGHTS_PER_DISPATCH).max(1);
-        let block_groups = [
-            self.push.blocks_x,
-            tile_groups[1].div_ceil(CULL_BLOCK_TILES),
-            1,
-        ];
-        // Window `w` of a pass over lights (BLOCK) or candidates.
-        let window = |pass: u32, w: u32, groups: [u32; 3]| {
-            let push = CullConstants {
-                pass,
-                light_begin: w * CULL_LIGHTS_PER_DISPATCH,
-                light_end: ((w + 1) * CULL_LIGHTS_PER_DISPATCH).min(lights),
-                first_window: u32::from(w == 0),
-                ..self.push
-            };
-            pipeline.record_dispatch(s.cmd, bytemuck::bytes_of(&push), groups);
-            after();
-        };
-        for w in 0..windows {
-            window(CULL_PASS_BLOCK, w, block_groups);
-        }
-        for w in 0..windows {
-            window(CULL_PASS_COUNT, w, tile_groups);
-        }
-        let push = CullConstants {
-            pass: CULL_PASS_ALLOCATE,
+        // Over no tile: LIST only resets the totals, SCAN and FILL return.
+        let nothing = CullConstants {
+            tiles_x: 0,
+            tile_rows: 0,
+            tile_count: 0,
             ..self.push
         };
-        let groups = self.push.tile_count.div_ceil(TILE * TILE);
-        pipeline.record_dispatch(s.cmd, bytemuck::bytes_of(&push), [groups, 1, 1]);
+        let push = bytemuck::bytes_of(&self.push);
+        // After the last submission's reads of these buffers.
         after();
-        for w in 0..windows {
-            window(CULL_PASS_FILL, w, tile_groups);
-        }
-        Ok(())
+        // Each pass over nothing (a CPU driver compiles a shader when it
+        // first runs it: not inside the timestamps), SCAN's last, which
+        // resets the totals.
+        let nothing = bytemuck::bytes_of(&nothing);
+        let blocks = [self.push.blocks_x, block_rows, 1];
+        let dispatches = match run {
+            Run::All => {
+                for p in [fill, list, scan] {
+                    p.record_dispatch(s.cmd, nothing, [1, 1, 1]);
+                }
+                after();
+                s.timestamp(0);
+                list.record_dispatch(s.cmd, push, blocks);
+                after();
+                scan.record_dispatch(s.cmd, push, [1, 1, 1]);
+                after();
+                fill.record_dispatch(s.cmd, push, blocks);
+                6
+            }
+            Run::Fill => {
+                s.timestamp(0);
+                fill.record_dispatch(s.cmd, push, blocks);
+                1
+            }
+        };
+        s.timestamp(1);
+        Ok(dispatches)
     }
 
-    /// The buffers whose contents the host reads after the band, with
-    /// their bytes: the totals and counts, and with `lists` the lists.
-    pub fn downloads(&self, lists: bool) -> Result<Vec<(&crate::gpu::buffer::DeviceBuffer, u64)>> {
-        let tile_bytes = self.tiles.max(1) as u64 * std::mem::size_of::<TileInfo>() as u64;
+    /// The buffers whose contents the host reads after a run, with their
+    /// bytes: the totals and the tiles' hits, and with `lists` the lists.
+    fn downloads(
+        &self,
+        tiles: u32,
+        lists: bool,
+    ) -> Result<Vec<(&crate::gpu::buffer::DeviceBuffer, u64)>> {
+        let tile_bytes = tiles.max(1) as u64 * std::mem::size_of::<TileInfo>() as u64;
         let mut out = vec![
             (self.totals.get()?, std::mem::size_of::<CullTotals>() as u64),
-            (self.counts.get()?, tile_bytes),
+            (self.tile_hits.get()?, tile_bytes),
         ];
         if lists {
             out.push((self.tile_info.get()?, tile_bytes));
-            let texels = self.tile_lights.get()?.size();
-            out.push((self.tile_lights.get()?, texels));
+            out.push((self.tile_lights.get()?, self.capacity.max(1) * TEXEL_BYTES));
         }
         Ok(out)
     }
 
-    /// What the band's culling found (after the band's submissions).
-    pub fn outcome(&mut self) -> Result<DeviceOutcome> {
-        let tiles = self.tiles as usize;
-        let totals: CullTotals = *bytemuck::from_bytes(
-            &self.totals.get_mut()?.host_bytes()[..std::mem::size_of::<CullTotals>()],
-        );
-        let counts: &[[u32; 4]] =
-            bytemuck::cast_slice(&self.counts.get_mut()?.host_bytes()[..tiles * 16]);
-        Ok(DeviceOutcome {
-            overflowed_tiles: totals.overflowed_tiles,
-            counts: counts.iter().map(|c| (c[0], c[1])).collect(),
+    fn read_totals(&mut self) -> Result<CullTotals> {
+        let bytes = &self.totals.get_mut()?.host_bytes()[..std::mem::size_of::<CullTotals>()];
+        Ok(*bytemuck::from_bytes(bytes))
+    }
+
+    /// The band's lists as the tiles' hits say (after its submissions).
+    fn listed(&mut self, tiles: u32, totals: &CullTotals) -> Result<Listed> {
+        let tiles = tiles as usize;
+        let bytes = &self.tile_hits.get_mut()?.host_bytes()[..tiles * 16];
+        let hits: &[TileHits] = bytemuck::cast_slice(bytes);
+        if hits.iter().any(|h| h.points == CULL_FAILED) {
+            return Err(Error::Internal(
+                "device culling listed a band with a failed block".into(),
+            ));
+        }
+        Ok(Listed {
+            covered: hits.iter().map(|h| h.covered).collect(),
+            counts: hits.iter().map(|h| (h.points, h.spots)).collect(),
+            longest_pairs: totals.longest_pairs,
+            texels: totals.texels,
         })
     }
 
-    /// After a band overflowed: more room for the next, within the
-    /// device's limits.
-    pub fn grow(&mut self, ctx: &Context) {
-        self.capacity = self.capacity.saturating_mul(4).min(Self::limit(ctx));
-    }
-
-    /// The band's lists as the device left them (downloaded with
-    /// `lists`): each tile's info, and the list texels.
-    pub fn lists(&mut self) -> Result<(Vec<TileInfo>, Vec<Texel>)> {
-        let tiles = self.tiles as usize;
+    /// The band's lists as the device left them (brought back with
+    /// `measure`): each tile's info, and the lists' texels.
+    pub fn lists(&mut self, tiles: usize, texels: usize) -> Result<(Vec<TileInfo>, Vec<Texel>)> {
         let info: Vec<TileInfo> = bytemuck::cast_slice(
             &self.tile_info.get_mut()?.host_bytes()[..tiles * std::mem::size_of::<TileInfo>()],
         )
         .to_vec();
-        let texels: Vec<Texel> =
-            bytemuck::cast_slice(self.tile_lights.get_mut()?.host_bytes()).to_vec();
+        let texels: Vec<Texel> = bytemuck::cast_slice(
+            &self.tile_lights.get_mut()?.host_bytes()[..texels * TEXEL_BYTES as usize],
+        )
+        .to_vec();
         Ok((info, texels))
     }
+}
+
+/// `items`, or one `empty` where there are none (a buffer is never empty).
+fn pad<T: Clone>(mut items: Vec<T>, empty: T) -> Vec<T> {
+    if items.is_empty() {
+        items.push(empty);
+    }
+    items
 }

@@ -4,6 +4,7 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::gpu::types::CullLevel;
 use crate::scene::{Light, LightKind};
 
 /// The bounding sphere of everything a ranged light can reach, inflated
@@ -316,42 +317,71 @@ fn group_size(median: f64) -> f32 {
     (2.0 * median) as f32
 }
 
-/// What device culling takes of the grid, so that its lists are the
-/// host's: every ranged light's f32 sphere as the grid tests it (centre
-/// and squared radius; -1 for a light that reaches no covered pixel,
-/// which the grid leaves out), and the grid's origin and group size, by
-/// which a tile's pixels are split into boxes.
+/// The grid as device culling reads it (`shaders/cull.comp`): every
+/// entry's sphere (centre, squared radius) and light, the cells' lights
+/// then the large ones; each level's walk parameters; and every level's
+/// cell starts, level after level.
 #[derive(Debug, Clone, Default)]
-pub struct DeviceSpheres {
+pub struct DeviceGrid {
     pub spheres: Vec<[f32; 4]>,
-    pub origin: [f32; 3],
-    pub group_size: f32,
+    pub lights: Vec<u32>,
+    pub levels: Vec<CullLevel>,
+    pub cell_starts: Vec<u32>,
+    /// The entry of the first large light, and how many there are.
+    pub large_first: u32,
+    pub large_count: u32,
 }
 
-impl DeviceSpheres {
-    /// For `ranged` (in GPU order) over the covered box `lo..hi`, as
-    /// [`LightGrid::build`] would choose them.
-    pub fn new(ranged: &[&Light], lo: DVec3, hi: DVec3) -> DeviceSpheres {
-        let reaches = reaches_box(lo, hi);
-        let spheres = ranged
-            .par_iter()
-            .with_min_len(1 << 12)
-            .map(|l| {
-                let (c, r) = sphere(l);
-                let s = sphere_f32(c, r);
-                let r2 = if reaches((c, r)) { s[3] * s[3] } else { -1.0 };
-                [s[0], s[1], s[2], r2]
-            })
-            .collect();
-        DeviceSpheres {
-            spheres,
-            origin: lo.as_vec3().to_array(),
-            group_size: if ranged.is_empty() {
-                0.0
+impl LightGrid {
+    /// Its arrays for the device (in parallel: a million lights are 20 MB).
+    pub fn device_grid(&self) -> DeviceGrid {
+        let (grid, large) = (self.spheres.len(), self.large.len());
+        let entry = |k: usize| {
+            let (from, e) = if k < grid {
+                (&self.spheres, k)
             } else {
-                group_size(sampled_radii(ranged).1)
-            },
+                (&self.large, k - grid)
+            };
+            ([from.x[e], from.y[e], from.z[e], from.r2[e]], from.light[e])
+        };
+        let (spheres, lights) = (0..grid + large)
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .map(entry)
+            .unzip();
+        let mut levels = Vec::with_capacity(self.levels.len());
+        let mut cell_starts = Vec::new();
+        for level in &self.levels {
+            levels.push(CullLevel {
+                reach: level.reach as f32,
+                cell_size: level.cell_size as f32,
+                first_start: cell_starts.len() as u32,
+                pad0: 0,
+                dims_x: level.dims.x,
+                dims_y: level.dims.y,
+                dims_z: level.dims.z,
+                pad1: 0,
+            });
+            cell_starts.extend_from_slice(&level.cell_start);
         }
+        DeviceGrid {
+            spheres,
+            lights,
+            levels,
+            cell_starts,
+            large_first: grid as u32,
+            large_count: large as u32,
+        }
+    }
+
+    /// The grid's origin, in f32.
+    pub fn origin_f32(&self) -> [f32; 3] {
+        self.origin.as_vec3().to_array()
+    }
+
+    /// A tile wider than this gets a box per cell of this size.
+    pub fn group_size(&self) -> f32 {
+        self.group_size
     }
 }
 

@@ -94,6 +94,9 @@ pub struct TileLists {
     pub fallback_tiles: u64,
     /// The most listed pairs of any tile.
     pub longest_pairs: u32,
+    /// Sphere–box tests done: the grid's entries walked, and each tile's
+    /// candidates times its boxes.
+    pub tests: u64,
 }
 
 /// One tile of a [`Row`].
@@ -135,6 +138,8 @@ struct Scratch {
     queries: Vec<PixelBox>,
     keys: Vec<u64>,
     candidates: Spheres,
+    /// Sphere–box tests done.
+    tests: u64,
 }
 
 /// Tiles along each side of a block, whose candidate lights are gathered
@@ -207,9 +212,11 @@ impl TileLists {
         let tile_rows = rows.div_ceil(TILE);
         let ranged_points = lights.ranged_points.lights;
         let block_rows = tile_rows.div_ceil(BLOCK);
+        let tests = std::sync::atomic::AtomicU64::new(0);
         let mut found: Vec<Row> = (0..block_rows)
             .into_par_iter()
             .map_init(Scratch::default, |scratch, by| {
+                scratch.tests = 0;
                 let tys = by * BLOCK..((by + 1) * BLOCK).min(tile_rows);
                 let mut found: Vec<Row> = tys.clone().map(|_| Row::default()).collect();
                 let bottom = y0 + rows;
@@ -237,11 +244,11 @@ impl TileLists {
                     for (k, &(end, covered)) in scratch.tiles.iter().enumerate() {
                         let row = &mut found[k / txs.len()];
                         let before = row.locals.len();
-                        select(
-                            &scratch.candidates,
-                            &scratch.boxes[first..end],
-                            &mut row.locals,
-                        );
+                        let boxes = &scratch.boxes[first..end];
+                        select(&scratch.candidates, boxes, &mut row.locals);
+                        if !boxes.is_empty() {
+                            scratch.tests += (scratch.candidates.len() * boxes.len()) as u64;
+                        }
                         first = end;
                         // In light order, the points first.
                         let listed = &row.locals[before..];
@@ -253,6 +260,7 @@ impl TileLists {
                         });
                     }
                 }
+                tests.fetch_add(scratch.tests, std::sync::atomic::Ordering::Relaxed);
                 found
             })
             .flat_map_iter(|found| found)
@@ -275,7 +283,10 @@ impl TileLists {
             }
         }
 
-        let mut lists = TileLists::default();
+        let mut lists = TileLists {
+            tests: tests.into_inner(),
+            ..TileLists::default()
+        };
         let info = |first_texel: u32, points: u32, spots: u32| TileInfo {
             first_texel,
             point_pairs: points.div_ceil(2),
@@ -336,6 +347,7 @@ fn gather(grid: &LightGrid, scratch: &mut Scratch) {
         queries,
         keys,
         candidates,
+        tests,
         ..
     } = scratch;
     queries.clear();
@@ -369,11 +381,13 @@ fn gather(grid: &LightGrid, scratch: &mut Scratch) {
         let spheres = &grid.spheres;
         for level in &grid.levels {
             level.walk(lo64, hi64, |range| {
+                *tests += range.len() as u64;
                 touching(spheres, range, lo, hi, |e| {
                     keys.push((spheres.light[e] as u64) << 32 | e as u64)
                 });
             });
         }
+        *tests += grid.large.len() as u64;
         touching(&grid.large, 0..grid.large.len(), lo, hi, |e| {
             keys.push((grid.large.light[e] as u64) << 32 | (large + e) as u64)
         });
@@ -424,6 +438,32 @@ fn select(candidates: &Spheres, boxes: &[PixelBox], out: &mut Vec<u32>) {
         at += 8;
     }
     out.truncate(start + len);
+}
+
+/// Adds lists `tiles` (records in `texels`, as many as they take) to
+/// `digest` (0: none yet), FNV-1a over each tile's info, then every
+/// texel's bits: equal digests, equal lists.
+pub fn digest_lists(digest: &mut u64, tiles: &[TileInfo], texels: &[Texel]) {
+    let mut h = if *digest == 0 {
+        0xcbf2_9ce4_8422_2325u64
+    } else {
+        *digest
+    };
+    let mut add = |v: u64| {
+        h ^= v;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    };
+    for t in tiles {
+        add(t.first_texel as u64);
+        add(t.point_pairs as u64);
+        add(t.spot_pairs as u64);
+    }
+    for texel in texels {
+        for v in texel {
+            add(v.to_bits() as u64);
+        }
+    }
+    *digest = h;
 }
 
 /// The light-pixel pairs that lists `tiles` (records in `texels`) of rows
@@ -689,24 +729,15 @@ mod tests {
         0xe861_a660_fda0_cf8b,
     ];
 
-    /// FNV-1a over a band's lists: each tile's info, then every texel of
-    /// the lists' records, as bits.
+    /// FNV-1a over a band's lists ([`digest_lists`]), then its fallback
+    /// tiles and light evaluations.
     fn lists_digest(lists: &TileLists, lights: &PackedLights) -> u64 {
-        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut h = 0;
+        digest_lists(&mut h, &lists.tiles, &lists.texels(lights));
         let mut add = |v: u64| {
             h ^= v;
             h = h.wrapping_mul(0x0000_0100_0000_01b3);
         };
-        for t in &lists.tiles {
-            add(t.first_texel as u64);
-            add(t.point_pairs as u64);
-            add(t.spot_pairs as u64);
-        }
-        for texel in lists.texels(lights) {
-            for v in texel {
-                add(v.to_bits() as u64);
-            }
-        }
         add(lists.fallback_tiles);
         add(lists.listed_evaluations);
         h

@@ -190,9 +190,13 @@ pub(super) fn tile_boxes(
     }
 }
 
-/// The key of the cell of size `size` (from `origin`) that holds `p`.
+/// The key of the cell of size `size` (from `origin`) that holds `p`: a
+/// product with `1 / size` rather than a quotient, which every Vulkan
+/// device rounds as the host does (a device's division may be 2.5 ULP
+/// off), so that device culling groups pixels exactly as the host does.
 pub(super) fn group_key(p: [f32; 3], origin: [f32; 3], size: f32) -> u32 {
-    let c = [0, 1, 2].map(|k| ((p[k] - origin[k]) / size).max(0.0) as u32);
+    let inv = 1.0 / size;
+    let c = [0, 1, 2].map(|k| ((p[k] - origin[k]) * inv).max(0.0) as u32);
     c[0] ^ c[1].rotate_left(11) ^ c[2].rotate_left(22)
 }
 

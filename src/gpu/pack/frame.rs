@@ -7,8 +7,8 @@ use rayon::prelude::*;
 use super::lights::f3;
 use crate::gbuffer::GBuffer;
 use crate::gpu::types::{
-    CAMERA_ORTHOGRAPHIC, CAMERA_PERSPECTIVE, FLAG_ALBEDO, FLAG_GLOSS, GpuMaterial, GpuPixel,
-    ShadeConstants, Texel,
+    CAMERA_ORTHOGRAPHIC, CAMERA_PERSPECTIVE, EMPTY_MATERIAL, EMPTY_NORMAL_LENGTH, FLAG_ALBEDO,
+    FLAG_GLOSS, GpuMaterial, GpuPixel, ShadeConstants, Texel,
 };
 use crate::scene::{Camera, Material, Scene};
 
@@ -39,7 +39,8 @@ pub fn materials(scene: &Scene) -> Vec<GpuMaterial> {
 
 impl GpuPixel {
     /// Pixels `start..start + out.len()` of a G-buffer, written into `out`
-    /// (in parallel).
+    /// (in parallel); an empty pixel's material is `EMPTY_MATERIAL`, the
+    /// mark device culling reads (by [`GBuffer::is_empty_pixel`]'s test).
     pub fn pack_into(g: &GBuffer, start: usize, out: &mut [GpuPixel]) {
         out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
             let from = start + c * CHUNK;
@@ -50,9 +51,11 @@ impl GpuPixel {
                 .zip(&g.normal[from..to])
                 .zip(&g.material[from..to])
             {
+                let [x, y, z] = *n;
+                let empty = (x * x + y * y + z * z).sqrt() < EMPTY_NORMAL_LENGTH;
                 *o = GpuPixel {
                     position: *p,
-                    material: *m,
+                    material: if empty { EMPTY_MATERIAL } else { *m },
                     normal: *n,
                     pad0: 0,
                 };

@@ -143,6 +143,12 @@ impl Bench<'_> {
             entries_per_tile: stats.list_entries as f64 / stats.culled_tiles.max(1) as f64,
             list_efficiency,
             device_cull_overflows: stats.device_cull_overflows,
+            cull_tests_per_entry: stats
+                .culled
+                .then(|| stats.cull_tests as f64 / stats.list_entries.max(1) as f64),
+            cull_dispatches_per_band: stats.cull_dispatches as f64 / stats.bands.max(1) as f64,
+            light_windows: stats.light_windows,
+            light_windows_needed: stats.light_windows_needed,
             wall_ms: median(wall_t),
             evaluations: stats.light_evaluations,
             effective_evaluations: stats.effective_evaluations,
@@ -155,7 +161,7 @@ impl Bench<'_> {
             kernel_gbytes_per_s: covered * BYTES_PER_PIXEL / seconds / 1e9,
         };
         let mut lines = vec![format!(
-            "{:>8} {:>10} {:>5} {:>6} {:>7} {:>3} {:>11.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>6} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10} {:>5}",
+            "{:>8} {:>10} {:>5} {:>6} {:>7} {:>3} {:>11.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>6} {:>9} {:>9} {:>7} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10} {:>5}",
             lights,
             format!("{width}x{height}"),
             format!("{:?}", case.kind).to_lowercase(),
@@ -174,6 +180,10 @@ impl Bench<'_> {
             },
             r.list_efficiency
                 .map_or("-".to_string(), |e| format!("{:.1}%", 100.0 * e)),
+            r.cull_tests_per_entry
+                .map_or("-".to_string(), |t| format!("{t:.2}")),
+            format!("{:.0}", r.cull_dispatches_per_band),
+            format!("{}/{}", r.light_windows, r.light_windows_needed),
             r.wall_ms,
             r.evaluations,
             r.evaluations_per_s / 1e9,

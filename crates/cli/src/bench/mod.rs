@@ -84,7 +84,7 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
     };
 
     println!(
-        "{:>8} {:>10} {:>5} {:>6} {:>7} {:>3} {:>11} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6} {:>10} {:>13} {:>10} {:>10} {:>10} {:>5}",
+        "{:>8} {:>10} {:>5} {:>6} {:>7} {:>3} {:>11} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6} {:>9} {:>9} {:>7} {:>10} {:>13} {:>10} {:>10} {:>10} {:>5}",
         "lights",
         "size",
         "kind",
@@ -98,6 +98,9 @@ pub fn run(args: BenchArgs) -> Result<Exit> {
         "pack ms",
         "entries",
         "eff",
+        "tests/ent",
+        "disp/band",
+        "windows",
         "wall ms",
         "evaluations",
         "Geval/s",

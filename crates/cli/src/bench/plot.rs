@@ -1,5 +1,6 @@
 //! The benchmark plot: device time, host time, the culling's time,
-//! throughput and the lists' efficiency against light count, log-log, one
+//! throughput, the lists' efficiency and the culling's tests per entry
+//! against light count, log-log, one
 //! line per configuration (resolution, kind, ranged, where culled), each
 //! in its own colour and marker, the legend beside the panels. The device
 //! and host panels share their time axis, so that a frame bound by the
@@ -170,10 +171,10 @@ fn panel(
     Ok(())
 }
 
-/// Five panels against light count, device time, host time (culling and
-/// packing), the culling's own time, throughput (evaluations a second)
-/// and the lists' efficiency, and the legend to their right, outside the
-/// data.
+/// Six panels against light count, device time, host time (culling and
+/// packing), the culling's own time, throughput (evaluations a second),
+/// the lists' efficiency and the culling's tests per list entry, and the
+/// legend to their right, outside the data.
 pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Result<()> {
     if cases.is_empty() {
         bail!("--plot: no case was measured");
@@ -184,6 +185,7 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
     let mut rate: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     let mut cull: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     let mut efficiency: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut tests: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in cases {
         let name = format!(
             "{}x{} {:?}{}",
@@ -214,6 +216,7 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
                 &mut efficiency,
                 c.list_efficiency.map(|e| (100.0 * e).max(1e-3)),
             ),
+            (&mut tests, c.cull_tests_per_entry.map(|t| t.max(1e-3))),
         ] {
             let at = match list.iter().position(|(n, _)| *n == name) {
                 Some(at) => at,
@@ -228,14 +231,14 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
     // The device and host panels on one time axis.
     let ((device_lo, device_hi), (host_lo, host_hi)) = (y_range(&time), y_range(&host));
     let both = Some((device_lo.min(host_lo), device_hi.max(host_hi)));
-    let (width, height) = (1200, 2000);
+    let (width, height) = (1200, 2400);
     let mut pixels = vec![0u8; width as usize * height as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
         let root = root.titled(&format!("vkshade on {device}"), ("sans-serif", 24))?;
         let (plots, legend) = root.split_horizontally(width - 300);
-        let panels = plots.split_evenly((5, 1));
+        let panels = plots.split_evenly((6, 1));
         panel(&panels[0], &time, "device time per frame", "ms (log)", both)?;
         panel(
             &panels[1],
@@ -263,6 +266,13 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
             &efficiency,
             "list efficiency: contributing / listed light-pixel pairs",
             "% (log)",
+            None,
+        )?;
+        panel(
+            &panels[5],
+            &tests,
+            "light assignment: sphere-box tests per list entry",
+            "tests (log)",
             None,
         )?;
         for (i, (name, _)) in time.iter().enumerate() {

@@ -49,8 +49,17 @@ pub struct CaseResult {
     /// light's range and cone, over all pairs they hold (one untimed run
     /// counts them, exactly, from the lists); none unculled.
     pub list_efficiency: Option<f64>,
-    /// Wavelengths whose device lists overflowed (shaded again from host lists).
+    /// Bands culled on the device whose lists were the host's instead.
     pub device_cull_overflows: u32,
+    /// Sphere–box tests the culling did per list entry (padding
+    /// included): the light assignment's efficiency; none unculled.
+    pub cull_tests_per_entry: Option<f64>,
+    /// Device culling's dispatches per band of rows (0 on the host).
+    pub cull_dispatches_per_band: f64,
+    /// The light windows (dispatches) a band's shading was cut into, at
+    /// most, and the most its longest list needed.
+    pub light_windows: u32,
+    pub light_windows_needed: u32,
     pub wall_ms: f64,
     /// Light evaluations done per frame.
     pub evaluations: u64,

@@ -49,7 +49,7 @@ fn bench_sweeps_and_reports_json_and_a_plot() {
     let png = ::image::open(d.join("b.png"))
         .expect("a readable plot")
         .to_rgb8();
-    assert_eq!(png.dimensions(), (1200, 2000));
+    assert_eq!(png.dimensions(), (1200, 2400));
     // Three series (ranged culled, ranged unculled, unranged): the second
     // and third colours of the palette are drawn in the panels of every
     // case (device time, host time, throughput; the culling time and the
@@ -278,7 +278,23 @@ fn bench_compares_host_and_device_culling() {
         assert_eq!(host["list_efficiency"], device["list_efficiency"]);
         assert_eq!(host["entries_per_tile"], device["entries_per_tile"]);
         assert_eq!(host["evaluations"], device["evaluations"]);
+        // The same algorithm: about the host's tests per entry (the
+        // device's f32 walk reaches a little further), in a fixed number
+        // of dispatches, in exactly the light windows the lists need.
+        let tests = |c: &serde_json::Value| c["cull_tests_per_entry"].as_f64().unwrap();
+        assert!(tests(host) > 0.0, "{host:#}");
+        assert!(
+            tests(device) >= tests(host) && tests(device) <= 1.25 * tests(host),
+            "{host:#}\n{device:#}"
+        );
+        assert!(off["cull_tests_per_entry"].is_null());
+        assert_eq!(host["cull_dispatches_per_band"], 0.0);
+        assert_eq!(device["cull_dispatches_per_band"], 6.0);
+        for c in [off, host, device] {
+            assert_eq!(c["light_windows"], c["light_windows_needed"], "{c:#}");
+            assert_eq!(c["light_windows"], 1, "{c:#}");
+        }
     }
     let png = ::image::open(d.join("b.png")).expect("a readable plot");
-    assert_eq!((png.width(), png.height()), (1200, 2000));
+    assert_eq!((png.width(), png.height()), (1200, 2400));
 }
