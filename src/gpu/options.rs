@@ -72,6 +72,26 @@ impl Culling {
     }
 }
 
+impl Culling {
+    /// Why [`Culling::Auto`] builds the lists of a frame with many ranged
+    /// lights where it does on `device`, in a sentence (what `vkshade
+    /// devices` says).
+    pub fn auto_reason(device: &DeviceInfo) -> String {
+        if let Some(why) = device_culling_unavailable(device) {
+            return why;
+        }
+        match device.device_type {
+            DeviceType::Cpu => "a CPU device runs the device's culling passes on the host's own \
+                 cores, where they cost 5 to 9 times the host's lists (docs/performance.md)"
+                .into(),
+            DeviceType::Other => "a device of an unknown kind: the host's lists".into(),
+            _ => "on a GPU the device builds the lists where its shading reads them, in a \
+                 fixed number of passes, and the host keeps its time (docs/performance.md)"
+                .into(),
+        }
+    }
+}
+
 /// Why `device` cannot build tile lists, if it cannot: device culling
 /// runs in a workgroup of one subgroup ([`DeviceInfo::cull_workgroup`]).
 pub fn device_culling_unavailable(device: &DeviceInfo) -> Option<String> {
@@ -91,9 +111,9 @@ pub fn device_culling_unavailable(device: &DeviceInfo) -> Option<String> {
 
 /// Whether [`Culling::Auto`] builds the lists on a device of this type:
 /// on a GPU (discrete, integrated, virtual); not on a CPU device, where
-/// the device's compute passes run on the host's own cores, testing every
-/// light against every tile where the host grid walks only the cells
-/// near it, nor on an unknown kind (docs/design.md).
+/// the device's compute passes run on the host's own cores and cost 5 to
+/// 9 times the host's lists (measured on lavapipe, docs/performance.md),
+/// nor on an unknown kind.
 fn auto_culls_on_device(device_type: DeviceType) -> bool {
     matches!(
         device_type,

@@ -22,6 +22,7 @@ const SPOT: &str = r#"{"type": "spot", "position": [0.3, 4, 1], "direction": [0,
     "cone_angle": 50, "exponent": 4, "color": [3, 2.8, 2.5]}"#;
 
 /// A case's scene, written as a scene file would be.
+#[derive(Clone)]
 struct Spec {
     camera: &'static str,
     model: &'static str,
@@ -301,6 +302,27 @@ pub fn fixed_suite() -> Vec<Case> {
         culled: Some(true),
         ..Expects::default()
     };
+    // The same lists built on the device (the host's, bit for bit).
+    let device = b.add(
+        "device-culled",
+        "700 ranged lights culled per tile on the device",
+        many_ranged(),
+    );
+    device.culling = Culling::Device;
+    device.expects.culled = Some(true);
+    device.expects.on_device = true;
+    let device_bands = b.add(
+        "device-culled-bands",
+        "culled on the device, 5 rows at a time",
+        many_ranged(),
+    );
+    (device_bands.culling, device_bands.band_rows) = (Culling::Device, Some(5));
+    device_bands.expects = Expects {
+        bands: H.div_ceil(5),
+        culled: Some(true),
+        on_device: true,
+        ..Expects::default()
+    };
     let mut past = Spec::new(&[]);
     past.sets
         .push(dim_set("point", 40_000, 12, 0.0005, 0.003, ""));
@@ -355,10 +377,18 @@ pub fn fixed_suite() -> Vec<Case> {
     let sp = b.add(
         "spectral-36",
         "36 bands: illuminants, a blackbody, a table, RGB upsampled, culled blackbody sets, AOVs",
-        spectral,
+        spectral.clone(),
     );
     (sp.aovs, sp.culling) = (true, Culling::Host);
     sp.expects.culled = Some(true);
+    let sp = b.add(
+        "spectral-36-device",
+        "the 36-band frame with its blackbody sets culled on the device",
+        spectral,
+    );
+    sp.culling = Culling::Device;
+    sp.expects.culled = Some(true);
+    sp.expects.on_device = true;
     let mut wide = Spec::new(&[]);
     wide.spectral = Some(r#"{"start_nm": 380, "end_nm": 695, "step_nm": 5}"#);
     wide.sets

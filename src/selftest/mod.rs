@@ -73,6 +73,9 @@ pub struct Expects {
     pub light_windows: u32,
     /// The frame culled (`Some(true)`) or did not (`Some(false)`).
     pub culled: Option<bool>,
+    /// Every band's lists were built on the device (none handed to host
+    /// lists).
+    pub on_device: bool,
 }
 
 /// The largest error of a case relative to the tolerance, and where.
@@ -418,6 +421,14 @@ impl Judge {
             problems.push(format!(
                 "culled: {}, where the case needs the other",
                 stats.culled
+            ));
+        }
+        let device = crate::gpu::CullMethod::Device;
+        if e.on_device && (stats.cull_method != device || stats.device_cull_overflows > 0) {
+            problems.push(format!(
+                "lists built by {:?}, {} band(s) handed to host lists, where the case needs \
+                 every band's on the device",
+                stats.cull_method, stats.device_cull_overflows
             ));
         }
         out.passed = problems.is_empty();

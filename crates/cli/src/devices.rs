@@ -31,6 +31,7 @@ pub fn run(args: DevicesArgs) -> Result<Exit> {
             .map(|d| {
                 let mut v = serde_json::to_value(d)?;
                 v["auto_culling"] = auto_culling(d).into();
+                v["auto_culling_reason"] = Culling::auto_reason(d).into();
                 Ok(v)
             })
             .collect::<Result<_>>()?;
@@ -54,8 +55,9 @@ pub fn run(args: DevicesArgs) -> Result<Exit> {
             human_bytes(d.device_local_heap)
         );
         println!(
-            "    --culling auto builds tile lists on the {}",
-            auto_culling(d)
+            "    --culling auto builds tile lists on the {}: {}",
+            auto_culling(d),
+            Culling::auto_reason(d)
         );
         if !d.usable {
             println!("    not usable: vkshade needs Vulkan 1.2 and a compute queue");

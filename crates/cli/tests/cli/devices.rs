@@ -17,11 +17,29 @@ fn devices_lists_the_default_device() {
     assert!(!doc["devices"].as_array().unwrap().is_empty());
     assert!(doc["devices"][0]["subgroup_size"].as_u64().unwrap() > 0);
     for device in doc["devices"].as_array().unwrap() {
+        // A GPU that can cull on the device does; one that cannot says why.
+        let able = !device["cull_workgroup"].is_null();
         let expected = match device["device_type"].as_str().unwrap() {
-            "discrete GPU" | "integrated GPU" | "virtual GPU" => "device",
+            "discrete GPU" | "integrated GPU" | "virtual GPU" if able => "device",
             _ => "host",
         };
         assert_eq!(device["auto_culling"], expected, "{device}");
+        let reason = device["auto_culling_reason"].as_str().unwrap();
+        match device["device_type"].as_str().unwrap() {
+            "CPU" if able => assert!(reason.contains("host's own cores"), "{reason}"),
+            _ if !able => assert!(reason.contains("cannot build tile lists"), "{reason}"),
+            _ => {}
+        }
+    }
+    // lavapipe: eight lanes, with the subgroup operations device culling
+    // takes, and their size fixed.
+    if let Some(lavapipe) = doc["devices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| d["name"].as_str().unwrap().contains("llvmpipe"))
+    {
+        assert_eq!(lavapipe["cull_workgroup"], 8, "{lavapipe}");
     }
     assert!(
         out.contains("--culling auto builds tile lists on the "),

@@ -352,8 +352,9 @@ fn a_long_render_shows_progress_on_stderr_and_json_stays_clean() {
 }
 
 /// `--culling` takes host (and `on`, its old name), device, auto and off;
-/// `--json` says where the lists were built and how many bands' device
-/// lists overflowed; host and device lists give the same file.
+/// `--json` says where the lists were built, the culling's tests and
+/// dispatches, and how many bands' device lists overflowed or ran again;
+/// host and device lists give the same file.
 #[test]
 fn culling_on_the_host_or_the_device_is_reported_and_gives_the_same_image() {
     let dir = tempfile::tempdir().unwrap();
@@ -373,8 +374,20 @@ fn culling_on_the_host_or_the_device_is_reported_and_gives_the_same_image() {
         let (out, err) = text(&o);
         assert_eq!(code(&o), 0, "{err}");
         let summary: serde_json::Value = serde_json::from_str(&out).unwrap();
-        assert_eq!(summary["stats"]["cull_method"], method, "{out}");
-        assert_eq!(summary["stats"]["device_cull_overflows"], 0, "{out}");
+        let stats = &summary["stats"];
+        assert_eq!(stats["cull_method"], method, "{out}");
+        assert_eq!(stats["device_cull_overflows"], 0, "{out}");
+        assert_eq!(stats["device_cull_reruns"], 0, "{out}");
+        // Device culling's dispatches, its tests (any culling's), and the
+        // light windows the shading used against those it needed.
+        let dispatches = stats["cull_dispatches"].as_u64().unwrap();
+        assert_eq!(dispatches > 0, method == "device", "{out}");
+        let tests = stats["cull_tests"].as_u64().unwrap();
+        assert_eq!(tests > 0, method != "none", "{out}");
+        assert_eq!(
+            stats["light_windows"], stats["light_windows_needed"],
+            "{out}"
+        );
         files.push(format!("{arg}.exr"));
     }
     // The same pixels (the headers differ: they record how it was made).
