@@ -534,7 +534,7 @@ void list_pass() {
         iterations += extras + 2u * runs + 1u;
     }
     tests += (tiles_covered + extras) * subgroupAdd(real_count);
-    iterations += run + 1u; // the writing below
+    iterations += run * (BLOCK_TILES + 2u) + 1u; // the writing below
     failed = failed || iterations > pc.budget;
     sync();
 
@@ -580,11 +580,17 @@ void list_pass() {
         uint i = min(mine + c, CULL_CANDIDATES - 1u);
         uint bits = mine + c < n ? c_tiles[i] : 0u;
         uint light = c_light[i];
-        [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
-            if ((bits >> t & 1u) == 1u) {
-                hit_lights[first[t]] = light;
-                first[t] += 1u;
+        // One store a tile it touches (a store under a mask costs the
+        // same as one that every lane makes).
+        while (bits != 0u) {
+            uint t = uint(findLSB(bits));
+            bits &= bits - 1u;
+            uint at = 0u;
+            [[unroll]] for (uint u = 0u; u < BLOCK_TILES; ++u) {
+                at = u == t ? first[u] : at;
+                first[u] += u == t ? 1u : 0u;
             }
+            hit_lights[at] = light;
         }
     }
 }
