@@ -2,9 +2,9 @@
 //! once a frame, and the tile lists (`lists.rs`), built per band from it
 //! and the tiles' boxes (`tile_boxes.rs`), written as records
 //! (`records.rs`);
-//! on the device (`device.rs`, `shaders/cull.comp`), the same lists built
-//! by compute passes before each band's shading, from the spheres and
-//! split-box size the grid would use ([`DeviceSpheres`]).
+//! on the device (`device.rs`, `shaders/cull.comp`), the same lists, bit
+//! for bit, built by the same algorithm in compute passes before each
+//! band's shading, from the same grid.
 //!
 //! Only lights with a range are culled; docs/model.md makes their contribution
 //! exactly zero at `dist ≥ r`, so a light whose bounding sphere misses a
