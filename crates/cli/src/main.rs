@@ -166,8 +166,8 @@ pub struct ShadeArgs {
     pub band_rows: Option<u32>,
     /// Cull lights that have a range per 8x8 tile: auto (when the frame
     /// has enough of them to pay: on the host on a CPU device, on the
-    /// device on a GPU), host (`on` is the same), device (compute passes
-    /// on the device), or off (every light on every pixel). The result is
+    /// device on a GPU), host, device (compute passes on the device), or
+    /// off (every light on every pixel). The result is
     /// the same either way.
     #[arg(long, value_enum, default_value_t = CullingArg::Auto, value_name = "WHEN")]
     pub culling: CullingArg,
@@ -224,8 +224,7 @@ pub struct Usage(pub String);
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum CullingArg {
     Auto,
-    /// On the host (`on`: the same, kept for existing scripts).
-    #[value(alias = "on")]
+    /// On the host.
     Host,
     /// On the device.
     Device,

@@ -29,8 +29,8 @@ pub struct BenchArgs {
     /// Ranged (constant density) lights, unranged lights, or both.
     #[arg(long, value_delimiter = ',', default_value = "yes,no")]
     pub ranged: Vec<YesNo>,
-    /// Culling: host (the host's lists; `on` is the same), device (lists
-    /// built on the device), off (every light on every pixel),
+    /// Culling: host (the host's lists), device (lists built on the
+    /// device), off (every light on every pixel),
     /// comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "host,off")]
     pub culling: Vec<CullingAxis>,
@@ -104,8 +104,7 @@ pub enum YesNo {
 /// One value of `--culling`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum CullingAxis {
-    /// On the host (`on`: the same, the name it had).
-    #[value(alias = "on")]
+    /// On the host.
     Host,
     /// On the device.
     Device,

@@ -139,7 +139,7 @@ fn bench_runs_the_users_scene_and_scales_its_light_sets() {
                "luminance": [0.1, 0.3], "range": [2, 3]}],
             "gbuffer": {"procedural": {"preset": "demo", "width": 96, "height": 54}}}"#,
     );
-    let sweep = "bench --scene mine.json --runs 1 --warmup 0 --no-cpu --culling on";
+    let sweep = "bench --scene mine.json --runs 1 --warmup 0 --no-cpu --culling host";
     let o = run(d, &format!("{sweep} --json as-is.json"));
     assert_eq!(code(&o), 0, "{:?}", text(&o));
     let report: serde_json::Value =

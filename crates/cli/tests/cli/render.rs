@@ -351,7 +351,7 @@ fn a_long_render_shows_progress_on_stderr_and_json_stays_clean() {
     assert!(d.join("tty.exr").exists());
 }
 
-/// `--culling` takes host (and `on`, its old name), device, auto and off;
+/// `--culling` takes host, device, auto and off (not `on`, its old name);
 /// `--json` says where the lists were built, the culling's tests and
 /// dispatches, and how many bands' device lists overflowed or ran again;
 /// host and device lists give the same file.
@@ -361,12 +361,7 @@ fn culling_on_the_host_or_the_device_is_reported_and_gives_the_same_image() {
     let d = dir.path();
     write_scene(d, "scene.json", SCENE);
     let mut files: Vec<String> = Vec::new();
-    for (arg, method) in [
-        ("host", "host"),
-        ("on", "host"),
-        ("device", "device"),
-        ("off", "none"),
-    ] {
+    for (arg, method) in [("host", "host"), ("device", "device"), ("off", "none")] {
         let o = run(
             d,
             &format!("render scene.json -o {arg}.exr --culling {arg} --json"),
@@ -391,12 +386,14 @@ fn culling_on_the_host_or_the_device_is_reported_and_gives_the_same_image() {
         files.push(format!("{arg}.exr"));
     }
     // The same pixels (the headers differ: they record how it was made).
-    for other in &files[1..3] {
+    for other in &files[1..2] {
         let o = run(d, &format!("compare {} {other}", files[0]));
         let (out, err) = text(&o);
         assert_eq!(code(&o), 0, "{other}: {out}{err}");
         assert!(out.contains("max abs error: 0.000000e0"), "{other}: {out}");
     }
-    let o = run(d, "render scene.json -o x.exr --culling sideways");
-    assert_eq!(code(&o), 64, "{:?}", text(&o));
+    for gone in ["sideways", "on"] {
+        let o = run(d, &format!("render scene.json -o x.exr --culling {gone}"));
+        assert_eq!(code(&o), 64, "{gone}: {:?}", text(&o));
+    }
 }
