@@ -143,7 +143,7 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
         && subgroup.supported_operations.contains(needed)
         && size.is_power_of_two()
         && (4..=crate::gpu::types::CULL_MAX_GROUP).contains(&size)
-        && p.limits.max_compute_shared_memory_size >= crate::gpu::cull::CULL_SHARED_BYTES
+        && p.limits.max_compute_shared_memory_size >= crate::gpu::types::CULL_SHARED_BYTES
         && (can_pin || fixed))
         .then_some(size);
     // SAFETY: as above.

@@ -7,10 +7,8 @@
 
 use std::time::Instant;
 
-use ash::vk;
 use bytemuck::Zeroable;
 
-use super::buffer::DeviceBuffer;
 use super::context::Context;
 use super::cull::{
     DeviceLists, LightGrid, Listed, TileLists, covered_per_tile, digest_lists, list_pairs,
@@ -303,7 +301,8 @@ impl Shading<'_> {
         let windows = tiles.windows();
         stats.light_windows = stats.light_windows.max(windows);
         let device = self.device.filter(|_| tiles.device);
-        self.pipeline.bind(&self.frame.bindings(device)?)?;
+        let lists = device.map(DeviceLists::list_bindings).transpose()?;
+        self.pipeline.bind(&self.frame.bindings(lists)?)?;
         for w in 0..windows {
             if w > 0 {
                 crate::cancel::check(options.cancel.as_ref())?;
@@ -324,7 +323,7 @@ impl Shading<'_> {
                     self.frame
                         .outputs(band_pixels, options.aovs, plan.key.spectrum_texels)?;
                 for (buffer, bytes) in outputs {
-                    record_download(self.ctx, s, buffer, bytes);
+                    s.record_download(buffer, bytes);
                 }
             }
             let times = s.submit_and_wait(
@@ -368,33 +367,6 @@ impl Shading<'_> {
         self.pipeline
             .record_dispatch(self.submit.cmd, bytemuck::bytes_of(&*push), groups);
         push.flags = base_flags;
-    }
-}
-
-/// Records what makes shader writes to `buffer` (its first `bytes`)
-/// visible to the host, through its staging copy where it has one.
-pub fn record_download(ctx: &Context, s: &Submitter, buffer: &DeviceBuffer, bytes: u64) {
-    if buffer.is_staged() {
-        s.barrier(
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_WRITE,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_READ,
-        );
-        buffer.record_copy(&ctx.device, s.cmd, bytes);
-        s.barrier(
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_WRITE,
-            vk::PipelineStageFlags::HOST,
-            vk::AccessFlags::HOST_READ,
-        );
-    } else {
-        s.barrier(
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_WRITE,
-            vk::PipelineStageFlags::HOST,
-            vk::AccessFlags::HOST_READ,
-        );
     }
 }
 

@@ -12,7 +12,6 @@ use bytemuck::Zeroable;
 use super::bindings::{self, Binding};
 use super::buffer::{DeviceBuffer, Direction, StorageBuffer, TexelBuffer};
 use super::context::Context;
-use super::cull::DeviceLists;
 use super::types::{GpuAov, GpuSums, TEXEL_BYTES, Texel, TileInfo};
 use crate::error::Result;
 
@@ -133,13 +132,10 @@ impl FrameBuffers {
     }
 
     /// The shading pipeline's bindings, to these buffers (the lists to
-    /// `device`'s, when the band's are built there).
-    pub fn bindings(&self, device: Option<&DeviceLists>) -> Result<bindings::Shade> {
-        let (tile_info, tile_lights) = match device {
-            Some(d) => (
-                Binding::view(d.tile_info.view()?),
-                Binding::view(d.tile_lights.view()?),
-            ),
+    /// `lists`, the device's, when the band's are built there).
+    pub fn bindings(&self, lists: Option<(Binding, Binding)>) -> Result<bindings::Shade> {
+        let (tile_info, tile_lights) = match lists {
+            Some(lists) => lists,
             None => (
                 Binding::texels(&self.tile_info)?,
                 Binding::texels(&self.tile_lights)?,

@@ -103,7 +103,7 @@ pub fn device_culling_unavailable(device: &DeviceInfo) -> Option<String> {
              subgroups are {} wide), and {} bytes of shared memory (it has {})",
             device.name,
             device.subgroup_size,
-            crate::gpu::cull::CULL_SHARED_BYTES,
+            crate::gpu::types::CULL_SHARED_BYTES,
             device.max_compute_shared_memory
         )
     })

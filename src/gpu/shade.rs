@@ -325,16 +325,25 @@ impl GpuShader {
             let room = band::host_capacity(ctx, plan, options);
             let size = (g.width, band.rows);
             let measure = options.measure_lists;
-            let outcome = self.device.cull_band(
-                ctx,
-                &self.submit,
-                &self.frame,
-                size,
-                upload,
-                room,
-                measure,
-                options,
-            )?;
+            let frame = &self.frame;
+            let record_uploads = |cmd| {
+                let what = Uploads {
+                    pixels: true,
+                    frame: upload,
+                    ..Uploads::default()
+                };
+                frame.record_uploads(&ctx.device, cmd, what)
+            };
+            let inputs = super::cull::BandInputs {
+                pixels: &frame.pixels,
+                lights: &frame.lights,
+                record_uploads: &record_uploads,
+                timeout: options.timeout,
+                cancel: options.cancel.as_ref(),
+            };
+            let outcome = self
+                .device
+                .cull_band(ctx, &self.submit, &inputs, size, room, measure)?;
             stats.cull_device_time_ns += outcome.device_ns;
             stats.device_time_ns += outcome.device_ns;
             stats.cull_tests += outcome.tests;

@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use ash::vk;
 
+use super::buffer::DeviceBuffer;
 use super::context::Context;
 use crate::cancel::CancelToken;
 use crate::error::{Error, Result};
@@ -158,6 +159,33 @@ impl Submitter {
                 vk::AccessFlags::TRANSFER_WRITE,
                 vk::PipelineStageFlags::COMPUTE_SHADER,
                 vk::AccessFlags::SHADER_READ,
+            );
+        }
+    }
+
+    /// Records what makes shader writes to `buffer` (its first `bytes`)
+    /// visible to the host, through its staging copy where it has one.
+    pub fn record_download(&self, buffer: &DeviceBuffer, bytes: u64) {
+        if buffer.is_staged() {
+            self.barrier(
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::AccessFlags::SHADER_WRITE,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_READ,
+            );
+            buffer.record_copy(&self.ctx.device, self.cmd, bytes);
+            self.barrier(
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+                vk::PipelineStageFlags::HOST,
+                vk::AccessFlags::HOST_READ,
+            );
+        } else {
+            self.barrier(
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::AccessFlags::SHADER_WRITE,
+                vk::PipelineStageFlags::HOST,
+                vk::AccessFlags::HOST_READ,
             );
         }
     }

@@ -32,15 +32,14 @@ use crate::error::{Error, Result};
 use crate::gpu::bindings::{self, Binding};
 use crate::gpu::buffer::{Direction, StorageBuffer, TexelBuffer};
 use crate::gpu::context::Context;
-use crate::gpu::frame::{FrameBuffers, Uploads};
 use crate::gpu::pack::lights::PackedLights;
 use crate::gpu::pipeline::ComputePipeline;
 use crate::gpu::shaders;
 use crate::gpu::submit::Submitter;
 use crate::gpu::types::{
-    CULL_BLOCK_TILES, CULL_CANDIDATES, CULL_FAILED, CULL_MAX_GROUP, CULL_PASS_FILL, CULL_PASS_LIST,
-    CULL_PASS_SCAN, CULL_QUERIES, CullConstants, CullTotals, SPEC_CULL_GROUP, SPEC_CULL_PASS,
-    TEXEL_BYTES, TILE, Texel, TileHits, TileInfo,
+    CULL_BLOCK_TILES, CULL_CANDIDATES, CULL_FAILED, CULL_PASS_FILL, CULL_PASS_LIST, CULL_PASS_SCAN,
+    CullConstants, CullTotals, SPEC_CULL_GROUP, SPEC_CULL_PASS, TEXEL_BYTES, TILE, Texel, TileHits,
+    TileInfo,
 };
 
 /// The lists' room at first, in texels (16 MiB); it grows to what a band
@@ -61,20 +60,6 @@ const BOX_BYTES: u64 = 2 * TEXEL_BYTES;
 /// (docs/performance.md), and the shader counts its own loops, all but a
 /// few short ones, which the rest leaves room for.
 const CPU_LOOP_BUDGET: u32 = 60_000;
-
-/// The shared memory a LIST workgroup declares (vec3s taken as 16 bytes):
-/// the block's tiles (covered pixels, first boxes, runs of extra boxes),
-/// the boxes being grouped and their groups, the queries, the walk's
-/// rows, and the candidates with their tiles.
-pub const SHARED_BYTES: u32 = {
-    let tiles = CULL_BLOCK_TILES * CULL_BLOCK_TILES;
-    let pixels = TILE * TILE;
-    (4 * 4 + 2 * 16) * tiles
-        + (4 * 16 + 4) * pixels
-        + 2 * 16 * CULL_QUERIES
-        + 2 * 4 * CULL_MAX_GROUP
-        + 2 * 4 * CULL_CANDIDATES
-};
 
 /// The device lists' pipelines and buffers, kept between frames.
 pub struct DeviceLists {
@@ -113,6 +98,18 @@ pub struct Listed {
     pub longest_pairs: u32,
     /// The lists' texels.
     pub texels: u32,
+}
+
+/// What a band's culling reads of the frame's buffers, and how it waits.
+pub struct BandInputs<'a> {
+    /// The band's pixels and the frame's lights, written by the host.
+    pub pixels: &'a TexelBuffer,
+    pub lights: &'a TexelBuffer,
+    /// Records the staging copies of what the host wrote for the band
+    /// (and the frame, with its first band); whether there were any.
+    pub record_uploads: &'a dyn Fn(vk::CommandBuffer) -> bool,
+    pub timeout: std::time::Duration,
+    pub cancel: Option<&'a crate::CancelToken>,
 }
 
 /// What a band's device culling did.
@@ -274,23 +271,20 @@ impl DeviceLists {
         Ok(true)
     }
 
-    /// Culls the band of `rows` rows of `width` pixels whose pixels (and,
-    /// with `upload_frame`, the frame's lights and materials) the host has
-    /// written into `frame`: one submission, waited for, and more where a
-    /// buffer must grow. `host_room` is the most entries host lists may
-    /// hold (lists past it are the host's, which fall back); `measure`
-    /// also brings the lists back to the host.
+    /// Culls the band of `rows` rows of `width` pixels that `inputs`
+    /// holds: one submission, waited for, and more where a buffer must
+    /// grow. `host_room` is the most entries host lists may hold (lists
+    /// past it are the host's, which fall back); `measure` also brings the
+    /// lists back to the host.
     #[allow(clippy::too_many_arguments)] // the band's inputs, each an argument
     pub fn cull_band(
         &mut self,
         ctx: &Arc<Context>,
         submit: &Submitter,
-        frame: &FrameBuffers,
+        inputs: &BandInputs,
         (width, rows): (u32, u32),
-        upload_frame: bool,
         host_room: u64,
         measure: bool,
-        options: &crate::gpu::options::RenderOptions,
     ) -> Result<Outcome> {
         let tiles_x = width.div_ceil(TILE);
         let tile_rows = rows.div_ceil(TILE);
@@ -328,18 +322,10 @@ impl DeviceLists {
             self.push.box_capacity = self.box_capacity.min(u32::MAX as u64) as u32;
             self.push.capacity_texels = self.capacity.min(u32::MAX as u64) as u32;
             self.push.hit_capacity = self.hit_capacity.min(u32::MAX as u64) as u32;
-            self.bind(frame)?;
+            self.bind(inputs)?;
             submit.begin()?;
             if first {
-                let mut staged = frame.record_uploads(
-                    &ctx.device,
-                    submit.cmd,
-                    Uploads {
-                        pixels: true,
-                        frame: upload_frame,
-                        ..Uploads::default()
-                    },
-                );
+                let mut staged = (inputs.record_uploads)(submit.cmd);
                 if self.grid_pending {
                     staged |= self.spheres.record_copy(&ctx.device, submit.cmd);
                     staged |= self.lights.record_copy(&ctx.device, submit.cmd);
@@ -351,14 +337,10 @@ impl DeviceLists {
             }
             outcome.dispatches += self.record(submit, run, block_rows)?;
             for (buffer, bytes) in self.downloads(tiles, measure)? {
-                crate::gpu::band::record_download(ctx, submit, buffer, bytes);
+                submit.record_download(buffer, bytes);
             }
-            let times = submit.submit_and_wait(
-                "the culling dispatch",
-                options.timeout,
-                2,
-                options.cancel.as_ref(),
-            )?;
+            let times =
+                submit.submit_and_wait("the culling dispatch", inputs.timeout, 2, inputs.cancel)?;
             outcome.device_ns += times.iter().sum::<u64>();
             self.grid_pending = false;
             first = false;
@@ -412,11 +394,11 @@ impl DeviceLists {
     }
 
     /// Binds the three pipelines to the buffers.
-    fn bind(&self, frame: &FrameBuffers) -> Result<()> {
+    fn bind(&self, inputs: &BandInputs) -> Result<()> {
         for pipeline in &self.pipelines {
             pipeline.bind(&bindings::Cull {
-                pixel_texels: Binding::texels(&frame.pixels)?,
-                light_texels: Binding::texels(&frame.lights)?,
+                pixel_texels: Binding::texels(inputs.pixels)?,
+                light_texels: Binding::texels(inputs.lights)?,
                 grid_spheres: Binding::texels(&self.spheres)?,
                 grid_lights: Binding::texels(&self.lights)?,
                 light_spheres: Binding::texels(&self.light_spheres)?,
@@ -528,6 +510,14 @@ impl DeviceLists {
             longest_pairs: totals.longest_pairs,
             texels: totals.texels,
         })
+    }
+
+    /// The bindings of its lists for the shading: `TileInfo`s and texels.
+    pub fn list_bindings(&self) -> Result<(Binding, Binding)> {
+        Ok((
+            Binding::view(self.tile_info.view()?),
+            Binding::view(self.tile_lights.view()?),
+        ))
     }
 
     /// The band's lists as the device left them (brought back with

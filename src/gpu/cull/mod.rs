@@ -42,7 +42,7 @@ mod lists;
 mod records;
 mod tile_boxes;
 
-pub use device::{DeviceLists, Listed, SHARED_BYTES as CULL_SHARED_BYTES};
+pub use device::{BandInputs, DeviceLists, Listed};
 pub use grid::LightGrid;
 pub use lists::{TileLists, digest_lists, list_pairs};
 pub use tile_boxes::covered_per_tile;
