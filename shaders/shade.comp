@@ -53,15 +53,19 @@ const uint TS = SPECTRAL ? SPECTRUM_TEXELS : 1u;
 layout(set = 0, binding = 10) uniform samplerBuffer light_spectra;
 // The frame's spectral constants, each SPECTRUM_TEXELS texels: x̄, ȳ, z̄ (the
 // bands' weights in X, Y, Z), Smits' seven basis spectra, the background;
-// then per material k_d C_d, k_s C_s, k_a (C_a o I_a).
+// then per material k_d C_d, k_s C_s, k_a (C_a o I_a), f0.
 layout(set = 0, binding = 11) uniform samplerBuffer spectral_data;
 layout(std430, set = 0, binding = 12) writeonly restrict buffer Spectrum { vec4 spectrum[]; };
 layout(std430, set = 0, binding = 13) restrict buffer PartialSpectrum { vec4 partial_spectrum[]; };
 
 // The per-band sums of the invocation's pixels: pixel j's band texel t of
-// sum(ndotl c_in) is sd[j * TS + t], of sum(spec c_in) ss[j * TS + t].
+// sum(ndotl c_in) is sd[j * TS + t], of sum(spec c_in) ss[j * TS + t],
+// and with the Principled Fresnel of sum(F_H spec c_in) sf[j * TS + t].
 vec4 sd[PX * TS];
 vec4 ss[PX * TS];
+vec4 sf[FRESNEL ? PX * TS : 1u];
+// The per-band sums a pixel carries between light windows.
+const uint PARTIAL_SPECTRA = FRESNEL ? 3u : 2u;
 
 layout(push_constant) uniform Push { ShadeConstants pc; };
 
@@ -98,28 +102,31 @@ void main() {
         covered[j] = x < pc.width && y < pc.rows && len >= EMPTY_NORMAL_LENGTH;
         any_covered = any_covered || covered[j];
         material[j] = min(pixel.material, pc.material_count - 1u);
-        s[j].p = pixel.position;
-        s[j].n = covered[j] ? pixel.normal / len : vec3(0.0, 0.0, 1.0);
-        vec3 v = pc.camera_kind == CAMERA_PERSPECTIVE ? normalize(pc.camera - s[j].p) : pc.camera;
-        s[j].ndotv = dot(s[j].n, v);
-        s[j].m = SPECULAR_MODEL == SPECULAR_BLINN ? v : v - 2.0 * s[j].ndotv * s[j].n;
-        s[j].exponent = fetch_material(material[j]).exponent;
-        s[j].zero_pow = s[j].exponent == 0.0 ? 1.0 : 0.0;
+        vec3 n = covered[j] ? pixel.normal / len : vec3(0.0, 0.0, 1.0);
+        vec3 v = pc.camera_kind == CAMERA_PERSPECTIVE ? normalize(pc.camera - pixel.position)
+                                                      : pc.camera;
+        s[j] = surface_at(pixel.position, n, v, fetch_material(material[j]));
         sums[j] = Sums(vec3(0.0), vec3(0.0), 0u);
         if (SPECTRAL) {
             [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {
                 sd[j * TS + t] = vec4(0.0);
                 ss[j * TS + t] = vec4(0.0);
+                if (FRESNEL) {
+                    sf[j * TS + t] = vec4(0.0);
+                }
             }
         }
         if ((pc.flags & FLAG_FIRST_WINDOW) == 0u && x < pc.width && y < pc.rows) {
             GpuSums p = partial[y * pc.width + x];
             sums[j] = Sums(p.diffuse, p.specular, p.count);
             if (SPECTRAL) {
-                uint at = 2u * SPECTRUM_TEXELS * (y * pc.width + x);
+                uint at = PARTIAL_SPECTRA * SPECTRUM_TEXELS * (y * pc.width + x);
                 [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {
                     sd[j * TS + t] = partial_spectrum[at + t];
                     ss[j * TS + t] = partial_spectrum[at + SPECTRUM_TEXELS + t];
+                    if (FRESNEL) {
+                        sf[j * TS + t] = partial_spectrum[at + 2u * SPECTRUM_TEXELS + t];
+                    }
                 }
             }
         }

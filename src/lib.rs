@@ -99,8 +99,8 @@ pub use output::{WrittenFile, remove_stale_temporaries, remove_temporaries, writ
 pub use scene::format::Preset;
 pub use scene::parse_json;
 pub use scene::{
-    Camera, ColorUse, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene,
-    SpectralMaterial, SpectralScene, SpecularModel,
+    Camera, ColorUse, DiffuseModel, Falloff, Fresnel, GBufferSource, Light, LightKind, Material,
+    Principled, Procedural, Scene, SpectralMaterial, SpectralScene, SpecularModel,
 };
 
 /// What this build of vkshade is: its release, the git commit it was

@@ -16,7 +16,8 @@ use crate::gbuffer::{GBuffer, GBufferBands, take_band};
 use crate::gpu::{FrameStats, RenderOptions, RenderProgress};
 use crate::image::{Aovs, BandLayout, BandSink, FrameBands, Rendered, SpectralImage};
 use crate::scene::{
-    Camera, Falloff, Light, LightKind, Material, Scene, SpectralScene, SpecularModel,
+    Camera, DiffuseModel, Falloff, Fresnel, GGX_MIN_ALPHA_SQ, Light, LightKind, Material, Scene,
+    SpectralScene, SpecularModel,
 };
 
 /// One pixel's result, split as docs/model.md's AOVs.
@@ -65,17 +66,36 @@ fn incidence(light: &Light, p: DVec3) -> Option<(DVec3, f64)> {
     }
 }
 
-/// The geometry of a light at a surface point, the same for every colour
-/// channel or band: `s·a`, `n·l` and the specular power, or `None` where
-/// the light adds nothing (`s·a = 0` or `ndotl ≤ 0`).
+/// What a light does at a surface point, the same for every colour channel
+/// or band: its weight `s·a`, the diffuse factor (`n·l`, times the
+/// Principled diffuse's where the material has it), the specular factor
+/// (Phong's or Blinn-Phong's power, or GGX's microfacet term) and the
+/// Principled Fresnel's interpolant `F_H` (0 without it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightGeometry {
+    pub weight: f64,
+    pub diffuse: f64,
+    pub specular: f64,
+    pub fresnel: f64,
+}
+
+impl LightGeometry {
+    /// The specular colour factor `F` at `f0` (1 without a Fresnel).
+    pub fn fresnel_color(&self, f0: f64) -> f64 {
+        f0 * (1.0 - self.fresnel) + self.fresnel
+    }
+}
+
+/// The geometry of a light at a surface point, or `None` where the light
+/// adds nothing (`s·a = 0` or `ndotl ≤ 0`).
 pub fn light_geometry(
     light: &Light,
-    exponent: f64,
+    material: &Material,
     model: SpecularModel,
     p: DVec3,
     n: DVec3,
     v: DVec3,
-) -> Option<(f64, f64, f64)> {
+) -> Option<LightGeometry> {
     let (u, dist) = incidence(light, p)?;
 
     let s = match light.kind {
@@ -117,17 +137,84 @@ pub fn light_geometry(
     if ndotl <= 0.0 {
         return None;
     }
-    let spec = match model {
+    let l = -u;
+    let diffuse = match material.diffuse_model {
+        DiffuseModel::Lambert => ndotl,
+        DiffuseModel::Principled => ndotl * principled_diffuse(material.roughness, n, v, l),
+    };
+    let mut fresnel = 0.0;
+    let specular = match model {
         SpecularModel::Phong => {
             let r = u - 2.0 * u.dot(n) * n;
-            pow0(r.dot(v).max(0.0), exponent)
+            pow0(r.dot(v).max(0.0), material.exponent)
         }
         SpecularModel::Blinn => {
             let h = (v - u).normalize();
-            pow0(n.dot(h).max(0.0), exponent)
+            pow0(n.dot(h).max(0.0), material.exponent)
+        }
+        SpecularModel::Ggx => {
+            if material.fresnel == Fresnel::Principled {
+                fresnel = principled_fresnel(material.ior, l, (l + v).normalize());
+            }
+            ggx(material.roughness, n, v, l)
         }
     };
-    Some((s * a, ndotl, spec))
+    Some(LightGeometry {
+        weight: s * a,
+        diffuse,
+        specular,
+        fresnel,
+    })
+}
+
+/// GGX in vkshade's units: π times Cycles 3.4's single-scatter eval
+/// (`bsdf_microfacet_ggx_eval_reflect`), `D G1(n·v) G1(n·l) / (4 n·v)`,
+/// which has the cosine `n·l` in it already. 0 where `n·v ≤ 0` and where
+/// `α² ≤ 1e-7`, as in Cycles.
+fn ggx(roughness: f64, n: DVec3, v: DVec3, l: DVec3) -> f64 {
+    let alpha = roughness * roughness;
+    let a2 = alpha * alpha;
+    let (ndotv, ndotl) = (n.dot(v), n.dot(l));
+    if a2 <= GGX_MIN_ALPHA_SQ || ndotv <= 0.0 || ndotl <= 0.0 {
+        return 0.0;
+    }
+    let c = n.dot((l + v).normalize());
+    let d = a2 / (std::f64::consts::PI * (1.0 + (a2 - 1.0) * c * c).powi(2));
+    let g1 = |x: f64| 2.0 / (1.0 + (1.0 + a2 * (1.0 - x * x) / (x * x)).sqrt());
+    std::f64::consts::PI * d * g1(ndotv) * g1(ndotl) / (4.0 * ndotv)
+}
+
+/// The unpolarised Fresnel reflectance of a dielectric of relative index
+/// `eta` at incidence cosine `c` (Cycles' `fresnel_dielectric_cos`).
+fn fresnel_dielectric(c: f64, eta: f64) -> f64 {
+    let g2 = eta * eta - 1.0 + c * c;
+    if g2 <= 0.0 {
+        return 1.0; // total internal reflection
+    }
+    let g = g2.sqrt();
+    let a = (g - c) / (g + c);
+    let b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0);
+    0.5 * a * a * (1.0 + b * b)
+}
+
+/// The Principled Fresnel's interpolant `F_H` (Cycles 3.4's
+/// `interpolate_fresnel_color`): the dielectric Fresnel at `l·h`,
+/// renormalised from its value at normal incidence to 1.
+fn principled_fresnel(ior: f64, l: DVec3, h: DVec3) -> f64 {
+    let f0 = fresnel_dielectric(1.0, ior);
+    (fresnel_dielectric(l.dot(h), ior) - f0) / (1.0 - f0)
+}
+
+/// The Principled diffuse over Lambert (Cycles 3.4's
+/// `bsdf_principled_diffuse_compute_brdf`): Burley's grazing darkening
+/// and the retro-reflection that grows with roughness.
+fn principled_diffuse(roughness: f64, n: DVec3, v: DVec3, l: DVec3) -> f64 {
+    let schlick = |x: f64| saturate(1.0 - x).powi(5);
+    let (fl, fv) = (schlick(n.dot(l)), schlick(n.dot(v)));
+    let f_lambert = (1.0 - 0.5 * fv) * (1.0 - 0.5 * fl);
+    let rr = roughness * (l.dot(v) + 1.0);
+    let f_retro = rr * (fl + fv + fl * fv * (rr - 1.0));
+    f_lambert + f_retro
 }
 
 /// One light's `(k_d·I_d, k_s·I_s)` at a surface point, or `None` where it
@@ -140,10 +227,16 @@ pub fn light_contribution(
     n: DVec3,
     v: DVec3,
 ) -> Option<(DVec3, DVec3)> {
-    let (sa, ndotl, spec) = light_geometry(light, material.exponent, model, p, n, v)?;
-    let c_in = light.color * sa;
-    let i_d = ndotl * (c_in * material.diffuse);
-    let i_s = spec * (c_in * material.specular);
+    let g = light_geometry(light, material, model, p, n, v)?;
+    let c_in = light.color * g.weight;
+    let f = DVec3::from_array(material.f0.to_array().map(|f0| g.fresnel_color(f0)));
+    let f = if material.fresnel == Fresnel::Principled {
+        f
+    } else {
+        DVec3::ONE
+    };
+    let i_d = g.diffuse * (c_in * material.diffuse);
+    let i_s = g.specular * (c_in * material.specular * f);
     Some((material.kd * i_d, material.ks * i_s))
 }
 
@@ -232,16 +325,20 @@ pub fn shade_pixel_spectral<'a>(
     let (mut sum_d, mut sum_s) = (vec![0.0; count], vec![0.0; count]);
     let mut lightcount = 0;
     for (light, c_l) in scene.lights.iter().zip(&spectral.lights) {
-        let Some((sa, ndotl, spec)) =
-            light_geometry(light, material.exponent, scene.specular_model, p, n, v)
-        else {
+        let Some(g) = light_geometry(light, material, scene.specular_model, p, n, v) else {
             continue;
         };
         lightcount += 1;
+        let fresnel = material.fresnel == Fresnel::Principled;
         for b in 0..count {
-            let c_in = c_l[b] * sa;
-            sum_d[b] += ndotl * c_in;
-            sum_s[b] += spec * c_in;
+            let c_in = c_l[b] * g.weight;
+            let f = if fresnel {
+                g.fresnel_color(spectra.f0[b])
+            } else {
+                1.0
+            };
+            sum_d[b] += g.diffuse * c_in;
+            sum_s[b] += g.specular * f * c_in;
         }
     }
     SpectralShade {

@@ -15,10 +15,12 @@ GpuPixel fetch_pixel(uint i) {
 }
 
 GpuMaterial fetch_material(uint m) {
-    vec4 a = texelFetch(material_texels, int(3u * m));
-    vec4 b = texelFetch(material_texels, int(3u * m + 1u));
-    vec4 c = texelFetch(material_texels, int(3u * m + 2u));
-    return GpuMaterial(a.xyz, a.w, b.xyz, b.w, c.xyz, c.w);
+    vec4 a = texelFetch(material_texels, int(5u * m));
+    vec4 b = texelFetch(material_texels, int(5u * m + 1u));
+    vec4 c = texelFetch(material_texels, int(5u * m + 2u));
+    vec4 d = texelFetch(material_texels, int(5u * m + 3u));
+    vec4 e = texelFetch(material_texels, int(5u * m + 4u));
+    return GpuMaterial(a.xyz, a.w, b.xyz, b.w, c.xyz, c.w, d.xyz, d.w, e.x, e.y, e.z, e.w);
 }
 
 // Pixel i's own diffuse and specular colours (where FLAG_ALBEDO and

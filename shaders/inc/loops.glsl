@@ -73,22 +73,27 @@ uvec2 window(uint slot, uint n) {
 // of the two lights' spectra fetched once and added to every pixel's sums.
 #define SPECTRAL_BODY(WEIGHTS, PLAIN)                                          \
     vec4 wt[PX];                                                               \
+    vec2 fh[PX];                                                               \
     [[unroll]] for (uint j = 0u; j < PX; ++j) {                                \
         uint c0, c1;                                                           \
-        WEIGHTS(a, s[j], PLAIN, wt[j].x, wt[j].y, c0);                         \
-        WEIGHTS(b, s[j], PLAIN, wt[j].z, wt[j].w, c1);                         \
+        WEIGHTS(a, s[j], PLAIN, wt[j].x, wt[j].y, fh[j].x, c0);                \
+        WEIGHTS(b, s[j], PLAIN, wt[j].z, wt[j].w, fh[j].y, c1);                \
+        fh[j] *= wt[j].yw;                                                     \
         if (COUNT_LIGHTS) {                                                    \
             sums[j].count += c0 + c1;                                          \
         }                                                                      \
     }                                                                          \
-    uint ra = uint(a.color.x) * SPECTRUM_TEXELS;                                   \
-    uint rb = uint(b.color.x) * SPECTRUM_TEXELS;                                   \
-    [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {                       \
+    uint ra = uint(a.color.x) * SPECTRUM_TEXELS;                               \
+    uint rb = uint(b.color.x) * SPECTRUM_TEXELS;                               \
+    [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {                   \
         vec4 la = texelFetch(light_spectra, int(ra + t));                      \
         vec4 lb = texelFetch(light_spectra, int(rb + t));                      \
         [[unroll]] for (uint j = 0u; j < PX; ++j) {                            \
             sd[j * TS + t] += wt[j].x * la + wt[j].z * lb;                     \
             ss[j * TS + t] += wt[j].y * la + wt[j].w * lb;                     \
+            if (FRESNEL) {                                                     \
+                sf[j * TS + t] += fh[j].x * la + fh[j].y * lb;                 \
+            }                                                                  \
         }                                                                      \
     }
 

@@ -39,10 +39,13 @@ vec4 smits(vec3 rgb, uint t) {
 void shade_spectral(uint i, uint j, bool covered, uint material, uint count) {
     if ((pc.flags & FLAG_LAST_WINDOW) == 0u) {
         partial[i] = GpuSums(vec3(0.0), count, vec3(0.0), 0u);
-        uint at = 2u * SPECTRUM_TEXELS * i;
+        uint at = PARTIAL_SPECTRA * SPECTRUM_TEXELS * i;
         [[unroll]] for (uint t = 0u; t < SPECTRUM_TEXELS; ++t) {
             partial_spectrum[at + t] = sd[j * TS + t];
             partial_spectrum[at + SPECTRUM_TEXELS + t] = ss[j * TS + t];
+            if (FRESNEL) {
+                partial_spectrum[at + 2u * SPECTRUM_TEXELS + t] = sf[j * TS + t];
+            }
         }
         return;
     }
@@ -70,7 +73,13 @@ void shade_spectral(uint i, uint j, bool covered, uint material, uint count) {
                                : spectral_row(row + 1u, t);
         vec4 ambient = spectral_row(row + 2u, t);
         vec4 diffuse = kd_diffuse * sd[j * TS + t];
-        vec4 specular = ks_specular * ss[j * TS + t];
+        // With the Principled Fresnel, F = f0 (1 - F_H) + F_H per band.
+        vec4 spec_sum = ss[j * TS + t];
+        if (FRESNEL) {
+            vec4 f0 = spectral_row(row + 3u, t);
+            spec_sum = f0 * (spec_sum - sf[j * TS + t]) + sf[j * TS + t];
+        }
+        vec4 specular = ks_specular * spec_sum;
         spectrum[i * SPECTRUM_TEXELS + t] = ambient + diffuse + specular;
         vec4 cx = spectral_row(SD_CMF + 0u, t);
         vec4 cy = spectral_row(SD_CMF + 1u, t);

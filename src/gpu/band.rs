@@ -259,7 +259,12 @@ pub fn prepare(
     frame.occupied.fill(ctx, &tiles.occupied)?;
     let windows = tiles.windows();
     frame.size_partial(ctx, pixels, windows)?;
-    frame.size_spectral(ctx, pixels, plan.key.spectrum_texels, windows)?;
+    frame.size_spectral(
+        ctx,
+        pixels,
+        (plan.key.spectrum_texels, plan.key.partial_spectra()),
+        windows,
+    )?;
     let mut push = plan.push;
     push.flags |= color_flags;
     push.rows = band.rows;

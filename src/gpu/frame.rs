@@ -81,13 +81,14 @@ impl FrameBuffers {
     }
 
     /// Sizes the band-value buffers for bands of `band_pixels` with
-    /// `spectrum_texels` texels of bands each (0: an RGB frame, placeholders),
-    /// shaded in `windows` dispatches.
+    /// `spectrum_texels` texels of bands each (0: an RGB frame, placeholders)
+    /// and `partial_spectra` per-band sums a pixel, shaded in `windows`
+    /// dispatches.
     pub fn size_spectral(
         &mut self,
         ctx: &Arc<Context>,
         band_pixels: u64,
-        spectrum_texels: u32,
+        (spectrum_texels, partial_spectra): (u32, u32),
         windows: u32,
     ) -> Result<()> {
         let t = spectrum_texels.max(1) as u64;
@@ -99,7 +100,7 @@ impl FrameBuffers {
             1
         };
         self.partial_spectrum
-            .ensure(ctx, partial * 2 * t * COLOR_BYTES)
+            .ensure(ctx, partial * partial_spectra as u64 * t * COLOR_BYTES)
     }
 
     /// A band's band values, `pixels × spectrum_texels` texels.

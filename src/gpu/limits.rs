@@ -166,6 +166,7 @@ pub fn band_rows(
     height: u32,
     options: &RenderOptions,
     spectrum_texels: u32,
+    partial_spectra: u32,
 ) -> u32 {
     // The largest per-pixel buffers: the G-buffer and the partial sums
     // (32 bytes), and the AOVs (48) when asked for.
@@ -174,8 +175,10 @@ pub fn band_rows(
     } else {
         std::mem::size_of::<GpuPixel>().max(std::mem::size_of::<GpuSums>())
     } as u64;
-    // A spectral band's partial sums: two spectra of `spectrum_texels`.
-    let per_pixel = per_pixel.max(2 * spectrum_texels as u64 * TEXEL_BYTES);
+    // A spectral band's partial sums: `partial_spectra` spectra of
+    // `spectrum_texels` (the diffuse and specular sums, and the
+    // Principled Fresnel's where a material has it).
+    let per_pixel = per_pixel.max(partial_spectra as u64 * spectrum_texels as u64 * TEXEL_BYTES);
     let cap = info.max_storage_buffer_range.min(BAND_BYTES_CAP);
     let rows = (cap / (per_pixel * width as u64)).max(1) as u32;
     // A band's tiles, rounded up to whole INTERLEAVE runs, are one

@@ -14,12 +14,12 @@ use super::pack::lights::{PackedLights, Run, kind_groups};
 use super::pack::spectral::{lights_by_spectrum_row, spectrum_texels};
 use super::types::{
     LOOP_DIRECTIONAL, LOOP_LISTED_POINTS, LOOP_LISTED_SPOTS, LOOP_PLAIN_POINTS, LOOP_PLAIN_SPOTS,
-    LOOP_POINTS, LOOP_SPOTS, SPEC_AOVS, SPEC_COUNT_LIGHTS, SPEC_LOOPS, SPEC_PX,
-    SPEC_SPECTRUM_TEXELS, SPEC_SPECULAR_MODEL, SPEC_WORKGROUP_ROWS, SPECULAR_BLINN, SPECULAR_PHONG,
-    ShadeConstants, TILE,
+    LOOP_POINTS, LOOP_SPOTS, SPEC_AOVS, SPEC_COUNT_LIGHTS, SPEC_FRESNEL, SPEC_LOOPS,
+    SPEC_PRINCIPLED_DIFFUSE, SPEC_PX, SPEC_SPECTRUM_TEXELS, SPEC_SPECULAR_MODEL,
+    SPEC_WORKGROUP_ROWS, SPECULAR_BLINN, SPECULAR_GGX, SPECULAR_PHONG, ShadeConstants, TILE,
 };
 use crate::error::{Error, Result};
-use crate::scene::{Scene, SpecularModel};
+use crate::scene::{DiffuseModel, Fresnel, Scene, SpecularModel};
 
 /// Which specialisation of `shade.comp` a frame uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -30,11 +30,22 @@ pub(super) struct PipelineKey {
     pub aovs: bool,
     /// Texels of four bands per spectrum; 0 for an RGB frame.
     pub spectrum_texels: u32,
+    /// Whether a material has the Principled Fresnel (GGX frames only).
+    pub fresnel: bool,
+    /// Whether a material has the Principled diffuse.
+    pub principled_diffuse: bool,
 }
 
 impl PipelineKey {
+    /// The per-band sums a spectral pixel carries between light windows:
+    /// diffuse and specular, and the Principled Fresnel's (`shade.comp`'s
+    /// `PARTIAL_SPECTRA`).
+    pub fn partial_spectra(&self) -> u32 {
+        2 + u32::from(self.fresnel)
+    }
+
     /// Its specialization constants, as (`constant_id`, value).
-    pub fn specialization(&self) -> [(u32, u32); 7] {
+    pub fn specialization(&self) -> [(u32, u32); 9] {
         [
             (SPEC_SPECULAR_MODEL, self.specular_model),
             (SPEC_PX, self.pixels_per_invocation),
@@ -43,6 +54,8 @@ impl PipelineKey {
             (SPEC_COUNT_LIGHTS, u32::from(self.aovs)),
             (SPEC_AOVS, u32::from(self.aovs)),
             (SPEC_SPECTRUM_TEXELS, self.spectrum_texels),
+            (SPEC_FRESNEL, u32::from(self.fresnel)),
+            (SPEC_PRINCIPLED_DIFFUSE, u32::from(self.principled_diffuse)),
         ]
     }
 }
@@ -166,7 +179,14 @@ impl FramePlan {
             (push.plain_spot_texel, push.plain_spot_pairs),
             (push.spot_texel, push.spot_pairs),
         ] = runs.map(|run| (run.texel, run.pairs));
-        let band_rows = band_rows(info, width, height, options, key.spectrum_texels);
+        let band_rows = band_rows(
+            info,
+            width,
+            height,
+            options,
+            key.spectrum_texels,
+            key.partial_spectra(),
+        );
         stats.band_rows = band_rows;
         Ok(FramePlan {
             every_pixel_lights: runs.iter().map(|r| r.lights).sum(),
@@ -253,11 +273,21 @@ fn pipeline_key(
         specular_model: match scene.specular_model {
             SpecularModel::Phong => SPECULAR_PHONG,
             SpecularModel::Blinn => SPECULAR_BLINN,
+            SpecularModel::Ggx => SPECULAR_GGX,
         },
         pixels_per_invocation: px,
         loops,
         aovs: options.aovs,
         spectrum_texels: spectrum_texels(scene),
+        fresnel: scene.specular_model == SpecularModel::Ggx
+            && scene
+                .materials
+                .iter()
+                .any(|m| m.fresnel == Fresnel::Principled),
+        principled_diffuse: scene
+            .materials
+            .iter()
+            .any(|m| m.diffuse_model == DiffuseModel::Principled),
     };
     Ok((key, runs))
 }

@@ -17,10 +17,12 @@ const _: () = assert!(size_of::<GpuDirectional>() == 2 * TEXEL_BYTES as usize);
 const _: () = assert!(size_of::<GpuPoint>() == 2 * TEXEL_BYTES as usize);
 const _: () = assert!(size_of::<GpuSpot>() == 3 * TEXEL_BYTES as usize);
 const _: () = assert!(size_of::<GpuPointPair>() == 3 * TEXEL_BYTES as usize);
-const _: () = assert!(size_of::<GpuMaterial>() == 3 * TEXEL_BYTES as usize);
+const _: () = assert!(size_of::<GpuMaterial>() == 5 * TEXEL_BYTES as usize);
 const _: () = assert!(size_of::<GpuPixel>() == 2 * TEXEL_BYTES as usize);
 const _: () = assert!(offset_of!(GpuSpot, direction) == 32);
 const _: () = assert!(offset_of!(GpuMaterial, ka_ambient) == 32);
+// The shader's GGX cut-off is the scene's, rounded to f32.
+const _: () = assert!(GGX_MIN_ALPHA_SQ == crate::scene::GGX_MIN_ALPHA_SQ as f32);
 const _: () = assert!(
     GpuSpot::PADDING.cos_half_angle > 1.0,
     "padding: outside every cone"

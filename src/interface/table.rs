@@ -22,6 +22,8 @@ gpu_interface! {
         SPECULAR_PHONG = 0;
         /// Blinn's half vector.
         SPECULAR_BLINN = 1;
+        /// GGX microfacets (Cycles 3.4's single-scatter GGX).
+        SPECULAR_GGX = 2;
         /// The edge of a screen tile in pixels: a workgroup's tile, and
         /// culling's.
         TILE = 8;
@@ -67,8 +69,9 @@ gpu_interface! {
         SD_BACKGROUND = 10;
         /// Then per material:
         SD_MATERIALS = 11;
-        /// k_d C_d, k_s C_s, k_a (C_a o I_a).
-        SD_ROWS_PER_MATERIAL = 3;
+        /// k_d C_d, k_s C_s, k_a (C_a o I_a), f0 (1 without the
+        /// Principled Fresnel).
+        SD_ROWS_PER_MATERIAL = 4;
         /// `cull.comp`'s passes (its `CULL_PASS` specialization), one
         /// pipeline each: LIST each block's tiles' lights from the grid.
         CULL_PASS_LIST = 0;
@@ -96,6 +99,9 @@ gpu_interface! {
     floats {
         /// Normals shorter than this mark an empty pixel (docs/model.md).
         EMPTY_NORMAL_LENGTH = 1e-6;
+        /// GGX with α² at most this reflects no light from a point-like
+        /// light (Cycles 3.4's cut-off).
+        GGX_MIN_ALPHA_SQ = 1e-7;
     }
 
     matrices {
@@ -129,6 +135,10 @@ gpu_interface! {
         SPEC_CULL_PASS = 7;
         /// `cull.comp`'s workgroup, one subgroup (`local_size_x_id`).
         SPEC_CULL_GROUP = 8;
+        /// Whether a material has the Principled Fresnel (GGX).
+        SPEC_FRESNEL = 9;
+        /// Whether a material has the Principled diffuse.
+        SPEC_PRINCIPLED_DIFFUSE = 10;
     }
 
     structs {
@@ -184,7 +194,7 @@ gpu_interface! {
             cos_half_angle: float,
         }
 
-        /// A material with its factors and colours multiplied out (three
+        /// A material with its factors and colours multiplied out (five
         /// texels), with the scene's ambient light c_a.
         struct GpuMaterial {
             /// k_d c_m.
@@ -199,6 +209,18 @@ gpu_interface! {
             ka_ambient: vec3,
             /// k_s, for a pixel with its own specular colour.
             ks: float,
+            /// The Principled Fresnel's f0; 1 without it.
+            f0: vec3,
+            /// GGX's α², or 0 at most `GGX_MIN_ALPHA_SQ` (no light).
+            alpha_sq: float,
+            /// The Principled Fresnel's η² - 1 (η its index of refraction).
+            eta_sq_minus_1: float,
+            /// Its dielectric Fresnel at normal incidence, F(1).
+            fresnel_f0: float,
+            /// 1 / (1 - F(1)).
+            fresnel_scale: float,
+            /// The Principled diffuse's roughness; -1 for Lambert.
+            diffuse_roughness: float,
         }
 
         /// One G-buffer pixel: two texels.

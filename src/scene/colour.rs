@@ -162,6 +162,15 @@ impl Palette<'_> {
         Ok(self.spectrum(values))
     }
 
+    /// An RGB colour computed on load: itself in an RGB scene, upsampled by
+    /// Smits' method in a spectral one, as one written `[r, g, b]`.
+    pub(super) fn computed(&self, rgb: DVec3) -> Colour {
+        match &self.spectral {
+            None => Colour::Rgb(rgb),
+            Some((bands, _)) => self.spectrum(spectral::smits(rgb, bands)),
+        }
+    }
+
     /// A spectrum of the scene's bands, with its sRGB.
     pub(super) fn spectrum(&self, values: Vec<f64>) -> Colour {
         let rgb = self
@@ -189,12 +198,13 @@ impl Palette<'_> {
 pub(super) struct Spectra(pub(super) Option<SpectralScene>);
 
 impl Spectra {
-    pub(super) fn push_material(&mut self, [diffuse, specular, ambient]: [Colour; 3]) {
+    pub(super) fn push_material(&mut self, [diffuse, specular, ambient, f0]: [Colour; 4]) {
         if let Some(s) = &mut self.0 {
             s.materials.push(SpectralMaterial {
                 diffuse: diffuse.into_spectrum().unwrap_or_default(),
                 specular: specular.into_spectrum().unwrap_or_default(),
                 ambient: ambient.into_spectrum().unwrap_or_default(),
+                f0: f0.into_spectrum().unwrap_or_default(),
             });
         }
     }

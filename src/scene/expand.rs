@@ -42,14 +42,31 @@ pub(super) fn to_file(s: &Scene) -> SceneFile {
             let of = |f: fn(&super::SpectralMaterial) -> &Vec<f64>| {
                 move |sp: &super::SpectralScene| sp.materials.get(i).map(|m| f(m).clone())
             };
+            // A field the material's lobes do not read is written only
+            // where it is not the default, so that validation sees it (as
+            // it would in a file) rather than it being dropped.
+            let d = super::Material::default();
+            let ggx = s.specular_model == format::SpecularModel::Ggx;
+            let principled = m.diffuse_model == format::DiffuseModel::Principled;
+            let fresnel = m.fresnel == format::Fresnel::Principled;
+            let when = |used: bool, differs: bool| used || differs;
             MaterialFile {
                 diffuse: Some(colour(m.diffuse, &of(|m| &m.diffuse))),
                 specular: Some(colour(m.specular, &of(|m| &m.specular))),
-                exponent: Some(m.exponent),
+                exponent: when(!ggx, m.exponent != d.exponent).then_some(m.exponent),
                 ka: Some(m.ka),
                 kd: Some(m.kd),
                 ks: Some(m.ks),
                 ambient: Some(colour(m.ambient, &of(|m| &m.ambient))),
+                roughness: when(ggx || principled, m.roughness != d.roughness)
+                    .then_some(m.roughness),
+                diffuse_model: Some(m.diffuse_model),
+                fresnel: when(ggx, m.fresnel != d.fresnel).then_some(m.fresnel),
+                // (A spectral scene's RGB `f0` is its spectrum's sRGB, not
+                // the default's numbers, so only where it is read.)
+                f0: fresnel.then(|| colour(m.f0, &of(|m| &m.f0))),
+                ior: when(fresnel, m.ior != d.ior).then_some(m.ior),
+                principled: None,
             }
         })
         .collect();

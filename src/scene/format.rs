@@ -102,6 +102,52 @@ pub enum SpecularModel {
     Phong,
     /// Blinn-Phong: `(n·h)^n` with `h` halfway between light and view.
     Blinn,
+    /// GGX microfacets (Cycles 3.4's single-scatter GGX): each material's
+    /// `roughness`, and optionally the Principled BSDF's Fresnel.
+    Ggx,
+}
+
+/// A material's diffuse lobe (`docs/model.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum DiffuseModel {
+    /// Lambert: `n·l`.
+    #[default]
+    Lambert,
+    /// Cycles 3.4's Principled diffuse: Lambert times Burley's grazing
+    /// terms, with a retro-reflection that grows with `roughness`.
+    Principled,
+}
+
+/// The Fresnel factor of a GGX material's specular lobe.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum Fresnel {
+    /// None: the lobe is its colour times the microfacet term (Blender's
+    /// Glossy BSDF).
+    #[default]
+    None,
+    /// The Principled BSDF's: `f0` at normal incidence rising to 1 at
+    /// grazing, as the exact dielectric Fresnel of `ior` does.
+    Principled,
+}
+
+/// Blender's Principled BSDF (3.4), which a material expands into
+/// (`docs/model.md`).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PrincipledFile {
+    pub base_color: Rgb,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metallic: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub specular: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub specular_tint: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
@@ -121,6 +167,18 @@ pub struct MaterialFile {
     pub ks: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ambient: Option<ColorFile>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diffuse_model: Option<DiffuseModel>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fresnel: Option<Fresnel>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f0: Option<ColorFile>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ior: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub principled: Option<PrincipledFile>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]

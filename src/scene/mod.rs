@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 use crate::error::{Error, Result};
-pub use format::{ColorUse, Falloff, SpecularModel};
+pub use format::{ColorUse, DiffuseModel, Falloff, Fresnel, SpecularModel};
 pub use light_sets::MAX_SET_COUNT;
 
 /// A scene: the camera, the materials, the lights and where the G-buffer
@@ -35,7 +35,7 @@ pub struct Scene {
     pub ambient: DVec3,
     /// The colour of empty pixels (their alpha is 0).
     pub background: DVec3,
-    /// Phong or Blinn-Phong, for every material.
+    /// Phong, Blinn-Phong or GGX, for every material.
     pub specular_model: SpecularModel,
     /// The materials a G-buffer's material IDs index; at least one.
     pub materials: Vec<Material>,
@@ -82,6 +82,8 @@ pub struct SpectralMaterial {
     pub specular: Vec<f64>,
     /// `C_a` per band.
     pub ambient: Vec<f64>,
+    /// `f0` per band (GGX with the Principled Fresnel).
+    pub f0: Vec<f64>,
 }
 
 /// The camera, which fixes the view vector `v` at every pixel.
@@ -99,14 +101,15 @@ pub enum Camera {
     },
 }
 
-/// A material (`docs/model.md`): its colours, weights and exponent.
+/// A material (`docs/model.md`): its colours, weights, lobes and their
+/// parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Material {
     /// The diffuse colour `C_d`, linear RGB.
     pub diffuse: DVec3,
     /// The specular colour `C_s`, linear RGB.
     pub specular: DVec3,
-    /// The specular exponent `n ≥ 0`.
+    /// The specular exponent `n ≥ 0` (Phong and Blinn-Phong).
     pub exponent: f64,
     /// The ambient weight `k_a`.
     pub ka: f64,
@@ -116,6 +119,17 @@ pub struct Material {
     pub ks: f64,
     /// The ambient colour `C_a`, linear RGB.
     pub ambient: DVec3,
+    /// The roughness `ρ` in [0, 1]: GGX's `α = ρ²`, and the Principled
+    /// diffuse's own.
+    pub roughness: f64,
+    /// Lambert or the Principled diffuse.
+    pub diffuse_model: DiffuseModel,
+    /// GGX's Fresnel factor: none, or the Principled BSDF's.
+    pub fresnel: Fresnel,
+    /// The Principled Fresnel's colour at normal incidence, linear RGB.
+    pub f0: DVec3,
+    /// The Principled Fresnel's index of refraction, `≥ 1`.
+    pub ior: f64,
 }
 
 impl Default for Material {
@@ -129,6 +143,103 @@ impl Default for Material {
             kd: 1.0,
             ks: 1.0,
             ambient: DVec3::ONE,
+            roughness: 0.5,
+            diffuse_model: DiffuseModel::Lambert,
+            fresnel: Fresnel::None,
+            f0: DVec3::splat(0.04),
+            ior: 1.5,
+        }
+    }
+}
+
+impl Material {
+    /// The material's term in `n_max` (docs/model.md, "Precision"): its
+    /// exponent, or for GGX `1 / α`, how much an error in the half
+    /// vector's angle grows in the microfacet distribution. GGX at `α² ≤
+    /// 1e-7` is dark (Cycles' cut-off) and counts 0.
+    pub fn sharpness(&self, model: SpecularModel) -> f64 {
+        match model {
+            SpecularModel::Ggx => {
+                let alpha = self.roughness * self.roughness;
+                if alpha * alpha <= GGX_MIN_ALPHA_SQ {
+                    0.0
+                } else {
+                    1.0 / alpha
+                }
+            }
+            _ => self.exponent,
+        }
+    }
+}
+
+/// GGX with `α²` at most this reflects no light from point-like lights, as
+/// in Cycles 3.4 (`bsdf_microfacet_ggx_eval`).
+pub const GGX_MIN_ALPHA_SQ: f64 = 1e-7;
+
+/// Blender 3.4's Principled BSDF, opaque (no transmission, subsurface,
+/// sheen or clearcoat), as Cycles 3.4 shades it: what a scene's
+/// `principled` material expands to ([`Principled::material`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Principled {
+    /// Base Color, linear RGB.
+    pub base_color: DVec3,
+    /// Metallic, in [0, 1].
+    pub metallic: f64,
+    /// Specular, in [0, 1] (0.5 is an index of refraction of 1.5).
+    pub specular: f64,
+    /// Specular Tint, in [0, 1].
+    pub specular_tint: f64,
+    /// Roughness, in [0, 1].
+    pub roughness: f64,
+}
+
+impl Default for Principled {
+    /// Blender's defaults.
+    fn default() -> Self {
+        Principled {
+            base_color: DVec3::splat(0.8),
+            metallic: 0.0,
+            specular: 0.5,
+            specular_tint: 0.0,
+            roughness: 0.5,
+        }
+    }
+}
+
+impl Principled {
+    /// The material Cycles 3.4 shades (`svm_node_closure_bsdf`, its
+    /// Principled case): the diffuse colour `base (1 - metallic)` with
+    /// the Principled diffuse, and GGX of `α = roughness²` with the
+    /// Principled Fresnel from `f0 = saturate(0.08 specular tint (1 -
+    /// metallic) + base metallic)` (the tint a mix of white and the base
+    /// colour over its luminance `0.3 R + 0.6 G + 0.1 B`) and the index of
+    /// refraction whose `F0` is `0.08 specular`. The specular colour is 1:
+    /// the colour lives in `f0`, as Cycles' Glossy Color pass of a
+    /// Principled BSDF is its weight alone. Inputs outside their ranges
+    /// are clamped as Cycles clamps them.
+    pub fn material(&self) -> Material {
+        let sat = |x: f64| x.clamp(0.0, 1.0);
+        let base = self.base_color.max(DVec3::ZERO);
+        let (metallic, specular, tint) = (
+            sat(self.metallic),
+            sat(self.specular),
+            sat(self.specular_tint),
+        );
+        let lum = 0.3 * base.x + 0.6 * base.y + 0.1 * base.z;
+        let ctint = if lum > 0.0 { base / lum } else { DVec3::ONE };
+        let tmpcol = DVec3::splat(1.0 - tint) + ctint * tint;
+        let f0 = (specular * 0.08 * tmpcol * (1.0 - metallic) + base * metallic)
+            .clamp(DVec3::ZERO, DVec3::ONE);
+        let s = (0.08 * specular).sqrt();
+        Material {
+            diffuse: base * (1.0 - metallic),
+            specular: DVec3::ONE,
+            roughness: sat(self.roughness),
+            diffuse_model: DiffuseModel::Principled,
+            fresnel: Fresnel::Principled,
+            f0,
+            ior: 2.0 / (1.0 - s) - 1.0,
+            ..Material::default()
         }
     }
 }
@@ -261,20 +372,27 @@ impl Scene {
                     diffuse: up(m.diffuse),
                     specular: up(m.specular),
                     ambient: up(m.ambient),
+                    f0: up(m.f0),
                 })
                 .collect(),
             lights: self.lights.iter().map(|l| up(l.color)).collect(),
         };
+        // The RGB fields are the sRGB of the spectra, as a validated
+        // spectral scene's are (an empty pixel's RGB is the background's).
+        let observer = crate::spectral::Observer::new(&bands);
         Scene {
+            ambient: observer.rgb(&spectral.ambient),
+            background: observer.rgb(&spectral.background),
             spectral: Some(spectral),
             ..self.clone()
         }
     }
 
     /// `n_max` of docs/model.md's precision rule: the largest specular or spot
-    /// exponent in the scene.
+    /// exponent in the scene, where a GGX material counts as `1 / α`.
     pub fn max_exponent(&self) -> f64 {
-        let materials = self.materials.iter().map(|m| m.exponent);
+        let model = self.specular_model;
+        let materials = self.materials.iter().map(|m| m.sharpness(model));
         let spots = self.lights.iter().filter_map(|l| match l.kind {
             LightKind::Spot { exponent, .. } => Some(exponent),
             _ => None,

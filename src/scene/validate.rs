@@ -9,8 +9,8 @@ use rayon::prelude::*;
 use super::checker::Checker;
 use super::colour::{Colour, Palette, Spectra};
 use super::format::{
-    ColorFile, Falloff, GBufferFile, LightFile, LightType, MaterialFile, ProceduralFile, SceneFile,
-    SpecularModel,
+    ColorFile, DiffuseModel, Falloff, Fresnel, GBufferFile, LightFile, LightType, MaterialFile,
+    ProceduralFile, SceneFile, SpecularModel,
 };
 use super::{
     Camera, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpectralScene, light_sets,
@@ -20,6 +20,10 @@ use crate::spectral::{self, Observer, Wavelengths};
 
 /// The largest procedural G-buffer side, as for any frame (docs/cli.md).
 pub const MAX_SIDE: u32 = 16384;
+
+/// The largest index of refraction a material may have (real materials
+/// stay below 4; past 100 η² - 1 loses the grazing term in f32).
+pub const MAX_IOR: f64 = 100.0;
 
 pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result<Scene> {
     let c = Checker { label };
@@ -70,9 +74,11 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
     if file.materials.is_empty() {
         return Err(c.err("materials", "at least one material is needed"));
     }
+    let specular_model = file.specular_model.unwrap_or(SpecularModel::Phong);
     let mut materials = Vec::with_capacity(file.materials.len());
     for (i, m) in file.materials.iter().enumerate() {
-        let (material, colours) = material(&palette, &format!("materials[{i}]"), m)?;
+        let (material, colours) =
+            material(&palette, &format!("materials[{i}]"), m, specular_model)?;
         materials.push(material);
         spectra.push_material(colours);
     }
@@ -120,7 +126,7 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
         camera,
         ambient: ambient_rgb,
         background: background_rgb,
-        specular_model: file.specular_model.unwrap_or(SpecularModel::Phong),
+        specular_model,
         materials,
         lights,
         gbuffer,
@@ -129,28 +135,145 @@ pub(super) fn validate(file: &SceneFile, label: &str, base_dir: &Path) -> Result
     })
 }
 
-fn material(palette: &Palette, at: &str, m: &MaterialFile) -> Result<(Material, [Colour; 3])> {
+fn material(
+    palette: &Palette,
+    at: &str,
+    m: &MaterialFile,
+    model: SpecularModel,
+) -> Result<(Material, [Colour; 4])> {
     let c = palette.c;
     let d = Material::default();
+    let f = |name: &str| format!("{at}.{name}");
     let get = |name: &str, v: Option<f64>, default: f64| -> Result<f64> {
-        v.map_or(Ok(default), |x| c.non_negative(&format!("{at}.{name}"), x))
+        v.map_or(Ok(default), |x| c.non_negative(&f(name), x))
     };
     let colour = |name: &str, v: &Option<ColorFile>, default: DVec3| -> Result<Colour> {
-        palette.colour(&format!("{at}.{name}"), v.as_ref(), default)
+        palette.colour(&f(name), v.as_ref(), default)
     };
+    let unit = |name: &str, v: Option<f64>, default: f64| -> Result<f64> {
+        let x = c.finite(&f(name), v.unwrap_or(default))?;
+        if !(0.0..=1.0).contains(&x) {
+            return Err(c.err(f(name), format!("expected a number in [0, 1], got {x}")));
+        }
+        Ok(x)
+    };
+    let ggx = model == SpecularModel::Ggx;
+    // A field that only some lobes read is an error elsewhere, as an
+    // unknown field is: it would be silently ignored.
+    let only = |name: &str, present: bool, allowed: bool, why: &str| -> Result<()> {
+        if present && !allowed {
+            return Err(c.err(f(name), format!("not used here: {why}")));
+        }
+        Ok(())
+    };
+    let ambient = colour("ambient", &m.ambient, d.ambient)?;
+    let (ka, kd, ks) = (
+        get("ka", m.ka, d.ka)?,
+        get("kd", m.kd, d.kd)?,
+        get("ks", m.ks, d.ks)?,
+    );
+
+    if let Some(p) = &m.principled {
+        for (name, present) in [
+            ("diffuse", m.diffuse.is_some()),
+            ("specular", m.specular.is_some()),
+            ("exponent", m.exponent.is_some()),
+            ("roughness", m.roughness.is_some()),
+            ("diffuse_model", m.diffuse_model.is_some()),
+            ("fresnel", m.fresnel.is_some()),
+            ("f0", m.f0.is_some()),
+            ("ior", m.ior.is_some()),
+        ] {
+            only(
+                name,
+                present,
+                false,
+                "a `principled` material sets it from its own inputs",
+            )?;
+        }
+        if !ggx {
+            return Err(c.err(
+                f("principled"),
+                "a Principled material needs the scene's `specular_model` to be \"ggx\"",
+            ));
+        }
+        let pd = super::Principled::default();
+        let at_p = |name: &str| format!("principled.{name}");
+        let principled = super::Principled {
+            base_color: c.color(&f("principled.base_color"), p.base_color)?,
+            metallic: unit(&at_p("metallic"), p.metallic, pd.metallic)?,
+            specular: unit(&at_p("specular"), p.specular, pd.specular)?,
+            specular_tint: unit(&at_p("specular_tint"), p.specular_tint, pd.specular_tint)?,
+            roughness: unit(&at_p("roughness"), p.roughness, pd.roughness)?,
+        };
+        let material = Material {
+            ka,
+            kd,
+            ks,
+            ambient: ambient.rgb(),
+            ..principled.material()
+        };
+        // In a spectral scene the RGB colours are upsampled, as any
+        // written as `[r, g, b]`.
+        let colours = [
+            palette.computed(material.diffuse),
+            palette.computed(material.specular),
+            ambient,
+            palette.computed(material.f0),
+        ];
+        return Ok((material, colours));
+    }
+
+    let diffuse_model = m.diffuse_model.unwrap_or(d.diffuse_model);
+    let principled_diffuse = diffuse_model == DiffuseModel::Principled;
+    only(
+        "exponent",
+        m.exponent.is_some(),
+        !ggx,
+        "GGX has `roughness`, not an exponent",
+    )?;
+    only(
+        "roughness",
+        m.roughness.is_some(),
+        ggx || principled_diffuse,
+        "only GGX and the Principled diffuse have a roughness",
+    )?;
+    only(
+        "fresnel",
+        m.fresnel.is_some(),
+        ggx,
+        "only GGX has a Fresnel factor",
+    )?;
+    let fresnel = m.fresnel.unwrap_or(d.fresnel);
+    let fresnel_on = fresnel == Fresnel::Principled;
+    let why = "only `\"fresnel\": \"principled\"` reads it";
+    only("f0", m.f0.is_some(), fresnel_on, why)?;
+    only("ior", m.ior.is_some(), fresnel_on, why)?;
+    let ior = c.finite(&f("ior"), m.ior.unwrap_or(d.ior))?;
+    if !(1.0..=MAX_IOR).contains(&ior) {
+        return Err(c.err(
+            f("ior"),
+            format!("an index of refraction must be in [1, {MAX_IOR}], got {ior}"),
+        ));
+    }
     let diffuse = colour("diffuse", &m.diffuse, d.diffuse)?;
     let specular = colour("specular", &m.specular, d.specular)?;
-    let ambient = colour("ambient", &m.ambient, d.ambient)?;
+    let f0 = colour("f0", &m.f0, d.f0)?;
     let material = Material {
         diffuse: diffuse.rgb(),
         specular: specular.rgb(),
         exponent: get("exponent", m.exponent, d.exponent)?,
-        ka: get("ka", m.ka, d.ka)?,
-        kd: get("kd", m.kd, d.kd)?,
-        ks: get("ks", m.ks, d.ks)?,
+        ka,
+        kd,
+        ks,
         ambient: ambient.rgb(),
+        roughness: unit("roughness", m.roughness, d.roughness)?,
+        diffuse_model,
+        fresnel,
+        f0: f0.rgb(),
+        ior,
     };
-    Ok((material, [diffuse, specular, ambient]))
+    Ok((material, [diffuse, specular, ambient, f0]))
 }
 
 fn light(palette: &Palette, at: &str, l: &LightFile) -> Result<(Light, Colour)> {

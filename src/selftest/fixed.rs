@@ -21,6 +21,21 @@ const PARALLEL: &str =
 const SPOT: &str = r#"{"type": "spot", "position": [0.3, 4, 1], "direction": [0, -1, -0.2],
     "cone_angle": 50, "exponent": 4, "color": [3, 2.8, 2.5]}"#;
 
+/// Blender's materials, in the demo's order (floor, three spheres, an
+/// object out of view, the box): Principled dielectric, tinted and
+/// metallic, a Glossy BSDF over a Principled diffuse, Lambert with GGX and
+/// the Principled Fresnel, and GGX below Cycles' roughness cut-off.
+const GGX_MATERIALS: &[&str] = &[
+    r#"{"principled": {"base_color": [0.55, 0.55, 0.58], "roughness": 0.5}}"#,
+    r#"{"principled": {"base_color": [0.85, 0.2, 0.15], "specular": 0.8, "specular_tint": 0.7, "roughness": 0.3}}"#,
+    r#"{"principled": {"base_color": [0.95, 0.64, 0.54], "metallic": 1, "roughness": 0.25}}"#,
+    r#"{"diffuse": [0.2, 0.25, 0.3], "specular": [0.9, 0.75, 0.3], "roughness": 0.4,
+        "diffuse_model": "principled"}"#,
+    r#"{"diffuse": [0.3, 0.8, 0.35], "roughness": 0.6, "fresnel": "principled",
+        "f0": [0.9, 0.6, 0.2], "ior": 2.5}"#,
+    r#"{"diffuse": [0.8, 0.8, 0.8], "roughness": 0.01, "ka": 2}"#,
+];
+
 /// A case's scene, written as a scene file would be.
 #[derive(Clone)]
 struct Spec {
@@ -33,6 +48,8 @@ struct Spec {
     size: (u32, u32),
     /// The `spectral` block of a spectral case (docs/spectral.md).
     spectral: Option<&'static str>,
+    /// The materials, in place of the default table's.
+    materials: Option<&'static [&'static str]>,
 }
 
 impl Spec {
@@ -45,6 +62,7 @@ impl Spec {
             sets: Vec::new(),
             size: (W, H),
             spectral: None,
+            materials: None,
         }
     }
 
@@ -53,7 +71,7 @@ impl Spec {
             Some(n) => [n; 6],
             None => [16.0, 64.0, 500.0, 32.0, 1.0, 8.0],
         };
-        let materials: Vec<String> = exponents
+        let table = exponents
             .iter()
             .zip([
                 "[0.55, 0.55, 0.58]",
@@ -63,8 +81,11 @@ impl Spec {
                 "[0.3, 0.8, 0.35]",
                 "[0.8, 0.8, 0.8]",
             ])
-            .map(|(n, d)| format!(r#"{{"diffuse": {d}, "exponent": {n}, "ks": 0.6}}"#))
-            .collect();
+            .map(|(n, d)| format!(r#"{{"diffuse": {d}, "exponent": {n}, "ks": 0.6}}"#));
+        let materials: Vec<String> = match self.materials {
+            Some(own) => own.iter().map(|m| m.to_string()).collect(),
+            None => table.collect(),
+        };
         let spectral = self
             .spectral
             .map_or(String::new(), |b| format!(r#""spectral": {b}, "#));
@@ -389,6 +410,50 @@ pub fn fixed_suite() -> Vec<Case> {
     sp.culling = Culling::Device;
     sp.expects.culled = Some(true);
     sp.expects.on_device = true;
+    // Blender's own materials as Cycles 3.4 shades them.
+    let ggx = {
+        let mut s = mixed();
+        (s.model, s.materials) = ("ggx", Some(GGX_MATERIALS));
+        s
+    };
+    b.add(
+        "ggx-principled",
+        "GGX: Principled dielectric, tinted and metallic, Glossy, the Principled diffuse, AOVs",
+        ggx.clone(),
+    )
+    .aovs = true;
+    let mut ortho = ggx.clone();
+    ortho.camera = ORTHOGRAPHIC;
+    b.add("ggx-orthographic", "the GGX materials, orthographic", ortho);
+    let gd = b.add(
+        "ggx-device-culled",
+        "the GGX materials, their ranged lights culled on the device",
+        ggx.clone(),
+    );
+    gd.culling = Culling::Device;
+    gd.expects.culled = Some(true);
+    gd.expects.on_device = true;
+    let mut ggx_spectral = ggx.clone();
+    ggx_spectral.spectral = Some(r#"{"start_nm": 380, "end_nm": 730, "step_nm": 10}"#);
+    b.add(
+        "ggx-spectral-36",
+        "the GGX materials in 36 bands: f0 upsampled, the Fresnel per band",
+        ggx_spectral,
+    )
+    .aovs = true;
+    let mut ggx_windows = Spec::new(&[]);
+    ggx_windows
+        .sets
+        .push(dim_set("point", 40_000, 17, 0.0005, 0.003, ""));
+    (ggx_windows.model, ggx_windows.materials) = ("ggx", Some(GGX_MATERIALS));
+    ggx_windows.size = (24, 16);
+    let gw = b.add(
+        "ggx-windows",
+        "the GGX materials over 40,000 lights in several dispatches",
+        ggx_windows,
+    );
+    gw.culling = Culling::Off;
+    gw.expects.light_windows = 2;
     let mut wide = Spec::new(&[]);
     wide.spectral = Some(r#"{"start_nm": 380, "end_nm": 695, "step_nm": 5}"#);
     wide.sets

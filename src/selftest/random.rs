@@ -12,7 +12,8 @@ use crate::gpu::Culling;
 use crate::scene::format::Preset;
 use crate::scene::light_sets::Draw as Uniform;
 use crate::scene::{
-    Camera, Falloff, GBufferSource, Light, LightKind, Material, Procedural, Scene, SpecularModel,
+    Camera, DiffuseModel, Falloff, Fresnel, GBufferSource, Light, LightKind, Material, Principled,
+    Procedural, Scene, SpecularModel,
 };
 
 /// The PCG32 stream of selftest cases (light sets use another).
@@ -64,6 +65,17 @@ impl Draw {
     }
 
     /// An exponent, often one of the edge values.
+    /// A roughness: mostly the range Blender's materials use, sometimes
+    /// one of GGX's extremes (dark below α² = 1e-7, and 1).
+    fn roughness(&mut self) -> f64 {
+        match self.int(0, 7) {
+            0 => self.range(0.0, 0.02),
+            1 => 1.0,
+            2 => self.range(0.02, 0.15),
+            _ => self.range(0.15, 1.0),
+        }
+    }
+
     fn exponent(&mut self) -> f64 {
         match self.int(0, 5) {
             0 => 0.0,
@@ -95,15 +107,79 @@ pub fn random_case(seed: u64) -> Case {
             direction: DVec3::new(dir.x, -dir.y.abs().max(0.1), dir.z).normalize(),
         }
     };
+    let specular_model = match d.int(0, 2) {
+        0 => SpecularModel::Phong,
+        1 => SpecularModel::Blinn,
+        _ => SpecularModel::Ggx,
+    };
+    let ggx = specular_model == SpecularModel::Ggx;
     let materials: Vec<Material> = (0..d.int(1, 6))
-        .map(|_| Material {
-            diffuse: d.colour(1.0),
-            specular: d.colour(1.0),
-            exponent: d.exponent(),
-            ka: d.range(0.0, 1.0),
-            kd: d.range(0.0, 1.5),
-            ks: d.range(0.0, 1.5),
-            ambient: d.colour(1.0),
+        .map(|_| {
+            let base = Material {
+                diffuse: d.colour(1.0),
+                specular: d.colour(1.0),
+                ka: d.range(0.0, 1.0),
+                kd: d.range(0.0, 1.5),
+                ks: d.range(0.0, 1.5),
+                ambient: d.colour(1.0),
+                ..Material::default()
+            };
+            let principled_diffuse = d.chance(0.4);
+            let roughness = d.roughness();
+            match (ggx, d.chance(0.5)) {
+                (false, _) => Material {
+                    exponent: d.exponent(),
+                    diffuse_model: if principled_diffuse {
+                        DiffuseModel::Principled
+                    } else {
+                        DiffuseModel::Lambert
+                    },
+                    roughness: if principled_diffuse { roughness } else { 0.5 },
+                    ..base
+                },
+                // Blender's Principled BSDF, expanded.
+                (true, true) => Material {
+                    ka: base.ka,
+                    kd: base.kd,
+                    ks: base.ks,
+                    ambient: base.ambient,
+                    ..Principled {
+                        base_color: d.colour(1.0),
+                        metallic: if d.chance(0.3) {
+                            1.0
+                        } else {
+                            d.range(0.0, 1.0)
+                        },
+                        specular: d.range(0.0, 1.0),
+                        specular_tint: d.range(0.0, 1.0),
+                        roughness,
+                    }
+                    .material()
+                },
+                (true, false) => {
+                    let fresnel = d.chance(0.5);
+                    Material {
+                        roughness,
+                        diffuse_model: if principled_diffuse {
+                            DiffuseModel::Principled
+                        } else {
+                            DiffuseModel::Lambert
+                        },
+                        fresnel: if fresnel {
+                            Fresnel::Principled
+                        } else {
+                            Fresnel::None
+                        },
+                        f0: if fresnel {
+                            d.colour(1.0)
+                        } else {
+                            Material::default().f0
+                        },
+                        ior: if fresnel { d.range(1.0, 3.0) } else { 1.5 },
+                        ..base
+                    }
+                }
+            }
         })
         .collect();
     let count = if d.chance(0.05) {
@@ -117,11 +193,7 @@ pub fn random_case(seed: u64) -> Case {
         camera,
         ambient: d.colour(0.05),
         background: d.colour(0.2),
-        specular_model: if d.chance(0.5) {
-            SpecularModel::Phong
-        } else {
-            SpecularModel::Blinn
-        },
+        specular_model,
         materials,
         lights,
         gbuffer: GBufferSource::Procedural(Procedural {

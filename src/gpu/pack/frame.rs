@@ -10,13 +10,17 @@ use crate::gpu::types::{
     CAMERA_ORTHOGRAPHIC, CAMERA_PERSPECTIVE, EMPTY_MATERIAL, EMPTY_NORMAL_LENGTH, FLAG_ALBEDO,
     FLAG_GLOSS, GpuMaterial, GpuPixel, ShadeConstants, Texel,
 };
-use crate::scene::{Camera, Material, Scene};
+use crate::scene::{Camera, DiffuseModel, Fresnel, GGX_MIN_ALPHA_SQ, Material, Scene};
 
 /// Pixels packed per parallel task.
 const CHUNK: usize = 1 << 14;
 
 impl GpuMaterial {
     pub fn pack(m: &Material, scene_ambient: glam::DVec3) -> GpuMaterial {
+        let alpha = m.roughness * m.roughness;
+        let alpha_sq = alpha * alpha;
+        let fresnel = m.fresnel == Fresnel::Principled;
+        let f0 = fresnel_dielectric_normal(m.ior);
         GpuMaterial {
             kd_diffuse: f3(m.kd * m.diffuse),
             exponent: m.exponent as f32,
@@ -24,8 +28,27 @@ impl GpuMaterial {
             kd: m.kd as f32,
             ka_ambient: f3(m.ka * (scene_ambient * m.ambient)),
             ks: m.ks as f32,
+            f0: if fresnel { f3(m.f0) } else { [1.0; 3] },
+            alpha_sq: if alpha_sq <= GGX_MIN_ALPHA_SQ {
+                0.0
+            } else {
+                alpha_sq as f32
+            },
+            eta_sq_minus_1: (m.ior * m.ior - 1.0) as f32,
+            fresnel_f0: f0 as f32,
+            fresnel_scale: (1.0 / (1.0 - f0)) as f32,
+            diffuse_roughness: match m.diffuse_model {
+                DiffuseModel::Principled => m.roughness as f32,
+                _ => -1.0,
+            },
         }
     }
+}
+
+/// The dielectric Fresnel reflectance at normal incidence, `((η - 1) / (η
+/// + 1))²`: what Cycles' `fresnel_dielectric_cos(1, η)` is.
+fn fresnel_dielectric_normal(eta: f64) -> f64 {
+    ((eta - 1.0) / (eta + 1.0)).powi(2)
 }
 
 /// The scene's materials, in material-ID order.

@@ -91,6 +91,15 @@ pub fn constants(scene: &Scene, spectral: &SpectralScene, t: usize) -> Vec<Texel
         set(row + 1, scaled(&s.specular, m.ks));
         let ambient = s.ambient.iter().zip(&spectral.ambient);
         set(row + 2, ambient.map(|(a, i)| m.ka * a * i).collect());
+        let fresnel = m.fresnel == crate::scene::Fresnel::Principled;
+        set(
+            row + 3,
+            if fresnel {
+                s.f0.clone()
+            } else {
+                bands.flat(1.0)
+            },
+        );
     }
     texels(rows.iter().map(|r| &r[..]), t)
 }
