@@ -21,6 +21,7 @@ fn case(lights: u32, ranged: bool) -> BenchCase {
         height: 270,
         kind: BenchKind::Point,
         ranged,
+        specular: scenes::BenchSpecular::Phong,
     }
 }
 

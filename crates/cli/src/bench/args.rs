@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result, bail};
 use clap::Args;
 
-use super::scenes::BenchKind;
+use super::scenes::{BenchKind, BenchSpecular};
 use crate::DeviceArgs;
 
 #[derive(Args, Debug)]
@@ -26,6 +26,11 @@ pub struct BenchArgs {
     /// Light kinds.
     #[arg(long, value_delimiter = ',', value_enum, default_value = "point")]
     pub kind: Vec<KindArg>,
+    /// Specular models, comma-separated: phong (the demo's materials),
+    /// blinn, ggx (each material a Principled BSDF of its colour, at the
+    /// roughness of its exponent).
+    #[arg(long, value_delimiter = ',', value_enum, default_value = "phong")]
+    pub specular: Vec<SpecularArg>,
     /// Ranged (constant density) lights, unranged lights, or both.
     #[arg(long, value_delimiter = ',', default_value = "yes,no")]
     pub ranged: Vec<YesNo>,
@@ -78,6 +83,23 @@ pub struct BenchArgs {
     pub baseline: Option<PathBuf>,
     #[command(flatten)]
     pub device: DeviceArgs,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SpecularArg {
+    Phong,
+    Blinn,
+    Ggx,
+}
+
+impl From<SpecularArg> for BenchSpecular {
+    fn from(s: SpecularArg) -> BenchSpecular {
+        match s {
+            SpecularArg::Phong => BenchSpecular::Phong,
+            SpecularArg::Blinn => BenchSpecular::Blinn,
+            SpecularArg::Ggx => BenchSpecular::Ggx,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

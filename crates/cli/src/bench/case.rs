@@ -161,10 +161,10 @@ impl Bench<'_> {
             kernel_gbytes_per_s: covered * BYTES_PER_PIXEL / seconds / 1e9,
         };
         let mut lines = vec![format!(
-            "{:>8} {:>10} {:>5} {:>6} {:>7} {:>3} {:>11.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>6} {:>9} {:>9} {:>7} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10} {:>5}",
+            "{:>8} {:>10} {:>11} {:>6} {:>7} {:>3} {:>11.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>6} {:>9} {:>9} {:>7} {:>10.2} {:>13} {:>10.3} {:>10.3} {:>10} {:>5}",
             lights,
             format!("{width}x{height}"),
-            format!("{:?}", case.kind).to_lowercase(),
+            format!("{:?}{}", case.kind, case.specular.suffix()).to_lowercase(),
             if case.ranged { "yes" } else { "no" },
             r.culling,
             r.pixels_per_invocation,
@@ -222,9 +222,10 @@ impl Bench<'_> {
 /// A case in words, for progress and skips.
 pub(super) fn describe(case: &BenchCase, culling: CullingAxis, bands: u32) -> String {
     format!(
-        "{} {:?} lights {}x{}{}{}{}",
+        "{} {:?} lights{} {}x{}{}{}{}",
         case.lights,
         case.kind,
+        case.specular.suffix(),
         case.width,
         case.height,
         if case.ranged { " ranged" } else { "" },

@@ -188,10 +188,11 @@ pub fn device_time_plot(cases: &[CaseResult], device: &str, path: &Path) -> Resu
     let mut tests: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in cases {
         let name = format!(
-            "{}x{} {:?}{}",
+            "{}x{} {:?}{}{}",
             c.case.width,
             c.case.height,
             c.case.kind,
+            c.case.specular.suffix(),
             match (c.case.ranged, c.culling) {
                 (true, "host") => " ranged, host lists",
                 (true, "device") => " ranged, device lists",

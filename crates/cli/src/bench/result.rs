@@ -94,10 +94,11 @@ pub(super) fn case_key(
     bands: u32,
 ) -> String {
     format!(
-        "{}{} {:?} {}x{} ranged={} culling={culling} px={px}{}",
+        "{}{} {:?}{} {}x{} ranged={} culling={culling} px={px}{}",
         scene.map(|s| format!("{s}: ")).unwrap_or_default(),
         case.lights,
         case.kind,
+        case.specular.suffix(),
         case.width,
         case.height,
         case.ranged,

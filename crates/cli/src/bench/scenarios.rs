@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::{Result, bail};
 
 use super::args::{BenchArgs, YesNo, parse_resolution};
-use super::scenes::{BenchCase, BenchKind};
+use super::scenes::{BenchCase, BenchKind, BenchSpecular};
 
 /// One case's scene and G-buffer, built when its turn comes.
 pub(super) struct Scenario {
@@ -41,25 +41,28 @@ pub(super) fn builtin_builders(args: &BenchArgs) -> Result<Vec<Build>> {
         for kind in args.kind.iter().map(|&k| BenchKind::from(k)) {
             for &ranged in &args.ranged {
                 for &lights in &lights {
-                    let case = BenchCase {
-                        lights,
-                        width,
-                        height,
-                        kind,
-                        ranged: ranged == YesNo::Yes,
-                    };
-                    out.push(Build {
-                        ranged: case.ranged,
-                        make: Box::new(move || {
-                            let (scene, g) = case.build()?;
-                            Ok(Scenario {
-                                case,
-                                scene,
-                                g,
-                                label: None,
-                            })
-                        }),
-                    });
+                    for specular in args.specular.iter().map(|&s| BenchSpecular::from(s)) {
+                        let case = BenchCase {
+                            lights,
+                            width,
+                            height,
+                            kind,
+                            ranged: ranged == YesNo::Yes,
+                            specular,
+                        };
+                        out.push(Build {
+                            ranged: case.ranged,
+                            make: Box::new(move || {
+                                let (scene, g) = case.build()?;
+                                Ok(Scenario {
+                                    case,
+                                    scene,
+                                    g,
+                                    label: None,
+                                })
+                            }),
+                        });
+                    }
                 }
             }
         }
@@ -125,6 +128,11 @@ pub(super) fn scene_builders(path: &Path, lights: Option<Vec<u32>>) -> Result<Ve
                         BenchKind::Point
                     },
                     ranged: scene.lights.iter().any(|l| l.reach().is_some()),
+                    specular: match scene.specular_model {
+                        vkshade::SpecularModel::Blinn => BenchSpecular::Blinn,
+                        vkshade::SpecularModel::Ggx => BenchSpecular::Ggx,
+                        _ => BenchSpecular::Phong,
+                    },
                 };
                 Ok(Scenario {
                     case,

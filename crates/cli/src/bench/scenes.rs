@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use serde::Serialize;
-use vkshade::{GBuffer, GBufferSource, Result, Scene};
+use vkshade::{GBuffer, GBufferSource, Material, Principled, Result, Scene, SpecularModel};
 
 /// The box the lights are scattered through: the demo's floor and the
 /// space above it.
@@ -29,6 +29,21 @@ pub enum BenchKind {
     Spot,
 }
 
+/// The specular model a benchmark scene is shaded with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BenchSpecular {
+    /// The demo's materials as they are: Phong.
+    #[default]
+    Phong,
+    /// The same materials with Blinn-Phong's half vector.
+    Blinn,
+    /// Each material as a Blender Principled BSDF of its diffuse colour
+    /// (GGX, the Principled Fresnel and diffuse), at the roughness whose
+    /// GGX highlight is as wide as its Blinn-Phong exponent's.
+    Ggx,
+}
+
 /// One benchmark configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct BenchCase {
@@ -43,6 +58,21 @@ pub struct BenchCase {
     /// Ranged at constant density (about 32 lights per covered pixel), or
     /// reaching every pixel.
     pub ranged: bool,
+    /// The specular model (reports written before there was a choice
+    /// are Phong's).
+    #[serde(default)]
+    pub specular: BenchSpecular,
+}
+
+impl BenchSpecular {
+    /// How a case's name says it: nothing for Phong.
+    pub fn suffix(self) -> &'static str {
+        match self {
+            BenchSpecular::Phong => "",
+            BenchSpecular::Blinn => " blinn",
+            BenchSpecular::Ggx => " ggx",
+        }
+    }
 }
 
 impl BenchCase {
@@ -95,13 +125,38 @@ impl BenchCase {
         });
         scene.lights = Scene::parse(&lights.to_string(), "<bench lights>", Path::new("."))?.lights;
         scene.label = format!(
-            "<bench {}x{} {} {:?}{}>",
+            "<bench {}x{} {} {:?}{}{}>",
             self.width,
             self.height,
             self.lights,
             self.kind,
-            if self.ranged { " ranged" } else { "" }
+            if self.ranged { " ranged" } else { "" },
+            self.specular.suffix()
         );
+        match self.specular {
+            BenchSpecular::Phong => {}
+            BenchSpecular::Blinn => scene.specular_model = SpecularModel::Blinn,
+            BenchSpecular::Ggx => {
+                scene.specular_model = SpecularModel::Ggx;
+                for m in &mut scene.materials {
+                    // Walter et al.'s match of Blinn-Phong to a microfacet
+                    // distribution: n = 2 / α² - 2.
+                    let alpha = (2.0 / (m.exponent + 2.0)).sqrt();
+                    *m = Material {
+                        ka: m.ka,
+                        kd: m.kd,
+                        ks: m.ks,
+                        ambient: m.ambient,
+                        ..Principled {
+                            base_color: m.diffuse,
+                            roughness: alpha.sqrt(),
+                            ..Principled::default()
+                        }
+                        .material()
+                    };
+                }
+            }
+        }
         let g = GBuffer::for_scene(&scene)?;
         Ok((scene, g))
     }

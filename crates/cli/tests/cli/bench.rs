@@ -223,7 +223,11 @@ fn bench_draws_a_bar_of_cases_on_a_terminal() {
         "no lines on a terminal: {tty}"
     );
     // The table's rows still come out whole.
-    assert_eq!(tty.matches("   32x18 point").count(), 2, "{tty}");
+    let rows = tty
+        .lines()
+        .filter(|l| l.contains(" 32x18 ") && l.contains(" point "))
+        .count();
+    assert_eq!(rows, 2, "{tty}");
 }
 
 /// `--culling off,host,device`: a case per method, each with its culling's
