@@ -17,8 +17,14 @@ SCENE is one of:
                tree and an emissive material: one warning each
   orthographic the geometry seen by an orthographic camera
   panoramic    a panoramic camera, which the exporter refuses
-  principled   the lights of `lights` on Principled BSDFs and a Glossy mix,
-               to measure what the material mapping approximates
+  materials    the lights of `lights` (a wide spot for the soft one) on Principled
+               BSDFs (dielectric, tinted, metallic), Glossy BSDFs (alone
+               and mixed with a Diffuse BSDF) and the Diffuse box, all GGX,
+               roughness 0.25 to 0.6; OUT_DIR/materials.json gives each
+               material's kind
+  lobes        a point light on what the model approximates: Multiscatter
+               GGX, sheen, clearcoat, textured roughness and base colour
+               (of a metal), a Beckmann Glossy BSDF: one warning each
   addon        the `lights` scene exported by the add-on's operator, which
                writes OUT_DIR/addon.json: its menu entry, its result, and
                the settings it failed to restore
@@ -26,12 +32,14 @@ SCENE is one of:
 It saves OUT_DIR/SCENE.blend (and, for `animated`, OUT_DIR/animation.json:
 the camera's and the keyed light's place and power at each frame, as
 Blender evaluates them). With --references it also renders, for each
-light alone (the others hidden), Cycles' DiffDir and DiffCol passes with
-the exporter's exact-pass settings, into OUT_DIR/reference_<light>.exr,
-and lists them in OUT_DIR/references.json with each light's place. One
-light at a time, because Cycles picks one light per path vertex: with one
-light and no shadows, radius 0 and one sample, Cycles' direct diffuse is
-deterministic (--seed shows how little it moves).
+light alone (the others hidden), Cycles' DiffDir, DiffCol, GlossDir and
+GlossCol passes with the exporter's exact-pass settings (and Light
+Threshold 0), into OUT_DIR/reference_<light>.exr, and lists them in
+OUT_DIR/references.json with each light's place. One light at a time,
+because Cycles picks one light per path vertex: with one light and no
+shadows, radius 0 and one sample, Cycles' direct diffuse and glossy light
+are deterministic for Diffuse and GGX lobes (--seed shows how little they
+move; Multiscatter GGX is a random walk, which is why no scene uses it).
 """
 
 import json
@@ -72,32 +80,57 @@ def diffuse_material(name, colour):
     return mat
 
 
-def principled_material(name, colour, roughness):
-    """A Principled BSDF of Blender's defaults but for colour and roughness."""
+def principled_material(name, colour, roughness, metallic=0.0, specular=0.5, tint=0.0,
+                        distribution="GGX"):
+    """A Principled BSDF of Blender 3.4's defaults but for these (GGX, the
+    3.4 default: single scattering, deterministic per sample)."""
     mat = bpy.data.materials.new(name)
     mat.use_nodes = True
     bsdf = mat.node_tree.nodes["Principled BSDF"]
+    bsdf.distribution = distribution
     bsdf.inputs["Base Color"].default_value = (*colour, 1.0)
     bsdf.inputs["Roughness"].default_value = roughness
+    bsdf.inputs["Metallic"].default_value = metallic
+    bsdf.inputs["Specular"].default_value = specular
+    bsdf.inputs["Specular Tint"].default_value = tint
     return mat
 
 
-def glossy_material(name, colour, roughness):
-    """A Glossy BSDF (GGX) mixed half and half with a Diffuse BSDF."""
-    mat = diffuse_material(name, colour)
+def glossy_material(name, colour, roughness, mix=0.5, diffuse=(0.5, 0.5, 0.5)):
+    """A Glossy BSDF (GGX) of `colour`, mixed `mix` to 1 - `mix` with a
+    Diffuse BSDF of `diffuse` (mix 1: the Glossy BSDF alone)."""
+    mat = diffuse_material(name, diffuse)
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     diffuse = next(n for n in nodes if n.bl_idname == "ShaderNodeBsdfDiffuse")
     out = next(n for n in nodes if n.bl_idname == "ShaderNodeOutputMaterial")
     glossy = nodes.new("ShaderNodeBsdfGlossy")
     glossy.distribution = "GGX"
-    glossy.inputs["Color"].default_value = (0.9, 0.9, 0.9, 1.0)
+    glossy.inputs["Color"].default_value = (*colour, 1.0)
     glossy.inputs["Roughness"].default_value = roughness
-    mix = nodes.new("ShaderNodeMixShader")
-    mix.inputs["Fac"].default_value = 0.5
-    links.new(diffuse.outputs["BSDF"], mix.inputs[1])
-    links.new(glossy.outputs["BSDF"], mix.inputs[2])
-    links.new(mix.outputs["Shader"], out.inputs["Surface"])
+    if mix >= 1.0:
+        nodes.remove(diffuse)
+        links.new(glossy.outputs["BSDF"], out.inputs["Surface"])
+        return mat
+    node = nodes.new("ShaderNodeMixShader")
+    node.inputs["Fac"].default_value = mix
+    links.new(diffuse.outputs["BSDF"], node.inputs[1])
+    links.new(glossy.outputs["BSDF"], node.inputs[2])
+    links.new(node.outputs["Shader"], out.inputs["Surface"])
     return mat
+
+
+# The `materials` scene: each object's material, and its kind in the
+# test's table (tests/blender.rs reads MATERIALS.json that lists them).
+MATERIALS = {
+    "Floor": ("dielectric", lambda n, c: principled_material(n, c, 0.5)),
+    "BigSphere": ("tinted", lambda n, c: principled_material(n, c, 0.3, specular=0.8, tint=0.7)),
+    "SmallSphere": ("metallic", lambda n, c: principled_material(n, (0.95, 0.7, 0.3), 0.35, metallic=1.0)),
+    "HalfMetal": ("metallic", lambda n, c: principled_material(
+        n, c, 0.6, metallic=0.5, specular=0.3, tint=0.3)),
+    "Chrome": ("glossy", lambda n, c: glossy_material(n, (0.9, 0.85, 0.8), 0.25, mix=1.0)),
+    "Satin": ("glossy", lambda n, c: glossy_material(n, (0.8, 0.9, 1.0), 0.45, mix=0.4, diffuse=c)),
+    "Box": ("diffuse", diffuse_material),
+}
 
 
 def add(obj, material):
@@ -105,14 +138,16 @@ def add(obj, material):
     return obj
 
 
-def geometry(material=diffuse_material):
+def geometry(material=diffuse_material, more=()):
     """The floor, two spheres and a box, each with its own material:
-    `material(name, colour)`, a Diffuse BSDF unless told otherwise."""
+    `material(name, colour)`, a Diffuse BSDF unless told otherwise; and
+    the spheres `more` lists, (name, location, radius, colour)."""
     bpy.ops.mesh.primitive_plane_add(size=8.0, location=(0.0, 0.0, 0.0))
     add(bpy.context.object, material("Floor", (0.75, 0.75, 0.72))).name = "Floor"
     for name, location, radius, colour in (
         ("BigSphere", (-1.1, 0.3, 1.0), 1.0, (0.85, 0.25, 0.15)),
         ("SmallSphere", (1.4, 1.3, 0.6), 0.6, (0.2, 0.45, 0.85)),
+        *more,
     ):
         bpy.ops.mesh.primitive_uv_sphere_add(segments=96, ring_count=48, radius=radius, location=location)
         sphere = bpy.context.object
@@ -185,19 +220,55 @@ def build_lights(scene):
     lights_of_the_cross_check(scene)
 
 
-def build_principled(scene):
-    """The same lights on other materials, to measure what the exporter's
-    material mapping approximates (docs/blender.md#materials)."""
-    roughness = {"Floor": 0.5, "BigSphere": 0.25, "Box": 0.8}
-
-    def material(name, colour):
-        if name == "SmallSphere":
-            return glossy_material(name, colour, 0.3)
-        return principled_material(name, colour, roughness[name])
-
-    geometry(material)
+def build_materials(scene, out_dir):
+    """The lights of `lights`, a wide spot for the soft one, on Principled BSDFs (a
+    dielectric, a tinted one, a metal and a half metal), a Glossy BSDF
+    alone and one mixed with a Diffuse BSDF, and the Diffuse box, all GGX
+    (roughness 0.25 to 0.6); OUT_DIR/materials.json gives each one's kind."""
+    more = (
+        ("HalfMetal", (2.3, -0.3, 0.5), 0.5, (0.3, 0.6, 0.9)),
+        ("Chrome", (-0.4, -2.5, 0.45), 0.45, (0.9, 0.85, 0.8)),
+        ("Satin", (-2.0, -1.8, 0.55), 0.55, (0.7, 0.3, 0.55)),
+    )
+    geometry(lambda name, colour: MATERIALS[name][1](name, colour), more)
     camera(scene)
     lights_of_the_cross_check(scene)
+    # The soft spot is an approximation (docs/blender.md#spot-lights): a
+    # wide hard one instead, on every object.
+    bpy.data.objects.remove(scene.objects["SpotSoft"])
+    light(scene, "SpotWide", "SPOT", (0.8, -0.8, 6.0), 2500.0, (1.0, 0.95, 0.9),
+          target=(0.2, -0.2, 0.0), spot_size=math.radians(80.0), spot_blend=0.0)
+    with open(os.path.join(out_dir, "materials.json"), "w", encoding="utf-8") as f:
+        json.dump({name: kind for name, (kind, _) in MATERIALS.items()}, f, indent=1)
+
+
+def build_lobes(scene):
+    """What the model leaves out or approximates, one material each: a
+    Principled BSDF with Multiscatter GGX, one with sheen, one with
+    clearcoat, one whose Roughness a texture feeds, one whose Base Color
+    a texture feeds (metallic, so its specular colour needs it), a Glossy
+    BSDF of Beckmann's distribution; and a point light."""
+    geometry()
+    camera(scene)
+    light(scene, "Plain", "POINT", (-3.0, -2.5, 4.0), 900.0, (1.0, 0.9, 0.8))
+    for name, setup in (
+        ("Multiscatter", lambda b, t: setattr(b, "distribution", "MULTI_GGX")),
+        ("Sheen", lambda b, t: b.inputs["Sheen"].__setattr__("default_value", 0.5)),
+        ("Clearcoat", lambda b, t: b.inputs["Clearcoat"].__setattr__("default_value", 0.4)),
+        ("RoughTexture", lambda b, t: t.links.new(t.nodes.new("ShaderNodeTexNoise").outputs["Fac"],
+                                                 b.inputs["Roughness"])),
+        ("MetalTexture", lambda b, t: (b.inputs["Metallic"].__setattr__("default_value", 0.8),
+                                       t.links.new(t.nodes.new("ShaderNodeTexChecker").outputs["Color"],
+                                                   b.inputs["Base Color"]))),
+    ):
+        mat = principled_material(name, (0.6, 0.5, 0.4), 0.4)
+        setup(mat.node_tree.nodes["Principled BSDF"], mat.node_tree)
+        bpy.ops.mesh.primitive_uv_sphere_add(radius=0.3, location=(len(bpy.data.materials) * 0.7 - 4.0, -2.5, 0.3))
+        add(bpy.context.object, mat).name = name
+    beckmann = glossy_material("Beckmann", (0.9, 0.9, 0.9), 0.3)
+    next(n for n in beckmann.node_tree.nodes if n.bl_idname == "ShaderNodeBsdfGlossy").distribution = "BECKMANN"
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.3, location=(3.2, -2.5, 0.3))
+    add(bpy.context.object, beckmann).name = "Beckmann"
 
 
 def build_animated(scene):
@@ -300,7 +371,8 @@ def build_addon(scene):
 
 BUILDERS = {
     "lights": build_lights,
-    "principled": build_principled,
+    "materials": build_materials,
+    "lobes": build_lobes,
     "animated": build_animated,
     "unsupported": build_unsupported,
     "orthographic": build_orthographic,
@@ -338,7 +410,8 @@ def record_animation(scene, out_dir):
 
 
 def render_references(scene, out_dir, seed):
-    """One Cycles render of DiffDir and DiffCol per light, the others hidden."""
+    """One Cycles render of DiffDir, DiffCol, GlossDir and GlossCol per
+    light, the others hidden."""
     view_layer = scene.view_layers[0]
     overrides = vkshade_export.Overrides()
     report = vkshade_export.Report(emit=lambda kind, text: None)
@@ -380,7 +453,10 @@ def main(argv):
     os.makedirs(out_dir, exist_ok=True)
     scene = clear()
     render_settings(scene, resolution)
-    BUILDERS[name](scene)
+    if name == "materials":
+        build_materials(scene, out_dir)
+    else:
+        BUILDERS[name](scene)
     bpy.ops.wm.save_as_mainfile(filepath=os.path.join(os.path.abspath(out_dir), f"{name}.blend"))
     if name == "animated":
         record_animation(scene, out_dir)

@@ -11,9 +11,12 @@ Blender's light units are converted so that vkshade's diffuse term equals
 Cycles' direct diffuse light (DiffDir x DiffCol) for unshadowed lights of
 radius 0: a point or spot light of power P watts relights with intensity
 P / (4 pi^2) and inverse-square falloff, a sun of strength S W/m^2 with
-intensity S / pi. docs/blender.md derives each factor from Cycles' source
+intensity S / pi; the scene's GGX specular term then equals Cycles'
+direct glossy light (GlossDir x GlossCol) too. Materials become the
+model's Lambert or Principled diffuse and GGX specular lobes with Cycles
+3.4's parameters. docs/blender.md derives each factor from Cycles' source
 (Blender 3.0 to 3.4), states what is approximated (spot blend, area
-lights, light node trees, the Principled BSDF, glossy lobes, the world)
+lights, light node trees, Multiscatter GGX, sheen, clearcoat, the world)
 and how far, and gives the cross-check against Cycles (tests/blender.rs).
 
 From the command line:
@@ -70,9 +73,6 @@ SUN_FACTOR = 1.0 / math.pi
 # An area light of power P has the radiance P / (4 A), so far from it its
 # intensity is P cos(theta) / 4 W/sr: a half-space spot of exponent 1.
 AREA_FACTOR = 1.0 / (4.0 * math.pi)
-
-# The largest Blinn-Phong exponent written (roughness 0.119 maps to it).
-MAX_EXPONENT = 10000.0
 
 # Cycles' surface for objects without a material: a Diffuse BSDF of 0.8.
 DEFAULT_DIFFUSE = (0.8, 0.8, 0.8)
@@ -301,20 +301,53 @@ def input_value(node, name, groups=()):
 
 
 class Lobes:
-    """A material reduced to the model's terms: a diffuse colour, and
-    specular lobes (weight and colour as Cycles' GlossCol pass sums them,
-    a scalar Fresnel factor, roughness), each weighted by the mixes above
-    it; and what the model has no term for."""
+    """A material reduced to the model's terms, each weighted by the mixes
+    above it: the diffuse colour (what Cycles' DiffCol pass sums) and the
+    diffuse lobes it comes from, the glossy lobes (what GlossCol sums, and
+    each one's Fresnel and roughness), glossy closures the model has no
+    lobe for but GlossCol counts (clearcoat), and messages."""
 
     def __init__(self):
         self.diffuse = [0.0, 0.0, 0.0]
-        self.gloss = []  # (weight, colour, fresnel, roughness)
+        self.diffuse_parts = []  # (model, strength, roughness): "lambert" or "principled"
+        self.gloss = []  # dicts: weight, colour (GlossCol), fresnel, f0, ior, roughness, strength
+        self.unshaded_gloss = 0.0  # GlossCol of closures not relit (clearcoat)
+        self.unshaded_diffuse = [0.0, 0.0, 0.0]  # DiffCol of closures not relit (sheen)
+        self.principled = []  # (weight, the Principled BSDF's parameters), for the `principled` form
+        self.others = 0  # shaders other than one Principled BSDF
         self.dropped = []  # phrases for the warnings
-        self.inexact = []  # inputs fed by other nodes
+        self.inexact = []  # inputs fed by other nodes, not carried by the passes
+        self.notes = []  # inputs fed by other nodes that the passes carry per pixel
 
 
 def clamp01(x):
     return min(max(x, 0.0), 1.0)
+
+
+# Cycles 3.4's GGX gives no light for alpha_x alpha_y <= 1e-7
+# (bsdf_microfacet_ggx_eval): roughness below 0.0178, with alpha = r^2.
+GGX_CUTOFF = 1e-7
+
+# Principled BSDF's Multiscatter GGX falls back to single scatter at or
+# below this roughness (svm/closure.h, Blender 3.4).
+MULTISCATTER_FROM = 0.075
+
+
+def principled_cspec0(base, metallic, specular, tint):
+    """Cycles 3.4's specular colour at normal incidence of a Principled
+    BSDF (svm/closure.h, bsdf_microfacet_ggx_fresnel_setup)."""
+    lum = 0.3 * base[0] + 0.6 * base[1] + 0.1 * base[2]
+    ctint = [x / lum for x in base] if lum > 0.0 else [1.0, 1.0, 1.0]
+    return [
+        clamp01(specular * 0.08 * ((1.0 - tint) + t * tint) * (1.0 - metallic) + b * metallic)
+        for t, b in zip(ctint, base)
+    ]
+
+
+def principled_ior(specular):
+    """The IOR Cycles 3.4 gives a Principled BSDF's specular lobe: its
+    dielectric Fresnel at normal incidence is 0.08 x Specular."""
+    return 2.0 / (1.0 - math.sqrt(0.08 * specular)) - 1.0
 
 
 def walk_shader(socket, weight, lobes, groups=()):
@@ -325,74 +358,162 @@ def walk_shader(socket, weight, lobes, groups=()):
     node = out.node
     kind = node.bl_idname
 
-    def value(name):
+    def linked(name):
+        return node.inputs.get(name) is not None and not input_value(node, name, groups)[1]
+
+    def value(name, why=None):
+        """An input's value. Fed by other nodes, its own value is used:
+        `why` says what that affects (by default, everything it does)."""
         if node.inputs.get(name) is None:  # another Blender's node (docs/blender.md#blender-versions)
             lobes.inexact.append(f"{node.name} has no input {name!r}; taken as 0")
             return 0.0
         v, exact = input_value(node, name, groups)
         if not exact:
+            tail = f", {why}" if why else ""
             lobes.inexact.append(
-                f"{node.name}'s {name} is fed by other nodes; its own value {fmt(v)} is used"
+                f"{node.name}'s {name} is fed by other nodes; its own value {fmt(v)} is used{tail}"
             )
         return v
 
-    def colour(name):
-        # A colour fed by a texture is fine: the DiffCol and GlossCol passes
-        # carry it per pixel, and the material's is only the fallback.
+    def colour(name, carried=None):
+        """A colour input. Fed by a texture, the pass that carries it per
+        pixel (`carried`: DiffCol, GlossCol) relights it exactly; the
+        material's own value is only the fallback (`"colors": "ignore"`)."""
         if node.inputs.get(name) is None:
             lobes.inexact.append(f"{node.name} has no input {name!r}; taken as black")
             return (0.0, 0.0, 0.0)
-        return plain(input_value(node, name, groups)[0])[:3]
+        v, exact = input_value(node, name, groups)
+        if not exact and carried:
+            lobes.notes.append(
+                f"{node.name}'s {name} is fed by other nodes: the {carried} pass carries it per "
+                f"pixel (its own value {fmt(plain(v)[:3])} is the material's colour)"
+            )
+        return plain(v)[:3]
 
-    def add_diffuse(c, w):
+    def add_diffuse(c, w, model="lambert", roughness=0.0):
         lobes.diffuse = [d + w * x for d, x in zip(lobes.diffuse, c)]
+        lobes.diffuse_parts.append((model, w * max(c), roughness))
 
+    def add_gloss(w, c, roughness, fresnel="none", f0=(1.0, 1.0, 1.0), ior=1.5):
+        strength = w * max(c) * (sum(f0) / 3.0 if fresnel == "principled" else 1.0)
+        lobes.gloss.append({
+            "weight": w, "colour": tuple(c), "fresnel": fresnel, "f0": tuple(f0), "ior": ior,
+            "roughness": roughness, "strength": strength,
+        })
+        if w > 0.0 and (roughness * roughness) ** 2 <= GGX_CUTOFF:
+            lobes.notes.append(
+                f"its {node.bl_label} of roughness {roughness:.3g} reflects no light from lights "
+                "of radius 0, in Cycles 3.4 (alpha^2 <= 1e-7, or Sharp) as in vkshade"
+            )
+
+    if kind != "ShaderNodeBsdfPrincipled" and kind not in ("ShaderNodeMixShader", "ShaderNodeAddShader"):
+        lobes.others += 1
     if kind == "ShaderNodeMixShader":
-        fac = clamp01(value("Fac"))
+        # The passes hold the mix per pixel (DiffCol and GlossCol sum the
+        # closures' weights), so a Fac fed by a texture relights exactly.
+        fac_value, fac_exact = input_value(node, "Fac", groups)
+        fac = clamp01(fac_value)
+        if not fac_exact:
+            lobes.notes.append(
+                f"{node.name}'s Fac is fed by other nodes: the DiffCol and GlossCol passes carry "
+                f"the mix per pixel (its own value {fmt(fac)} weighs the material's colours)"
+            )
+        lobes.others += 1  # a mix is not the lone Principled BSDF the `principled` form is
         walk_shader(node.inputs[1], weight * (1.0 - fac), lobes, groups)
         walk_shader(node.inputs[2], weight * fac, lobes, groups)
     elif kind == "ShaderNodeAddShader":
+        lobes.others += 1
         walk_shader(node.inputs[0], weight, lobes, groups)
         walk_shader(node.inputs[1], weight, lobes, groups)
     elif kind == "ShaderNodeBsdfDiffuse":
-        add_diffuse(colour("Color"), weight)
+        add_diffuse(colour("Color", "DiffCol"), weight)
         if value("Roughness") > 0.0:
             lobes.dropped.append("its Diffuse BSDF's roughness (Oren-Nayar) is relit as Lambert")
     elif kind == "ShaderNodeBsdfPrincipled":
-        base = colour("Base Color")
-        metallic = clamp01(value("Metallic"))
+        spec_note = "for its specular colour (no pass holds it: Cycles 3.4's GlossCol is the closure's weight)"
+        base = colour("Base Color", None)
+        metallic = clamp01(value("Metallic", None if not linked("Metallic") else
+                                 "for its specular colour (the DiffCol pass carries its diffuse "
+                                 "weight per pixel)"))
         transmission = clamp01(value("Transmission"))
-        specular = max(value("Specular"), 0.0)
-        tint = clamp01(value("Specular Tint"))
+        specular = clamp01(value("Specular", spec_note))
+        tint = clamp01(value("Specular Tint", spec_note))
         roughness = clamp01(value("Roughness"))
-        # Cycles 3.4 (svm/closure.h): the diffuse closure's weight, and the
-        # specular one's (what GlossCol sums), whose Fresnel colour cspec0
-        # lives inside the BSDF rather than in its weight.
-        add_diffuse(base, weight * (1.0 - metallic) * (1.0 - transmission))
+        if linked("Base Color"):
+            if metallic > 0.0 or tint > 0.0:
+                lobes.inexact.append(
+                    f"{node.name}'s Base Color is fed by other nodes: the DiffCol pass carries it "
+                    f"per pixel into the diffuse light, but the specular colour (metallic "
+                    f"{metallic:.3g}, specular tint {tint:.3g}) uses its own value {fmt(base)}: "
+                    "Cycles 3.4's GlossCol holds no colour of a Principled BSDF"
+                )
+            else:
+                lobes.notes.append(
+                    f"{node.name}'s Base Color is fed by other nodes: the DiffCol pass carries it "
+                    f"per pixel (its own value {fmt(base)} is the material's colour)"
+                )
+        # Cycles 3.4 (svm/closure.h): the diffuse closure's weight (what
+        # DiffCol sums), and the specular one's (what GlossCol sums), whose
+        # Fresnel colour cspec0 lives inside the BSDF rather than in its weight.
+        diffuse_weight = (1.0 - metallic) * (1.0 - transmission)
+        if diffuse_weight > 1e-5:
+            add_diffuse(base, weight * diffuse_weight, "principled", roughness)
         spec_weight = 1.0 - transmission * (1.0 - metallic)
-        lum = 0.3 * base[0] + 0.6 * base[1] + 0.1 * base[2]
-        ctint = [x / lum for x in base] if lum > 0.0 else [1.0, 1.0, 1.0]
-        cspec0 = [
-            clamp01(specular * 0.08 * ((1.0 - tint) + t * tint) * (1.0 - metallic) + b * metallic)
-            for t, b in zip(ctint, base)
-        ]
-        if spec_weight > 0.0 and (specular > 0.0 or metallic > 0.0):
-            lobes.gloss.append((weight * spec_weight, (1.0, 1.0, 1.0), sum(cspec0) / 3.0, roughness))
-        if metallic > 0.0 and max(cspec0) - min(cspec0) > 1e-3:
-            lobes.dropped.append(
-                "its metallic reflection is relit untinted (Cycles' GlossCol holds no Fresnel colour)"
-            )
+        cspec0 = principled_cspec0(base, metallic, specular, tint)
+        if spec_weight > 1e-5 and (specular > 1e-5 or metallic > 1e-5):
+            add_gloss(weight * spec_weight, (1.0, 1.0, 1.0), roughness, "principled", cspec0,
+                      principled_ior(specular))
+        lobes.principled.append((weight, {
+            "base_color": vec(base), "metallic": num(metallic), "specular": num(specular),
+            "specular_tint": num(tint), "roughness": num(roughness),
+        }))
+        if node.distribution == "MULTI_GGX" and roughness > MULTISCATTER_FROM:
+            lobes.dropped.append(multiscatter(roughness))
+        if value("Anisotropic") > 0.0:
+            lobes.dropped.append("its anisotropy is relit as isotropic")
         if value("Subsurface") > 0.0:
             lobes.dropped.append("its subsurface scattering is relit as diffuse light")
-        for name in ("Sheen", "Clearcoat"):
-            if value(name) > 0.0:
-                lobes.dropped.append(f"its {name.lower()} is not relit")
+        sheen = max(value("Sheen"), 0.0)
+        if sheen > 0.0 and diffuse_weight > 1e-5:
+            # Cycles 3.4 adds a sheen closure of weight sheen x its tinted
+            # colour x the diffuse weight to DiffCol; kd takes it out again
+            # (exactly for a grey one, on average for a tinted one).
+            sheen_tint = clamp01(value("Sheen Tint"))
+            lum = 0.3 * base[0] + 0.6 * base[1] + 0.1 * base[2]
+            ctint = [x / lum for x in base] if lum > 0.0 else [1.0, 1.0, 1.0]
+            lobes.unshaded_diffuse = [
+                u + weight * diffuse_weight * sheen * ((1.0 - sheen_tint) + sheen_tint * t)
+                for u, t in zip(lobes.unshaded_diffuse, ctint)
+            ]
+            lobes.dropped.append(
+                "its sheen is not shaded (the DiffCol pass includes its colour, which kd takes "
+                "out again, on average over R, G and B)"
+            )
+        if value("Clearcoat") > 0.0:
+            # Cycles 3.4 adds a clearcoat closure of weight 1 x the mix
+            # weight to GlossCol; ks takes it out again (convert_material).
+            lobes.unshaded_gloss += weight
+            lobes.dropped.append(
+                "its clearcoat (a second, GTR1 lobe in Cycles 3.4) is not shaded (the GlossCol "
+                "pass includes its weight, which ks takes out again)"
+            )
         if transmission * (1.0 - metallic) > 0.0:
             lobes.dropped.append("its transmission is not relit")
         if max(colour("Emission")) > 0.0 and value("Emission Strength") > 0.0:
             lobes.dropped.append("emission")
     elif kind in ("ShaderNodeBsdfGlossy", "ShaderNodeBsdfAnisotropic"):
-        lobes.gloss.append((weight, colour("Color"), 1.0, clamp01(value("Roughness"))))
+        roughness = clamp01(value("Roughness"))
+        distribution = node.distribution
+        if distribution == "SHARP":
+            roughness = 0.0  # a mirror: no light from lights of radius 0
+        elif distribution == "MULTI_GGX" and roughness > 1e-4:
+            lobes.dropped.append(multiscatter(roughness))
+        elif distribution in ("BECKMANN", "ASHIKHMIN_SHIRLEY"):
+            lobes.dropped.append(
+                f"its {node.bl_label}'s {distribution.replace('_', '-').title()} distribution is "
+                "relit as GGX of the same roughness"
+            )
+        add_gloss(weight, colour("Color", "GlossCol"), roughness)
         if kind == "ShaderNodeBsdfAnisotropic" and value("Anisotropy") != 0.0:
             lobes.dropped.append("its anisotropy is relit as isotropic")
     elif kind == "ShaderNodeEmission":
@@ -411,14 +532,15 @@ def walk_shader(socket, weight, lobes, groups=()):
             lobes.dropped.append(f"its {label} is not relit")
 
 
-def blinn_exponent(roughness):
-    """The Blinn-Phong exponent whose normalised lobe (n + 2) / (2 pi) has
-    the peak of a GGX or Beckmann distribution of alpha = roughness^2,
-    1 / (pi alpha^2): n = 2 / alpha^2 - 2 (Walter et al. 2007)."""
-    alpha = roughness * roughness
-    if alpha <= 0.0:
-        return MAX_EXPONENT
-    return min(max(2.0 / (alpha * alpha) - 2.0, 0.0), MAX_EXPONENT)
+def multiscatter(roughness):
+    """The warning for a Multiscatter GGX lobe, relit as single-scatter GGX."""
+    return (
+        f"its Multiscatter GGX (roughness {roughness:.3g}) is relit as single-scatter GGX: in "
+        "Cycles 3.4 it is a random walk on the microsurface, a new random value at every sample "
+        "that no relight can reproduce, whose first bounce is single-scatter GGX; the relit "
+        "highlight lacks the light of the later bounces, so it is darker, the more so the rougher "
+        "(use GGX for a match)"
+    )
 
 
 def convert_material(mat, report):
@@ -436,28 +558,13 @@ def convert_material(mat, report):
         else:
             walk_shader(output.inputs["Surface"], 1.0, lobes)
 
-    material = {"diffuse": vec(lobes.diffuse)}
-    if lobes.gloss:
-        # The model has one lobe: the strongest one's roughness, the weights
-        # (GlossCol) summed into the colour, the Fresnel factors averaged by
-        # weight into ks with the lobe's normalisation (n + 2) / 8.
-        strongest = max(lobes.gloss, key=lambda g: g[0] * g[2] * max(g[1]))
-        exponent = blinn_exponent(strongest[3])
-        if len({round(g[3], 4) for g in lobes.gloss}) > 1:
-            lobes.dropped.append(
-                f"its {len(lobes.gloss)} glossy lobes are relit as one, of roughness {strongest[3]:.3g}"
-            )
-        if exponent >= MAX_EXPONENT:
-            lobes.dropped.append(
-                f"its roughness {strongest[3]:.3g} is relit as 0.119 (exponent {MAX_EXPONENT:g}, the cap)"
-            )
-        weights = sum(g[0] for g in lobes.gloss)
-        fresnel = sum(g[0] * g[2] for g in lobes.gloss) / weights if weights > 0.0 else 0.0
-        material["specular"] = vec([sum(g[0] * g[1][i] for g in lobes.gloss) for i in range(3)])
-        material["exponent"] = num(exponent)
-        material["ks"] = num(fresnel * (exponent + 2.0) / 8.0)
+    if (len(lobes.principled) == 1 and lobes.others == 0 and lobes.principled[0][0] == 1.0
+            and lobes.unshaded_gloss == 0.0 and max(lobes.unshaded_diffuse) == 0.0):
+        # One Principled BSDF of weight 1: the scene format's own form of it,
+        # which vkshade expands as Cycles 3.4 does (docs/scene-format.md).
+        material = {"principled": lobes.principled[0][1]}
     else:
-        material.update(specular=[0.0, 0.0, 0.0], exponent=1.0, ks=0.0)
+        material = combined(lobes)
     # A Lambert surface's response to a uniform world (convert_world).
     material["ambient"] = vec(lobes.diffuse)
     if mat is not None:
@@ -465,6 +572,81 @@ def convert_material(mat, report):
             if phrase == "emission":
                 phrase = "emission ignored (vkshade relights no emitters; emit from a light instead)"
             report.warn(f"material {mat.name!r}: {phrase}")
+        for phrase in dict.fromkeys(lobes.notes):
+            report.note(f"material {mat.name!r}: {phrase}")
+    return material
+
+
+def combined(lobes):
+    """The model's one diffuse and one GGX lobe for whatever `lobes` holds:
+    exact for one lobe of each kind (any mix weights: the passes carry
+    them), the strongest's model, roughness and Fresnel where there are
+    several (with a warning)."""
+    material = {"diffuse": vec(lobes.diffuse)}
+    if max(lobes.unshaded_diffuse) > 0.0:
+        # DiffCol also counts the closures not shaded (sheen): kd takes
+        # them out of its per-pixel colour, on average.
+        shaded, unshaded = sum(lobes.diffuse), sum(lobes.unshaded_diffuse)
+        material["diffuse"] = vec([d + u for d, u in zip(lobes.diffuse, lobes.unshaded_diffuse)])
+        material["kd"] = num(shaded / (shaded + unshaded))
+    parts = lobes.diffuse_parts
+    principled_diffuse = [p for p in parts if p[0] == "principled"]
+    strongest_diffuse = max(parts, key=lambda p: p[1]) if parts else None
+    if strongest_diffuse is not None and strongest_diffuse[0] == "principled":
+        material["diffuse_model"] = "principled"
+        if len(principled_diffuse) < len(parts):
+            lobes.dropped.append(
+                "its Principled and other diffuse lobes are relit as one, the Principled BSDF's"
+            )
+    elif principled_diffuse:
+        lobes.dropped.append(
+            "its Principled and other diffuse lobes are relit as one, Lambert's"
+        )
+    roughness = None
+    if lobes.gloss:
+        gloss = lobes.gloss
+        strongest = max(gloss, key=lambda g: g["strength"])
+        roughness = strongest["roughness"]
+        if len({round(g["roughness"], 4) for g in gloss}) > 1:
+            lobes.dropped.append(
+                f"its {len(gloss)} glossy lobes are relit as one, of roughness {roughness:.3g}"
+            )
+        kinds = {g["fresnel"] for g in gloss}
+        if len(kinds) > 1:
+            lobes.dropped.append(
+                "its Principled and Glossy lobes are relit as one, with the "
+                f"{'Principled' if strongest['fresnel'] == 'principled' else 'Glossy'} BSDF's Fresnel"
+            )
+        # The specular colour is what GlossCol sums: each lobe's weight x colour.
+        specular = [sum(g["weight"] * g["colour"][i] for g in gloss) for i in range(3)]
+        material["specular"] = vec(specular)
+        material["roughness"] = num(roughness)
+        if strongest["fresnel"] == "principled":
+            fresnel = [g for g in gloss if g["fresnel"] == "principled"]
+            total = sum(g["weight"] for g in fresnel)
+            f0 = [sum(g["weight"] * g["f0"][i] for g in fresnel) / total for i in range(3)]
+            ior = sum(g["weight"] * g["ior"] for g in fresnel) / total
+            if len({(tuple(round(x, 5) for x in g["f0"]), round(g["ior"], 5)) for g in fresnel}) > 1:
+                lobes.dropped.append("its Principled BSDFs' specular colours are relit as their mean")
+            material.update(fresnel="principled", f0=vec(f0), ior=num(ior))
+        if lobes.unshaded_gloss > 0.0:
+            # GlossCol also counts the closures not shaded (clearcoat):
+            # ks takes them out of its per-pixel colour.
+            shaded = sum(specular) / 3.0
+            material["specular"] = vec([s + lobes.unshaded_gloss for s in specular])
+            material["ks"] = num(shaded / (shaded + lobes.unshaded_gloss))
+    else:
+        material["specular"] = [0.0, 0.0, 0.0]
+        if lobes.unshaded_gloss > 0.0:
+            material["ks"] = 0.0  # GlossCol holds only a clearcoat's weight
+    if material.get("diffuse_model") == "principled":
+        r = strongest_diffuse[2]
+        if roughness is None:
+            material["roughness"] = num(r)
+        elif abs(r - roughness) > 1e-4:
+            lobes.dropped.append(
+                f"its diffuse lobe's roughness {r:.3g} is relit as its glossy lobe's, {roughness:.3g}"
+            )
     return material
 
 
@@ -873,7 +1055,7 @@ def frame_scene(scene, world, view_layer, by_index, gbuffer_name, report, steps)
         "camera": convert_camera(scene),
         "ambient": ambient,
         "background": background,
-        "specular_model": "blinn",
+        "specular_model": "ggx",  # Cycles 3.4's glossy lobes (docs/blender.md#materials)
         "materials": material_table(by_index, report),
         "lights": lights,
         "gbuffer": {"exr": gbuffer_name, "layer": view_layer.name},

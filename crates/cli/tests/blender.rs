@@ -20,15 +20,28 @@
 //! | spot of blend 0.5, as 8 nested spots | median ≤ 5%; ≤ 1/16 of the unblended spot's light | median 2.5%; 0.0624 |
 //! | Cycles against itself, seeds 0 and 1 | p99 ≤ 1e-3 | max 1.4e-6 |
 //!
-//! The test prints what it measures (`--nocapture`). The others export an
+//! The material cross-check does the same on Principled BSDFs (a
+//! dielectric, a tinted one, a metal, a half metal), Glossy BSDFs (alone,
+//! and mixed with a Diffuse BSDF) and a Diffuse BSDF, all GGX of
+//! roughness 0.25 to 0.6, under point lights, a sun and spots of blend 0:
+//! vkshade's `diffuse + specular` against Cycles' DiffDir × DiffCol +
+//! GlossDir × GlossCol, and its `specular` against GlossDir × GlossCol,
+//! pooled per light kind and material kind.
+//!
+//! | compared | tolerance (issue 34) |
+//! | --- | --- |
+//! | diffuse + specular | median ≤ 0.5%, 99th percentile ≤ 3% |
+//! | specular alone | median ≤ 1%, 99th percentile ≤ 5% |
+//!
+//! The tests print what they measure (`--nocapture`). The others export an
 //! animation as a batch (every frame's camera and light against Blender's
 //! own evaluation, three frames against their single-frame exports, the
 //! batch relit), a scene with an area light, a light with a node tree and
-//! an emissive material (one warning each, no traceback), bad input (one
-//! error line, status 2), an orthographic camera, the add-on's operator
-//! (its Render menu entry, the settings put back) and the exporter's
-//! example; an ignored one measures the Principled and Glossy mapping
-//! (`-- --ignored --nocapture`).
+//! an emissive material (one warning each, no traceback), one of the lobes
+//! the model approximates (Multiscatter GGX, sheen, clearcoat, textured
+//! inputs, Beckmann: one warning each), bad input (one error line, status
+//! 2), an orthographic camera, the add-on's operator (its Render menu
+//! entry, the settings put back) and the exporter's example.
 //!
 //! They need Blender 3.4 (`blender` on the PATH, or the program that
 //! `VKSHADE_BLENDER` names). Without it each test says so and passes,
@@ -865,104 +878,320 @@ fn pass_indices(stdout: &str) -> BTreeMap<String, u32> {
         .collect()
 }
 
-/// Measures what the material mapping approximates (docs/blender.md):
-/// Principled BSDFs of roughness 0.25, 0.5 and 0.8, and a Diffuse and a
-/// Glossy BSDF (roughness 0.3) mixed half and half, under the point lights
-/// and the sun. Only the mix's diffuse half is the model's exactly, and
-/// that is asserted; the rest is printed: `cargo test --release --test
-/// blender -- --ignored --nocapture`.
+/// A picture of the relative differences `d` (module docs) of the pixels of
+/// `mask`, on a log scale from 1e-7 (black) through blue, green and
+/// yellow to 1e-1 and more (red); grey where the mask is not (silhouettes,
+/// unlit pixels), black where nothing is covered.
+fn heat_map(g: &GBuffer, test: &[[f64; 3]], reference: &[[f64; 3]], mask: &[bool]) -> Rendered {
+    let floor = floor(reference, mask);
+    const RAMP: [[f64; 3]; 5] = [
+        [0.0, 0.0, 0.0],
+        [0.1, 0.2, 0.9],
+        [0.1, 0.8, 0.3],
+        [1.0, 0.9, 0.1],
+        [0.9, 0.1, 0.1],
+    ];
+    // The PNG is sRGB-encoded from linear values: these are the ramp's.
+    let linear = |c: f64| {
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let rgb: Vec<[f64; 3]> = (0..reference.len())
+        .map(|i| {
+            let lit = largest(&reference[i]) > floor || largest(&test[i]) > floor;
+            if !mask[i] || !lit {
+                return [0.02; 3];
+            }
+            let d = (0..3)
+                .map(|c| (test[i][c] - reference[i][c]).abs())
+                .fold(0.0, f64::max)
+                / largest(&reference[i]).max(floor);
+            let t = ((d.max(1e-12).log10() + 7.0) / 6.0).clamp(0.0, 1.0) * 4.0;
+            let (k, f) = ((t.floor() as usize).min(3), t - t.floor().min(3.0));
+            let c = |j: usize| RAMP[k][j] + (RAMP[k + 1][j] - RAMP[k][j]) * f;
+            [linear(c(0)), linear(c(1)), linear(c(2))]
+        })
+        .collect();
+    as_rendered(g, &rgb)
+}
+
+/// The tolerances of the material cross-check (issue 34): diffuse +
+/// specular against Cycles' diffuse + glossy, and the specular alone.
+const TOTAL_MEDIAN: f64 = 0.005;
+const TOTAL_P99: f64 = 0.03;
+const GLOSSY_MEDIAN: f64 = 0.01;
+const GLOSSY_P99: f64 = 0.05;
+
+/// Median, 99th percentile and largest of pooled differences.
+fn pooled(d: &mut [f64]) -> (usize, f64, f64, f64) {
+    if d.is_empty() {
+        return (0, f64::NAN, f64::NAN, f64::NAN);
+    }
+    (
+        d.len(),
+        quantile(d, 0.5),
+        quantile(d, 0.99),
+        quantile(d, 1.0),
+    )
+}
+
+/// The `materials` scene of cross_check.py: Principled BSDFs (a
+/// dielectric, a tinted one, a metal and a half metal), a Glossy BSDF
+/// alone and one mixed with a Diffuse BSDF, and a Diffuse BSDF, GGX of
+/// roughness 0.25 to 0.6, under three point lights, a sun and two spots
+/// of blend 0. Each light alone: vkshade's `diffuse + specular` against
+/// Cycles' DiffDir × DiffCol + GlossDir × GlossCol, and `specular` against
+/// GlossDir × GlossCol, pooled per light kind and material kind over the
+/// pixels away from silhouettes (the metric of the diffuse cross-check,
+/// each light's floor taken over the material kind's pixels).
 #[test]
-#[ignore = "a measurement: run with --ignored --nocapture"]
-fn principled_and_glossy_materials_measured_against_cycles() {
-    let Some(exe) = blender("material measurement") else {
+fn principled_and_glossy_materials_relit_from_a_blender_export_match_cycles() {
+    let Some(exe) = blender("material cross-check") else {
         return;
     };
+    let started = Instant::now();
     let dir = fresh("materials");
-    let refs = dir.join("cycles");
-    let blend = build(&exe, &refs, "principled", &["--references"]);
-    let out = dir.join("export");
+    let (refs, seed1, out) = (dir.join("cycles"), dir.join("seed1"), dir.join("export"));
+    let size = ["--resolution", "320x240"];
+    let blend = build(
+        &exe,
+        &refs,
+        "materials",
+        &[&["--references", "--seed", "0"][..], &size].concat(),
+    );
+    build(
+        &exe,
+        &seed1,
+        "materials",
+        &[&["--references", "--seed", "1"][..], &size].concat(),
+    );
+    let built = started.elapsed();
     let stdout = export(&exe, &blend, &out, &[]);
+    assert!(warnings(&stdout).is_empty(), "{stdout}");
     let ids = pass_indices(&stdout);
+    let kinds: BTreeMap<String, String> =
+        serde_json::from_value(read_json(&refs.join("materials.json"))).unwrap();
+    let exported = read_json(&out.join("scene.json"));
+    assert_eq!(exported["specular_model"], "ggx", "{exported}");
+    for (name, kind) in &kinds {
+        let material = &exported["materials"][ids[name] as usize];
+        let principled = material.get("principled").is_some();
+        assert_eq!(
+            principled,
+            !matches!(kind.as_str(), "glossy" | "diffuse"),
+            "{name} ({kind}): {material}"
+        );
+    }
+
     let listed = read_json(&refs.join("references.json"));
     let layer = listed["layer"].as_str().unwrap().to_string();
-    let g = GBuffer::read_exr(&out.join("gbuffer.exr"), Some(&layer)).unwrap();
+    let gbuffer_path = out.join("gbuffer.exr");
+    let g = GBuffer::read_exr(&gbuffer_path, Some(&layer)).unwrap();
     let mask = interior(&g);
-
-    let mut exported = read_json(&out.join("scene.json"));
-    let lights: Vec<Value> = exported["lights"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|l| l["type"] != "spot")
-        .cloned()
-        .collect();
-    exported["lights"] = Value::Array(lights);
-    write_json(&out.join("unspotted.json"), &exported);
-    vkshade_ok(
-        &out,
-        &["render", "unspotted.json", "-o", "unspotted.exr", "--aovs"],
-    );
-    let relit = exr(&out.join("unspotted.exr"));
-
-    let (mut diffuse, mut glossy) = (
-        vec![[0.0; 3]; g.pixel_count()],
-        vec![[0.0; 3]; g.pixel_count()],
-    );
-    for light in listed["lights"].as_array().unwrap() {
-        if light["type"] == "spot" {
-            continue;
-        }
-        let img = exr(&refs.join(light["exr"].as_str().unwrap()));
-        let pass = |name: &str| rgb(&img, &format!("{layer}.{name}"));
-        diffuse = plus(&diffuse, &times(&pass("DiffDir"), &pass("DiffCol")));
-        glossy = plus(&glossy, &times(&pass("GlossDir"), &pass("GlossCol")));
-    }
-    eprintln!(
-        "vkshade against Cycles, point lights and sun, per material (vk / Cycles in total; signed median; p90 of |difference|):"
-    );
-    let mut mix_diffuse = None;
-    for (name, what) in [
-        ("BigSphere", "Principled, roughness 0.25"),
-        ("Floor", "Principled, roughness 0.5"),
-        ("Box", "Principled, roughness 0.8"),
-        ("SmallSphere", "Diffuse + Glossy 0.3, mixed 0.5"),
-    ] {
-        let id = ids[name];
-        let m: Vec<bool> = (0..g.pixel_count())
-            .map(|i| mask[i] && g.material[i] == id)
+    let of_kind = |kind: &str| -> Vec<bool> {
+        let wanted: Vec<u32> = kinds
+            .iter()
+            .filter(|(_, k)| *k == kind)
+            .map(|(name, _)| ids[name])
             .collect();
-        for (term, ours, cycles) in [
-            ("diffuse", rgb(&relit, "diffuse"), &diffuse),
-            ("specular", rgb(&relit, "specular"), &glossy),
-        ] {
-            let total = |v: &[[f64; 3]]| {
-                (0..v.len())
-                    .filter(|&i| m[i])
-                    .map(|i| v[i].iter().sum::<f64>())
-                    .sum::<f64>()
-            };
-            let ratio = total(&ours) / total(cycles);
-            let fl = floor(cycles, &m);
-            let mut signed: Vec<f64> = (0..g.pixel_count())
-                .filter(|&i| m[i] && (largest(&cycles[i]) > fl || largest(&ours[i]) > fl))
-                .map(|i| {
-                    let (a, b) = (ours[i].iter().sum::<f64>(), cycles[i].iter().sum::<f64>());
-                    (a - b) / b.max(3.0 * fl)
-                })
-                .collect();
-            let median = quantile(&mut signed, 0.5);
-            let p90 = quantile(&mut signed.iter().map(|d| d.abs()).collect::<Vec<_>>(), 0.9);
-            eprintln!("  {what:32} {term:8}: {ratio:.3}  median {median:+.3}  p90 {p90:.3}");
-            if name == "SmallSphere" && term == "diffuse" {
-                mix_diffuse = Some(stats(&ours, cycles, &m));
+        (0..g.pixel_count())
+            .map(|i| mask[i] && wanted.contains(&g.material[i]))
+            .collect()
+    };
+    let material_kinds: Vec<String> = {
+        let mut k: Vec<String> = kinds.values().cloned().collect();
+        k.sort();
+        k.dedup();
+        k
+    };
+
+    let mut manifest = Vec::new();
+    let mut cases = Vec::new();
+    for light in listed["lights"].as_array().unwrap() {
+        let name = light["name"].as_str().unwrap().to_string();
+        let reference = refs.join(light["exr"].as_str().unwrap());
+        let seen = GBuffer::read_exr(&reference, Some(&layer)).unwrap();
+        let moved = surface_differences(&seen, &g, false, 1e-5);
+        assert!(
+            moved.is_empty(),
+            "{name}: other surface points in pixels {moved:?}"
+        );
+        let lights = lights_of(&exported, light);
+        assert_eq!(lights.len(), 1, "{name}: {lights:?}");
+        let file = dir.join(format!("{name}.json"));
+        write_json(&file, &scene_with(&exported, lights, &gbuffer_path));
+        manifest.push(json!({"scene": format!("{name}.json"), "output": format!("{name}.exr")}));
+        cases.push((name, light.clone(), reference));
+    }
+    write_json(&dir.join("lights.json"), &Value::Array(manifest));
+    let relit_started = Instant::now();
+    vkshade_ok(&dir, &["batch", "lights.json", "--aovs"]);
+    vkshade_ok(&out, &["render", "scene.json", "-o", "relit.exr", "--aovs"]);
+    let relit = relit_started.elapsed();
+
+    let cycles_glossy = |path: &Path| {
+        let img = exr(path);
+        times(
+            &rgb(&img, &format!("{layer}.GlossDir")),
+            &rgb(&img, &format!("{layer}.GlossCol")),
+        )
+    };
+    // (light kind, material kind) -> (total, glossy) differences, pooled
+    // over the lights of the kind.
+    let mut cells: BTreeMap<(String, String), (Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    let (mut all_cycles, mut failures) = (vec![[0.0; 3]; g.pixel_count()], Vec::new());
+    for (name, light, reference) in &cases {
+        let (diffuse, glossy) = (cycles_diffuse(reference, &layer), cycles_glossy(reference));
+        let cycles = plus(&diffuse, &glossy);
+        all_cycles = plus(&all_cycles, &cycles);
+        let img = exr(&dir.join(format!("{name}.exr")));
+        let (ours_d, ours_s) = (rgb(&img, "diffuse"), rgb(&img, "specular"));
+        let ours = plus(&ours_d, &ours_s);
+        let again = seed1.join(light["exr"].as_str().unwrap());
+        let noise = stats(
+            &plus(&cycles_diffuse(&again, &layer), &cycles_glossy(&again)),
+            &cycles,
+            &mask,
+        );
+        if noise.p99 > NOISE_P99 {
+            failures.push(format!("{name}: Cycles' noise {noise} (p99 ≤ {NOISE_P99})"));
+        }
+        let kind = match light["type"].as_str().unwrap() {
+            "spot" => "spot, blend 0",
+            other => other,
+        };
+        for material in &material_kinds {
+            let m = of_kind(material);
+            let cell = cells
+                .entry((kind.to_string(), material.clone()))
+                .or_default();
+            if m.iter().any(|&x| x) {
+                cell.0.extend(differences(&ours, &cycles, &m));
+                if material != "diffuse" {
+                    cell.1.extend(differences(&ours_s, &glossy, &m));
+                }
             }
         }
+        eprintln!("  {kind:13} {name:9} Cycles, seed 1 against 0: {noise}");
     }
-    let mix = mix_diffuse.unwrap();
-    assert!(
-        mix.median <= MEDIAN && mix.p99 <= P99,
-        "the mix's diffuse half: {mix}"
+
+    eprintln!(
+        "vkshade's diffuse + specular against Cycles' DiffDir × DiffCol + GlossDir × GlossCol \
+         ({} interior pixels of {}):",
+        mask.iter().filter(|&&m| m).count(),
+        g.pixel_count()
     );
+    eprintln!(
+        "  | light | material | pixels | total: median | p99 | largest | glossy: median | p99 | largest |"
+    );
+    for ((light, material), (total, glossy)) in &mut cells {
+        let (n, median, p99, max) = pooled(total);
+        let (gn, gmedian, gp99, gmax) = pooled(glossy);
+        let glossy_text = if gn == 0 {
+            "- | - | -".to_string()
+        } else {
+            format!("{gmedian:.2e} | {gp99:.2e} | {gmax:.2e}")
+        };
+        eprintln!(
+            "  | {light} | {material} | {n} | {median:.2e} | {p99:.2e} | {max:.2e} | {glossy_text} |"
+        );
+        if n < 100 {
+            failures.push(format!("{light}, {material}: only {n} lit pixels"));
+        }
+        if median > TOTAL_MEDIAN || p99 > TOTAL_P99 {
+            failures.push(format!(
+                "{light}, {material}: total median {median:.2e}, p99 {p99:.2e} \
+                 (tolerance: {TOTAL_MEDIAN}, {TOTAL_P99})"
+            ));
+        }
+        if gn > 0 && (gmedian > GLOSSY_MEDIAN || gp99 > GLOSSY_P99) {
+            failures.push(format!(
+                "{light}, {material}: glossy median {gmedian:.2e}, p99 {gp99:.2e} \
+                 (tolerance: {GLOSSY_MEDIAN}, {GLOSSY_P99})"
+            ));
+        }
+        if material != "diffuse" && gn < 100 {
+            failures.push(format!(
+                "{light}, {material}: only {gn} pixels lit by the glossy lobe"
+            ));
+        }
+    }
+
+    // The whole export, every light at once, against the sum of Cycles'.
+    let img = exr(&out.join("relit.exr"));
+    let ours = plus(&rgb(&img, "diffuse"), &rgb(&img, "specular"));
+    let all = stats(&ours, &all_cycles, &mask);
+    eprintln!("  every light at once: {all}");
+    if all.median > TOTAL_MEDIAN || all.p99 > TOTAL_P99 {
+        failures.push(format!("every light at once: {all}"));
+    }
+    // Side by side (docs/blender.md#the-cross-check): vkshade, Cycles and
+    // their difference.
+    as_rendered(&g, &ours)
+        .write_png(&out.join("vkshade.png"), -1.0, Tonemap::Aces)
+        .unwrap();
+    as_rendered(&g, &all_cycles)
+        .write_png(&out.join("cycles.png"), -1.0, Tonemap::Aces)
+        .unwrap();
+    heat_map(&g, &ours, &all_cycles, &mask)
+        .write_png(&out.join("difference.png"), 0.0, Tonemap::Clamp)
+        .unwrap();
+    eprintln!(
+        "  Blender {built:.1?} (scenes and {} reference renders, twice), vkshade {relit:.1?}, \
+         whole test {:.1?}; images in {}",
+        cases.len(),
+        started.elapsed(),
+        out.display()
+    );
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// What the model approximates is one warning each, saying why: a
+/// Principled BSDF with Multiscatter GGX, sheen or clearcoat, a texture
+/// on Roughness or on a metal's Base Color, a Beckmann Glossy BSDF; and
+/// the scene still relights.
+#[test]
+fn approximated_lobes_warn_once_each_with_the_reason_and_still_export() {
+    let Some(exe) = blender("approximated lobes") else {
+        return;
+    };
+    let dir = fresh("lobes");
+    let blend = build(&exe, &dir, "lobes", &["--resolution", "48x36"]);
+    let out = dir.join("out");
+    let stdout = export(&exe, &blend, &out, &[]);
+    let found = warnings(&stdout);
+    for (item, about) in [
+        ("material 'Multiscatter'", "random walk"),
+        ("material 'Sheen'", "sheen is not shaded"),
+        ("material 'Clearcoat'", "clearcoat"),
+        ("material 'RoughTexture'", "Roughness is fed by other nodes"),
+        ("material 'MetalTexture'", "DiffCol pass carries it"),
+        (
+            "material 'Beckmann'",
+            "Beckmann distribution is relit as GGX",
+        ),
+    ] {
+        let matching: Vec<&&str> = found
+            .iter()
+            .filter(|w| w.contains(item) && w.contains(about))
+            .collect();
+        assert_eq!(
+            matching.len(),
+            1,
+            "one warning about {item}'s {about}:\n{stdout}"
+        );
+    }
+    assert_eq!(found.len(), 6, "one warning per item:\n{stdout}");
+    let scene = read_json(&out.join("scene.json"));
+    assert_eq!(scene["specular_model"], "ggx");
+    let ids = pass_indices(&stdout);
+    // Clearcoat adds its closure's weight to GlossCol: ks takes it out.
+    let clearcoat = &scene["materials"][ids["Clearcoat"] as usize];
+    assert_eq!(clearcoat["ks"], json!(0.5), "{clearcoat}");
+    vkshade_ok(&out, &["render", "scene.json", "-o", "relit.exr"]);
 }
 
 #[test]
