@@ -1,4 +1,4 @@
-//! SIGINT and SIGTERM: the library's cancellation flag, and a watchdog.
+//! SIGINT and SIGTERM: the command's cancellation token, and a watchdog.
 //!
 //! The first signal cancels the command's [`token`], which every render
 //! and loop of the command was given; the work unwinds, removing what it
