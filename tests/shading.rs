@@ -502,7 +502,7 @@ fn a_frame_with_no_covered_pixel() {
 }
 
 /// `Culling::Auto` culls a frame with enough ranged lights and not one
-/// with a few; `On` and `Off` force it.
+/// with a few; `Host` and `Off` force it.
 #[test]
 fn the_renderer_chooses_culling_per_frame() {
     use vkshade::{CullMethod, Culling, RenderOptions};
