@@ -10,7 +10,8 @@
 #   bash scripts/same-renders.sh OLD_BINARY NEW_BINARY [OUT_DIR]
 #
 # Prints a line per render and ends with the count of renders that
-# differ; exits 1 if any does. Pixels are compared as bits, channel by
+# differ; exits 1 if any does. A selftest case that only the new binary
+# can render (the old one refuses its scene) is listed, not compared. Pixels are compared as bits, channel by
 # channel (header attributes such as the version are not compared).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -40,11 +41,18 @@ PY
 
 differ=0
 total=0
+newer=0
 render_both() { # name scene flags...
     local name=$1 scene=$2
     shift 2
-    "$old" render "$scene" -o "$out/$name-old.exr" --compression none "$@" > /dev/null 2> "$out/$name-old.log"
     "$new" render "$scene" -o "$out/$name-new.exr" --compression none "$@" > /dev/null 2> "$out/$name-new.log"
+    # A case only the new binary can render (a selftest case of a feature
+    # the old one lacks) is listed, not compared.
+    if ! "$old" render "$scene" -o "$out/$name-old.exr" --compression none "$@" > /dev/null 2> "$out/$name-old.log"; then
+        echo "new    $name (the old binary refuses it: $(tail -n 1 "$out/$name-old.log"))"
+        newer=$((newer + 1))
+        return
+    fi
     total=$((total + 1))
     if same "$out/$name-old.exr" "$out/$name-new.exr"; then
         echo "same   $name"
@@ -98,5 +106,5 @@ while read -r line; do
     render_both "case-$(basename "$scene" .json)" "$scene" "${flags[@]}"
 done < <(grep "reproduce:" "$out/selftest.txt")
 
-echo "$differ of $total renders differ ($out)"
+echo "$differ of $total renders differ, $newer only the new binary renders ($out)"
 [ "$differ" -eq 0 ]

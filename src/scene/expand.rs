@@ -44,7 +44,9 @@ pub(super) fn to_file(s: &Scene) -> SceneFile {
             };
             // A field the material's lobes do not read is written only
             // where it is not the default, so that validation sees it (as
-            // it would in a file) rather than it being dropped.
+            // it would in a file) rather than it being dropped; the
+            // Lambert default is left out, so that a scene without the new
+            // lobes reads as it did before they came.
             let d = super::Material::default();
             let ggx = s.specular_model == format::SpecularModel::Ggx;
             let principled = m.diffuse_model == format::DiffuseModel::Principled;
@@ -60,7 +62,7 @@ pub(super) fn to_file(s: &Scene) -> SceneFile {
                 ambient: Some(colour(m.ambient, &of(|m| &m.ambient))),
                 roughness: when(ggx || principled, m.roughness != d.roughness)
                     .then_some(m.roughness),
-                diffuse_model: Some(m.diffuse_model),
+                diffuse_model: (m.diffuse_model != d.diffuse_model).then_some(m.diffuse_model),
                 fresnel: when(ggx, m.fresnel != d.fresnel).then_some(m.fresnel),
                 // (A spectral scene's RGB `f0` is its spectrum's sRGB, not
                 // the default's numbers, so only where it is read.)
