@@ -11,6 +11,7 @@ use std::ops::Range;
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::cancel::CancelToken;
 use crate::error::Result;
 use crate::gbuffer::{GBuffer, GBufferBands, take_band};
 use crate::gpu::{FrameStats, RenderOptions, RenderProgress};
@@ -380,7 +381,7 @@ const BAND_PIXELS: u64 = 1 << 20;
 /// rows to `sink`, as [`GpuShader::render_bands`](crate::GpuShader::render_bands)
 /// does on a device: the scene is checked first, each band's pixels as
 /// they come. Of `options` it takes `aovs`, `band_rows`, `cancel` (looked
-/// at between bands) and `progress` (told after each band); the stats it
+/// at before each row) and `progress` (told after each band); the stats it
 /// returns count bands and light evaluations.
 pub fn render_oracle_bands(
     scene: &Scene,
@@ -420,7 +421,10 @@ pub fn render_oracle_bands(
         )?;
         let first = pixels.first_row(y0);
         let g = pixels.gbuffer();
-        let image = shade_checked(scene, g, first..first + n, options.aovs);
+        let cancel = options.cancel.as_ref();
+        let image = shade_checked(scene, g, first..first + n, options.aovs, cancel);
+        // Rows after a cancel are left unshaded: the band is not handed on.
+        crate::cancel::check(cancel)?;
         let covered = image.covered_pixels() as u64;
         drop(pixels);
         sink.band_owned(y0, image)?;
@@ -436,12 +440,18 @@ pub fn render_oracle_bands(
 }
 
 /// Shades rows `rows` of a checked G-buffer (the image is `rows.len()`
-/// rows tall).
-fn shade_checked(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> Rendered {
+/// rows tall); once `cancel` is cancelled the rows left are not shaded.
+fn shade_checked(
+    scene: &Scene,
+    g: &GBuffer,
+    rows: Range<u32>,
+    aovs: bool,
+    cancel: Option<&CancelToken>,
+) -> Rendered {
     let height = rows.len() as u32;
     match &scene.spectral {
         None => {
-            let shades = shade_rows(g, rows, |p, n, material, colors| {
+            let shades = shade_rows(g, rows, cancel, |p, n, material, colors| {
                 Stored::rgb(&shade_pixel(scene, p, n, material, colors), aovs)
             });
             let background = Stored::background(scene.background, Vec::new());
@@ -449,7 +459,7 @@ fn shade_checked(scene: &Scene, g: &GBuffer, rows: Range<u32>, aovs: bool) -> Re
         }
         Some(spectral) => {
             let observer = crate::spectral::Observer::new(&spectral.wavelengths);
-            let shades = shade_rows(g, rows, |p, n, material, colors| {
+            let shades = shade_rows(g, rows, cancel, |p, n, material, colors| {
                 let shade = shade_pixel_spectral(scene, spectral, p, n, material, colors);
                 Stored::spectral(&shade, &observer, aovs)
             });
@@ -574,6 +584,7 @@ fn assemble(
 fn shade_rows<T: Send>(
     g: &GBuffer,
     rows: Range<u32>,
+    cancel: Option<&CancelToken>,
     shade: impl Fn(DVec3, DVec3, u32, PixelColors) -> T + Sync,
 ) -> Vec<Option<T>> {
     let w = g.width as usize;
@@ -581,9 +592,12 @@ fn shade_rows<T: Send>(
     (rows.start as usize..rows.end as usize)
         .into_par_iter()
         .flat_map_iter(|y| {
+            // A row started after a cancel is left empty, so that a band of
+            // many lights stops within a row's time.
+            let stopped = cancel.is_some_and(CancelToken::is_cancelled);
             (0..w).map(move |x| {
                 let i = y * w + x;
-                if g.is_empty_pixel(i) {
+                if stopped || g.is_empty_pixel(i) {
                     return None;
                 }
                 let p = DVec3::from(g.position[i].map(f64::from));

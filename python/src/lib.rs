@@ -447,23 +447,6 @@ fn devices(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
         .collect()
 }
 
-/// The light evaluations one band of the oracle may take: it notices a
-/// cancel between bands, and about 2^24 take a tenth of a second on two
-/// cores.
-const ORACLE_BAND_EVALUATIONS: u64 = 1 << 24;
-
-/// The library's oracle bands are a million pixels, whatever the lights:
-/// with thousands of lights one takes many seconds, so Ctrl-C would wait
-/// for it. Bands of at most [`ORACLE_BAND_EVALUATIONS`] (and no more than
-/// the library's million pixels) keep the wait short; a band's pixels are
-/// the same whatever its size.
-fn oracle_band_rows(scene: &vkshade::Scene, g: &vkshade::GBuffer) -> u32 {
-    let width = u64::from(g.width.max(1));
-    let per_row = width * (scene.lights.len() as u64).max(1);
-    let rows = (ORACLE_BAND_EVALUATIONS / per_row).min((1 << 20) / width);
-    rows.clamp(1, u64::from(g.height.max(1))) as u32
-}
-
 /// Shades on the CPU in double precision: the reference a device's image
 /// is compared with. Returns `(image, stats)` as `Context.render` does.
 #[pyfunction]
@@ -479,7 +462,6 @@ fn render_oracle<'py>(
     let result = interrupt::run(py, |cancel| {
         let options = RenderOptions {
             aovs,
-            band_rows: Some(oracle_band_rows(scene, gbuffer)),
             cancel: Some(cancel.clone()),
             ..RenderOptions::default()
         };
