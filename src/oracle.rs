@@ -230,11 +230,9 @@ pub fn light_contribution(
 ) -> Option<(DVec3, DVec3)> {
     let g = light_geometry(light, material, model, p, n, v)?;
     let c_in = light.color * g.weight;
-    let f = DVec3::from_array(material.f0.to_array().map(|f0| g.fresnel_color(f0)));
-    let f = if material.fresnel == Fresnel::Principled {
-        f
-    } else {
-        DVec3::ONE
+    let f = match material.fresnel {
+        Fresnel::Principled => material.f0.map(|f0| g.fresnel_color(f0)),
+        _ => DVec3::ONE,
     };
     let i_d = g.diffuse * (c_in * material.diffuse);
     let i_s = g.specular * (c_in * material.specular * f);

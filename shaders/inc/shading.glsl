@@ -112,8 +112,7 @@ float pow_positive(float x, float n) {
 // = v - u unnormalised and Y = a2 (n.h)^2 + |n x h|^2, so that D's
 // 1 + (a2 - 1) c^2 = Y / |h|^2 has no cancellation. Finite for any u (a
 // light that adds nothing is masked by its weight).
-float ggx_term(Surface s, vec3 u, float ndotl, vec3 h) {
-    float hh = dot(h, h);
+float ggx_term(Surface s, float ndotl, vec3 h, float hh) {
     float c = dot(s.n, h);
     vec3 x = cross(s.n, h);
     float y = max(s.alpha_sq * c * c + dot(x, x), 1e-30);
@@ -123,10 +122,10 @@ float ggx_term(Surface s, vec3 u, float ndotl, vec3 h) {
 }
 
 // The Principled Fresnel's interpolant F_H for half vector h (v - u,
-// unnormalised): the dielectric Fresnel at l.h, (F(l.h) - F(1)) / (1 -
-// F(1)), its two quotients A and B over one division.
-float fresnel_h(Surface s, vec3 u, vec3 h) {
-    float c = clamp(-dot(u, h) * inversesqrt(max(dot(h, h), TINY)), 0.0, 1.0);
+// unnormalised, hh = |h|^2): the dielectric Fresnel at l.h, (F(l.h) -
+// F(1)) / (1 - F(1)), its two quotients A and B over one division.
+float fresnel_h(Surface s, vec3 u, vec3 h, float hh) {
+    float c = clamp(-dot(u, h) * inversesqrt(max(hh, TINY)), 0.0, 1.0);
     float g = sqrt(s.eta_sq_minus_1 + c * c);
     float gm = g - c, gp = g + c;
     float b_den = c * gm + 1.0, b_num = c * gp - 1.0;
@@ -156,9 +155,10 @@ void weights(Surface s, vec3 u, float a, out float wd, out float ws, out float f
     fh = 0.0;
     if (SPECULAR_MODEL == SPECULAR_GGX) {
         vec3 h = s.m - u;
-        spec = ggx_term(s, u, ndotl, h);
+        float hh = dot(h, h);
+        spec = ggx_term(s, ndotl, h, hh);
         if (FRESNEL) {
-            fh = fresnel_h(s, u, h);
+            fh = fresnel_h(s, u, h, hh);
         }
     } else {
         float x;
