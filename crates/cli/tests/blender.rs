@@ -431,18 +431,78 @@ fn scene_with(scene: &Value, lights: Vec<Value>, gbuffer: &Path) -> Value {
     s
 }
 
+/// A cross-check's scene built twice with its reference renders (seeds 0
+/// and 1) and exported: the folders, the export's stdout and how long
+/// Blender took.
+struct References {
+    dir: PathBuf,
+    refs: PathBuf,
+    seed1: PathBuf,
+    out: PathBuf,
+    stdout: String,
+    built: std::time::Duration,
+}
+
+/// Builds cross_check.py's `scene` in `fresh(name)` with `--references` at
+/// seeds 0 and 1 (and `extra`), and exports seed 0's.
+fn references(exe: &Path, name: &str, scene: &str, extra: &[&str]) -> References {
+    let started = Instant::now();
+    let dir = fresh(name);
+    let (refs, seed1, out) = (dir.join("cycles"), dir.join("seed1"), dir.join("export"));
+    let seeded = |seed| [&["--references", "--seed", seed][..], extra].concat();
+    let blend = build(exe, &refs, scene, &seeded("0"));
+    build(exe, &seed1, scene, &seeded("1"));
+    let built = started.elapsed();
+    let stdout = export(exe, &blend, &out, &[]);
+    References {
+        dir,
+        refs,
+        seed1,
+        out,
+        stdout,
+        built,
+    }
+}
+
+/// The reference render of `light`, checked to have seen the same surface
+/// points as the exporter's G-buffer `g`, pixel for pixel.
+fn reference_render(refs: &Path, light: &Value, layer: &str, g: &GBuffer) -> PathBuf {
+    let reference = refs.join(light["exr"].as_str().unwrap());
+    let seen = GBuffer::read_exr(&reference, Some(layer)).unwrap();
+    // (Its material IDs are all 0: pass indices are the exporter's.)
+    let moved = surface_differences(&seen, g, false, 1e-5);
+    assert!(
+        moved.is_empty(),
+        "{}: other surface points in pixels {moved:?}",
+        light["name"]
+    );
+    reference
+}
+
+/// Writes `dir/TAG.json`, the exported scene lit by `lights` alone, and its
+/// entry of the batch manifest.
+fn light_scene(dir: &Path, tag: &str, scene: &Value, lights: Vec<Value>, gbuffer: &Path) -> Value {
+    write_json(
+        &dir.join(format!("{tag}.json")),
+        &scene_with(scene, lights, gbuffer),
+    );
+    json!({"scene": format!("{tag}.json"), "output": format!("{tag}.exr")})
+}
+
 #[test]
 fn diffuse_relit_from_a_blender_export_matches_cycles_light_by_light() {
     let Some(exe) = blender("diffuse cross-check") else {
         return;
     };
     let started = Instant::now();
-    let dir = fresh("cross-check");
-    let (refs, seed1, out) = (dir.join("cycles"), dir.join("seed1"), dir.join("export"));
-    let blend = build(&exe, &refs, "lights", &["--references", "--seed", "0"]);
-    build(&exe, &seed1, "lights", &["--references", "--seed", "1"]);
-    let built = started.elapsed();
-    let stdout = export(&exe, &blend, &out, &[]);
+    let References {
+        dir,
+        refs,
+        seed1,
+        out,
+        stdout,
+        built,
+    } = references(&exe, "cross-check", "lights", &[]);
     assert!(warnings(&stdout).is_empty(), "{stdout}");
 
     let listed = read_json(&refs.join("references.json"));
@@ -464,19 +524,10 @@ fn diffuse_relit_from_a_blender_export_matches_cycles_light_by_light() {
     let mut cases = Vec::new();
     for light in listed["lights"].as_array().unwrap() {
         let name = light["name"].as_str().unwrap().to_string();
-        let reference = refs.join(light["exr"].as_str().unwrap());
-        let seen = GBuffer::read_exr(&reference, Some(&layer)).unwrap();
-        // (Its material IDs are all 0: pass indices are the exporter's.)
-        let moved = surface_differences(&seen, &g, false, 1e-5);
-        assert!(
-            moved.is_empty(),
-            "{name}: other surface points in pixels {moved:?}"
-        );
+        let reference = reference_render(&refs, light, &layer, &g);
         let lights = lights_of(&exported, light);
         let mut write = |tag: &str, lights: Vec<Value>| {
-            let file = dir.join(format!("{tag}.json"));
-            write_json(&file, &scene_with(&exported, lights, &gbuffer_path));
-            manifest.push(json!({"scene": format!("{tag}.json"), "output": format!("{tag}.exr")}));
+            manifest.push(light_scene(&dir, tag, &exported, lights, &gbuffer_path));
         };
         write(&name, lights.clone());
         if light["spot_blend"].as_f64().unwrap_or(0.0) > 0.0 {
@@ -953,23 +1004,14 @@ fn principled_and_glossy_materials_relit_from_a_blender_export_match_cycles() {
         return;
     };
     let started = Instant::now();
-    let dir = fresh("materials");
-    let (refs, seed1, out) = (dir.join("cycles"), dir.join("seed1"), dir.join("export"));
-    let size = ["--resolution", "320x240"];
-    let blend = build(
-        &exe,
-        &refs,
-        "materials",
-        &[&["--references", "--seed", "0"][..], &size].concat(),
-    );
-    build(
-        &exe,
-        &seed1,
-        "materials",
-        &[&["--references", "--seed", "1"][..], &size].concat(),
-    );
-    let built = started.elapsed();
-    let stdout = export(&exe, &blend, &out, &[]);
+    let References {
+        dir,
+        refs,
+        seed1,
+        out,
+        stdout,
+        built,
+    } = references(&exe, "materials", "materials", &["--resolution", "320x240"]);
     assert!(warnings(&stdout).is_empty(), "{stdout}");
     let ids = pass_indices(&stdout);
     let kinds: BTreeMap<String, String> =
@@ -1012,18 +1054,10 @@ fn principled_and_glossy_materials_relit_from_a_blender_export_match_cycles() {
     let mut cases = Vec::new();
     for light in listed["lights"].as_array().unwrap() {
         let name = light["name"].as_str().unwrap().to_string();
-        let reference = refs.join(light["exr"].as_str().unwrap());
-        let seen = GBuffer::read_exr(&reference, Some(&layer)).unwrap();
-        let moved = surface_differences(&seen, &g, false, 1e-5);
-        assert!(
-            moved.is_empty(),
-            "{name}: other surface points in pixels {moved:?}"
-        );
+        let reference = reference_render(&refs, light, &layer, &g);
         let lights = lights_of(&exported, light);
         assert_eq!(lights.len(), 1, "{name}: {lights:?}");
-        let file = dir.join(format!("{name}.json"));
-        write_json(&file, &scene_with(&exported, lights, &gbuffer_path));
-        manifest.push(json!({"scene": format!("{name}.json"), "output": format!("{name}.exr")}));
+        manifest.push(light_scene(&dir, &name, &exported, lights, &gbuffer_path));
         cases.push((name, light.clone(), reference));
     }
     write_json(&dir.join("lights.json"), &Value::Array(manifest));
