@@ -56,6 +56,20 @@ struct File {
     channels: BTreeMap<String, Channel>,
 }
 
+/// `scene` rendered in `dir` as `float.exr` (with AOVs) and `half.exr`
+/// (`--half`), both read back by OpenEXR.
+fn float_and_half(dir: &Path, scene: &str) -> BTreeMap<String, File> {
+    std::fs::write(dir.join("scene.json"), scene).unwrap();
+    for args in [
+        &["render", "scene.json", "-o", "float.exr", "--aovs"][..],
+        &["render", "scene.json", "-o", "half.exr", "--half"][..],
+    ] {
+        let o = vkshade(dir, args);
+        assert_eq!(code(&o), 0, "{:?}", text(&o));
+    }
+    read_with_openexr(dir, &["float.exr", "half.exr"])
+}
+
 fn read_with_openexr(dir: &Path, files: &[&str]) -> BTreeMap<String, File> {
     let o = Command::new("python3")
         .arg("-c")
@@ -93,15 +107,7 @@ fn f32s(c: &Channel) -> Vec<f32> {
 fn openexr_reads_rendered_images_as_vkshade_wrote_them() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    std::fs::write(d.join("scene.json"), SCENE).unwrap();
-    for args in [
-        &["render", "scene.json", "-o", "float.exr", "--aovs"][..],
-        &["render", "scene.json", "-o", "half.exr", "--half"][..],
-    ] {
-        let o = vkshade(d, args);
-        assert_eq!(code(&o), 0, "{:?}", text(&o));
-    }
-    let files = read_with_openexr(d, &["float.exr", "half.exr"]);
+    let files = float_and_half(d, SCENE);
 
     let float = &files["float.exr"];
     assert_eq!(float.size, [64, 40]);
@@ -340,15 +346,7 @@ fn openexr_reads_spectral_band_channels_and_the_layout_attribute() {
         "{\n  \"spectral\": { \"start_nm\": 400, \"end_nm\": 700, \"step_nm\": 12.5 },\n",
         1,
     );
-    std::fs::write(d.join("scene.json"), spectral).unwrap();
-    for args in [
-        &["render", "scene.json", "-o", "float.exr", "--aovs"][..],
-        &["render", "scene.json", "-o", "half.exr", "--half"][..],
-    ] {
-        let o = vkshade(d, args);
-        assert_eq!(code(&o), 0, "{:?}", text(&o));
-    }
-    let files = read_with_openexr(d, &["float.exr", "half.exr"]);
+    let files = float_and_half(d, &spectral);
     let float = &files["float.exr"];
     let bands: Vec<String> = (0..25)
         .map(|i| {
