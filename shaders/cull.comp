@@ -4,12 +4,22 @@
 #extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_EXT_control_flow_attributes : require
 // Device culling: a band's tile lists built on the device by the host's
-// algorithm (src/gpu/cull/lists.rs) from the host's light grid, so that
-// `TileInfo` and the list buffer are the host's bit for bit. Three passes,
-// one pipeline each (the CULL_PASS specialization), one subgroup a
-// workgroup (llvmpipe runs a workgroup of one SIMD group without
-// coroutine switches, and a GPU's subgroup operations need no shared
-// memory):
+// algorithm (src/gpu/cull/lists.rs) from a light grid binned by the
+// host's rules, so that `TileInfo` and the list buffer are the host's bit
+// for bit. Passes, one pipeline each (the CULL_PASS specialization), one
+// subgroup a workgroup (llvmpipe runs a workgroup of one SIMD group
+// without coroutine switches, and a GPU's subgroup operations need no
+// shared memory):
+//
+// The grid, once a frame before the first band (the host's counting sort
+// of src/gpu/cull/grid.rs): ZERO the counts of every level's cells and of
+// the large lights' slot; COUNT each light into the cell of its centre at
+// the finest level that reaches its radius (or the large slot; none where
+// it misses the covered pixels' box), its rank there from the atomic add;
+// SUMS, TOP and STARTS scan the counts into the cells' starts, in chunks;
+// SCATTER each light's sphere and index to its entry. The order within a
+// cell is the atomics', which nothing depends on: a block's candidates
+// are sorted by light.
 //
 // LIST (a workgroup per block of 4x4 tiles): each tile's covered pixels
 //   counted and boxed (one box, or one per grouping cell where they spread
@@ -44,12 +54,13 @@ layout(set = 0, binding = 0) uniform samplerBuffer pixel_texels;
 layout(set = 0, binding = 1) uniform samplerBuffer light_texels;
 // Per grid entry (the cells' lights, then the large ones): the light's
 // f32 bounding sphere, centre and squared radius, and its ranged-local
-// index; and per ranged light, its sphere.
-layout(set = 0, binding = 2) uniform samplerBuffer grid_spheres;
-layout(set = 0, binding = 3) uniform usamplerBuffer grid_lights;
-layout(set = 0, binding = 4) uniform samplerBuffer light_spheres;
-// Per level, its cells' first entries and the end of its last.
-layout(set = 0, binding = 5) uniform usamplerBuffer cell_starts;
+// index; per ranged light, its sphere (the host's).
+layout(std430, set = 0, binding = 2) restrict buffer GridSpheres { vec4 grid_spheres[]; };
+layout(std430, set = 0, binding = 3) restrict buffer GridLights { uint grid_lights[]; };
+layout(std430, set = 0, binding = 4) readonly restrict buffer LightSpheres { vec4 light_spheres[]; };
+// Per cell of every level, then the large lights' slot: their counts,
+// then (scanned) their first entries, and the end of the last.
+layout(std430, set = 0, binding = 5) restrict buffer CellStarts { uint cell_starts[]; };
 layout(std430, set = 0, binding = 6) readonly restrict buffer Levels { CullLevel levels[]; };
 layout(std430, set = 0, binding = 7) restrict buffer Infos { TileInfo tile_info[]; };
 layout(std430, set = 0, binding = 8) writeonly restrict buffer Lists { vec4 tile_lights[]; };
@@ -58,6 +69,10 @@ layout(std430, set = 0, binding = 10) restrict buffer HitLights { uint hit_light
 layout(std430, set = 0, binding = 11) restrict buffer Totals { CullTotals totals; };
 // Split tiles' boxes past their first: (lo, 0), (hi, 0) each.
 layout(std430, set = 0, binding = 12) restrict buffer ExtraBoxes { vec4 extra_boxes[]; };
+// Per ranged light, its slot in `cell_starts` (NO_ENTRY: left out) and its
+// rank there; per chunk of cells, its counts' sum, then its start.
+layout(std430, set = 0, binding = 13) restrict buffer GridPlaces { uvec2 grid_places[]; };
+layout(std430, set = 0, binding = 14) restrict buffer GridSums { uint grid_sums[]; };
 
 layout(push_constant) uniform Push { CullConstants pc; };
 
@@ -371,8 +386,11 @@ void list_pass() {
     }
     sync();
 
-    // The walk: each query, each level's cells within reach, row by row;
-    // then the large lights. Candidates are kept as grid entries.
+    // The walk: each query, each level's cells within reach, row by row
+    // (a level without lights skipped); then the large lights. Candidates
+    // are kept as grid entries.
+    uint large_first = cell_starts[pc.large_slot];
+    uint large_count = cell_starts[pc.large_slot + 1u] - large_first;
     uint n = 0u;
     for (uint q = 0u; q < queries && !failed; ++q) {
         vec3 qlo = q_lo[q];
@@ -384,6 +402,10 @@ void list_pass() {
         float scale = max(far.x, max(far.y, far.z));
         for (uint k = 0u; k < pc.levels && !failed; ++k) {
             CullLevel level = levels[k];
+            uint level_cells = level.dims_x * level.dims_y * level.dims_z;
+            if (cell_starts[level.first_start] == cell_starts[level.first_start + level_cells]) {
+                continue;
+            }
             float cs = level.cell_size;
             float margin = 1e-4 * cs + 1e-6 * level.reach + 1e-6 * scale;
             float reach = level.reach + margin;
@@ -412,8 +434,8 @@ void list_pass() {
                         int x1 = cell_of(local_hi.x + dx, cs, top.x);
                         uint row = (uint(z) * level.dims_y + uint(y)) * level.dims_x;
                         uint first = level.first_start + row;
-                        begin = texelFetch(cell_starts, int(first + uint(x0))).x;
-                        len = texelFetch(cell_starts, int(first + uint(x1) + 1u)).x - begin;
+                        begin = cell_starts[first + uint(x0)];
+                        len = cell_starts[first + uint(x1) + 1u] - begin;
                     }
                 }
                 uint offset = subgroupExclusiveAdd(len);
@@ -429,7 +451,7 @@ void list_pass() {
                     if (j < total) {
                         uint s = row_of(j);
                         entry = w_begin[s] + (j - w_offset[s]);
-                        hit = touches(texelFetch(grid_spheres, int(entry)), qlo, qhi);
+                        hit = touches(grid_spheres[entry], qlo, qhi);
                     }
                     uvec4 ballot = subgroupBallot(hit);
                     uint slot = n + subgroupBallotExclusiveBitCount(ballot);
@@ -444,11 +466,10 @@ void list_pass() {
                 failed = failed || n > pc.candidate_cap || iterations > pc.budget;
             }
         }
-        for (uint j0 = 0u; j0 < pc.large_count && !failed; j0 += N) {
+        for (uint j0 = 0u; j0 < large_count && !failed; j0 += N) {
             uint j = j0 + lane;
-            uint entry = pc.large_first + j;
-            bool hit = j < pc.large_count
-                && touches(texelFetch(grid_spheres, int(entry)), qlo, qhi);
+            uint entry = large_first + j;
+            bool hit = j < large_count && touches(grid_spheres[entry], qlo, qhi);
             uvec4 ballot = subgroupBallot(hit);
             uint slot = n + subgroupBallotExclusiveBitCount(ballot);
             if (hit && slot < pc.candidate_cap) {
@@ -457,7 +478,7 @@ void list_pass() {
             n += subgroupBallotBitCount(ballot);
             iterations += 1u;
         }
-        tests += pc.large_count;
+        tests += large_count;
         failed = failed || n > pc.candidate_cap || iterations > pc.budget;
     }
     sync();
@@ -470,7 +491,7 @@ void list_pass() {
     }
     if (!failed) {
         for (uint i = lane; i < size; i += N) {
-            c_light[i] = i < n ? texelFetch(grid_lights, int(c_light[i])).x : NO_ENTRY;
+            c_light[i] = i < n ? grid_lights[c_light[i]] : NO_ENTRY;
         }
         iterations += size / N + 1u;
         sync();
@@ -519,7 +540,7 @@ void list_pass() {
         bool real = mine + c < n && (i == 0u || light != c_light[max(i, 1u) - 1u]);
         uint bits = 0u;
         if (real) {
-            bits = tiles_touched(texelFetch(light_spheres, int(light)), box_lo, box_hi, runs);
+            bits = tiles_touched(light_spheres[light], box_lo, box_hi, runs);
             real_count += 1u;
         }
         if (mine + c < n) {
@@ -677,12 +698,127 @@ void fill_pass() {
     }
 }
 
+// The grid passes' cell slots: every level's cells, the large lights',
+// and the end.
+uint grid_slots() {
+    return pc.large_slot + 2u;
+}
+
+// The slot of a light of sphere s (centre, squared radius): the cell of
+// its centre at the finest level that reaches its radius, the large
+// lights' past the coarsest, or NO_ENTRY where it cannot reach the covered
+// pixels' box (with slack for f32: leaving in a light only costs tests).
+uint grid_slot(vec4 s) {
+    float r = sqrt(s.w);
+    vec3 far = max(abs(pc.grid_lo), abs(pc.grid_hi));
+    float margin = 1e-5 * r + 1e-6 * max(far.x, max(far.y, far.z));
+    float dx = gap(s.x, pc.grid_lo.x, pc.grid_hi.x);
+    float dy = gap(s.y, pc.grid_lo.y, pc.grid_hi.y);
+    float dz = gap(s.z, pc.grid_lo.z, pc.grid_hi.z);
+    float reach = r + margin;
+    if (dx * dx + dy * dy + dz * dz > reach * reach) {
+        return NO_ENTRY;
+    }
+    vec3 local = s.xyz - pc.origin;
+    for (uint k = 0u; k < pc.levels; ++k) {
+        CullLevel level = levels[k];
+        if (level.reach >= r) {
+            ivec3 top = ivec3(level.dims_x, level.dims_y, level.dims_z) - 1;
+            uint x = uint(cell_of(local.x, level.cell_size, top.x));
+            uint y = uint(cell_of(local.y, level.cell_size, top.y));
+            uint z = uint(cell_of(local.z, level.cell_size, top.z));
+            return level.first_start + (z * level.dims_y + y) * level.dims_x + x;
+        }
+    }
+    return pc.large_slot;
+}
+
+// ZERO, COUNT, SUMS, STARTS and SCATTER: chunk after chunk, from the
+// workgroup's own (a dispatch has at most 65,535 workgroups).
+void grid_pass() {
+    uint lane = gl_SubgroupInvocationID;
+    uint slots = grid_slots();
+    bool lights = CULL_PASS == CULL_PASS_GRID_COUNT || CULL_PASS == CULL_PASS_GRID_SCATTER;
+    uint chunks = lights ? pc.light_chunks : pc.cell_chunks;
+    for (uint g = gl_WorkGroupID.x; g < chunks; g += gl_NumWorkGroups.x) {
+        if (CULL_PASS == CULL_PASS_GRID_ZERO) {
+            for (uint k = lane; k < CULL_GRID_CHUNK; k += N) {
+                uint c = g * CULL_GRID_CHUNK + k;
+                if (c < slots) {
+                    cell_starts[c] = 0u;
+                }
+            }
+        } else if (CULL_PASS == CULL_PASS_GRID_COUNT) {
+            for (uint k = lane; k < CULL_GRID_LIGHTS; k += N) {
+                uint i = g * CULL_GRID_LIGHTS + k;
+                if (i < pc.ranged_lights) {
+                    uint slot = grid_slot(light_spheres[i]);
+                    uint rank = slot == NO_ENTRY ? 0u : atomicAdd(cell_starts[slot], 1u);
+                    grid_places[i] = uvec2(slot, rank);
+                }
+            }
+        } else if (CULL_PASS == CULL_PASS_GRID_SUMS) {
+            uint sum = 0u;
+            for (uint k = lane; k < CULL_GRID_CHUNK; k += N) {
+                uint c = g * CULL_GRID_CHUNK + k;
+                sum += c < slots ? cell_starts[c] : 0u;
+            }
+            sum = subgroupAdd(sum);
+            if (lane == 0u) {
+                grid_sums[g] = sum;
+            }
+        } else if (CULL_PASS == CULL_PASS_GRID_STARTS) {
+            uint running = grid_sums[g];
+            for (uint k0 = 0u; k0 < CULL_GRID_CHUNK; k0 += N) {
+                uint c = g * CULL_GRID_CHUNK + k0 + lane;
+                uint count = c < slots ? cell_starts[c] : 0u;
+                uint start = running + subgroupExclusiveAdd(count);
+                if (c < slots) {
+                    cell_starts[c] = start;
+                }
+                running += subgroupAdd(count);
+            }
+        } else {
+            for (uint k = lane; k < CULL_GRID_LIGHTS; k += N) {
+                uint i = g * CULL_GRID_LIGHTS + k;
+                if (i < pc.ranged_lights) {
+                    uvec2 place = grid_places[i];
+                    if (place.x != NO_ENTRY) {
+                        uint entry = cell_starts[place.x] + place.y;
+                        grid_spheres[entry] = light_spheres[i];
+                        grid_lights[entry] = i;
+                    }
+                }
+            }
+        }
+    }
+}
+
+// TOP (one workgroup): the chunks' sums scanned into their starts.
+void grid_top_pass() {
+    uint lane = gl_SubgroupInvocationID;
+    uint running = 0u;
+    for (uint g0 = 0u; g0 < pc.cell_chunks; g0 += N) {
+        uint g = g0 + lane;
+        uint sum = g < pc.cell_chunks ? grid_sums[g] : 0u;
+        uint start = running + subgroupExclusiveAdd(sum);
+        if (g < pc.cell_chunks) {
+            grid_sums[g] = start;
+        }
+        running += subgroupAdd(sum);
+    }
+}
+
 void main() {
     if (CULL_PASS == CULL_PASS_LIST) {
         list_pass();
     } else if (CULL_PASS == CULL_PASS_SCAN) {
         scan_pass();
-    } else {
+    } else if (CULL_PASS == CULL_PASS_FILL) {
         fill_pass();
+    } else if (CULL_PASS == CULL_PASS_GRID_TOP) {
+        grid_top_pass();
+    } else {
+        grid_pass();
     }
 }

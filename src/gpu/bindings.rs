@@ -113,10 +113,10 @@ table! {
     Cull {
         pixel_texels: Texels,
         light_texels: Texels,
-        grid_spheres: Texels,
-        grid_lights: Texels,
-        light_spheres: Texels,
-        cell_starts: Texels,
+        grid_spheres: Storage,
+        grid_lights: Storage,
+        light_spheres: Storage,
+        cell_starts: Storage,
         levels: Storage,
         tile_info: Storage,
         tile_lights: Storage,
@@ -124,6 +124,8 @@ table! {
         hit_lights: Storage,
         totals: Storage,
         extra_boxes: Storage,
+        grid_places: Storage,
+        grid_sums: Storage,
     }
 }
 

@@ -245,8 +245,12 @@ pub struct FrameStats {
     pub device_time_ns: u64,
     /// Of it, the device time of the culling passes (device culling).
     pub cull_device_time_ns: u64,
+    /// Of that, the device's binning of the light grid (its first band's
+    /// grid passes).
+    pub cull_grid_device_time_ns: u64,
     /// Host time spent building the light grid and the tile lists (or,
-    /// culling on the device, the grid, which the device walks).
+    /// culling on the device, planning the grid: its levels and the
+    /// lights' spheres, which the device bins and walks).
     pub cull_time_ns: u64,
     /// Host time spent packing the frame into the device's layouts:
     /// lights, materials and spectra once, each band's pixels and tile
@@ -270,12 +274,16 @@ pub struct FrameStats {
     /// Runs of device culling's passes again after a buffer grew to hold
     /// the band's hits or lists (before shading: no band is shaded twice).
     pub device_cull_reruns: u32,
-    /// Device culling's dispatches, over all bands (0 on the host).
+    /// Device culling's dispatches, over all bands, the light grid's with
+    /// the first (0 on the host).
     pub cull_dispatches: u32,
     /// Sphere–box tests the culling did (host or device): the light
     /// grid's entries its walks tested, and each tile's candidates times
     /// its boxes. Over `list_entries`, the assignment's efficiency.
     pub cull_tests: u64,
+    /// Cells of the frame's light grid, all its levels' (0 when the frame
+    /// does not cull).
+    pub grid_cells: u64,
     /// Tiles with a covered pixel, of the culled frame's bands.
     pub culled_tiles: u64,
     /// Light-list entries of those tiles, padding included.

@@ -7,7 +7,7 @@
 use glam::DVec3;
 
 use super::adapter::{DeviceInfo, DeviceType};
-use super::cull::LightGrid;
+use super::cull::{FrameGrid, GridPlan};
 use super::limits::band_rows;
 use super::options::{CullMethod, Culling, FrameStats, RenderOptions, timed};
 use super::pack::lights::{PackedLights, Run, kind_groups};
@@ -65,9 +65,10 @@ pub(super) struct FramePlan {
     pub lights: PackedLights,
     /// Where the frame culls.
     pub cull: CullMethod,
-    /// The ranged lights binned, when the frame culls (on the host, or on
-    /// the device, which walks the same grid).
-    pub grid: Option<LightGrid>,
+    /// The ranged lights' grid, when the frame culls: planned, and binned
+    /// on the host before any band with host culling (on the device, with
+    /// device culling).
+    pub grid: Option<FrameGrid>,
     pub key: PipelineKey,
     /// The push constants, all except the band's and the window's fields.
     pub push: ShadeConstants,
@@ -167,7 +168,12 @@ impl FramePlan {
         };
         let grid = bounds.map(|(lo, hi)| {
             timed(&mut stats.cull_time_ns, || {
-                LightGrid::build(&groups.ranged(), lo, hi)
+                let grid = FrameGrid::new(GridPlan::new(&groups.ranged(), lo, hi));
+                stats.grid_cells = grid.plan.cells() as u64;
+                if cull == CullMethod::Host {
+                    grid.host();
+                }
+                grid
             })
         });
 

@@ -345,6 +345,7 @@ impl GpuShader {
                 .device
                 .cull_band(ctx, &self.submit, &inputs, size, room, measure)?;
             stats.cull_device_time_ns += outcome.device_ns;
+            stats.cull_grid_device_time_ns += outcome.grid_ns;
             stats.device_time_ns += outcome.device_ns;
             stats.cull_tests += outcome.tests;
             stats.cull_dispatches += outcome.dispatches;
@@ -364,7 +365,9 @@ impl GpuShader {
             }
             (None, Some(grid)) => {
                 uploads.lists = true;
-                let lists = band::Lists::Host(grid);
+                // Binned now where the device's lists fell through.
+                let host = timed(&mut stats.cull_time_ns, || grid.host());
+                let lists = band::Lists::Host(host);
                 band::tile_lists(ctx, &mut self.frame, plan, lists, g, band, options, stats)?
             }
             (None, None) => {
@@ -421,7 +424,7 @@ impl GpuShader {
             self.frame.no_lists(ctx)?;
         }
         if let (CullMethod::Device, Some(grid)) = (plan.cull, &plan.grid) {
-            if !self.device.prepare_frame(ctx, grid, &plan.lights)? {
+            if !self.device.prepare_frame(ctx, &grid.plan, &plan.lights)? {
                 plan.cull = CullMethod::Host;
             }
         }

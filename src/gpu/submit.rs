@@ -190,7 +190,8 @@ impl Submitter {
         }
     }
 
-    /// Writes timestamp `index` (0 before the work, 1 after it).
+    /// Writes timestamp `index` (0 before the work, the others after each
+    /// part of it).
     pub fn timestamp(&self, index: u32) {
         if self.queries == vk::QueryPool::null() {
             return;

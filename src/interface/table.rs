@@ -79,6 +79,26 @@ gpu_interface! {
         CULL_PASS_SCAN = 1;
         /// FILL each block's tiles' lists with copies of their lights.
         CULL_PASS_FILL = 2;
+        /// The light grid's passes, once a frame before the first band's
+        /// LIST, the host's counting sort on the device: ZERO the cells'
+        /// counts.
+        CULL_PASS_GRID_ZERO = 3;
+        /// COUNT each light into the cell of its centre at its level (or
+        /// the large lights' slot), keeping its rank there.
+        CULL_PASS_GRID_COUNT = 4;
+        /// SUMS of each chunk of `CULL_GRID_CHUNK` cells' counts.
+        CULL_PASS_GRID_SUMS = 5;
+        /// The chunks' sums scanned (one workgroup: the chunks' starts).
+        CULL_PASS_GRID_TOP = 6;
+        /// Each chunk's counts scanned from its start: the cells' STARTS.
+        CULL_PASS_GRID_STARTS = 7;
+        /// SCATTER each light's sphere and index to its cell's entries.
+        CULL_PASS_GRID_SCATTER = 8;
+        /// Cell counts one SUMS or STARTS workgroup scans.
+        CULL_GRID_CHUNK = 4096;
+        /// Lights one COUNT or SCATTER workgroup places (few workgroups
+        /// of many lights: lavapipe pays for every workgroup it starts).
+        CULL_GRID_LIGHTS = 4096;
         /// Tiles along each side of a device-culling block: one LIST or
         /// FILL workgroup each.
         CULL_BLOCK_TILES = 4;
@@ -330,11 +350,12 @@ gpu_interface! {
             tile_count: uint,
             /// The grid's levels (`levels`).
             levels: uint,
-            /// The entry of the first light larger than the coarsest
-            /// level, which every block tests: the grid's entries before it.
-            large_first: uint,
-            /// The large lights.
-            large_count: uint,
+            /// The slot of the lights larger than the coarsest level (which
+            /// every block tests) in `cell_starts`: after every level's
+            /// cells, its start then its end.
+            large_slot: uint,
+            /// The ranged lights (the grid passes').
+            ranged_lights: uint,
             /// Ranged-local lights below this are points.
             ranged_points: uint,
             /// The first ranged point record in the light buffer.
@@ -357,6 +378,16 @@ gpu_interface! {
             /// The split tiles' extra boxes' room (`extra_boxes`).
             box_capacity: uint,
             pad0: uint,
+            /// The box around the covered pixels' positions: the grid
+            /// passes leave out the lights that miss it.
+            grid_lo: vec3,
+            /// Chunks of `CULL_GRID_CHUNK` in `cell_starts` (the grid
+            /// passes').
+            cell_chunks: uint,
+            grid_hi: vec3,
+            /// Chunks of `CULL_GRID_LIGHTS` ranged lights (the grid
+            /// passes').
+            light_chunks: uint,
         }
 
         /// One level of the light grid, as `cull.comp` walks it: lights of
@@ -365,8 +396,9 @@ gpu_interface! {
         struct CullLevel {
             reach: float,
             cell_size: float,
-            /// Where its `dims_x × dims_y × dims_z + 1` cell starts begin in
-            /// `cell_starts`.
+            /// Where its `dims_x × dims_y × dims_z` cells' starts begin in
+            /// `cell_starts` (the next level's, or the large lights',
+            /// follow: its cells' end).
             first_start: uint,
             pad0: uint,
             dims_x: uint,

@@ -1,11 +1,13 @@
-//! Device culling: a band's tile lists built by `shaders/cull.comp` from
-//! the host's light grid, by the host's algorithm, so that `TileInfo` and
-//! the lists are the host's bit for bit (tested against them).
+//! Device culling: a band's tile lists built by `shaders/cull.comp` by
+//! the host's algorithm, so that `TileInfo` and the lists are the host's
+//! bit for bit (tested against them).
 //!
-//! The frame's grid ([`DeviceGrid`]: the spheres and lights in cell
-//! order, each level's cell starts) goes to the device with the frame's
-//! first band. Each band is one submission before its shading, in four
-//! dispatches, none of which grows with the light count:
+//! The frame's grid is binned on the device with its first band, from the
+//! host's plan ([`GridPlan`]: each level's size and place, each ranged
+//! light's f32 sphere): six passes of the host's counting sort, in
+//! workgroups that each take a chunk of lights or cells (O(L) a frame).
+//! Each band is one submission before its shading, in dispatches none of
+//! which grows with the light count:
 //!
 //! 1. a one-workgroup LIST that resets the totals;
 //! 2. LIST: per block of 4×4 tiles, its tiles' boxes, its query boxes, a
@@ -26,8 +28,9 @@
 use std::sync::Arc;
 
 use ash::vk;
+use bytemuck::Zeroable;
 
-use super::grid::{DeviceGrid, LightGrid};
+use super::grid::GridPlan;
 use crate::error::{Error, Result};
 use crate::gpu::bindings::{self, Binding};
 use crate::gpu::buffer::{Direction, StorageBuffer, TexelBuffer};
@@ -37,9 +40,11 @@ use crate::gpu::pipeline::ComputePipeline;
 use crate::gpu::shaders;
 use crate::gpu::submit::Submitter;
 use crate::gpu::types::{
-    CULL_BLOCK_TILES, CULL_CANDIDATES, CULL_FAILED, CULL_PASS_FILL, CULL_PASS_LIST, CULL_PASS_SCAN,
-    CullConstants, CullTotals, SPEC_CULL_GROUP, SPEC_CULL_PASS, TEXEL_BYTES, TILE, Texel, TileHits,
-    TileInfo,
+    CULL_BLOCK_TILES, CULL_CANDIDATES, CULL_FAILED, CULL_GRID_CHUNK, CULL_GRID_LIGHTS,
+    CULL_PASS_FILL, CULL_PASS_GRID_COUNT, CULL_PASS_GRID_SCATTER, CULL_PASS_GRID_STARTS,
+    CULL_PASS_GRID_SUMS, CULL_PASS_GRID_TOP, CULL_PASS_GRID_ZERO, CULL_PASS_LIST, CULL_PASS_SCAN,
+    CullConstants, CullLevel, CullTotals, SPEC_CULL_GROUP, SPEC_CULL_PASS, TEXEL_BYTES, TILE,
+    Texel, TileHits, TileInfo,
 };
 
 /// The lists' room at first, in texels (16 MiB); it grows to what a band
@@ -61,28 +66,48 @@ const BOX_BYTES: u64 = 2 * TEXEL_BYTES;
 /// few short ones, which the rest leaves room for.
 const CPU_LOOP_BUDGET: u32 = 60_000;
 
+/// The passes, in the order of their pipelines.
+const PASSES: [u32; 9] = [
+    CULL_PASS_LIST,
+    CULL_PASS_SCAN,
+    CULL_PASS_FILL,
+    CULL_PASS_GRID_ZERO,
+    CULL_PASS_GRID_COUNT,
+    CULL_PASS_GRID_SUMS,
+    CULL_PASS_GRID_TOP,
+    CULL_PASS_GRID_STARTS,
+    CULL_PASS_GRID_SCATTER,
+];
+
+/// The workgroups a grid pass dispatches at most (the least
+/// `maxComputeWorkGroupCount` a device may have); each takes chunks in
+/// turn.
+const MAX_GROUPS: u32 = 65_535;
+
 /// The device lists' pipelines and buffers, kept between frames.
 pub struct DeviceLists {
     // Fields drop in order: buffers and the pipelines before the context.
     pub tile_info: StorageBuffer,
     pub tile_lights: StorageBuffer,
-    spheres: TexelBuffer,
-    lights: TexelBuffer,
-    light_spheres: TexelBuffer,
-    cell_starts: TexelBuffer,
+    spheres: StorageBuffer,
+    lights: StorageBuffer,
+    light_spheres: StorageBuffer,
+    cell_starts: StorageBuffer,
+    places: StorageBuffer,
+    sums: StorageBuffer,
     levels: StorageBuffer,
     tile_hits: StorageBuffer,
     hit_lights: StorageBuffer,
     totals: StorageBuffer,
     extra_boxes: StorageBuffer,
-    /// LIST, SCAN and FILL, once made.
+    /// Every pass's, by `CULL_PASS_*`, once made.
     pipelines: Vec<ComputePipeline>,
     /// The lists' room in texels, the hits' in lights, and the extra
     /// boxes'.
     capacity: u64,
     hit_capacity: u64,
     box_capacity: u64,
-    /// The frame's grid goes up with its first band.
+    /// The frame's grid is binned with its first band.
     grid_pending: bool,
     /// The band's push constants.
     push: CullConstants,
@@ -123,8 +148,9 @@ pub struct Outcome {
     pub dispatches: u32,
     /// Runs of passes after a buffer grew.
     pub reruns: u32,
-    /// Device time of the culling, in ns.
+    /// Device time of the culling, in ns, and of it the grid's binning.
     pub device_ns: u64,
+    pub grid_ns: u64,
 }
 
 impl Default for DeviceLists {
@@ -145,7 +171,6 @@ enum Run {
 impl DeviceLists {
     pub fn new() -> DeviceLists {
         let rgba32f = vk::Format::R32G32B32A32_SFLOAT;
-        let r32 = vk::Format::R32_UINT;
         DeviceLists {
             tile_info: StorageBuffer::texels(
                 "the device tile lists",
@@ -159,10 +184,12 @@ impl DeviceLists {
                 rgba32f,
                 TEXEL_BYTES,
             ),
-            spheres: TexelBuffer::new("the light grid's spheres", rgba32f, TEXEL_BYTES),
-            lights: TexelBuffer::new("the light grid's lights", r32, 4),
-            light_spheres: TexelBuffer::new("the ranged lights' spheres", rgba32f, TEXEL_BYTES),
-            cell_starts: TexelBuffer::new("the light grid's cells", r32, 4),
+            spheres: StorageBuffer::new("the light grid's spheres", Direction::DeviceOnly),
+            lights: StorageBuffer::new("the light grid's lights", Direction::DeviceOnly),
+            light_spheres: StorageBuffer::new("the ranged lights' spheres", Direction::Upload),
+            cell_starts: StorageBuffer::new("the light grid's cells", Direction::DeviceOnly),
+            places: StorageBuffer::new("the lights' places in the grid", Direction::DeviceOnly),
+            sums: StorageBuffer::new("the grid's chunk sums", Direction::DeviceOnly),
             levels: StorageBuffer::new("the light grid's levels", Direction::Upload),
             tile_hits: StorageBuffer::new("the tiles' hits", Direction::Download),
             hit_lights: StorageBuffer::new("the tiles' hit lights", Direction::DeviceOnly),
@@ -193,14 +220,15 @@ impl DeviceLists {
             .min(ctx.info.max_storage_buffer_range / TEXEL_BYTES)
     }
 
-    /// Gets a frame ready: the pipelines made when first needed, the grid
-    /// written for the device (copied with the first band), and the push
-    /// constants' frame fields. `Ok(false)` where the grid does not fit
-    /// the device's buffers: the frame then culls on the host.
+    /// Gets a frame ready: the pipelines made when first needed, the
+    /// grid's buffers sized and its plan written for the device (the grid
+    /// is binned with the first band), and the push constants' frame
+    /// fields. `Ok(false)` where the grid does not fit the device's
+    /// buffers: the frame then culls on the host.
     pub fn prepare_frame(
         &mut self,
         ctx: &Arc<Context>,
-        grid: &LightGrid,
+        grid: &GridPlan,
         lights: &PackedLights,
     ) -> Result<bool> {
         let Some(group) = ctx.info.cull_workgroup else {
@@ -208,7 +236,7 @@ impl DeviceLists {
         };
         if self.pipelines.is_empty() {
             let push = std::mem::size_of::<CullConstants>() as u32;
-            for pass in [CULL_PASS_LIST, CULL_PASS_SCAN, CULL_PASS_FILL] {
+            for pass in PASSES {
                 self.pipelines
                     .push(ComputePipeline::with_subgroup::<bindings::Cull>(
                         ctx,
@@ -219,43 +247,36 @@ impl DeviceLists {
                     )?);
             }
         }
-        let DeviceGrid {
-            spheres,
-            lights: entry_lights,
-            levels,
-            cell_starts,
-            large_first,
-            large_count,
-        } = grid.device_grid();
-        let texels = ctx.info.max_texel_buffer_elements;
-        let ranged = lights.ranged() as usize;
-        if [spheres.len(), cell_starts.len(), ranged]
-            .iter()
-            .any(|&n| n as u64 > texels)
-        {
+        let ranged = grid.lights() as u64;
+        debug_assert_eq!(ranged, lights.ranged() as u64);
+        // The cells' slots: every level's, the large lights', the end.
+        let slots = grid.cells() as u64 + 2;
+        let range = ctx.info.max_storage_buffer_range;
+        let fits = ranged * TEXEL_BYTES <= range && slots * 4 <= range && slots < u32::MAX as u64;
+        if !fits {
             return Ok(false);
         }
-        // Each light's sphere where its entry is (a light the grid left
-        // out is never a candidate).
-        let mut by_light = vec![[0.0f32; 4]; ranged.max(1)];
-        for (sphere, &light) in spheres.iter().zip(&entry_lights) {
-            by_light[light as usize] = *sphere;
-        }
-        self.light_spheres.fill(ctx, &by_light)?;
-        self.spheres.fill(ctx, &pad(spheres, [0.0; 4]))?;
-        self.lights.fill(ctx, &pad(entry_lights, 0))?;
-        self.cell_starts.fill(ctx, &pad(cell_starts, 0))?;
+        let cell_chunks = slots.div_ceil(CULL_GRID_CHUNK as u64);
+        let light_chunks = ranged.div_ceil(CULL_GRID_LIGHTS as u64);
+        self.light_spheres
+            .fill(ctx, &pad(grid.device_spheres(), [0.0; 4]))?;
         self.levels
-            .fill(ctx, &pad(levels, bytemuck::Zeroable::zeroed()))?;
+            .fill(ctx, &pad(grid.device_levels(), CullLevel::zeroed()))?;
+        self.spheres.ensure(ctx, ranged.max(1) * TEXEL_BYTES)?;
+        self.lights.ensure(ctx, ranged.max(1) * 4)?;
+        self.places.ensure(ctx, ranged.max(1) * 8)?;
+        self.cell_starts.ensure(ctx, slots * 4)?;
+        self.sums.ensure(ctx, cell_chunks * 4)?;
         self.grid_pending = true;
         let group_size = grid.group_size();
+        let (grid_lo, grid_hi) = grid.bounds_f32();
         self.push = CullConstants {
             origin: grid.origin_f32(),
             group_size,
             group_inv: 1.0 / group_size,
-            levels: grid.levels.len() as u32,
-            large_first,
-            large_count,
+            levels: grid.device_levels().len() as u32,
+            large_slot: grid.cells(),
+            ranged_lights: ranged as u32,
             ranged_points: lights.ranged_points.lights,
             point_texel: lights.ranged_points.texel,
             spot_texel: lights.ranged_spots.texel,
@@ -266,7 +287,11 @@ impl DeviceLists {
             } else {
                 u32::MAX
             },
-            ..bytemuck::Zeroable::zeroed()
+            grid_lo,
+            grid_hi,
+            cell_chunks: cell_chunks as u32,
+            light_chunks: light_chunks as u32,
+            ..CullConstants::zeroed()
         };
         Ok(true)
     }
@@ -327,21 +352,27 @@ impl DeviceLists {
             if first {
                 let mut staged = (inputs.record_uploads)(submit.cmd);
                 if self.grid_pending {
-                    staged |= self.spheres.record_copy(&ctx.device, submit.cmd);
-                    staged |= self.lights.record_copy(&ctx.device, submit.cmd);
-                    staged |= self.light_spheres.record_copy(&ctx.device, submit.cmd);
-                    staged |= self.cell_starts.record_copy(&ctx.device, submit.cmd);
+                    staged |= self.light_spheres.record_upload(&ctx.device, submit.cmd);
                     staged |= self.levels.record_upload(&ctx.device, submit.cmd);
                 }
                 submit.after_uploads(staged);
             }
-            outcome.dispatches += self.record(submit, run, block_rows)?;
+            let grid = self.grid_pending;
+            outcome.dispatches += self.record(submit, run, grid, block_rows)?;
             for (buffer, bytes) in self.downloads(tiles, measure)? {
                 submit.record_download(buffer, bytes);
             }
-            let times =
-                submit.submit_and_wait("the culling dispatch", inputs.timeout, 2, inputs.cancel)?;
+            let stamps = if grid && run == Run::All { 3 } else { 2 };
+            let times = submit.submit_and_wait(
+                "the culling dispatch",
+                inputs.timeout,
+                stamps,
+                inputs.cancel,
+            )?;
             outcome.device_ns += times.iter().sum::<u64>();
+            if stamps == 3 {
+                outcome.grid_ns += times[0];
+            }
             self.grid_pending = false;
             first = false;
 
@@ -393,16 +424,16 @@ impl DeviceLists {
         }
     }
 
-    /// Binds the three pipelines to the buffers.
+    /// Binds the pipelines to the buffers.
     fn bind(&self, inputs: &BandInputs) -> Result<()> {
         for pipeline in &self.pipelines {
             pipeline.bind(&bindings::Cull {
                 pixel_texels: Binding::texels(inputs.pixels)?,
                 light_texels: Binding::texels(inputs.lights)?,
-                grid_spheres: Binding::texels(&self.spheres)?,
-                grid_lights: Binding::texels(&self.lights)?,
-                light_spheres: Binding::texels(&self.light_spheres)?,
-                cell_starts: Binding::texels(&self.cell_starts)?,
+                grid_spheres: Binding::storage(self.spheres.get()?),
+                grid_lights: Binding::storage(self.lights.get()?),
+                light_spheres: Binding::storage(self.light_spheres.get()?),
+                cell_starts: Binding::storage(self.cell_starts.get()?),
                 levels: Binding::storage(self.levels.get()?),
                 tile_info: Binding::storage(self.tile_info.get()?),
                 tile_lights: Binding::storage(self.tile_lights.get()?),
@@ -410,19 +441,28 @@ impl DeviceLists {
                 hit_lights: Binding::storage(self.hit_lights.get()?),
                 totals: Binding::storage(self.totals.get()?),
                 extra_boxes: Binding::storage(self.extra_boxes.get()?),
+                grid_places: Binding::storage(self.places.get()?),
+                grid_sums: Binding::storage(self.sums.get()?),
             })?;
         }
         Ok(())
     }
 
-    /// Records `run`'s dispatches, the passes between the submission's
-    /// timestamps; returns the dispatches recorded.
-    fn record(&self, s: &Submitter, run: Run, block_rows: u32) -> Result<u32> {
-        let [list, scan, fill] = &self.pipelines[..] else {
+    /// Records `run`'s dispatches (after the grid's passes with `grid`),
+    /// the passes between the submission's timestamps (the grid's between
+    /// the first two); returns the dispatches recorded.
+    fn record(&self, s: &Submitter, run: Run, grid: bool, block_rows: u32) -> Result<u32> {
+        if self.pipelines.len() != PASSES.len() {
             return Err(Error::Internal(
                 "device culling used before its frame".into(),
             ));
-        };
+        }
+        let pass = |p: u32| &self.pipelines[p as usize];
+        let (list, scan, fill) = (
+            pass(CULL_PASS_LIST),
+            pass(CULL_PASS_SCAN),
+            pass(CULL_PASS_FILL),
+        );
         let after = || {
             s.barrier(
                 vk::PipelineStageFlags::COMPUTE_SHADER,
@@ -431,11 +471,15 @@ impl DeviceLists {
                 vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
             )
         };
-        // Over no tile: LIST only resets the totals, SCAN and FILL return.
+        // Over no tile and no light: LIST only resets the totals, the
+        // others return.
         let nothing = CullConstants {
             tiles_x: 0,
             tile_rows: 0,
             tile_count: 0,
+            ranged_lights: 0,
+            cell_chunks: 0,
+            light_chunks: 0,
             ..self.push
         };
         let push = bytemuck::bytes_of(&self.push);
@@ -446,27 +490,52 @@ impl DeviceLists {
         // resets the totals.
         let nothing = bytemuck::bytes_of(&nothing);
         let blocks = [self.push.blocks_x, block_rows, 1];
-        let dispatches = match run {
+        let mut dispatches = 0;
+        let mut dispatch = |p: &ComputePipeline, push: &[u8], groups: [u32; 3]| {
+            p.record_dispatch(s.cmd, push, groups);
+            dispatches += 1;
+        };
+        let grid_passes = [
+            (CULL_PASS_GRID_ZERO, self.push.cell_chunks),
+            (CULL_PASS_GRID_COUNT, self.push.light_chunks),
+            (CULL_PASS_GRID_SUMS, self.push.cell_chunks),
+            (CULL_PASS_GRID_TOP, 1),
+            (CULL_PASS_GRID_STARTS, self.push.cell_chunks),
+            (CULL_PASS_GRID_SCATTER, self.push.light_chunks),
+        ];
+        match run {
             Run::All => {
+                if grid {
+                    for (p, _) in grid_passes {
+                        dispatch(pass(p), nothing, [1, 1, 1]);
+                    }
+                }
                 for p in [fill, list, scan] {
-                    p.record_dispatch(s.cmd, nothing, [1, 1, 1]);
+                    dispatch(p, nothing, [1, 1, 1]);
                 }
                 after();
                 s.timestamp(0);
-                list.record_dispatch(s.cmd, push, blocks);
+                if grid {
+                    // The grid, binned; its chunks taken in turn by at most
+                    // a dispatch's workgroups.
+                    for (p, chunks) in grid_passes {
+                        dispatch(pass(p), push, [chunks.clamp(1, MAX_GROUPS), 1, 1]);
+                        after();
+                    }
+                    s.timestamp(1);
+                }
+                dispatch(list, push, blocks);
                 after();
-                scan.record_dispatch(s.cmd, push, [1, 1, 1]);
+                dispatch(scan, push, [1, 1, 1]);
                 after();
-                fill.record_dispatch(s.cmd, push, blocks);
-                6
+                dispatch(fill, push, blocks);
             }
             Run::Fill => {
                 s.timestamp(0);
-                fill.record_dispatch(s.cmd, push, blocks);
-                1
+                dispatch(fill, push, blocks);
             }
-        };
-        s.timestamp(1);
+        }
+        s.timestamp(if grid && run == Run::All { 2 } else { 1 });
         Ok(dispatches)
     }
 

@@ -154,6 +154,26 @@ pub struct LightGrid {
     pub(super) group_size: f32,
 }
 
+/// A grid planned but not yet binned: its levels (all of them, empty or
+/// not) and every ranged light's bounding sphere. The host bins it into a
+/// [`LightGrid`]; device culling bins it on the device
+/// (`shaders/cull.comp`'s grid passes), by the same rules.
+#[derive(Debug, Clone, Default)]
+pub struct GridPlan {
+    origin: DVec3,
+    /// The box around the covered pixels' positions.
+    lo: DVec3,
+    hi: DVec3,
+    /// Every level from the finest to the one of a single cell.
+    levels: Vec<Level>,
+    /// Where each level's cells start among all levels' cells, and the
+    /// cells in all (last).
+    first_cell: Vec<u32>,
+    /// Each ranged light's bounding sphere, centre and radius.
+    spheres: Vec<(DVec3, f64)>,
+    group_size: f32,
+}
+
 /// A grid level never has more cells along an axis than this.
 const MAX_DIM: u32 = 256;
 /// Nor more cells in all.
@@ -164,22 +184,28 @@ const MAX_CELLS: f64 = (1 << 22) as f64;
 const LARGE: u32 = u32::MAX - 1;
 const MISSED: u32 = u32::MAX;
 
-impl LightGrid {
-    /// Bins `ranged` (in GPU order) over the box `lo..hi` that holds every
-    /// covered pixel's position.
-    pub fn build(ranged: &[&Light], lo: DVec3, hi: DVec3) -> LightGrid {
+impl GridPlan {
+    /// Plans the grid of `ranged` (in GPU order) over the box `lo..hi`
+    /// that holds every covered pixel's position: the spheres in
+    /// parallel, the levels from a sample of their radii.
+    pub fn new(ranged: &[&Light], lo: DVec3, hi: DVec3) -> GridPlan {
         let extent = (hi - lo).max(DVec3::splat(1e-6));
-        let reaches = reaches_box(lo, hi);
-        let mut grid = LightGrid {
+        let mut plan = GridPlan {
             origin: lo,
-            ..LightGrid::default()
+            lo,
+            hi,
+            first_cell: vec![0],
+            ..GridPlan::default()
         };
         if ranged.is_empty() {
-            grid.spheres = Spheres::gathered(&[], &[]);
-            grid.large = Spheres::gathered(&[], &[]);
-            return grid;
+            return plan;
         }
-        let (smallest, median) = sampled_radii(ranged);
+        plan.spheres = ranged
+            .par_iter()
+            .with_min_len(1 << 12)
+            .map(|l| sphere(l))
+            .collect();
+        let (smallest, median) = sampled_radii(&plan.spheres);
         // Levels reach the median radius times 2^k, so that a set of equal
         // lights sits in one level that reaches exactly its radius. Cells
         // half the reach wide make a tile walk about 2.5 times the lights
@@ -202,8 +228,8 @@ impl LightGrid {
         let k_min = ((2.0 * finest / median).log2().ceil() as i32)
             .max((smallest / base).log2().ceil() as i32);
         let k_max = ((extent.max_element() / median).log2().ceil() as i32).max(k_min);
-        grid.group_size = group_size(median);
-        let mut levels: Vec<Level> = (k_min..=k_max)
+        plan.group_size = group_size(median);
+        plan.levels = (k_min..=k_max)
             .map(|k| {
                 let reach = cell_of_level(k);
                 let cell_size = (reach / 2.0).max(finest);
@@ -220,20 +246,112 @@ impl LightGrid {
                 }
             })
             .collect();
-        // Where each level's cells start among all levels' cells.
-        let mut first_cell = Vec::with_capacity(levels.len() + 1);
-        first_cell.push(0u32);
-        for level in &levels {
-            first_cell.push(first_cell.last().unwrap() + level.cell_count() as u32);
+        for level in &plan.levels {
+            let last = *plan.first_cell.last().unwrap();
+            plan.first_cell.push(last + level.cell_count() as u32);
         }
-        let cells = *first_cell.last().unwrap() as usize;
+        plan
+    }
+
+    /// The ranged lights it plans for.
+    pub fn lights(&self) -> usize {
+        self.spheres.len()
+    }
+
+    /// Every level's cells, all together.
+    pub fn cells(&self) -> u32 {
+        *self.first_cell.last().unwrap_or(&0)
+    }
+
+    /// Every level as the device walks it, empty or not, its cells'
+    /// starts from `first_start` in one scan of all levels' cells.
+    pub fn device_levels(&self) -> Vec<CullLevel> {
+        self.levels
+            .iter()
+            .zip(&self.first_cell)
+            .map(|(level, &first)| level.device(first))
+            .collect()
+    }
+
+    /// Each ranged light's f32 sphere (centre, squared radius), in
+    /// parallel: the spheres every test takes, on the host or the device.
+    pub fn device_spheres(&self) -> Vec<[f32; 4]> {
+        self.spheres
+            .par_iter()
+            .with_min_len(1 << 14)
+            .map(|&(c, r)| {
+                let [x, y, z, r] = sphere_f32(c, r);
+                [x, y, z, r * r]
+            })
+            .collect()
+    }
+
+    /// The box around the covered pixels, in f32.
+    pub fn bounds_f32(&self) -> ([f32; 3], [f32; 3]) {
+        (self.lo.as_vec3().to_array(), self.hi.as_vec3().to_array())
+    }
+
+    /// The grid's origin, in f32.
+    pub fn origin_f32(&self) -> [f32; 3] {
+        self.origin.as_vec3().to_array()
+    }
+
+    /// A tile wider than this gets a box per cell of this size.
+    pub fn group_size(&self) -> f32 {
+        self.group_size
+    }
+}
+
+/// A frame's grid: its plan, and the host's binning of it, made when the
+/// host first lists a band (before the first band, with host culling;
+/// device culling bins the plan on the device and needs the host's only
+/// for a band it hands to the host).
+#[derive(Debug, Default)]
+pub struct FrameGrid {
+    pub plan: GridPlan,
+    host: std::cell::OnceCell<LightGrid>,
+}
+
+impl FrameGrid {
+    pub fn new(plan: GridPlan) -> FrameGrid {
+        FrameGrid {
+            plan,
+            host: std::cell::OnceCell::new(),
+        }
+    }
+
+    /// The host's grid, binned the first time it is asked for.
+    pub fn host(&self) -> &LightGrid {
+        self.host.get_or_init(|| LightGrid::binned(&self.plan))
+    }
+}
+
+impl LightGrid {
+    /// Bins `ranged` (in GPU order) over the box `lo..hi` that holds every
+    /// covered pixel's position (the tests' way to a grid).
+    #[cfg(test)]
+    pub fn build(ranged: &[&Light], lo: DVec3, hi: DVec3) -> LightGrid {
+        LightGrid::binned(&GridPlan::new(ranged, lo, hi))
+    }
+
+    /// Bins the lights of `plan` on the host.
+    pub fn binned(plan: &GridPlan) -> LightGrid {
+        let mut grid = LightGrid {
+            origin: plan.origin,
+            group_size: plan.group_size,
+            ..LightGrid::default()
+        };
+        let (first_cell, lo) = (&plan.first_cell, plan.lo);
+        let reaches = reaches_box(plan.lo, plan.hi);
+        let levels = &plan.levels;
+        let cells = plan.cells() as usize;
 
         // Each light's place and f32 sphere, in parallel.
-        let (place, spheres): (Vec<u32>, Vec<[f32; 4]>) = ranged
+        let (place, spheres): (Vec<u32>, Vec<[f32; 4]>) = plan
+            .spheres
             .par_iter()
             .with_min_len(1 << 12)
-            .map(|l| {
-                let (c, r) = sphere(l);
+            .map(|&(c, r)| {
                 let place = if !reaches((c, r)) {
                     MISSED
                 } else {
@@ -275,12 +393,15 @@ impl LightGrid {
             .collect();
         grid.large = Spheres::gathered(&large, &spheres);
         // Each level its cells' starts; the levels that hold no light go.
-        for (k, level) in levels.iter_mut().enumerate() {
-            let cells = first_cell[k] as usize..=first_cell[k + 1] as usize;
-            level.cell_start = start[cells].to_vec();
-        }
-        levels.retain(|l| l.cell_start.first() != l.cell_start.last());
-        grid.levels = levels;
+        grid.levels = levels
+            .iter()
+            .enumerate()
+            .map(|(k, level)| Level {
+                cell_start: start[first_cell[k] as usize..=first_cell[k + 1] as usize].to_vec(),
+                ..level.clone()
+            })
+            .filter(|l| l.cell_start.first() != l.cell_start.last())
+            .collect();
         grid
     }
 }
@@ -300,11 +421,12 @@ fn reaches_box(lo: DVec3, hi: DVec3) -> impl Fn((DVec3, f64)) -> bool + Sync {
     }
 }
 
-/// The smallest and the median of at most 4096 radii of `ranged` (not
-/// empty), evenly spaced: they only size the levels (and the split boxes).
-fn sampled_radii(ranged: &[&Light]) -> (f64, f64) {
-    let step = ranged.len().div_ceil(4096);
-    let mut radii: Vec<f64> = ranged.iter().step_by(step).map(|l| sphere(l).1).collect();
+/// The smallest and the median of at most 4096 of the radii of
+/// `spheres` (not empty), evenly spaced: they only size the levels (and
+/// the split boxes).
+fn sampled_radii(spheres: &[(DVec3, f64)]) -> (f64, f64) {
+    let step = spheres.len().div_ceil(4096);
+    let mut radii: Vec<f64> = spheres.iter().step_by(step).map(|s| s.1).collect();
     let mid = radii.len() / 2;
     let (smaller, median, _) = radii.select_nth_unstable_by(mid, f64::total_cmp);
     let smallest = smaller.iter().copied().fold(*median, f64::min);
@@ -315,74 +437,6 @@ fn sampled_radii(ranged: &[&Light]) -> (f64, f64) {
 /// median radius.
 fn group_size(median: f64) -> f32 {
     (2.0 * median) as f32
-}
-
-/// The grid as device culling reads it (`shaders/cull.comp`): every
-/// entry's sphere (centre, squared radius) and light, the cells' lights
-/// then the large ones; each level's walk parameters; and every level's
-/// cell starts, level after level.
-#[derive(Debug, Clone, Default)]
-pub struct DeviceGrid {
-    pub spheres: Vec<[f32; 4]>,
-    pub lights: Vec<u32>,
-    pub levels: Vec<CullLevel>,
-    pub cell_starts: Vec<u32>,
-    /// The entry of the first large light, and how many there are.
-    pub large_first: u32,
-    pub large_count: u32,
-}
-
-impl LightGrid {
-    /// Its arrays for the device (in parallel: a million lights are 20 MB).
-    pub fn device_grid(&self) -> DeviceGrid {
-        let (grid, large) = (self.spheres.len(), self.large.len());
-        let entry = |k: usize| {
-            let (from, e) = if k < grid {
-                (&self.spheres, k)
-            } else {
-                (&self.large, k - grid)
-            };
-            ([from.x[e], from.y[e], from.z[e], from.r2[e]], from.light[e])
-        };
-        let (spheres, lights) = (0..grid + large)
-            .into_par_iter()
-            .with_min_len(1 << 14)
-            .map(entry)
-            .unzip();
-        let mut levels = Vec::with_capacity(self.levels.len());
-        let mut cell_starts = Vec::new();
-        for level in &self.levels {
-            levels.push(CullLevel {
-                reach: level.reach as f32,
-                cell_size: level.cell_size as f32,
-                first_start: cell_starts.len() as u32,
-                pad0: 0,
-                dims_x: level.dims.x,
-                dims_y: level.dims.y,
-                dims_z: level.dims.z,
-                pad1: 0,
-            });
-            cell_starts.extend_from_slice(&level.cell_start);
-        }
-        DeviceGrid {
-            spheres,
-            lights,
-            levels,
-            cell_starts,
-            large_first: grid as u32,
-            large_count: large as u32,
-        }
-    }
-
-    /// The grid's origin, in f32.
-    pub fn origin_f32(&self) -> [f32; 3] {
-        self.origin.as_vec3().to_array()
-    }
-
-    /// A tile wider than this gets a box per cell of this size.
-    pub fn group_size(&self) -> f32 {
-        self.group_size
-    }
 }
 
 fn sphere_f32(c: DVec3, r: f64) -> [f32; 4] {
@@ -396,6 +450,20 @@ fn sphere_f32(c: DVec3, r: f64) -> [f32; 4] {
 }
 
 impl Level {
+    /// The level as `cull.comp` walks it, its cell starts from `first`.
+    fn device(&self, first: u32) -> CullLevel {
+        CullLevel {
+            reach: self.reach as f32,
+            cell_size: self.cell_size as f32,
+            first_start: first,
+            pad0: 0,
+            dims_x: self.dims.x,
+            dims_y: self.dims.y,
+            dims_z: self.dims.z,
+            pad1: 0,
+        }
+    }
+
     fn cell_count(&self) -> usize {
         (self.dims.x * self.dims.y * self.dims.z) as usize
     }

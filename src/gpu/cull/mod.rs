@@ -4,7 +4,8 @@
 //! (`records.rs`);
 //! on the device (`device.rs`, `shaders/cull.comp`), the same lists, bit
 //! for bit, built by the same algorithm in compute passes before each
-//! band's shading, from the same grid.
+//! band's shading, from the same grid plan ([`GridPlan`]), which the
+//! device bins itself.
 //!
 //! Only lights with a range are culled; docs/model.md makes their contribution
 //! exactly zero at `dist ≥ r`, so a light whose bounding sphere misses a
@@ -43,6 +44,6 @@ mod records;
 mod tile_boxes;
 
 pub use device::{BandInputs, DeviceLists, Listed};
-pub use grid::LightGrid;
+pub use grid::{FrameGrid, GridPlan, LightGrid};
 pub use lists::{TileLists, digest_lists, list_pairs};
 pub use tile_boxes::covered_per_tile;

@@ -80,7 +80,7 @@ impl Bench<'_> {
         };
         let (mut device_t, mut cull_t, mut pack_t, mut wall_t) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut cull_device_t = Vec::new();
+        let (mut cull_device_t, mut cull_grid_t) = (Vec::new(), Vec::new());
         let mut stats = Default::default();
         for run in 0..args.warmup + args.runs {
             progress.run(run, args.warmup, args.runs);
@@ -91,6 +91,7 @@ impl Bench<'_> {
                 cull_t.push(s.cull_time_ns as f64 / 1e6);
                 pack_t.push(s.pack_time_ns as f64 / 1e6);
                 cull_device_t.push(s.cull_device_time_ns as f64 / 1e6);
+                cull_grid_t.push(s.cull_grid_device_time_ns as f64 / 1e6);
                 wall_t.push(started.elapsed().as_secs_f64() * 1e3);
             }
             stats = s;
@@ -139,6 +140,7 @@ impl Bench<'_> {
             cull_ms: median(cull_t),
             pack_ms: median(pack_t),
             cull_device_ms: median(cull_device_t),
+            cull_grid_device_ms: median(cull_grid_t),
             shade_device_ms: median(shade_t),
             entries_per_tile: stats.list_entries as f64 / stats.culled_tiles.max(1) as f64,
             list_efficiency,

@@ -40,6 +40,8 @@ pub struct CaseResult {
     pub host_ms: f64,
     /// Device time of the culling passes (device lists), median.
     pub cull_device_ms: f64,
+    /// Of it, the device's binning of the light grid, median.
+    pub cull_grid_device_ms: f64,
     /// Device time of the shading dispatches: `device_ms` less
     /// `cull_device_ms`, median.
     pub shade_device_ms: f64,

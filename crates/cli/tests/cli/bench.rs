@@ -275,10 +275,12 @@ fn bench_compares_host_and_device_culling() {
             );
         }
         assert_eq!(host["cull_device_ms"], 0.0);
-        assert!(
-            device["cull_device_ms"].as_f64().unwrap() > 0.0,
-            "{device:#}"
+        assert_eq!(host["cull_grid_device_ms"], 0.0);
+        let (cull, grid) = (
+            device["cull_device_ms"].as_f64().unwrap(),
+            device["cull_grid_device_ms"].as_f64().unwrap(),
         );
+        assert!(cull > 0.0 && grid > 0.0 && grid < cull, "{device:#}");
         assert_eq!(host["list_efficiency"], device["list_efficiency"]);
         assert_eq!(host["entries_per_tile"], device["entries_per_tile"]);
         assert_eq!(host["evaluations"], device["evaluations"]);
@@ -293,7 +295,8 @@ fn bench_compares_host_and_device_culling() {
         );
         assert!(off["cull_tests_per_entry"].is_null());
         assert_eq!(host["cull_dispatches_per_band"], 0.0);
-        assert_eq!(device["cull_dispatches_per_band"], 6.0);
+        // One band: its six, and the grid's twelve (six over nothing).
+        assert_eq!(device["cull_dispatches_per_band"], 18.0);
         for c in [off, host, device] {
             assert_eq!(c["light_windows"], c["light_windows_needed"], "{c:#}");
             assert_eq!(c["light_windows"], 1, "{c:#}");
