@@ -138,6 +138,8 @@ struct Scratch {
     queries: Vec<PixelBox>,
     keys: Vec<u64>,
     candidates: Spheres,
+    /// The candidates that touch each quadrant's box.
+    quadrants: [Spheres; 4],
     /// Sphere–box tests done.
     tests: u64,
 }
@@ -146,6 +148,12 @@ struct Scratch {
 /// from the grid once for all its tiles and then tested against each
 /// tile's boxes.
 const BLOCK: u32 = 4;
+
+/// The quadrant of 2×2 tiles of a block that its tile `k` lies in (tiles
+/// numbered row by row, `cols` a row).
+fn quadrant(k: usize, cols: usize) -> usize {
+    (k / cols / 2) * 2 + (k % cols) / 2
+}
 
 impl TileLists {
     /// The texels of all lists.
@@ -240,14 +248,16 @@ impl TileLists {
                         }
                     }
                     gather(grid, scratch);
+                    split_quadrants(scratch, txs.len());
                     let mut first = 0;
                     for (k, &(end, covered)) in scratch.tiles.iter().enumerate() {
                         let row = &mut found[k / txs.len()];
                         let before = row.locals.len();
                         let boxes = &scratch.boxes[first..end];
-                        select(&scratch.candidates, boxes, &mut row.locals);
+                        let near = &scratch.quadrants[quadrant(k, txs.len())];
+                        select(near, boxes, &mut row.locals);
                         if !boxes.is_empty() {
-                            scratch.tests += (scratch.candidates.len() * boxes.len()) as u64;
+                            scratch.tests += (near.len() * boxes.len()) as u64;
                         }
                         first = end;
                         // In light order, the points first.
@@ -330,6 +340,39 @@ impl TileLists {
             .max()
             .unwrap_or(0);
         lists
+    }
+}
+
+/// Splits the block's candidates by quadrant of 2×2 tiles (`cols` tiles a
+/// row): each quadrant keeps, in order, those that touch the box around
+/// its tiles' boxes, one test a candidate, and its tiles test only those.
+/// A light that touches a tile's box touches its quadrant's (the box is
+/// their exact minimum and maximum, and the test is monotone in the box),
+/// so the lists are the same; a small light is tested against the tiles
+/// of one or two quadrants rather than all 16.
+fn split_quadrants(scratch: &mut Scratch, cols: usize) {
+    let mut boxes: [Option<([f32; 3], [f32; 3])>; 4] = [None; 4];
+    let mut first = 0;
+    for (k, &(end, _)) in scratch.tiles.iter().enumerate() {
+        for &(_, lo, hi) in &scratch.boxes[first..end] {
+            let b = boxes[quadrant(k, cols)].get_or_insert((lo, hi));
+            for a in 0..3 {
+                b.0[a] = b.0[a].min(lo[a]);
+                b.1[a] = b.1[a].max(hi[a]);
+            }
+        }
+        first = end;
+    }
+    let candidates = &scratch.candidates;
+    for (near, b) in scratch.quadrants.iter_mut().zip(boxes) {
+        near.clear();
+        if let Some((lo, hi)) = b {
+            scratch.tests += candidates.len() as u64;
+            touching(candidates, 0..candidates.len(), lo, hi, |e| {
+                near.push(candidates, e)
+            });
+        }
+        near.pad();
     }
 }
 

@@ -29,8 +29,9 @@
 //!    box only if its centre lies within its level's reach of it, so each
 //!    level's cells there are walked for the box around the block's
 //!    tiles' boxes, and the lights whose spheres touch it are kept, in
-//!    light order; each tile then lists the candidates whose spheres touch
-//!    one of its boxes, each once. Lists hold copies of the lights'
+//!    light order; each quadrant of 2×2 tiles keeps those that touch the
+//!    box around its tiles' boxes, and each tile lists the quadrant's
+//!    candidates whose spheres touch one of its boxes, each once. Lists hold copies of the lights'
 //!    records, padded to whole pairs with a light that adds nothing, so
 //!    the shader takes them two at a time.
 //! 3. `shade.comp` applies the unranged lights to every pixel and each
