@@ -47,13 +47,25 @@ fn assert_device_equals_host(
     host: RenderOptions,
     on_device: OnDevice,
 ) -> FrameStats {
-    let measured = |culling| RenderOptions {
+    let measured = |culling, device_grid| RenderOptions {
         culling,
         measure_lists: true,
+        device_grid,
         ..host.clone()
     };
-    let (host_img, host_stats) = render_gpu_stats(s, g, &measured(Culling::Host));
-    let (device_img, device_stats) = render_gpu_stats(s, g, &measured(Culling::Device));
+    let (host_img, host_stats) = render_gpu_stats(s, g, &measured(Culling::Host, None));
+    // The grid binned on the device, and by the host and copied.
+    let (binned_img, binned_stats) = render_gpu_stats(s, g, &measured(Culling::Device, Some(true)));
+    let (device_img, device_stats) =
+        render_gpu_stats(s, g, &measured(Culling::Device, Some(false)));
+    assert!(binned_stats.grid_on_device && !device_stats.grid_on_device);
+    assert_eq!(
+        binned_stats.lists_digest, device_stats.lists_digest,
+        "{name}: the device's grid lists differently from the host's"
+    );
+    assert!(binned_img == device_img, "{name}");
+    assert!(binned_stats.cull_grid_device_time_ns > 0 || !binned_stats.culled);
+    assert_eq!(device_stats.cull_grid_device_time_ns, 0, "{name}");
     assert_eq!(host_stats.cull_method, CullMethod::Host, "{name}");
     assert_eq!(device_stats.cull_method, CullMethod::Device, "{name}");
     let handed = match on_device {

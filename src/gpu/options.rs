@@ -199,6 +199,12 @@ pub struct RenderOptions {
     /// those that contribute ([`FrameStats::listed_pairs`],
     /// [`FrameStats::contributing_pairs`]): exact, and slow (bench).
     pub measure_lists: bool,
+    /// With device culling, whether the device bins the frame's light
+    /// grid (`Some(true)`) or the host bins it and uploads it
+    /// (`Some(false)`); the lists are the same either way. `None`: the
+    /// device on a GPU, the host on a CPU device, where the host's binning
+    /// takes half the time on the same cores (docs/performance.md).
+    pub device_grid: Option<bool>,
     /// Stops the render at its next safe point once cancelled (between
     /// bands and light windows, within 50 ms of a fence wait); the render
     /// then fails with [`Error::Cancelled`](crate::Error::Cancelled).
@@ -216,6 +222,7 @@ impl std::fmt::Debug for RenderOptions {
             .field("pixels_per_invocation", &self.pixels_per_invocation)
             .field("progress", &self.progress.as_ref().map(|_| "hook"))
             .field("measure_lists", &self.measure_lists)
+            .field("device_grid", &self.device_grid)
             .field("cancel", &self.cancel)
             .finish()
     }
@@ -232,6 +239,7 @@ impl Default for RenderOptions {
             pixels_per_invocation: None,
             progress: None,
             measure_lists: false,
+            device_grid: None,
             cancel: None,
         }
     }
@@ -248,6 +256,9 @@ pub struct FrameStats {
     /// Of that, the device's binning of the light grid (its first band's
     /// grid passes).
     pub cull_grid_device_time_ns: u64,
+    /// Whether the device binned the light grid (device culling; see
+    /// [`RenderOptions::device_grid`]).
+    pub grid_on_device: bool,
     /// Host time spent building the light grid and the tile lists (or,
     /// culling on the device, planning the grid: its levels and the
     /// lights' spheres, which the device bins and walks).

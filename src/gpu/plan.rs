@@ -166,11 +166,17 @@ impl FramePlan {
             pack_time_ns,
             ..FrameStats::default()
         };
+        // Device culling bins the grid on the device, but on a CPU device
+        // (unless told otherwise), where the host bins it faster.
+        stats.grid_on_device = cull == CullMethod::Device
+            && options
+                .device_grid
+                .unwrap_or(info.device_type != DeviceType::Cpu);
         let grid = bounds.map(|(lo, hi)| {
             timed(&mut stats.cull_time_ns, || {
                 let grid = FrameGrid::new(GridPlan::new(&groups.ranged(), lo, hi));
                 stats.grid_cells = grid.plan.cells() as u64;
-                if cull == CullMethod::Host {
+                if !stats.grid_on_device {
                     grid.host();
                 }
                 grid

@@ -216,6 +216,7 @@ impl GpuShader {
             self.upload_frame(scene, &mut plan)
         })?;
         stats.cull_method = plan.cull;
+        stats.grid_on_device = plan.stats.grid_on_device;
         let band_pixels = plan.band_rows as u64 * width as u64;
         self.frame
             .size_outputs(&self.ctx, band_pixels, options.aovs)?;
@@ -424,8 +425,13 @@ impl GpuShader {
             self.frame.no_lists(ctx)?;
         }
         if let (CullMethod::Device, Some(grid)) = (plan.cull, &plan.grid) {
-            if !self.device.prepare_frame(ctx, &grid.plan, &plan.lights)? {
+            let on_device = plan.stats.grid_on_device;
+            if !self
+                .device
+                .prepare_frame(ctx, grid, &plan.lights, on_device)?
+            {
                 plan.cull = CullMethod::Host;
+                plan.stats.grid_on_device = false;
             }
         }
         Ok(())

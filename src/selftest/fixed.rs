@@ -144,6 +144,7 @@ impl Builder {
             gbuffer,
             aovs: false,
             culling: Culling::Auto,
+            device_grid: None,
             band_rows: None,
             expects: Expects::default(),
         });
@@ -332,6 +333,15 @@ pub fn fixed_suite() -> Vec<Case> {
     device.culling = Culling::Device;
     device.expects.culled = Some(true);
     device.expects.on_device = true;
+    // From a grid the device binned itself (atomics, a scan, a scatter).
+    let binned = b.add(
+        "device-binned-grid",
+        "culled on the device, from a grid the device binned",
+        many_ranged(),
+    );
+    (binned.culling, binned.device_grid) = (Culling::Device, Some(true));
+    binned.expects.culled = Some(true);
+    binned.expects.on_device = true;
     let device_bands = b.add(
         "device-culled-bands",
         "culled on the device, 5 rows at a time",

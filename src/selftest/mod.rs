@@ -57,6 +57,9 @@ pub struct Case {
     pub aovs: bool,
     /// How its lights are culled.
     pub culling: Culling,
+    /// With device culling, who bins the grid
+    /// ([`RenderOptions::device_grid`]).
+    pub device_grid: Option<bool>,
     /// Rows per band, where the case forces bands.
     pub band_rows: Option<u32>,
     /// What the case is there to exercise, checked on the frame's
@@ -148,6 +151,7 @@ impl Case {
             aovs: self.aovs,
             band_rows: self.band_rows,
             culling: self.culling,
+            device_grid: self.device_grid,
             ..RenderOptions::default()
         }
     }
@@ -163,6 +167,13 @@ impl Case {
                 Culling::Off => "off",
             }
         );
+        if let Some(on_device) = self.device_grid {
+            flags += if on_device {
+                " --cull-grid device"
+            } else {
+                " --cull-grid host"
+            };
+        }
         if let Some(rows) = self.band_rows {
             flags += &format!(" --band-rows {rows}");
         }
@@ -424,6 +435,13 @@ impl Judge {
             ));
         }
         let device = crate::gpu::CullMethod::Device;
+        let culled_on_device = stats.cull_method == crate::gpu::CullMethod::Device;
+        if culled_on_device && case.device_grid.is_some_and(|d| d != stats.grid_on_device) {
+            problems.push(format!(
+                "grid binned on the device: {}, where the case needs the other",
+                stats.grid_on_device
+            ));
+        }
         if e.on_device && (stats.cull_method != device || stats.device_cull_overflows > 0) {
             problems.push(format!(
                 "lists built by {:?}, {} band(s) handed to host lists, where the case needs \

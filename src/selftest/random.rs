@@ -223,6 +223,8 @@ pub fn random_case(seed: u64) -> Case {
         [Culling::Auto, Culling::Host, Culling::Device, Culling::Off][d.int(0, 3) as usize];
     let band_rows = d.chance(0.25).then(|| d.int(1, h));
     let aovs = d.chance(0.3);
+    // Drawn last, so that the draws before it stay what they were.
+    let device_grid = (culling == Culling::Device && d.chance(0.5)).then_some(true);
     Case {
         name: format!("random-{seed}"),
         about: format!(
@@ -234,6 +236,7 @@ pub fn random_case(seed: u64) -> Case {
         gbuffer,
         aovs,
         culling,
+        device_grid,
         band_rows,
         expects: Expects::default(),
     }

@@ -174,6 +174,11 @@ pub struct ShadeArgs {
     /// The same as --culling off.
     #[arg(long, conflicts_with = "culling")]
     pub no_culling: bool,
+    /// With device culling, who bins the light grid: auto (the device on
+    /// a GPU, the host on a CPU device), host or device. The lists are
+    /// the same either way.
+    #[arg(long, value_enum, default_value_t = CullGridArg::Auto, value_name = "WHO")]
+    pub cull_grid: CullGridArg,
     /// Fail if one dispatch takes longer than this.
     #[arg(long, default_value_t = 600.0, value_name = "SECONDS", value_parser = positive)]
     pub timeout: f64,
@@ -194,6 +199,7 @@ impl ShadeArgs {
             pixels_per_invocation: None,
             progress: None,
             measure_lists: false,
+            device_grid: self.cull_grid.device_grid(),
             cancel: Some(signals::token()),
         }
     }
@@ -238,6 +244,27 @@ impl From<CullingArg> for vkshade::Culling {
             CullingArg::Host => vkshade::Culling::Host,
             CullingArg::Device => vkshade::Culling::Device,
             CullingArg::Off => vkshade::Culling::Off,
+        }
+    }
+}
+
+/// Who bins the light grid when the device culls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CullGridArg {
+    /// The device on a GPU, the host on a CPU device.
+    Auto,
+    /// The host, which uploads it.
+    Host,
+    /// The device.
+    Device,
+}
+
+impl CullGridArg {
+    pub fn device_grid(self) -> Option<bool> {
+        match self {
+            CullGridArg::Auto => None,
+            CullGridArg::Host => Some(false),
+            CullGridArg::Device => Some(true),
         }
     }
 }

@@ -3,9 +3,12 @@
 //! bit for bit (tested against them).
 //!
 //! The frame's grid is binned on the device with its first band, from the
-//! host's plan ([`GridPlan`]: each level's size and place, each ranged
+//! host's plan (`GridPlan`: each level's size and place, each ranged
 //! light's f32 sphere): six passes of the host's counting sort, in
 //! workgroups that each take a chunk of lights or cells (O(L) a frame).
+//! On a CPU device the host bins it instead (unless told otherwise:
+//! `RenderOptions::device_grid`), faster on the same cores, and it is
+//! copied with the first band ([`DeviceGrid`]).
 //! Each band is one submission before its shading, in dispatches none of
 //! which grows with the light count:
 //!
@@ -30,7 +33,7 @@ use std::sync::Arc;
 use ash::vk;
 use bytemuck::Zeroable;
 
-use super::grid::GridPlan;
+use super::grid::{DeviceGrid, FrameGrid};
 use crate::error::{Error, Result};
 use crate::gpu::bindings::{self, Binding};
 use crate::gpu::buffer::{Direction, StorageBuffer, TexelBuffer};
@@ -107,8 +110,10 @@ pub struct DeviceLists {
     capacity: u64,
     hit_capacity: u64,
     box_capacity: u64,
-    /// The frame's grid is binned with its first band.
+    /// The frame's grid is binned (or copied) with its first band.
     grid_pending: bool,
+    /// Whether the device bins it.
+    grid_on_device: bool,
     /// The band's push constants.
     push: CullConstants,
 }
@@ -184,10 +189,10 @@ impl DeviceLists {
                 rgba32f,
                 TEXEL_BYTES,
             ),
-            spheres: StorageBuffer::new("the light grid's spheres", Direction::DeviceOnly),
-            lights: StorageBuffer::new("the light grid's lights", Direction::DeviceOnly),
+            spheres: StorageBuffer::new("the light grid's spheres", Direction::Upload),
+            lights: StorageBuffer::new("the light grid's lights", Direction::Upload),
             light_spheres: StorageBuffer::new("the ranged lights' spheres", Direction::Upload),
-            cell_starts: StorageBuffer::new("the light grid's cells", Direction::DeviceOnly),
+            cell_starts: StorageBuffer::new("the light grid's cells", Direction::Upload),
             places: StorageBuffer::new("the lights' places in the grid", Direction::DeviceOnly),
             sums: StorageBuffer::new("the grid's chunk sums", Direction::DeviceOnly),
             levels: StorageBuffer::new("the light grid's levels", Direction::Upload),
@@ -200,6 +205,7 @@ impl DeviceLists {
             hit_capacity: FIRST_HITS,
             box_capacity: FIRST_BOXES,
             grid_pending: false,
+            grid_on_device: false,
             push: bytemuck::Zeroable::zeroed(),
         }
     }
@@ -221,15 +227,17 @@ impl DeviceLists {
     }
 
     /// Gets a frame ready: the pipelines made when first needed, the
-    /// grid's buffers sized and its plan written for the device (the grid
-    /// is binned with the first band), and the push constants' frame
-    /// fields. `Ok(false)` where the grid does not fit the device's
-    /// buffers: the frame then culls on the host.
+    /// grid's buffers sized and written for the device (binned there with
+    /// the first band where `on_device`, else the host's binning, copied
+    /// with it), and the push constants' frame fields. `Ok(false)` where
+    /// the grid does not fit the device's buffers: the frame then culls
+    /// on the host.
     pub fn prepare_frame(
         &mut self,
         ctx: &Arc<Context>,
-        grid: &GridPlan,
+        grid: &FrameGrid,
         lights: &PackedLights,
+        on_device: bool,
     ) -> Result<bool> {
         let Some(group) = ctx.info.cull_workgroup else {
             return Ok(false);
@@ -247,35 +255,60 @@ impl DeviceLists {
                     )?);
             }
         }
-        let ranged = grid.lights() as u64;
+        let plan = &grid.plan;
+        let ranged = plan.lights() as u64;
         debug_assert_eq!(ranged, lights.ranged() as u64);
         // The cells' slots: every level's, the large lights', the end.
-        let slots = grid.cells() as u64 + 2;
+        let slots = plan.cells() as u64 + 2;
         let range = ctx.info.max_storage_buffer_range;
         let fits = ranged * TEXEL_BYTES <= range && slots * 4 <= range && slots < u32::MAX as u64;
         if !fits {
             return Ok(false);
         }
-        let cell_chunks = slots.div_ceil(CULL_GRID_CHUNK as u64);
-        let light_chunks = ranged.div_ceil(CULL_GRID_LIGHTS as u64);
         self.light_spheres
-            .fill(ctx, &pad(grid.device_spheres(), [0.0; 4]))?;
+            .fill(ctx, &pad(plan.device_spheres(), [0.0; 4]))?;
+        let (levels, large_slot, cell_chunks, light_chunks) = if on_device {
+            let cell_chunks = slots.div_ceil(CULL_GRID_CHUNK as u64);
+            let light_chunks = ranged.div_ceil(CULL_GRID_LIGHTS as u64);
+            self.spheres.ensure(ctx, ranged.max(1) * TEXEL_BYTES)?;
+            self.lights.ensure(ctx, ranged.max(1) * 4)?;
+            self.places.ensure(ctx, ranged.max(1) * 8)?;
+            self.cell_starts.ensure(ctx, slots * 4)?;
+            self.sums.ensure(ctx, cell_chunks * 4)?;
+            (
+                plan.device_levels(),
+                plan.cells(),
+                cell_chunks,
+                light_chunks,
+            )
+        } else {
+            let DeviceGrid {
+                spheres,
+                lights: entry_lights,
+                levels,
+                cell_starts,
+                large_slot,
+            } = grid.host().device_grid();
+            self.spheres.fill(ctx, &pad(spheres, [0.0; 4]))?;
+            self.lights.fill(ctx, &pad(entry_lights, 0))?;
+            self.cell_starts.fill(ctx, &cell_starts)?;
+            // Bound, if unused.
+            self.places.ensure(ctx, 8)?;
+            self.sums.ensure(ctx, 4)?;
+            (levels, large_slot, 0, 0)
+        };
         self.levels
-            .fill(ctx, &pad(grid.device_levels(), CullLevel::zeroed()))?;
-        self.spheres.ensure(ctx, ranged.max(1) * TEXEL_BYTES)?;
-        self.lights.ensure(ctx, ranged.max(1) * 4)?;
-        self.places.ensure(ctx, ranged.max(1) * 8)?;
-        self.cell_starts.ensure(ctx, slots * 4)?;
-        self.sums.ensure(ctx, cell_chunks * 4)?;
+            .fill(ctx, &pad(levels.clone(), CullLevel::zeroed()))?;
         self.grid_pending = true;
-        let group_size = grid.group_size();
-        let (grid_lo, grid_hi) = grid.bounds_f32();
+        self.grid_on_device = on_device;
+        let group_size = plan.group_size();
+        let (grid_lo, grid_hi) = plan.bounds_f32();
         self.push = CullConstants {
-            origin: grid.origin_f32(),
+            origin: plan.origin_f32(),
             group_size,
             group_inv: 1.0 / group_size,
-            levels: grid.device_levels().len() as u32,
-            large_slot: grid.cells(),
+            levels: levels.len() as u32,
+            large_slot,
             ranged_lights: ranged as u32,
             ranged_points: lights.ranged_points.lights,
             point_texel: lights.ranged_points.texel,
@@ -354,10 +387,15 @@ impl DeviceLists {
                 if self.grid_pending {
                     staged |= self.light_spheres.record_upload(&ctx.device, submit.cmd);
                     staged |= self.levels.record_upload(&ctx.device, submit.cmd);
+                    if !self.grid_on_device {
+                        for b in [&self.spheres, &self.lights, &self.cell_starts] {
+                            staged |= b.record_upload(&ctx.device, submit.cmd);
+                        }
+                    }
                 }
                 submit.after_uploads(staged);
             }
-            let grid = self.grid_pending;
+            let grid = self.grid_pending && self.grid_on_device;
             outcome.dispatches += self.record(submit, run, grid, block_rows)?;
             for (buffer, bytes) in self.downloads(tiles, measure)? {
                 submit.record_download(buffer, bytes);

@@ -406,6 +406,55 @@ impl LightGrid {
     }
 }
 
+/// A host-binned grid as device culling reads it (`shaders/cull.comp`):
+/// every entry's sphere (centre, squared radius) and light, the cells'
+/// lights then the large ones; each level's walk parameters; each level's
+/// cell starts with its end, level after level, then the large lights'
+/// start and end at `large_slot`.
+#[derive(Debug, Clone, Default)]
+pub struct DeviceGrid {
+    pub spheres: Vec<[f32; 4]>,
+    pub lights: Vec<u32>,
+    pub levels: Vec<CullLevel>,
+    pub cell_starts: Vec<u32>,
+    pub large_slot: u32,
+}
+
+impl LightGrid {
+    /// Its arrays for the device (in parallel: a million lights are 20 MB).
+    pub fn device_grid(&self) -> DeviceGrid {
+        let (grid, large) = (self.spheres.len(), self.large.len());
+        let entry = |k: usize| {
+            let (from, e) = if k < grid {
+                (&self.spheres, k)
+            } else {
+                (&self.large, k - grid)
+            };
+            ([from.x[e], from.y[e], from.z[e], from.r2[e]], from.light[e])
+        };
+        let (spheres, lights) = (0..grid + large)
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .map(entry)
+            .unzip();
+        let mut levels = Vec::with_capacity(self.levels.len());
+        let mut cell_starts = Vec::new();
+        for level in &self.levels {
+            levels.push(level.device(cell_starts.len() as u32));
+            cell_starts.extend_from_slice(&level.cell_start);
+        }
+        let large_slot = cell_starts.len() as u32;
+        cell_starts.extend_from_slice(&[grid as u32, (grid + large) as u32]);
+        DeviceGrid {
+            spheres,
+            lights,
+            levels,
+            cell_starts,
+            large_slot,
+        }
+    }
+}
+
 fn sphere(l: &Light) -> (DVec3, f64) {
     bounding_sphere(l).expect("ranged lights have a sphere")
 }

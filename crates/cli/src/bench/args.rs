@@ -39,6 +39,10 @@ pub struct BenchArgs {
     /// comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "host,off")]
     pub culling: Vec<CullingAxis>,
+    /// With device culling, who bins the light grid: auto (the device on
+    /// a GPU, the host on a CPU device), host or device.
+    #[arg(long, value_enum, default_value_t = crate::CullGridArg::Auto, value_name = "WHO")]
+    pub cull_grid: crate::CullGridArg,
     /// Pixels an invocation shades (1, 2, 4, 8), comma-separated; by
     /// default the device's choice.
     #[arg(long, value_delimiter = ',', value_name = "N", value_parser = pixels_per_invocation)]

@@ -76,6 +76,7 @@ impl Bench<'_> {
         let options = RenderOptions {
             culling: culling.culling(),
             pixels_per_invocation: px,
+            device_grid: args.cull_grid.device_grid(),
             ..RenderOptions::default()
         };
         let (mut device_t, mut cull_t, mut pack_t, mut wall_t) =
@@ -141,6 +142,7 @@ impl Bench<'_> {
             pack_ms: median(pack_t),
             cull_device_ms: median(cull_device_t),
             cull_grid_device_ms: median(cull_grid_t),
+            grid_on_device: stats.grid_on_device,
             shade_device_ms: median(shade_t),
             entries_per_tile: stats.list_entries as f64 / stats.culled_tiles.max(1) as f64,
             list_efficiency,

@@ -42,6 +42,8 @@ pub struct CaseResult {
     pub cull_device_ms: f64,
     /// Of it, the device's binning of the light grid, median.
     pub cull_grid_device_ms: f64,
+    /// Whether the device binned the grid (`--cull-grid`).
+    pub grid_on_device: bool,
     /// Device time of the shading dispatches: `device_ms` less
     /// `cull_device_ms`, median.
     pub shade_device_ms: f64,

@@ -230,10 +230,11 @@ fn bench_draws_a_bar_of_cases_on_a_terminal() {
     assert_eq!(rows, 2, "{tty}");
 }
 
-/// `--culling off,host,device`: a case per method, each with its culling's
-/// time (the host's, or the device passes'), its shading's device time,
-/// its lists' entries per tile and their efficiency, which is the same for
-/// host and device lists (they are the same lists).
+/// `--culling off,host,device` (the device binning its grid): a case per
+/// method, each with its culling's time (the host's, or the device
+/// passes'), its shading's device time, its lists' entries per tile and
+/// their efficiency, which is the same for host and device lists (they are
+/// the same lists).
 #[test]
 fn bench_compares_host_and_device_culling() {
     let dir = tempfile::tempdir().unwrap();
@@ -241,7 +242,7 @@ fn bench_compares_host_and_device_culling() {
     let o = run(
         d,
         "bench --lights 64,1024 --resolution 96x64 --ranged yes --culling off,host,device \
-         --runs 1 --warmup 0 --no-cpu --json b.json --plot b.png",
+         --cull-grid device --runs 1 --warmup 0 --no-cpu --json b.json --plot b.png",
     );
     let (out, err) = text(&o);
     assert_eq!(code(&o), 0, "{out}\n{err}");
@@ -281,6 +282,8 @@ fn bench_compares_host_and_device_culling() {
             device["cull_grid_device_ms"].as_f64().unwrap(),
         );
         assert!(cull > 0.0 && grid > 0.0 && grid < cull, "{device:#}");
+        assert_eq!(device["grid_on_device"], true, "{device:#}");
+        assert_eq!(host["grid_on_device"], false, "{host:#}");
         assert_eq!(host["list_efficiency"], device["list_efficiency"]);
         assert_eq!(host["entries_per_tile"], device["entries_per_tile"]);
         assert_eq!(host["evaluations"], device["evaluations"]);
