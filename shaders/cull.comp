@@ -93,11 +93,6 @@ shared vec3 t_hi[BLOCK_TILES];
 shared uint x_first[BLOCK_TILES];
 shared uint x_count[BLOCK_TILES];
 shared uint x_tile[BLOCK_TILES];
-// The block's quadrants of 2x2 tiles: the box around their tiles' boxes,
-// and how many boxes their tiles have.
-shared vec3 u_lo[4];
-shared vec3 u_hi[4];
-shared uint u_boxes[4];
 // Boxes being grouped by key (a split tile's pixels, or the block's
 // boxes for its queries), and the groups found.
 shared vec3 p_lo[TILE_PIXELS];
@@ -228,29 +223,9 @@ float slab_gap(int i, int top, float lo, float hi, float cell_size, float margin
     return max(max(below - hi, lo - above) - margin, 0.0);
 }
 
-// The tiles of each quadrant of a block, a bit a tile.
-const uint QUADRANT_TILES[4] = uint[4](0x0033u, 0x00ccu, 0x3300u, 0xcc00u);
-
-// The quadrant of 2x2 tiles that tile t of a block lies in.
-uint quadrant(uint t) {
-    return (t / CULL_BLOCK_TILES / 2u) * 2u + (t % CULL_BLOCK_TILES) / 2u;
-}
-
-// Whether sphere s touches each of the block's tiles' boxes, a bit a tile,
-// as the host's `split_quadrants` and `select` test them: the boxes of
-// the quadrants with boxes, then the tiles' of those it touches (their
-// first boxes, in registers, then the extra boxes of split tiles); adds
-// to `tested` the tests the host counts. (A light that touches a tile's
-// box touches its quadrant's: the quadrants only spare tests.)
-uint tiles_touched(vec4 s, vec3 lo[BLOCK_TILES], vec3 hi[BLOCK_TILES], uint runs,
-                   inout uint tested) {
-    uint near = 0u;
-    [[unroll]] for (uint q = 0u; q < 4u; ++q) {
-        uint boxes = u_boxes[q];
-        bool hit = boxes > 0u && touches(s, u_lo[q], u_hi[q]);
-        tested += (boxes > 0u ? 1u : 0u) + (hit ? boxes : 0u);
-        near |= hit ? QUADRANT_TILES[q] : 0u;
-    }
+// Whether sphere s touches each of the block's tiles' boxes, a bit a tile:
+// their first boxes (in registers), then the extra boxes of split tiles.
+uint tiles_touched(vec4 s, vec3 lo[BLOCK_TILES], vec3 hi[BLOCK_TILES], uint runs) {
     uint bits = 0u;
     [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
         bits |= touches(s, lo[t], hi[t]) ? 1u << t : 0u;
@@ -262,7 +237,7 @@ uint tiles_touched(vec4 s, vec3 lo[BLOCK_TILES], vec3 hi[BLOCK_TILES], uint runs
             bits |= hit ? 1u << x_tile[r] : 0u;
         }
     }
-    return bits & near;
+    return bits;
 }
 
 // LIST: block gl_WorkGroupID lists its tiles' lights into tile_hits and
@@ -276,13 +251,6 @@ void list_pass() {
     // The split tiles' runs of extra boxes, and all their boxes.
     uint runs = 0u;
     uint extras = 0u;
-
-    if (lane < 4u) {
-        u_lo[lane] = vec3(BIG);
-        u_hi[lane] = vec3(-BIG);
-        u_boxes[lane] = 0u;
-    }
-    sync();
 
     // Each tile's covered pixels and boxes.
     for (uint t = 0u; t < BLOCK_TILES; ++t) {
@@ -305,7 +273,6 @@ void list_pass() {
         lo = subgroupMin(lo);
         hi = subgroupMax(hi);
         covered = subgroupAdd(covered);
-        uint tile_boxes = covered > 0u ? 1u : 0u;
         if (covered > 0u && spread_within(lo, hi)) {
             if (lane == 0u) {
                 t_lo[t] = lo;
@@ -327,7 +294,6 @@ void list_pass() {
             sync();
             uint groups = group_boxes(TILE_PIXELS, iterations);
             uint more = groups - 1u;
-            tile_boxes = groups;
             uint first = 0u;
             if (lane == 0u) {
                 first = atomicAdd(totals.boxes, more);
@@ -354,11 +320,6 @@ void list_pass() {
                 t_lo[t] = vec3(BIG);
                 t_hi[t] = vec3(-BIG);
             }
-            // Its quadrant's box grows over all its pixels.
-            uint q = quadrant(t);
-            u_lo[q] = min(u_lo[q], lo);
-            u_hi[q] = max(u_hi[q], hi);
-            u_boxes[q] += tile_boxes;
         }
         sync();
     }
@@ -555,9 +516,11 @@ void list_pass() {
     // nothing); the extras are read where they are.
     vec3 box_lo[BLOCK_TILES];
     vec3 box_hi[BLOCK_TILES];
+    uint tiles_covered = 0u;
     [[unroll]] for (uint t = 0u; t < BLOCK_TILES; ++t) {
         box_lo[t] = t_lo[t];
         box_hi[t] = t_hi[t];
+        tiles_covered += t_covered[t] > 0u ? 1u : 0u;
     }
 
     // Each candidate's tiles: each lane takes a run of consecutive
@@ -570,14 +533,15 @@ void list_pass() {
         points[t] = 0u;
         spots[t] = 0u;
     }
-    uint tested = 0u;
+    uint real_count = 0u;
     for (uint c = 0u; c < run && !failed; ++c) {
         uint i = min(mine + c, CULL_CANDIDATES - 1u);
         uint light = c_light[i];
         bool real = mine + c < n && (i == 0u || light != c_light[max(i, 1u) - 1u]);
         uint bits = 0u;
         if (real) {
-            bits = tiles_touched(light_spheres[light], box_lo, box_hi, runs, tested);
+            bits = tiles_touched(light_spheres[light], box_lo, box_hi, runs);
+            real_count += 1u;
         }
         if (mine + c < n) {
             c_tiles[i] = bits;
@@ -590,7 +554,7 @@ void list_pass() {
         }
         iterations += extras + 2u * runs + 1u;
     }
-    tests += subgroupAdd(tested);
+    tests += (tiles_covered + extras) * subgroupAdd(real_count);
     iterations += run * (BLOCK_TILES + 2u) + 1u; // the writing below
     failed = failed || iterations > pc.budget;
     sync();

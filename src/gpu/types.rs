@@ -77,14 +77,12 @@ impl GpuSpot {
 
 /// The shared memory a LIST workgroup declares (vec3s taken as 16 bytes):
 /// the block's tiles (covered pixels, first boxes, runs of extra boxes),
-/// its quadrants (boxes and box counts), the boxes being grouped and their
-/// groups, the queries, the walk's rows, and the candidates with their
-/// tiles.
+/// the boxes being grouped and their groups, the queries, the walk's
+/// rows, and the candidates with their tiles.
 pub const CULL_SHARED_BYTES: u32 = {
     let tiles = CULL_BLOCK_TILES * CULL_BLOCK_TILES;
     let pixels = TILE * TILE;
     (4 * 4 + 2 * 16) * tiles
-        + (2 * 16 + 4) * 4
         + (4 * 16 + 4) * pixels
         + 2 * 16 * CULL_QUERIES
         + 2 * 4 * CULL_MAX_GROUP

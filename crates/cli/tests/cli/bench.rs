@@ -287,13 +287,15 @@ fn bench_compares_host_and_device_culling() {
         assert_eq!(host["list_efficiency"], device["list_efficiency"]);
         assert_eq!(host["entries_per_tile"], device["entries_per_tile"]);
         assert_eq!(host["evaluations"], device["evaluations"]);
-        // The same algorithm: about the host's tests per entry (the
-        // device's f32 walk reaches a little further), in a fixed number
-        // of dispatches, in exactly the light windows the lists need.
+        // The same walk, and each tile's candidates tested against its
+        // boxes, the host's after a test of its quadrant (which can spare
+        // or add tests): about the host's tests per entry, in a fixed
+        // number of dispatches, in exactly the light windows the lists
+        // need.
         let tests = |c: &serde_json::Value| c["cull_tests_per_entry"].as_f64().unwrap();
         assert!(tests(host) > 0.0, "{host:#}");
         assert!(
-            tests(device) >= tests(host) && tests(device) <= 1.25 * tests(host),
+            tests(device) >= 0.75 * tests(host) && tests(device) <= 2.0 * tests(host),
             "{host:#}\n{device:#}"
         );
         assert!(off["cull_tests_per_entry"].is_null());
