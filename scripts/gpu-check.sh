@@ -14,6 +14,8 @@
 #                                  device with --check against the oracle's image
 #   bench.json, bench.png, bench.txt   a sweep of ranged points, 4k to 1M
 #                                  lights, host and device culling, 1080p and 4K
+#   bench-grid.json, bench-grid.txt    device culling again, its grid binned
+#                                  the other way (--cull-grid host on a GPU)
 #   summary.txt                    what passed, and the wall time of each step
 #
 # The machine may lack the Vulkan loader (libvulkan.so.1): then it is taken
@@ -150,8 +152,18 @@ step "bench (lights $lights, $sizes, culling host,device)" bash -c \
     "$bin" "$lights" "$sizes" "$out" "${runs[@]}"
 grep -v '^vkshade: case' "$out/bench.txt" | tail -n 25
 
+# Device culling again, its grid binned the other way from `auto`'s (by
+# the host on a GPU, by the device on a CPU device): both measured.
+other=$([[ $cpu == 1 ]] && echo device || echo host)
+step "bench (device culling, --cull-grid $other)" bash -c \
+    '"$0" bench --lights "$1" --resolution "$2" --kind point --ranged yes --culling device \
+        --cull-grid "$4" "${@:5}" --no-cpu --json "$3/bench-grid.json" >"$3/bench-grid.txt" 2>&1' \
+    "$bin" "$lights" "$sizes" "$out" "$other" "${runs[@]}"
+grep -v '^vkshade: case' "$out/bench-grid.txt" | tail -n 12
+
 compgen -G "$out/examples/*.json" >/dev/null || { say "MISSING examples/*"; failed=1; }
-for f in devices.txt devices.json selftest.xml selftest.txt bench.json bench.png bench.txt; do
+for f in devices.txt devices.json selftest.xml selftest.txt bench.json bench.png bench.txt \
+    bench-grid.json bench-grid.txt; do
     [[ -s $out/$f ]] || { say "MISSING $f"; failed=1; }
 done
 say "wall time: $((SECONDS - started)) s; device type: $([[ $cpu == 1 ]] && echo CPU || echo GPU)"
