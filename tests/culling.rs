@@ -210,7 +210,7 @@ fn huge_and_tiny_ranges_together() {
 /// lists the host's lists.
 #[test]
 fn a_grid_of_many_chunks_binned_on_the_device_lists_the_hosts_lists() {
-    let json = r#"{"kind": "point", "count": 3000, "seed": 11, "bounds": {"min": [-6, 0.05, -6], "max": [6, 2.5, 6]},
+    let json = r#"{"kind": "point", "count": 5000, "seed": 11, "bounds": {"min": [-6, 0.05, -6], "max": [6, 2.5, 6]},
                    "range": [0.1, 0.4], "luminance": [0.02, 0.05], "falloff": "inverse_square"}"#;
     let mut lights = common::generated_lights(json);
     for k in 0..40 {
@@ -218,13 +218,13 @@ fn a_grid_of_many_chunks_binned_on_the_device_lists_the_hosts_lists() {
         lights.push(ranged(point([far, 1.0, -far], [1.0, 1.0, 1.0]), 2.0)); // reaches nothing
     }
     lights.push(ranged(point([0.0, 3.0, 0.0], [0.5, 0.5, 0.5]), 500.0));
-    let s = scene_with(lights, perspective(), 120, 72);
+    let s = scene_with(lights, perspective(), 160, 96);
     let g = gbuffer_of(&s);
     let stats = assert_exact("many-chunks", &s, &g, opts(true));
     // More cells than one scan chunk (4,096) and lights than one COUNT
-    // workgroup takes (256).
+    // workgroup takes (4,096).
     assert!(stats.grid_cells > 4 * 4096, "{stats:?}");
-    assert!(s.lights.len() > 8 * 256, "{}", s.lights.len());
+    assert!(s.lights.len() > 4096, "{}", s.lights.len());
 }
 
 #[test]
