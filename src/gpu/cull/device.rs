@@ -265,8 +265,15 @@ impl DeviceLists {
         if !fits {
             return Ok(false);
         }
-        self.light_spheres
-            .fill(ctx, &pad(plan.device_spheres(), [0.0; 4]))?;
+        let spheres = plan.device_spheres();
+        self.light_spheres.fill(
+            ctx,
+            if spheres.is_empty() {
+                &[[0.0; 4]]
+            } else {
+                spheres
+            },
+        )?;
         let (levels, large_slot, cell_chunks, light_chunks) = if on_device {
             let cell_chunks = slots.div_ceil(CULL_GRID_CHUNK as u64);
             let light_chunks = ranged.div_ceil(CULL_GRID_LIGHTS as u64);
@@ -297,8 +304,8 @@ impl DeviceLists {
             self.sums.ensure(ctx, 4)?;
             (levels, large_slot, 0, 0)
         };
-        self.levels
-            .fill(ctx, &pad(levels.clone(), CullLevel::zeroed()))?;
+        let level_count = levels.len() as u32;
+        self.levels.fill(ctx, &pad(levels, CullLevel::zeroed()))?;
         self.grid_pending = true;
         self.grid_on_device = on_device;
         let group_size = plan.group_size();
@@ -307,7 +314,7 @@ impl DeviceLists {
             origin: plan.origin_f32(),
             group_size,
             group_inv: 1.0 / group_size,
-            levels: levels.len() as u32,
+            levels: level_count,
             large_slot,
             ranged_lights: ranged as u32,
             ranged_points: lights.ranged_points.lights,
@@ -396,11 +403,11 @@ impl DeviceLists {
                 submit.after_uploads(staged);
             }
             let grid = self.grid_pending && self.grid_on_device;
-            outcome.dispatches += self.record(submit, run, grid, block_rows)?;
+            let (dispatches, stamps) = self.record(submit, run, grid, block_rows)?;
+            outcome.dispatches += dispatches;
             for (buffer, bytes) in self.downloads(tiles, measure)? {
                 submit.record_download(buffer, bytes);
             }
-            let stamps = if grid && run == Run::All { 3 } else { 2 };
             let times = submit.submit_and_wait(
                 "the culling dispatch",
                 inputs.timeout,
@@ -488,8 +495,8 @@ impl DeviceLists {
 
     /// Records `run`'s dispatches (after the grid's passes with `grid`),
     /// the passes between the submission's timestamps (the grid's between
-    /// the first two); returns the dispatches recorded.
-    fn record(&self, s: &Submitter, run: Run, grid: bool, block_rows: u32) -> Result<u32> {
+    /// the first two); returns the dispatches and timestamps recorded.
+    fn record(&self, s: &Submitter, run: Run, grid: bool, block_rows: u32) -> Result<(u32, u32)> {
         if self.pipelines.len() != PASSES.len() {
             return Err(Error::Internal(
                 "device culling used before its frame".into(),
@@ -541,6 +548,7 @@ impl DeviceLists {
             (CULL_PASS_GRID_STARTS, self.push.cell_chunks),
             (CULL_PASS_GRID_SCATTER, self.push.light_chunks),
         ];
+        let mut stamps = 2;
         match run {
             Run::All => {
                 if grid {
@@ -561,6 +569,7 @@ impl DeviceLists {
                         after();
                     }
                     s.timestamp(1);
+                    stamps = 3;
                 }
                 dispatch(list, push, blocks);
                 after();
@@ -573,8 +582,8 @@ impl DeviceLists {
                 dispatch(fill, push, blocks);
             }
         }
-        s.timestamp(if grid && run == Run::All { 2 } else { 1 });
-        Ok(dispatches)
+        s.timestamp(stamps - 1);
+        Ok((dispatches, stamps))
     }
 
     /// The buffers whose contents the host reads after a run, with their

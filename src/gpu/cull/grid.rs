@@ -75,7 +75,7 @@ pub(super) const PADDING: usize = 8;
 
 impl Spheres {
     /// The spheres of lights `order` (indices into `spheres`, each light's
-    /// centre and radius), in that order, then the padding: spheres of
+    /// centre and squared radius), in that order, then the padding: spheres of
     /// radius 0 whose lights no test keeps. Filled in parallel.
     fn gathered(order: &[u32], spheres: &[[f32; 4]]) -> Spheres {
         let n = order.len() + PADDING;
@@ -97,8 +97,7 @@ impl Spheres {
             .for_each(|(((((order, x), y), z), r2), light)| {
                 for (k, &i) in order.iter().enumerate() {
                     let sphere = spheres[i as usize];
-                    (x[k], y[k], z[k]) = (sphere[0], sphere[1], sphere[2]);
-                    r2[k] = sphere[3] * sphere[3];
+                    (x[k], y[k], z[k], r2[k]) = (sphere[0], sphere[1], sphere[2], sphere[3]);
                     light[k] = i;
                 }
             });
@@ -160,8 +159,8 @@ pub struct LightGrid {
 /// (`shaders/cull.comp`'s grid passes), by the same rules.
 #[derive(Debug, Clone, Default)]
 pub struct GridPlan {
-    origin: DVec3,
-    /// The box around the covered pixels' positions.
+    /// The box around the covered pixels' positions; `lo` is the grid's
+    /// origin.
     lo: DVec3,
     hi: DVec3,
     /// Every level from the finest to the one of a single cell.
@@ -169,8 +168,10 @@ pub struct GridPlan {
     /// Where each level's cells start among all levels' cells, and the
     /// cells in all (last).
     first_cell: Vec<u32>,
-    /// Each ranged light's bounding sphere, centre and radius.
+    /// Each ranged light's bounding sphere, centre and radius, and the
+    /// same in f32 as every test takes it, centre and squared radius.
     spheres: Vec<(DVec3, f64)>,
+    spheres_f32: Vec<[f32; 4]>,
     group_size: f32,
 }
 
@@ -191,7 +192,6 @@ impl GridPlan {
     pub fn new(ranged: &[&Light], lo: DVec3, hi: DVec3) -> GridPlan {
         let extent = (hi - lo).max(DVec3::splat(1e-6));
         let mut plan = GridPlan {
-            origin: lo,
             lo,
             hi,
             first_cell: vec![0],
@@ -200,11 +200,14 @@ impl GridPlan {
         if ranged.is_empty() {
             return plan;
         }
-        plan.spheres = ranged
+        (plan.spheres, plan.spheres_f32) = ranged
             .par_iter()
             .with_min_len(1 << 12)
-            .map(|l| sphere(l))
-            .collect();
+            .map(|l| {
+                let (c, r) = sphere(l);
+                ((c, r), sphere_f32(c, r))
+            })
+            .unzip();
         let (smallest, median) = sampled_radii(&plan.spheres);
         // Levels reach the median radius times 2^k, so that a set of equal
         // lights sits in one level that reaches exactly its radius. Cells
@@ -273,17 +276,10 @@ impl GridPlan {
             .collect()
     }
 
-    /// Each ranged light's f32 sphere (centre, squared radius), in
-    /// parallel: the spheres every test takes, on the host or the device.
-    pub fn device_spheres(&self) -> Vec<[f32; 4]> {
-        self.spheres
-            .par_iter()
-            .with_min_len(1 << 14)
-            .map(|&(c, r)| {
-                let [x, y, z, r] = sphere_f32(c, r);
-                [x, y, z, r * r]
-            })
-            .collect()
+    /// Each ranged light's f32 sphere (centre, squared radius): the
+    /// spheres every test takes, on the host or the device.
+    pub fn device_spheres(&self) -> &[[f32; 4]] {
+        &self.spheres_f32
     }
 
     /// The box around the covered pixels, in f32.
@@ -293,7 +289,7 @@ impl GridPlan {
 
     /// The grid's origin, in f32.
     pub fn origin_f32(&self) -> [f32; 3] {
-        self.origin.as_vec3().to_array()
+        self.lo.as_vec3().to_array()
     }
 
     /// A tile wider than this gets a box per cell of this size.
@@ -337,7 +333,7 @@ impl LightGrid {
     /// Bins the lights of `plan` on the host.
     pub fn binned(plan: &GridPlan) -> LightGrid {
         let mut grid = LightGrid {
-            origin: plan.origin,
+            origin: plan.lo,
             group_size: plan.group_size,
             ..LightGrid::default()
         };
@@ -346,23 +342,22 @@ impl LightGrid {
         let levels = &plan.levels;
         let cells = plan.cells() as usize;
 
-        // Each light's place and f32 sphere, in parallel.
-        let (place, spheres): (Vec<u32>, Vec<[f32; 4]>) = plan
+        // Each light's place, in parallel.
+        let place: Vec<u32> = plan
             .spheres
             .par_iter()
             .with_min_len(1 << 12)
             .map(|&(c, r)| {
-                let place = if !reaches((c, r)) {
+                if !reaches((c, r)) {
                     MISSED
                 } else {
                     match levels.iter().position(|level| level.reach >= r) {
                         Some(k) => first_cell[k] + levels[k].cell_index(c - lo),
                         None => LARGE,
                     }
-                };
-                (place, sphere_f32(c, r))
+                }
             })
-            .unzip();
+            .collect();
 
         // A counting sort by cell: counts, then where each cell starts,
         // then every light's entry in cell order (in light order within a
@@ -387,11 +382,12 @@ impl LightGrid {
             }
         }
         drop(cursor);
-        grid.spheres = Spheres::gathered(&order, &spheres);
+        let spheres = &plan.spheres_f32;
+        grid.spheres = Spheres::gathered(&order, spheres);
         let large: Vec<u32> = (0..place.len() as u32)
             .filter(|&i| place[i as usize] == LARGE)
             .collect();
-        grid.large = Spheres::gathered(&large, &spheres);
+        grid.large = Spheres::gathered(&large, spheres);
         // Each level its cells' starts; the levels that hold no light go.
         grid.levels = levels
             .iter()
@@ -488,14 +484,12 @@ fn group_size(median: f64) -> f32 {
     (2.0 * median) as f32
 }
 
+/// The f32 sphere of centre `c` and radius `r`: centre and squared
+/// radius, as every test takes it.
 fn sphere_f32(c: DVec3, r: f64) -> [f32; 4] {
     // Rounding the radius up keeps the f32 sphere around the f64 one.
-    [
-        c.x as f32,
-        c.y as f32,
-        c.z as f32,
-        (r as f32) * (1.0 + f32::EPSILON),
-    ]
+    let r = (r as f32) * (1.0 + f32::EPSILON);
+    [c.x as f32, c.y as f32, c.z as f32, r * r]
 }
 
 impl Level {
