@@ -150,6 +150,16 @@ impl Builder {
         });
         self.0.last_mut().unwrap()
     }
+
+    /// Adds a case whose lights are culled on the device, every band's
+    /// lists built there (the case fails otherwise).
+    fn add_device_culled(&mut self, name: &str, about: &str, spec: Spec) -> &mut Case {
+        let case = self.add(name, about, spec);
+        case.culling = Culling::Device;
+        case.expects.culled = Some(true);
+        case.expects.on_device = true;
+        case
+    }
 }
 
 /// The fixed cases, in the order they run.
@@ -325,35 +335,24 @@ pub fn fixed_suite() -> Vec<Case> {
         ..Expects::default()
     };
     // The same lists built on the device (the host's, bit for bit).
-    let device = b.add(
+    b.add_device_culled(
         "device-culled",
         "700 ranged lights culled per tile on the device",
         many_ranged(),
     );
-    device.culling = Culling::Device;
-    device.expects.culled = Some(true);
-    device.expects.on_device = true;
     // From a grid the device binned itself (atomics, a scan, a scatter).
-    let binned = b.add(
+    b.add_device_culled(
         "device-binned-grid",
         "culled on the device, from a grid the device binned",
         many_ranged(),
-    );
-    (binned.culling, binned.device_grid) = (Culling::Device, Some(true));
-    binned.expects.culled = Some(true);
-    binned.expects.on_device = true;
-    let device_bands = b.add(
+    )
+    .device_grid = Some(true);
+    let device_bands = b.add_device_culled(
         "device-culled-bands",
         "culled on the device, 5 rows at a time",
         many_ranged(),
     );
-    (device_bands.culling, device_bands.band_rows) = (Culling::Device, Some(5));
-    device_bands.expects = Expects {
-        bands: H.div_ceil(5),
-        culled: Some(true),
-        on_device: true,
-        ..Expects::default()
-    };
+    (device_bands.band_rows, device_bands.expects.bands) = (Some(5), H.div_ceil(5));
     let mut past = Spec::new(&[]);
     past.sets
         .push(dim_set("point", 40_000, 12, 0.0005, 0.003, ""));
@@ -412,14 +411,11 @@ pub fn fixed_suite() -> Vec<Case> {
     );
     (sp.aovs, sp.culling) = (true, Culling::Host);
     sp.expects.culled = Some(true);
-    let sp = b.add(
+    b.add_device_culled(
         "spectral-36-device",
         "the 36-band frame with its blackbody sets culled on the device",
         spectral,
     );
-    sp.culling = Culling::Device;
-    sp.expects.culled = Some(true);
-    sp.expects.on_device = true;
     // Blender's own materials as Cycles 3.4 shades them.
     let ggx = {
         let mut s = mixed();
@@ -435,14 +431,11 @@ pub fn fixed_suite() -> Vec<Case> {
     let mut ortho = ggx.clone();
     ortho.camera = ORTHOGRAPHIC;
     b.add("ggx-orthographic", "the GGX materials, orthographic", ortho);
-    let gd = b.add(
+    b.add_device_culled(
         "ggx-device-culled",
         "the GGX materials, their ranged lights culled on the device",
         ggx.clone(),
     );
-    gd.culling = Culling::Device;
-    gd.expects.culled = Some(true);
-    gd.expects.on_device = true;
     let mut ggx_spectral = ggx.clone();
     ggx_spectral.spectral = Some(r#"{"start_nm": 380, "end_nm": 730, "step_nm": 10}"#);
     b.add(
