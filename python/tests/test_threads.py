@@ -10,6 +10,18 @@ import vkshade
 from conftest import scene_dict
 
 
+def ticks_until_done(thread, done):
+    """Starts `thread` and counts this thread's 1 ms sleeps until `done`
+    is set: a count that stays near 0 means the thread held the GIL."""
+    ticks = 0
+    thread.start()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    thread.join()
+    return ticks
+
+
 def test_two_threads_render_at_once_on_two_contexts():
     scene = vkshade.Scene.from_dict(scene_dict(480, 270, points=400))
     gbuffer = vkshade.GBuffer.for_scene(scene)
@@ -57,13 +69,7 @@ def test_python_runs_while_a_render_does(context):
         took.append(time.perf_counter() - t0)
         done.set()
 
-    thread = threading.Thread(target=render)
-    ticks = 0
-    thread.start()
-    while not done.is_set():
-        ticks += 1
-        time.sleep(0.001)
-    thread.join()
+    ticks = ticks_until_done(threading.Thread(target=render), done)
     # With the GIL held for the whole render, the loop would not have run.
     assert took[0] > 0.02 and ticks > 5, (ticks, took)
 
@@ -92,10 +98,4 @@ def test_the_oracle_releases_the_gil():
     gbuffer = vkshade.GBuffer.for_scene(scene)
     done = threading.Event()
     thread = threading.Thread(target=lambda: (vkshade.render_oracle(scene, gbuffer), done.set()))
-    ticks = 0
-    thread.start()
-    while not done.is_set():
-        ticks += 1
-        time.sleep(0.001)
-    thread.join()
-    assert ticks > 5
+    assert ticks_until_done(thread, done) > 5
