@@ -151,6 +151,19 @@ impl Builder {
         self.0.last_mut().unwrap()
     }
 
+    /// Adds a case of 40,000 dim unculled lights (`seed`'s) over 24 × 16
+    /// pixels of `spec`: past lavapipe's loop budget, so its light loop is
+    /// split over at least two dispatches (the case fails otherwise).
+    fn add_windows(&mut self, name: &str, about: &str, mut spec: Spec, seed: u32) -> &mut Case {
+        spec.sets
+            .push(dim_set("point", 40_000, seed, 0.0005, 0.003, ""));
+        spec.size = (24, 16);
+        let case = self.add(name, about, spec);
+        case.culling = Culling::Off;
+        case.expects.light_windows = 2;
+        case
+    }
+
     /// Adds a case whose lights are culled on the device, every band's
     /// lists built there (the case fails otherwise).
     fn add_device_culled(&mut self, name: &str, about: &str, spec: Spec) -> &mut Case {
@@ -353,17 +366,12 @@ pub fn fixed_suite() -> Vec<Case> {
         many_ranged(),
     );
     (device_bands.band_rows, device_bands.expects.bands) = (Some(5), H.div_ceil(5));
-    let mut past = Spec::new(&[]);
-    past.sets
-        .push(dim_set("point", 40_000, 12, 0.0005, 0.003, ""));
-    past.size = (24, 16);
-    let windows = b.add(
+    b.add_windows(
         "light-windows",
         "40,000 unculled lights: the light loop split over several dispatches",
-        past,
+        Spec::new(&[]),
+        12,
     );
-    windows.culling = Culling::Off;
-    windows.expects.light_windows = 2;
     let aovs = b.add("aovs", "ambient, diffuse, specular and lightcount", mixed());
     aovs.aovs = true;
     let mut many = mixed();
@@ -445,30 +453,21 @@ pub fn fixed_suite() -> Vec<Case> {
     )
     .aovs = true;
     let mut ggx_windows = Spec::new(&[]);
-    ggx_windows
-        .sets
-        .push(dim_set("point", 40_000, 17, 0.0005, 0.003, ""));
     (ggx_windows.model, ggx_windows.materials) = ("ggx", Some(GGX_MATERIALS));
-    ggx_windows.size = (24, 16);
-    let gw = b.add(
+    b.add_windows(
         "ggx-windows",
         "the GGX materials over 40,000 lights in several dispatches",
         ggx_windows,
+        17,
     );
-    gw.culling = Culling::Off;
-    gw.expects.light_windows = 2;
     let mut wide = Spec::new(&[]);
     wide.spectral = Some(r#"{"start_nm": 380, "end_nm": 695, "step_nm": 5}"#);
-    wide.sets
-        .push(dim_set("point", 40_000, 16, 0.0005, 0.003, ""));
-    wide.size = (24, 16);
-    let wide = b.add(
+    b.add_windows(
         "spectral-64-windows",
         "64 bands, the most allowed, over 40,000 lights in several dispatches",
         wide,
+        16,
     );
-    wide.culling = Culling::Off;
-    wide.expects.light_windows = 2;
     b.0
 }
 
